@@ -1,0 +1,17 @@
+// almmpc — subcommand registration. Each subcommand stores its options in a struct and runs
+// through RunSelected after parsing.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace almmpc::cli {
+
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitBadInput = 2;
+inline constexpr int kExitInfeasible = 3;
+
+void RegisterCommands(CLI::App& app);
+/// Runs the subcommand that was parsed; returns the exit code. Throws InputError on bad input.
+int RunSelected(CLI::App& app);
+
+}  // namespace almmpc::cli

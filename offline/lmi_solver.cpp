@@ -1,0 +1,293 @@
+#include "offline/lmi_solver.h"
+
+#include <chrono>
+#include <cmath>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+namespace almmpc {
+namespace {
+
+// Barrier weight reduction per path-following stage.
+constexpr double kMuFactor = 0.1;
+
+// The affine function −M(x) − margin·I (≻ 0 is the certified feasible set).
+AffineMatrix NegatedLmi(const LmiProblem& p, double margin) {
+  AffineMatrix g;
+  g.constant = -p.lmi.constant - margin * Eigen::MatrixXd::Identity(kLmiSize, kLmiSize);
+  for (const auto& term : p.lmi.terms) g.terms.push_back(-term);
+  return g;
+}
+
+std::vector<AffineMatrix> ScalarCones(const LmiProblem& p, int extra_variables) {
+  std::vector<AffineMatrix> cones;
+  for (const auto& [offset, coefficients] : p.scalar_bounds) {
+    AffineMatrix g;
+    g.constant = Eigen::MatrixXd::Constant(1, 1, offset);
+    for (Eigen::Index i = 0; i < coefficients.size(); ++i) g.terms.push_back(Eigen::MatrixXd::Constant(1, 1, coefficients[i]));
+    for (int i = 0; i < extra_variables; ++i) g.terms.push_back(Eigen::MatrixXd::Zero(1, 1));
+    cones.push_back(std::move(g));
+  }
+  return cones;
+}
+
+int BarrierDegree(const BarrierProblem& b) {
+  int degree = 0;
+  for (const auto& cone : b.cones) degree += static_cast<int>(cone.constant.rows());
+  return degree;
+}
+
+double MaxEig(const Eigen::MatrixXd& m) {
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(m, Eigen::EigenvaluesOnly);
+  return es.eigenvalues().maxCoeff();
+}
+
+// A point that satisfies the scalar bounds strictly and the W̄ ≤ Q₁⁻¹ block with room.
+Eigen::VectorXd DefaultStart(const LmiProblem& p) {
+  LmiVariables v;
+  v.Wbar = 0.5 * Eigen::Vector3d(1 / p.params.q1[0], 1 / p.params.q1[1], 1 / p.params.q1[2]).asDiagonal();
+  v.Sbar.setZero();
+  v.m = 1;
+  v.nu = 0.5 * p.params.NuBoundPerM();
+  return PackLmiVariables(v, p.multiplier);
+}
+
+bool StrictlyFeasible(const LmiProblem& p, const Eigen::VectorXd& x, double margin) {
+  BarrierProblem b;
+  b.linear = Eigen::VectorXd::Zero(x.size());
+  b.cones = ScalarCones(p, 0);
+  b.cones.push_back(NegatedLmi(p, margin));
+  double value;
+  return EvaluateBarrier(b, x, &value, nullptr, nullptr);
+}
+
+struct PathResult {
+  Eigen::VectorXd x;
+  double t = 0;
+  bool proved_infeasible = false;
+  bool converged = false;
+};
+
+// min t s.t. tI − M(x) ≻ 0 and the scalar bounds, by a barrier path. `stop_when_below`:
+// return as soon as a well-centred iterate has t below it (phase I); otherwise run to the
+// relative gap. `extra_bound` adds one more scalar bound on x (used by nothing yet: nullptr).
+PathResult MaxMarginPath(const LmiProblem& p, const Eigen::VectorXd& x0, const LmiOptions& options,
+                         BarrierSolver& solver, bool phase_one, LmiSolution* stats) {
+  const int n = p.NumVariables();
+  BarrierProblem b;
+  b.linear = Eigen::VectorXd::Zero(n + 1);
+  b.linear[n] = 1;
+  b.cones = ScalarCones(p, 1);
+  AffineMatrix cone;
+  cone.constant = -p.lmi.constant;
+  for (const auto& term : p.lmi.terms) cone.terms.push_back(-term);
+  cone.terms.push_back(Eigen::MatrixXd::Identity(kLmiSize, kLmiSize));
+  b.cones.push_back(std::move(cone));
+  const int degree = BarrierDegree(b);
+
+  Eigen::VectorXd z(n + 1);
+  z.head(n) = x0;
+  const double eig0 = MaxEig(p.lmi.Evaluate(x0));
+  z[n] = eig0 + std::max(1.0, std::abs(eig0));
+  b.mu = std::max(1.0, std::abs(eig0)) / degree;
+  PathResult out;
+  for (int stage = 0; stage < options.max_stages; ++stage) {
+    const BarrierResult r = solver.Minimize(b, z);
+    stats->iterations += r.iterations;
+    stats->stages += 1;
+    stats->newton_decrement = r.newton_decrement;
+    z = r.z;
+    const double t = z[n];
+    const double gap = 2.0 * degree * b.mu;  // ≥ t(μ) − t* near the central path
+    out.x = z.head(n);
+    out.t = MaxEig(p.lmi.Evaluate(out.x));
+    if (phase_one && out.t < -options.margin && gap < 0.5 * std::abs(t + options.margin)) {
+      out.converged = true;
+      return out;
+    }
+    if (!r.converged) return out;  // numerically stuck: report what was reached
+    if (t - gap > -options.margin) {
+      out.proved_infeasible = true;
+      return out;
+    }
+    if (gap <= options.relative_gap * std::max(std::abs(t), 1e-300)) {
+      out.converged = true;
+      return out;
+    }
+    b.mu *= kMuFactor;
+  }
+  return out;
+}
+
+// Analytic center of {x : −M(x) − margin I ≻ 0, W̄ ≻ 0, scalar bounds}.
+BarrierResult AnalyticCenter(const LmiProblem& p, const Eigen::VectorXd& x0, double margin, BarrierSolver& solver,
+                             LmiSolution* stats) {
+  BarrierProblem b;
+  b.linear = Eigen::VectorXd::Zero(p.NumVariables());
+  b.cones = ScalarCones(p, 0);
+  b.cones.push_back(NegatedLmi(p, margin));
+  b.cones.push_back(p.wbar);
+  b.mu = 1;
+  const BarrierResult r = solver.Minimize(b, x0);
+  stats->iterations += r.iterations;
+  stats->stages += 1;
+  stats->newton_decrement = r.newton_decrement;
+  return r;
+}
+
+// min cᵀx over {−M(x) − margin I ≻ 0, scalar bounds} by a barrier path from x0.
+bool LinearObjectivePath(const LmiProblem& p, const Eigen::VectorXd& c, const Eigen::VectorXd& x0,
+                         const LmiOptions& options, double relative_gap, BarrierSolver& solver, LmiSolution* stats,
+                         Eigen::VectorXd* x) {
+  BarrierProblem b;
+  // Unit-scale objective: Ipopt's tolerances are absolute in the gradient.
+  b.linear = c / c.cwiseAbs().maxCoeff();
+  b.cones = ScalarCones(p, 0);
+  b.cones.push_back(NegatedLmi(p, options.margin));
+  const int degree = BarrierDegree(b);
+  *x = x0;
+  // Scale of the objective: Σ|cᵢxᵢ| stays away from 0 even where cᵀx → 0 (Dinkelbach).
+  auto scale = [&](const Eigen::VectorXd& v) { return std::max(b.linear.cwiseAbs().dot(v.cwiseAbs()), 1e-300); };
+  b.mu = scale(x0) / degree;
+  for (int stage = 0; stage < options.max_stages; ++stage) {
+    const BarrierResult r = solver.Minimize(b, *x);
+    stats->iterations += r.iterations;
+    stats->stages += 1;
+    stats->newton_decrement = r.newton_decrement;
+    *x = r.z;
+    if (!r.converged) return false;
+    if (degree * b.mu <= relative_gap * scale(*x)) return true;
+    b.mu *= kMuFactor;
+  }
+  return false;
+}
+
+}  // namespace
+
+std::string ToString(LmiStatus status) {
+  switch (status) {
+    case LmiStatus::kFeasible: return "feasible";
+    case LmiStatus::kInfeasible: return "infeasible";
+    case LmiStatus::kFailed: return "failed";
+  }
+  return "?";
+}
+
+LmiVariables RotateLmiVariables(const LmiVariables& v, double angle_rad) {
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+  rotation(0, 0) = std::cos(angle_rad);
+  rotation(0, 1) = -std::sin(angle_rad);
+  rotation(1, 0) = std::sin(angle_rad);
+  rotation(1, 1) = std::cos(angle_rad);
+  LmiVariables out = v;
+  out.Wbar = rotation * v.Wbar * rotation.transpose();
+  out.Wbar = 0.5 * (out.Wbar + out.Wbar.transpose()).eval();
+  out.Sbar = v.Sbar * rotation.transpose();
+  return out;
+}
+
+LmiSolution SolveLmi(const LmiProblem& problem, const LmiOptions& options, BarrierSolver& solver,
+                     const LmiVariables* warm_start) {
+  const auto start_time = std::chrono::steady_clock::now();
+  LmiSolution s;
+  Eigen::VectorXd x;
+  bool have_point = false;
+  if (warm_start) {
+    x = PackLmiVariables(*warm_start, problem.multiplier);
+    if (StrictlyFeasible(problem, x, options.margin)) {
+      have_point = true;
+      s.warm_started = true;
+    }
+  }
+  const Eigen::VectorXd x0 = have_point ? x : DefaultStart(problem);
+  if (options.objective == LmiObjective::kMaxMargin) {
+    const PathResult path = MaxMarginPath(problem, x0, options, solver, false, &s);
+    x = path.x;
+    s.objective_value = path.t;
+    if (!path.converged && !path.proved_infeasible) s.detail = "max-margin path did not converge";
+    have_point = true;
+  } else {
+    if (!have_point) {
+      const PathResult phase_one = MaxMarginPath(problem, x0, options, solver, true, &s);
+      x = phase_one.x;
+      if (!phase_one.converged) {
+        s.variables = UnpackLmiVariables(x, problem.multiplier);
+        s.max_eig = LmiMaxEigenvalue(problem.params, problem.op, s.variables);
+        s.status = phase_one.proved_infeasible ? LmiStatus::kInfeasible : LmiStatus::kFailed;
+        s.detail = phase_one.proved_infeasible
+                       ? "phase I proves no point with max_eig <= -margin exists (best max_eig shown)"
+                       : "phase I did not converge";
+        s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+        return s;
+      }
+    }
+    const BarrierResult center = AnalyticCenter(problem, x, options.margin, solver, &s);
+    x = center.z;
+    s.objective_value = center.objective;
+    if (!center.converged) s.detail = "analytic center: Ipopt " + center.ipopt_status + ", Newton decrement too large";
+    if (options.objective == LmiObjective::kMinAlpha && center.converged) {
+      const int n = problem.NumVariables();
+      const int nu = 12;
+      Eigen::VectorXd c = Eigen::VectorXd::Zero(n);
+      c[nu] = 1;
+      if (problem.multiplier == Multiplier::kIdentity) {
+        if (!LinearObjectivePath(problem, c, x, options, options.relative_gap, solver, &s, &x)) s.detail = "min-alpha path did not converge";
+      } else {
+        // α_u ∝ ν′/m is linear-fractional: Dinkelbach's method, min ν′ − a·m with a updated
+        // to the ratio at the minimiser, converges to min ν′/m (superlinearly). The inner
+        // problems are ill-conditioned near their optimum (Ipopt stalls below a relative gap
+        // of about 1e-7 there), so they are solved to kDinkelbachGap; the outer ratio is then
+        // accurate to about the same relative size.
+        constexpr double kDinkelbachGap = 1e-7;
+        const Eigen::VectorXd start = x;
+        double ratio = x[nu] / x[13];
+        bool ok = false;
+        for (int k = 0; k < 30; ++k) {
+          c[13] = -ratio;
+          Eigen::VectorXd xk;
+          if (!LinearObjectivePath(problem, c, start, options, kDinkelbachGap, solver, &s, &xk)) break;
+          x = xk;
+          const double next = xk[nu] / xk[13];
+          const bool done = std::abs(next - ratio) <= 1e-9 * ratio;
+          ratio = next;
+          if (done) {
+            ok = true;
+            break;
+          }
+        }
+        if (!ok) s.detail = "min-alpha (Dinkelbach) did not converge";
+      }
+    }
+  }
+  s.variables = UnpackLmiVariables(x, problem.multiplier);
+  s.max_eig = LmiMaxEigenvalue(problem.params, problem.op, s.variables);
+  s.alpha_u = s.variables.AlphaU(problem.params);
+  if (options.objective == LmiObjective::kMinAlpha) s.objective_value = s.alpha_u;
+  s.tau = s.variables.Tau();
+  const bool certified = s.max_eig <= -options.margin && ScalarBoundSlack(problem.params, s.variables) > 0 &&
+                         s.alpha_u > 0 && s.alpha_u < 1 && s.detail.empty();
+  if (certified) {
+    s.status = LmiStatus::kFeasible;
+    s.W = s.variables.W();
+    s.K = s.variables.K();
+  } else if (options.objective == LmiObjective::kMaxMargin && s.max_eig > -options.margin) {
+    s.status = LmiStatus::kInfeasible;
+    if (s.detail.empty()) s.detail = "max-margin optimum is above -margin";
+  } else {
+    s.status = LmiStatus::kFailed;
+    if (s.detail.empty()) s.detail = "solution failed its certificate";
+  }
+  s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
+  return s;
+}
+
+LmiSolution SolveLmiAt(const Scenario& scenario, const OperatingPoint<double>& op, BarrierSolver& solver,
+                       const LmiVariables* warm_start) {
+  LmiOptions options;
+  options.objective = scenario.lmi.objective;
+  options.margin = scenario.lmi.margin;
+  return SolveLmi(AssembleLmi(LmiParameters::FromScenario(scenario), op), options, solver, warm_start);
+}
+
+}  // namespace almmpc

@@ -1,0 +1,239 @@
+#include "offline/scenario.h"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "offline/input_error.h"
+#include "offline/json_reader.h"
+
+namespace almmpc {
+namespace {
+
+bool Positive(double v) { return v > 0; }
+bool Any(double) { return true; }
+
+// Horizons above this make the condensed matrices of (18) absurdly large for a vehicle loop.
+constexpr int kMaxHorizon = 4096;
+constexpr int kMaxGridPoints = 100000;
+// |δ_d| must stay below π/2 with room: cos² δ_d divides B_k(3,2).
+constexpr double kMaxSteerRad = 1.5;
+
+Axis ReadAxis(JsonReader reader, bool positive) {
+  Axis axis;
+  axis.min = reader.Number("min", positive ? Positive : Any, positive ? "must be > 0" : "any finite value");
+  axis.max = reader.Number("max", [&](double v) { return v >= axis.min; }, "must be >= min");
+  axis.points = static_cast<int>(reader.Integer("points", 2, kMaxGridPoints));
+  if (axis.max == axis.min) reader.Fail("max", "must be > min for an axis of several points");
+  reader.RejectUnknownKeys();
+  return axis;
+}
+
+}  // namespace
+
+std::string ToString(Multiplier multiplier) { return multiplier == Multiplier::kIdentity ? "identity" : "scalar"; }
+
+std::string ToString(LmiObjective objective) {
+  switch (objective) {
+    case LmiObjective::kAnalyticCenter: return "analytic-center";
+    case LmiObjective::kMaxMargin: return "max-margin";
+    case LmiObjective::kMinAlpha: return "min-alpha";
+  }
+  return "?";
+}
+
+Multiplier ParseMultiplier(const std::string& text) {
+  if (text == "identity") return Multiplier::kIdentity;
+  if (text == "scalar") return Multiplier::kScalar;
+  throw InputError("multiplier: \"" + text + "\" is not one of \"identity\", \"scalar\"");
+}
+
+LmiObjective ParseLmiObjective(const std::string& text) {
+  if (text == "analytic-center") return LmiObjective::kAnalyticCenter;
+  if (text == "max-margin") return LmiObjective::kMaxMargin;
+  if (text == "min-alpha") return LmiObjective::kMinAlpha;
+  throw InputError("objective: \"" + text + "\" is not one of \"analytic-center\", \"max-margin\", \"min-alpha\"");
+}
+
+Scenario ParseScenario(const nlohmann::json& document, const std::string& source) {
+  Scenario s;
+  JsonReader top(document, source, "");
+  const std::string schema = top.String("schema");
+  if (schema != kScenarioSchema) top.Fail("schema", "\"" + schema + "\" is not \"" + kScenarioSchema + "\"");
+  s.name = top.String("name", "");
+
+  {
+    JsonReader vehicle = top.Object("vehicle");
+    s.vehicle.wheelbase_m = vehicle.Number("wheelbase_m", Positive, "must be > 0");
+    vehicle.RejectUnknownKeys();
+  }
+  s.vehicle.sample_time_s = top.Number("sample_time_s", Positive, "must be > 0");
+
+  {
+    JsonReader ref = top.Object("reference");
+    const std::string kind = ref.Enum("kind", {"circle", "figure-eight"});
+    if (kind == "circle") {
+      s.reference.kind = ReferenceKind::kCircle;
+      s.reference.radius_m = ref.Number("radius_m", Positive, "must be > 0");
+      s.reference.speed_mps = ref.Number("speed_mps", Positive, "must be > 0 (v_d = 0 makes the error model uncontrollable)");
+      const auto center = ref.Numbers("center_m", 2, Any, "finite");
+      s.reference.center_x_m = center[0];
+      s.reference.center_y_m = center[1];
+      s.reference.phase_rad = ref.Number("phase_rad", Any, "finite", 0.0);
+      if (std::atan(s.vehicle.wheelbase_m / s.reference.radius_m) > kMaxSteerRad) {
+        ref.Fail("radius_m", "too small for the wheelbase: steering atan(l/r) exceeds 1.5 rad");
+      }
+    } else {
+      s.reference.kind = ReferenceKind::kFigureEight;
+      const auto amplitude = ref.Numbers("amplitude_m", 2, Positive, "must be > 0");
+      const auto frequency = ref.Numbers("frequency_radps", 2, Positive, "must be > 0");
+      s.reference.amplitude_x_m = amplitude[0];
+      s.reference.amplitude_y_m = amplitude[1];
+      s.reference.frequency_x_radps = frequency[0];
+      s.reference.frequency_y_radps = frequency[1];
+    }
+    ref.RejectUnknownKeys();
+  }
+
+  {
+    JsonReader weights = top.Object("weights");
+    const auto q1 = weights.Numbers("Q1", 3, Positive, "weights must be > 0");
+    const auto q2 = weights.Numbers("Q2", 2, Positive, "weights must be > 0");
+    for (int i = 0; i < 3; ++i) s.q1[i] = q1[i];
+    for (int i = 0; i < 2; ++i) s.q2[i] = q2[i];
+    weights.RejectUnknownKeys();
+  }
+  s.horizon = static_cast<int>(top.Integer("horizon", 1, kMaxHorizon));
+
+  {
+    JsonReader quantizer = top.Object("quantizer");
+    s.error_bound = quantizer.Number("error_bound", Positive, "must be > 0");
+    s.range = quantizer.Number("range", [&](double v) { return v > s.error_bound; },
+                               "must be > quantizer.error_bound (0 < Δ_u < M_u)");
+    quantizer.RejectUnknownKeys();
+  }
+  {
+    JsonReader dropout = top.Object("dropout");
+    s.success_probability = dropout.Number("success_probability", [](double v) { return v > 0 && v < 1; },
+                                           "must be in the open interval (0, 1)");
+    dropout.RejectUnknownKeys();
+  }
+  if (top.Has("lmi")) {
+    JsonReader lmi = top.Object("lmi");
+    s.lmi.objective = ParseLmiObjective(lmi.Enum("objective", {"analytic-center", "max-margin", "min-alpha"},
+                                                 "analytic-center"));
+    s.lmi.multiplier = ParseMultiplier(lmi.Enum("multiplier", {"identity", "scalar"}, "identity"));
+    s.lmi.margin = lmi.Number("margin", [](double v) { return v >= 0 && v < 1; }, "must be in [0, 1)", s.lmi.margin);
+    lmi.RejectUnknownKeys();
+  }
+  if (top.Has("alm")) {
+    JsonReader alm = top.Object("alm");
+    s.alm.max_iterations = static_cast<int>(alm.Integer("max_iterations", 1, 100000, s.alm.max_iterations));
+    s.alm.sigma0 = alm.Number("sigma0", Positive, "must be > 0", s.alm.sigma0);
+    s.alm.rho = alm.Number("rho", Positive, "must be > 0", s.alm.rho);
+    s.alm.eta = alm.Number("eta", Positive, "must be > 0", s.alm.eta);
+    alm.RejectUnknownKeys();
+  }
+  if (top.Has("grid")) {
+    JsonReader grid = top.Object("grid");
+    s.grid.phi_points = static_cast<int>(grid.Integer("phi_points", 2, kMaxGridPoints, s.grid.phi_points));
+    if (grid.Has("speed_mps")) s.grid.speed_mps = ReadAxis(grid.Object("speed_mps"), true);
+    if (grid.Has("steer_rad")) {
+      Axis steer = ReadAxis(grid.Object("steer_rad"), false);
+      if (std::abs(steer.min) > kMaxSteerRad || std::abs(steer.max) > kMaxSteerRad) {
+        grid.Fail("steer_rad", "|δ_d| must stay below 1.5 rad (cos² δ_d divides B_k(3,2))");
+      }
+      s.grid.steer_rad = steer;
+    }
+    grid.RejectUnknownKeys();
+  }
+  if (top.Has("simulation")) {
+    JsonReader sim = top.Object("simulation");
+    s.simulation.duration_s = sim.Number("duration_s", [](double v) { return v > 0 && v <= 1e6; },
+                                         "must be in (0, 1e6]", s.simulation.duration_s);
+    if (sim.Has("initial_error")) {
+      const auto e = sim.Numbers("initial_error", 3, Any, "finite");
+      for (int i = 0; i < 3; ++i) s.simulation.initial_error[i] = e[i];
+    }
+    s.simulation.seed = static_cast<std::uint64_t>(sim.Integer("seed", 0, INT64_MAX, 1));
+    s.simulation.plant = sim.Enum("plant", {"linear", "kinematic"}, "linear") == "linear" ? PlantKind::kLinear
+                                                                                         : PlantKind::kKinematic;
+    s.simulation.quantizer = sim.Enum("quantizer", {"synthetic", "uniform"}, "synthetic") == "synthetic"
+                                 ? QuantizerKind::kSynthetic
+                                 : QuantizerKind::kUniform;
+    sim.RejectUnknownKeys();
+  }
+  top.RejectUnknownKeys();
+  return s;
+}
+
+Scenario LoadScenario(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open scenario file");
+  nlohmann::json document;
+  try {
+    document = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(path + ": not valid JSON (" + std::string(e.what()) + ")");
+  }
+  return ParseScenario(document, path);
+}
+
+OperatingPoint<double> Scenario::DefaultOperatingPoint(double heading_rad) const {
+  if (reference.kind == ReferenceKind::kCircle) {
+    const auto sample = reference.Sample(0.0, vehicle.wheelbase_m);
+    return {heading_rad, sample.speed_mps, sample.steer_rad};
+  }
+  // Scan one period of the slower component, then refine the best sample by bisection on the
+  // wrapped heading difference.
+  const double span = 2 * M_PI / std::min(reference.frequency_x_radps, reference.frequency_y_radps);
+  constexpr int kScan = 20000;
+  auto diff = [&](double t) { return WrapAngle(reference.Sample(t, vehicle.wheelbase_m).heading_rad - heading_rad); };
+  double best_t = 0, best = std::abs(diff(0));
+  for (int i = 1; i < kScan; ++i) {
+    const double t = span * i / kScan;
+    const double d = std::abs(diff(t));
+    if (d < best) best = d, best_t = t;
+  }
+  double lo = std::max(0.0, best_t - span / kScan), hi = best_t + span / kScan;
+  if (diff(lo) * diff(hi) < 0) {
+    for (int i = 0; i < 60; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      (diff(lo) * diff(mid) <= 0 ? hi : lo) = mid;
+    }
+    best_t = 0.5 * (lo + hi);
+  }
+  const auto sample = reference.Sample(best_t, vehicle.wheelbase_m);
+  return {heading_rad, sample.speed_mps, sample.steer_rad};
+}
+
+nlohmann::json LmiParametersJson(const Scenario& s) {
+  nlohmann::json j;
+  j["sample_time_s"] = s.vehicle.sample_time_s;
+  j["wheelbase_m"] = s.vehicle.wheelbase_m;
+  j["Q1"] = s.q1;
+  j["Q2"] = s.q2;
+  j["error_bound"] = s.error_bound;
+  j["range"] = s.range;
+  j["success_probability"] = s.success_probability;
+  j["multiplier"] = ToString(s.lmi.multiplier);
+  j["objective"] = ToString(s.lmi.objective);
+  j["margin"] = s.lmi.margin;
+  return j;
+}
+
+std::string Fnv1a64Hex(const std::string& text) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : text) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  char buffer[17];
+  std::snprintf(buffer, sizeof buffer, "%016llx", static_cast<unsigned long long>(h));
+  return buffer;
+}
+
+}  // namespace almmpc

@@ -1,0 +1,101 @@
+// almmpc — scenario files (`almmpc.scenario/1`): the paper's Section 4 parameters, validated.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "online/model.h"
+#include "online/reference.h"
+
+namespace almmpc {
+
+inline constexpr const char* kScenarioSchema = "almmpc.scenario/1";
+
+/// Lemma 1's multiplier M: `identity` is the paper's M = I; `scalar` makes M = mI with m a
+/// decision variable (DESIGN.md §2), which extends feasibility to large steering angles.
+enum class Multiplier { kIdentity, kScalar };
+/// What LMI (19) is solved for (DESIGN.md §2 "Objectives").
+enum class LmiObjective { kAnalyticCenter, kMaxMargin, kMinAlpha };
+
+std::string ToString(Multiplier multiplier);
+std::string ToString(LmiObjective objective);
+Multiplier ParseMultiplier(const std::string& text);      ///< throws InputError
+LmiObjective ParseLmiObjective(const std::string& text);  ///< throws InputError
+
+struct LmiSettings {
+  LmiObjective objective = LmiObjective::kAnalyticCenter;
+  Multiplier multiplier = Multiplier::kIdentity;
+  /// Certification margin: a solution is `feasible` only when λ_max(M(x)) ≤ −margin.
+  double margin = 1e-9;
+};
+
+struct AlmSettings {
+  int max_iterations = 100;  ///< H of Algorithm 1.
+  double sigma0 = 1.0;       ///< σ₀, initial penalty / step size.
+  double rho = 1.0;          ///< ρ, penalty growth factor.
+  double eta = 0.01;         ///< η, stopping threshold on L_{h−1} − L_h.
+};
+
+/// A closed interval sampled at `points` equally spaced values (points = 1 means {min}).
+struct Axis {
+  double min = 0;
+  double max = 0;
+  int points = 1;
+  double Value(int i) const { return points == 1 ? min : min + (max - min) * i / (points - 1); }
+};
+
+struct GridSettings {
+  int phi_points = 72;             ///< φ_d periodic on [0, 2π): φ_i = 2π i / phi_points.
+  std::optional<Axis> speed_mps;   ///< v_d axis, when the reference's speed varies.
+  std::optional<Axis> steer_rad;   ///< δ_d axis, when the reference's steering varies.
+};
+
+enum class PlantKind { kLinear, kKinematic };
+enum class QuantizerKind { kSynthetic, kUniform };
+
+struct SimulationSettings {
+  double duration_s = 15.0;
+  std::array<double, 3> initial_error{-0.1, -0.2, 0.2};
+  std::uint64_t seed = 1;
+  PlantKind plant = PlantKind::kLinear;
+  QuantizerKind quantizer = QuantizerKind::kSynthetic;
+};
+
+/// One scenario: vehicle, reference, weights, quantizer, dropout, solver settings.
+struct Scenario {
+  std::string name;
+  VehicleParams<double> vehicle;
+  Reference<double> reference;
+  std::array<double, 3> q1{2, 2, 2};      ///< diagonal of Q₁ (state weight).
+  std::array<double, 2> q2{0.05, 0.05};   ///< diagonal of Q₂ (input weight).
+  int horizon = 2;                        ///< p.
+  double error_bound = 1.0;               ///< Δ_u.
+  double range = 10.0;                    ///< M_u.
+  double success_probability = 0.9;       ///< γ̄ = E{γ(k)}.
+  LmiSettings lmi;
+  AlmSettings alm;
+  GridSettings grid;
+  SimulationSettings simulation;
+
+  /// The reference's operating point at heading φ: for a circle its constant speed and
+  /// steering; for the figure-eight the first time in [0, 2π/w₁) the heading equals φ
+  /// (mod 2π) is searched, otherwise the speed/steer at the nearest heading.
+  OperatingPoint<double> DefaultOperatingPoint(double heading_rad) const;
+};
+
+/// Parses and validates a scenario. `source` names the file in error messages.
+Scenario ParseScenario(const nlohmann::json& document, const std::string& source);
+/// Reads, parses and validates a scenario file; throws InputError (one line) on any problem.
+Scenario LoadScenario(const std::string& path);
+
+/// The scenario parameters that determine LMI (19) (T, l, Q₁, Q₂, Δ_u, M_u, γ̄, multiplier,
+/// objective, margin), as canonical JSON; tables record it and its hash.
+nlohmann::json LmiParametersJson(const Scenario& scenario);
+/// FNV-1a 64-bit hash of a string, as 16 hex digits.
+std::string Fnv1a64Hex(const std::string& text);
+
+}  // namespace almmpc

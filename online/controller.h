@@ -1,0 +1,196 @@
+// almmpc — the online controller: one call per sample reads the schedule, builds the prediction
+// (18), solves the min-max problem (27) and quantizes the input (15).
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+#include "online/minmax.h"
+#include "online/model.h"
+#include "online/prediction.h"
+#include "online/quantizer.h"
+#include "online/reference.h"
+#include "online/schedule.h"
+
+namespace almmpc {
+
+/// Configuration of the controller; plain data with the paper's Example 1 as defaults.
+template <typename Scalar>
+struct ControllerConfig {
+  VehicleParams<Scalar> vehicle{};                                     ///< l, T.
+  StateVector<Scalar> q1_diag{Scalar(2), Scalar(2), Scalar(2)};        ///< diagonal of Q1 (10).
+  InputVector<Scalar> q2_diag{Scalar(0.05), Scalar(0.05)};             ///< diagonal of Q2 (10).
+  Scalar gamma_bar{Scalar(0.9)};                                        ///< γ̄ = E{γ(k)}.
+  Scalar quantizer_error_bound{1};                                      ///< Δ_u (units of u).
+  Scalar quantizer_range{10};                                           ///< M_u (units of u).
+  SolverKind solver{SolverKind::kAlm};
+  AlmOptions<Scalar> alm{};
+  ExactOptions<Scalar> exact{};  ///< λ search of the exact and structured solvers.
+
+  bool IsValid() const {
+    using std::isfinite;
+    bool ok = isfinite(vehicle.wheelbase_m) && vehicle.wheelbase_m > Scalar(0) && isfinite(vehicle.sample_time_s) &&
+              vehicle.sample_time_s > Scalar(0) && isfinite(gamma_bar) && gamma_bar > Scalar(0) &&
+              gamma_bar <= Scalar(1) && isfinite(quantizer_error_bound) && quantizer_error_bound >= Scalar(0) &&
+              isfinite(quantizer_range) && quantizer_range > Scalar(0) && alm.IsValid() && exact.IsValid();
+    for (int i = 0; i < 3; ++i) ok = ok && isfinite(q1_diag(i)) && q1_diag(i) >= Scalar(0);
+    for (int i = 0; i < 2; ++i) ok = ok && isfinite(q2_diag(i)) && q2_diag(i) > Scalar(0);
+    const bool known_solver = solver == SolverKind::kAlm || solver == SolverKind::kExact ||
+                              solver == SolverKind::kStructured || solver == SolverKind::kNominal;
+    return ok && known_solver;
+  }
+};
+
+enum class StepStatus : std::uint8_t {
+  kOk = 0,                   ///< the configured solver's input is applied.
+  kMeasurementDropout = 1,   ///< measurement_ok false (γ = 0): zero correction u = 0.
+  kInvalidConfig = 2,        ///< the configuration failed IsValid(): zero correction.
+  kNonFiniteError = 3,       ///< NaN/Inf in the measured error: zero correction (K x is not finite).
+  kInvalidReference = 4,     ///< non-finite operating point: zero correction.
+  kScheduleUnavailable = 5,  ///< schedule kUnavailable or an unusable entry: zero correction.
+  kSolverFallback = 6,       ///< the solve failed or its result was not finite: see `fallback`.
+};
+
+/// What a step applied instead of the solver's input.
+enum class FallbackInput : std::uint8_t {
+  kNone = 0,            ///< the solver's input.
+  kCertifiedGain = 1,   ///< u = K x, K the schedule's certified gain of Theorem 1.
+  kZeroCorrection = 2,  ///< u = 0: the vehicle runs on the reference input u_d.
+};
+
+/// Solver statistics of one step.
+template <typename Scalar>
+struct SolverStats {
+  SolverStatus status{SolverStatus::kInvalidProblem};
+  Scalar lambda{0};        ///< λ of the solver (see SolverResult::lambda).
+  Scalar lambda_lower{0};  ///< γ̄‖Q_w‖.
+  Scalar f{0};             ///< Δ_u‖F‖₂/(√α_u M_u), (26).
+  Scalar cost{0};          ///< see SolverResult::cost; 0 when the solve was not used.
+  int iterations{0};
+  bool clamped{false};
+};
+
+/// The outcome of Controller::Step. Every number is finite.
+template <int P, typename Scalar>
+struct StepResult {
+  StackedInput<P, Scalar> U = StackedInput<P, Scalar>::Zero();  ///< solver's sequence (2P); on a fallback [u; 0].
+  InputVector<Scalar> u = InputVector<Scalar>::Zero();           ///< correction u = u_e − u_d (m/s, rad).
+  InputVector<Scalar> u_quantized = InputVector<Scalar>::Zero(); ///< q_u(u) (15), what is transmitted.
+  Scalar mu{0};                                                  ///< μ of (15).
+  bool saturated{false};                                         ///< the quantizer saturated.
+  StepStatus status{StepStatus::kInvalidConfig};
+  FallbackInput fallback{FallbackInput::kZeroCorrection};
+  SolverStats<Scalar> solver{};
+  ScheduleStatus schedule_status{ScheduleStatus::kUnavailable};
+  ScheduleEntry<Scalar> entry{};  ///< the schedule entry used (W, α_u, K).
+};
+
+/// The online controller of the paper with horizon P (Section 3, Algorithm 1 or an exact solver).
+/// Construction copies the configuration; Step never throws, never allocates, never returns NaN.
+template <int P, typename Scalar>
+class Controller {
+ public:
+  Controller(const ControllerConfig<Scalar>& config, Schedule<Scalar>& schedule)
+      : config_(config), schedule_(&schedule), config_valid_(config.IsValid()) {
+    options_.alm = config.alm;
+    options_.exact = config.exact;
+  }
+
+  const ControllerConfig<Scalar>& config() const { return config_; }
+  bool config_valid() const { return config_valid_; }
+
+  /// One control step at the reference sample `ref` with the measured error x = e − d.
+  ///  - measurement_ok false: γ(k) = 0 in (4), the input channel is cut and there is no valid x;
+  ///    the step returns the zero correction u = 0 (vehicle on u_d), status kMeasurementDropout.
+  ///  - otherwise looks up W, α_u, K at ref.Operating(), builds A_k, B_k (4) and Φ, F (18), solves
+  ///    with the configured solver and quantizes: u_quantized = q_u(u) (15).
+  ///  - a non-finite x, an unusable schedule entry or a failed/non-finite solve give a status and
+  ///    a safe input: K x if it is finite and the entry is usable, else u = 0.
+  StepResult<P, Scalar> Step(const ReferenceSample<Scalar>& ref, const StateVector<Scalar>& measured_error,
+                             bool measurement_ok) {
+    StepResult<P, Scalar> result;
+    if (!config_valid_) {
+      result.status = StepStatus::kInvalidConfig;
+      return result;
+    }
+    if (!measurement_ok) {
+      result.status = StepStatus::kMeasurementDropout;
+      return result;
+    }
+    if (!internal::AllFinite(measured_error)) {
+      result.status = StepStatus::kNonFiniteError;
+      return result;
+    }
+    const OperatingPoint<Scalar> op = ref.Operating();
+    if (!std::isfinite(op.heading_rad) || !std::isfinite(op.speed_mps) || !std::isfinite(op.steer_rad)) {
+      result.status = StepStatus::kInvalidReference;
+      return result;
+    }
+    result.schedule_status = schedule_->Lookup(op, &result.entry);
+    if (result.schedule_status == ScheduleStatus::kUnavailable || !EntryUsable(result.entry)) {
+      result.status = StepStatus::kScheduleUnavailable;
+      return result;
+    }
+    const StateMatrix<Scalar> a = ErrorModelA(op, config_.vehicle);
+    const InputMatrix<Scalar> b = ErrorModelB(op, config_.vehicle);
+    PredictionWeights<Scalar> weights;
+    weights.Q1 = config_.q1_diag.asDiagonal();
+    weights.Q2 = config_.q2_diag.asDiagonal();
+    weights.W = result.entry.W;
+    weights.gamma_bar = config_.gamma_bar;
+    weights.error_bound = config_.quantizer_error_bound;
+    weights.range = config_.quantizer_range;
+    weights.alpha_u = result.entry.alpha_u;
+    const Prediction<P, Scalar> prediction = MakePrediction<P, Scalar>(a, b, weights);
+    result.solver.lambda_lower = std::isfinite(prediction.lambda_low) ? prediction.lambda_low : Scalar(0);
+    result.solver.f = std::isfinite(prediction.f) ? prediction.f : Scalar(0);
+    if (prediction.valid) {
+      const SolverResult<P, Scalar> solve = SolveMinMax(config_.solver, prediction, measured_error, options_);
+      result.solver.status = solve.status;
+      result.solver.iterations = solve.iterations;
+      result.solver.clamped = solve.clamped;
+      if (IsUsable(solve.status) && internal::AllFinite(solve.U) && std::isfinite(solve.cost) &&
+          std::isfinite(solve.lambda)) {
+        result.U = solve.U;
+        result.u = solve.u;
+        result.solver.lambda = solve.lambda;
+        result.solver.cost = solve.cost;
+        result.status = StepStatus::kOk;
+        result.fallback = FallbackInput::kNone;
+        Quantize(&result);
+        return result;
+      }
+    }
+    // Fallback: the certified gain, if it gives a finite input.
+    result.status = StepStatus::kSolverFallback;
+    const InputVector<Scalar> ku = result.entry.K * measured_error;
+    if (internal::AllFinite(result.entry.K) && internal::AllFinite(ku)) {
+      result.u = ku;
+      result.U.template head<kInputDim>() = ku;
+      result.fallback = FallbackInput::kCertifiedGain;
+    }
+    Quantize(&result);
+    return result;
+  }
+
+ private:
+  static bool EntryUsable(const ScheduleEntry<Scalar>& entry) {
+    return std::isfinite(entry.alpha_u) && entry.alpha_u > Scalar(0) && entry.alpha_u < Scalar(1) &&
+           internal::AllFinite(entry.W);
+  }
+
+  void Quantize(StepResult<P, Scalar>* result) const {
+    const VectorQuantization<Scalar, 2> q = QuantizeInput(result->u, result->entry.alpha_u,
+                                                          config_.quantizer_error_bound, config_.quantizer_range);
+    result->u_quantized = q.quantized;
+    result->mu = q.mu;
+    result->saturated = q.saturated;
+  }
+
+  ControllerConfig<Scalar> config_;
+  Schedule<Scalar>* schedule_;
+  MinMaxOptions<Scalar> options_{};
+  bool config_valid_;
+};
+
+}  // namespace almmpc

@@ -1,0 +1,51 @@
+// almmpc — one entry point for the four solvers of the min-max problem (27).
+#pragma once
+
+#include "online/alm_solver.h"
+#include "online/exact_solver.h"
+#include "online/nominal_solver.h"
+#include "online/structured_solver.h"
+
+namespace almmpc {
+
+/// Options of all solvers; each solver reads its own part.
+template <typename Scalar>
+struct MinMaxOptions {
+  AlmOptions<Scalar> alm{};
+  ExactOptions<Scalar> exact{};  ///< also used by the structured solver.
+  bool IsValid() const { return alm.IsValid() && exact.IsValid(); }
+};
+
+/// Solves min_U max_{‖Y‖≤f‖U‖} E{J} (27) with the solver `kind`; never throws, never allocates.
+template <int P, typename Scalar>
+SolverResult<P, Scalar> SolveMinMax(SolverKind kind, const Prediction<P, Scalar>& prediction,
+                                    const StateVector<Scalar>& x, const MinMaxOptions<Scalar>& options = {}) {
+  switch (kind) {
+    case SolverKind::kAlm:
+      return SolveAlm(prediction, x, options.alm);
+    case SolverKind::kExact:
+      return SolveExact(prediction, x, options.exact);
+    case SolverKind::kStructured:
+      return SolveStructured(prediction, x, options.exact);
+    case SolverKind::kNominal:
+      return SolveNominal(prediction, x);
+  }
+  return SolverResult<P, Scalar>{};
+}
+
+/// The name used in configuration files and JSON output: "alm", "exact", "structured", "nominal".
+inline const char* SolverName(SolverKind kind) {
+  switch (kind) {
+    case SolverKind::kAlm:
+      return "alm";
+    case SolverKind::kExact:
+      return "exact";
+    case SolverKind::kStructured:
+      return "structured";
+    case SolverKind::kNominal:
+      return "nominal";
+  }
+  return "unknown";
+}
+
+}  // namespace almmpc

@@ -1,0 +1,89 @@
+// almmpc — linearised tracking-error model of the kinematic vehicle, eqs. (3)–(4).
+#pragma once
+
+#include <cmath>
+
+#include <Eigen/Core>
+
+namespace almmpc {
+
+/// State error x = e − d = [x_e − x_d, y_e − y_d, φ_e − φ_d] (m, m, rad): 3×1.
+template <typename Scalar>
+using StateVector = Eigen::Matrix<Scalar, 3, 1>;
+/// Input error u = u_e − u_d = [v_e − v_d, δ_e − δ_d] (m/s, rad): 2×1.
+template <typename Scalar>
+using InputVector = Eigen::Matrix<Scalar, 2, 1>;
+template <typename Scalar>
+using StateMatrix = Eigen::Matrix<Scalar, 3, 3>;
+template <typename Scalar>
+using InputMatrix = Eigen::Matrix<Scalar, 3, 2>;
+/// State-feedback gain u = K x: 2×3.
+template <typename Scalar>
+using GainMatrix = Eigen::Matrix<Scalar, 2, 3>;
+
+/// The operating point the error model is linearised at: the reference's heading φ_d,
+/// speed v_d and steering angle δ_d at one sample.
+template <typename Scalar>
+struct OperatingPoint {
+  Scalar heading_rad{0};
+  Scalar speed_mps{0};
+  Scalar steer_rad{0};
+};
+
+/// Vehicle and discretisation constants of (4).
+template <typename Scalar>
+struct VehicleParams {
+  Scalar wheelbase_m{0.2};
+  Scalar sample_time_s{0.1};
+};
+
+/// A_k of (4): forward-Euler discretisation of the Jacobian of (1) in the state,
+///   A_k = [[1, 0, −v_d T sin φ_d], [0, 1, v_d T cos φ_d], [0, 0, 1]].
+template <typename Scalar>
+StateMatrix<Scalar> ErrorModelA(const OperatingPoint<Scalar>& op, const VehicleParams<Scalar>& vehicle) {
+  using std::cos;
+  using std::sin;
+  const Scalar vt = op.speed_mps * vehicle.sample_time_s;
+  StateMatrix<Scalar> a = StateMatrix<Scalar>::Identity();
+  a(0, 2) = -vt * sin(op.heading_rad);
+  a(1, 2) = vt * cos(op.heading_rad);
+  return a;
+}
+
+/// B_k of (4), with the paper's misprint of B_k(3,1) corrected (DESIGN.md §2):
+///   B_k = [[T cos φ_d, 0], [T sin φ_d, 0], [T tan δ_d / l, T v_d / (l cos² δ_d)]].
+/// The paper prints tan δ_d for B_k(3,1); its Example 1 value 0.125 = T tan δ_d / l confirms
+/// the T/l factor (∂(v tan δ / l)/∂v times T).
+template <typename Scalar>
+InputMatrix<Scalar> ErrorModelB(const OperatingPoint<Scalar>& op, const VehicleParams<Scalar>& vehicle) {
+  using std::cos;
+  using std::sin;
+  using std::tan;
+  const Scalar t = vehicle.sample_time_s;
+  const Scalar l = vehicle.wheelbase_m;
+  const Scalar c = cos(op.steer_rad);
+  InputMatrix<Scalar> b = InputMatrix<Scalar>::Zero();
+  b(0, 0) = t * cos(op.heading_rad);
+  b(1, 0) = t * sin(op.heading_rad);
+  b(2, 0) = t * tan(op.steer_rad) / l;
+  b(2, 1) = t * op.speed_mps / (l * c * c);
+  return b;
+}
+
+/// Wraps an angle to (−π, π].
+template <typename Scalar>
+Scalar WrapAngle(Scalar angle_rad) {
+  using std::floor;
+  const Scalar two_pi = Scalar(2) * Scalar(M_PI);
+  Scalar wrapped = angle_rad - two_pi * floor((angle_rad + Scalar(M_PI)) / two_pi);
+  if (wrapped <= -Scalar(M_PI)) wrapped += two_pi;
+  return wrapped;
+}
+
+/// The representative of `angle_rad` modulo 2π that is closest to `hint_rad` (unwrapping).
+template <typename Scalar>
+Scalar UnwrapNear(Scalar angle_rad, Scalar hint_rad) {
+  return hint_rad + WrapAngle(angle_rad - hint_rad);
+}
+
+}  // namespace almmpc

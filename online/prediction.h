@@ -1,0 +1,217 @@
+// almmpc — stacked prediction matrices of (18) and the robust weight ω(λ) of (33)–(35).
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+
+#include "online/model.h"
+
+namespace almmpc {
+
+inline constexpr int kStateDim = 3;
+inline constexpr int kInputDim = 2;
+
+/// Stacked predicted states X = [x(k|k); …; x(k+P|k)]: 3(P+1)×1.
+template <int P, typename Scalar>
+using StackedState = Eigen::Matrix<Scalar, kStateDim*(P + 1), 1>;
+/// Stacked inputs U = [u(k|k); …; u(k+P−1|k)] of (18): 2P×1.
+template <int P, typename Scalar>
+using StackedInput = Eigen::Matrix<Scalar, kInputDim * P, 1>;
+/// 3(P+1)×3(P+1), e.g. Q_w and ω(λ).
+template <int P, typename Scalar>
+using StackedStateMatrix = Eigen::Matrix<Scalar, kStateDim*(P + 1), kStateDim*(P + 1)>;
+/// 2P×2P, e.g. Q and the system matrix of (36).
+template <int P, typename Scalar>
+using StackedInputMatrix = Eigen::Matrix<Scalar, kInputDim * P, kInputDim * P>;
+/// 2×2 input weight, e.g. Q2.
+template <typename Scalar>
+using InputWeight = Eigen::Matrix<Scalar, kInputDim, kInputDim>;
+
+/// Everything besides A_k and B_k that the min-max problem (27) depends on.
+template <typename Scalar>
+struct PredictionWeights {
+  StateMatrix<Scalar> Q1 = StateMatrix<Scalar>::Identity() * Scalar(2);   ///< stage state weight (3×3).
+  InputWeight<Scalar> Q2 = InputWeight<Scalar>::Identity() * Scalar(0.05);  ///< stage input weight (2×2).
+  StateMatrix<Scalar> W = StateMatrix<Scalar>::Identity();  ///< terminal weight W = W̄⁻¹ of (19) (3×3).
+  Scalar gamma_bar{0.9};        ///< γ̄ = E{γ(k)}, probability of a successful measurement.
+  Scalar error_bound{1};        ///< Δ_u, quantization error bound of (5).
+  Scalar range{10};             ///< M_u, quantization range of (5)–(6).
+  Scalar alpha_u{0.5};          ///< α_u of (15), 0 < α_u < 1.
+};
+
+/// The data of the min-max problem (27) at one operating point, eq. (18):
+///   Φ = [I; A; A²; …; A^P] (3(P+1)×3),
+///   F (3(P+1)×2P) block lower triangular, first block row zero, block (i, j) = A^{i−1−j} B for i > j,
+///   Q_w = diag(Q1, …, Q1 (P times), W), Q = diag(Q2, …, Q2 (P times)),
+///   g = Δ_u / (√α_u M_u) (the gain of (16)), f = g ‖F‖₂ (26; DESIGN.md §2: the paper misprints
+///   √(α_u M_u)), λ_low = γ̄ ‖Q_w‖ (the lower end of (37)).
+/// The per-block eigen-decompositions of γ̄Q_w are kept so that ω(λ) is evaluated block by block in
+/// closed form, with the shifts λ − h computed as (λ_low − h) + t from the offset t = λ − λ_low
+/// (no cancellation near λ_low).
+template <int P, typename Scalar>
+struct Prediction {
+  static_assert(P >= 1, "the horizon P must be at least 1");
+  static constexpr int kNx = kStateDim * (P + 1);
+  static constexpr int kNu = kInputDim * P;
+  using StateStack = StackedState<P, Scalar>;
+  using InputStack = StackedInput<P, Scalar>;
+
+  Eigen::Matrix<Scalar, kNx, kStateDim> Phi = Eigen::Matrix<Scalar, kNx, kStateDim>::Zero();
+  Eigen::Matrix<Scalar, kNx, kNu> F = Eigen::Matrix<Scalar, kNx, kNu>::Zero();
+  StackedStateMatrix<P, Scalar> Qw = StackedStateMatrix<P, Scalar>::Zero();
+  StackedInputMatrix<P, Scalar> Q = StackedInputMatrix<P, Scalar>::Zero();
+  /// Eigenvectors (columns) and eigenvalues h ≥ 0 of block b of γ̄Q_w (b = 0…P).
+  std::array<StateMatrix<Scalar>, P + 1> block_vectors{};
+  std::array<StateVector<Scalar>, P + 1> block_values{};
+  Scalar gamma_bar{0};
+  Scalar norm_F{0};      ///< ‖F‖₂, largest singular value.
+  Scalar g{0};           ///< Δ_u / (√α_u M_u), eq. (16).
+  Scalar f{0};           ///< Δ_u ‖F‖₂ / (√α_u M_u), eq. (26) corrected.
+  Scalar lambda_low{0};  ///< γ̄ ‖Q_w‖.
+  bool valid{false};     ///< false if an input was non-finite or a weight not positive (semi)definite.
+
+  /// ω(λ) v for λ = λ_low + offset, offset > 0, eq. (35) corrected (DESIGN.md §2):
+  ///   ω(λ) = γ̄Q_w + γ̄Q_w (λI − γ̄Q_w)⁻¹ γ̄Q_w, block by block λH_b(λI − H_b)⁻¹ with H_b = γ̄·block b.
+  StateStack ApplyOmegaAtOffset(Scalar offset, const StateStack& v) const {
+    return ApplyBlockFunction(offset, v, [](Scalar lambda, Scalar shift, Scalar h) { return lambda * h / shift; });
+  }
+  /// Y = (λI − γ̄Q_w)⁻¹ γ̄Q_w v for λ = λ_low + offset: the worst-case perturbation of (33) for b = v.
+  StateStack WorstCaseYAtOffset(Scalar offset, const StateStack& v) const {
+    return ApplyBlockFunction(offset, v, [](Scalar, Scalar shift, Scalar h) { return h / shift; });
+  }
+  /// ω(λ) as a matrix (3(P+1)×3(P+1), block diagonal), for λ = λ_low + offset.
+  StackedStateMatrix<P, Scalar> OmegaAtOffset(Scalar offset) const {
+    StackedStateMatrix<P, Scalar> omega = StackedStateMatrix<P, Scalar>::Zero();
+    for (int b = 0; b <= P; ++b) {
+      StateVector<Scalar> d;
+      for (int i = 0; i < kStateDim; ++i) {
+        const Scalar h = block_values[b](i);
+        d(i) = (lambda_low + offset) * h / ((lambda_low - h) + offset);
+      }
+      omega.template block<kStateDim, kStateDim>(kStateDim * b, kStateDim * b) =
+          block_vectors[b] * d.asDiagonal() * block_vectors[b].transpose();
+    }
+    return omega;
+  }
+  /// ω(λ) for λ > λ_low.
+  StackedStateMatrix<P, Scalar> Omega(Scalar lambda) const { return OmegaAtOffset(lambda - lambda_low); }
+
+  /// ‖v‖²_{Q_w}.
+  Scalar QwNormSquared(const StateStack& v) const { return v.dot(Qw * v); }
+
+ private:
+  template <typename Function>
+  StateStack ApplyBlockFunction(Scalar offset, const StateStack& v, const Function& function) const {
+    StateStack out;
+    const Scalar lambda = lambda_low + offset;
+    for (int b = 0; b <= P; ++b) {
+      StateVector<Scalar> coordinates = block_vectors[b].transpose() * v.template segment<kStateDim>(kStateDim * b);
+      for (int i = 0; i < kStateDim; ++i) {
+        const Scalar h = block_values[b](i);
+        coordinates(i) *= function(lambda, (lambda_low - h) + offset, h);
+      }
+      out.template segment<kStateDim>(kStateDim * b) = block_vectors[b] * coordinates;
+    }
+    return out;
+  }
+};
+
+namespace internal {
+
+template <typename Matrix>
+bool AllFinite(const Matrix& m) {
+  for (int j = 0; j < m.cols(); ++j)
+    for (int i = 0; i < m.rows(); ++i)
+      if (!std::isfinite(m(i, j))) return false;
+  return true;
+}
+
+/// ‖v‖ computed without overflow for huge entries (scaled by the largest magnitude).
+template <typename Vector>
+typename Vector::Scalar SafeNorm(const Vector& v) {
+  using Scalar = typename Vector::Scalar;
+  const Scalar largest = v.cwiseAbs().maxCoeff();
+  if (!(largest > Scalar(0)) || !std::isfinite(largest)) return largest;
+  return largest * (v / largest).norm();
+}
+
+}  // namespace internal
+
+/// Builds Φ, F, Q_w, Q, ‖F‖₂, f and λ_low of (18), (26), (37) from A_k, B_k (4) and the weights.
+/// Never throws; `valid` is false if an input is non-finite, γ̄ ∉ (0, 1], α_u ∉ (0, 1), Δ_u < 0,
+/// M_u ≤ 0, Q2 is not positive definite, Q1 or W not positive semidefinite, or Q1 = W = 0.
+template <int P, typename Scalar>
+Prediction<P, Scalar> MakePrediction(const StateMatrix<Scalar>& A, const InputMatrix<Scalar>& B,
+                                     const PredictionWeights<Scalar>& weights) {
+  using std::sqrt;
+  constexpr int kNu = Prediction<P, Scalar>::kNu;
+  Prediction<P, Scalar> p;
+  const bool scalars_ok = std::isfinite(weights.gamma_bar) && weights.gamma_bar > Scalar(0) &&
+                          weights.gamma_bar <= Scalar(1) && std::isfinite(weights.alpha_u) &&
+                          weights.alpha_u > Scalar(0) && weights.alpha_u < Scalar(1) &&
+                          std::isfinite(weights.error_bound) && weights.error_bound >= Scalar(0) &&
+                          std::isfinite(weights.range) && weights.range > Scalar(0);
+  if (!scalars_ok || !internal::AllFinite(A) || !internal::AllFinite(B) || !internal::AllFinite(weights.Q1) ||
+      !internal::AllFinite(weights.Q2) || !internal::AllFinite(weights.W)) {
+    return p;
+  }
+  p.gamma_bar = weights.gamma_bar;
+  // Φ and F of (18).
+  StateMatrix<Scalar> power = StateMatrix<Scalar>::Identity();  // A^i
+  std::array<StateMatrix<Scalar>, P + 1> powers{};
+  for (int i = 0; i <= P; ++i) {
+    powers[i] = power;
+    p.Phi.template block<kStateDim, kStateDim>(kStateDim * i, 0) = power;
+    power = A * power;
+  }
+  for (int i = 1; i <= P; ++i)
+    for (int j = 0; j < i; ++j)
+      p.F.template block<kStateDim, kInputDim>(kStateDim * i, kInputDim * j) = powers[i - 1 - j] * B;
+  // Q_w and Q; symmetrised so that the eigen-decompositions see symmetric data.
+  const StateMatrix<Scalar> q1 = Scalar(0.5) * (weights.Q1 + weights.Q1.transpose());
+  const StateMatrix<Scalar> w = Scalar(0.5) * (weights.W + weights.W.transpose());
+  const InputWeight<Scalar> q2 = Scalar(0.5) * (weights.Q2 + weights.Q2.transpose());
+  for (int i = 0; i <= P; ++i)
+    p.Qw.template block<kStateDim, kStateDim>(kStateDim * i, kStateDim * i) = (i < P) ? q1 : w;
+  for (int i = 0; i < P; ++i) p.Q.template block<kInputDim, kInputDim>(kInputDim * i, kInputDim * i) = q2;
+  Eigen::LLT<InputWeight<Scalar>> q2_llt(q2);
+  if (q2_llt.info() != Eigen::Success) return p;
+  // Blocks of γ̄Q_w, eigen-decomposed once; ‖Q_w‖ = max over blocks.
+  Scalar largest = 0;
+  bool psd = true;
+  const Eigen::SelfAdjointEigenSolver<StateMatrix<Scalar>> q1_eigen(q1);
+  const Eigen::SelfAdjointEigenSolver<StateMatrix<Scalar>> w_eigen(w);
+  for (int b = 0; b <= P; ++b) {
+    const auto& eigen = (b < P) ? q1_eigen : w_eigen;
+    p.block_vectors[b] = eigen.eigenvectors();
+    StateVector<Scalar> values = weights.gamma_bar * eigen.eigenvalues();
+    // Negative rounding noise of a semidefinite block is clipped; a clearly negative one is invalid.
+    const Scalar scale = values.cwiseAbs().maxCoeff();
+    for (int i = 0; i < kStateDim; ++i) {
+      if (values(i) < Scalar(0)) {
+        if (values(i) < -Scalar(64) * std::numeric_limits<Scalar>::epsilon() * scale) psd = false;
+        values(i) = Scalar(0);
+      }
+    }
+    p.block_values[b] = values;
+    if (values.maxCoeff() > largest) largest = values.maxCoeff();
+  }
+  if (!psd || !(largest > Scalar(0))) return p;
+  p.lambda_low = largest;
+  // ‖F‖₂ = √(largest eigenvalue of FᵀF).
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<Scalar, kNu, kNu>> ftf_eigen(p.F.transpose() * p.F,
+                                                                                 Eigen::EigenvaluesOnly);
+  const Scalar ftf_max = ftf_eigen.eigenvalues()(kNu - 1);
+  p.norm_F = ftf_max > Scalar(0) ? sqrt(ftf_max) : Scalar(0);
+  p.g = weights.error_bound / (sqrt(weights.alpha_u) * weights.range);
+  p.f = p.g * p.norm_F;
+  p.valid = std::isfinite(p.f) && std::isfinite(p.lambda_low) && internal::AllFinite(p.F);
+  return p;
+}
+
+}  // namespace almmpc

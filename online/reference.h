@@ -1,0 +1,104 @@
+// almmpc — reference trajectories of Section 4: the circle (Example 1) and the figure-eight
+// (Example 2), with speed, heading, curvature and steering angle computed analytically.
+#pragma once
+
+#include <cmath>
+
+#include "online/model.h"
+
+namespace almmpc {
+
+/// One sample of the desired state d = [x_d, y_d, φ_d] and input u_d = [v_d, δ_d] of (1).
+template <typename Scalar>
+struct ReferenceSample {
+  Scalar time_s{0};
+  Scalar x_m{0};
+  Scalar y_m{0};
+  Scalar heading_rad{0};       ///< φ_d, unwrapped (continuous in time).
+  Scalar speed_mps{0};         ///< v_d = ‖ṗ‖.
+  Scalar curvature_per_m{0};   ///< κ = (ẋÿ − ẏẍ)/v_d³.
+  Scalar steer_rad{0};         ///< δ_d = atan(l κ).
+  Scalar heading_rate_radps{0};  ///< φ̇_d = κ v_d.
+
+  OperatingPoint<Scalar> Operating() const { return {heading_rad, speed_mps, steer_rad}; }
+};
+
+enum class ReferenceKind { kCircle, kFigureEight };
+
+/// Circle of radius r travelled counter-clockwise at speed v from polar angle `phase`:
+///   p(t) = c + r [cos θ, sin θ], θ = phase + (v/r) t, φ_d = θ + π/2, δ_d = atan(l/r).
+/// Figure-eight x_d = a sin(w₁ t), y_d = b sin(w₂ t): v_d = ‖ṗ‖, φ_d = atan2(ẏ, ẋ) unwrapped,
+/// κ = (ẋÿ − ẏẍ)/v_d³, δ_d = atan(l κ).
+template <typename Scalar>
+struct Reference {
+  ReferenceKind kind{ReferenceKind::kCircle};
+  // Circle.
+  Scalar radius_m{0.8};
+  Scalar speed_mps{0.4};
+  Scalar center_x_m{0};
+  Scalar center_y_m{0};
+  Scalar phase_rad{0};
+  // Figure-eight.
+  Scalar amplitude_x_m{1};
+  Scalar amplitude_y_m{1};
+  Scalar frequency_x_radps{0.1};
+  Scalar frequency_y_radps{0.2};
+
+  /// The reference at time t ≥ 0 for a vehicle of wheelbase l.
+  ReferenceSample<Scalar> Sample(Scalar time_s, Scalar wheelbase_m) const {
+    return kind == ReferenceKind::kCircle ? SampleCircle(time_s, wheelbase_m)
+                                          : SampleFigureEight(time_s, wheelbase_m);
+  }
+
+ private:
+  ReferenceSample<Scalar> SampleCircle(Scalar t, Scalar l) const {
+    using std::atan;
+    using std::cos;
+    using std::sin;
+    ReferenceSample<Scalar> s;
+    const Scalar theta = phase_rad + speed_mps / radius_m * t;
+    s.time_s = t;
+    s.x_m = center_x_m + radius_m * cos(theta);
+    s.y_m = center_y_m + radius_m * sin(theta);
+    s.heading_rad = theta + Scalar(M_PI) / Scalar(2);
+    s.speed_mps = speed_mps;
+    s.curvature_per_m = Scalar(1) / radius_m;
+    s.steer_rad = atan(l / radius_m);
+    s.heading_rate_radps = speed_mps / radius_m;
+    return s;
+  }
+
+  ReferenceSample<Scalar> SampleFigureEight(Scalar t, Scalar l) const {
+    using std::atan;
+    using std::atan2;
+    using std::cos;
+    using std::sin;
+    using std::sqrt;
+    const Scalar a = amplitude_x_m, b = amplitude_y_m;
+    const Scalar w1 = frequency_x_radps, w2 = frequency_y_radps;
+    const Scalar xd = a * w1 * cos(w1 * t), yd = b * w2 * cos(w2 * t);
+    const Scalar xdd = -a * w1 * w1 * sin(w1 * t), ydd = -b * w2 * w2 * sin(w2 * t);
+    ReferenceSample<Scalar> s;
+    s.time_s = t;
+    s.x_m = a * sin(w1 * t);
+    s.y_m = b * sin(w2 * t);
+    const Scalar v2 = xd * xd + yd * yd;
+    s.speed_mps = sqrt(v2);
+    s.curvature_per_m = (xd * ydd - yd * xdd) / (v2 * s.speed_mps);
+    s.steer_rad = atan(l * s.curvature_per_m);
+    s.heading_rate_radps = s.curvature_per_m * s.speed_mps;
+    // Unwrapping, analytically: atan2(ẏ, ẋ) jumps by ∓2π exactly where ẏ changes sign while
+    // ẋ < 0, i.e. at t_j = (π/2 + jπ)/w₂. Count those crossings in [0, t]; each adds ±2π
+    // according to the direction in which ẏ crosses zero (the sign of ÿ there).
+    int turns = 0;
+    for (int j = 0;; ++j) {
+      const Scalar tj = (Scalar(M_PI) / Scalar(2) + Scalar(j) * Scalar(M_PI)) / w2;
+      if (tj > t) break;
+      if (a * w1 * cos(w1 * tj) < Scalar(0)) turns += (-b * w2 * w2 * sin(w2 * tj) < Scalar(0)) ? 1 : -1;
+    }
+    s.heading_rad = atan2(yd, xd) + Scalar(2) * Scalar(M_PI) * Scalar(turns);
+    return s;
+  }
+};
+
+}  // namespace almmpc

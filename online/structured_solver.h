@@ -1,0 +1,118 @@
+// almmpc — the structured-uncertainty solver: Y = FÛ with ‖Û‖ ≤ g‖U‖, solved exactly.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+
+#include "online/exact_solver.h"
+
+namespace almmpc {
+
+/// Exact solution of min_U max_{‖Û‖ ≤ g‖U‖} E{J} with Y = FÛ (the quantization error enters
+/// through the same F as U, (18)), g = Δ_u/(√α_u M_u) (16). The inner max is a trust-region
+/// problem in Û with H = γ̄FᵀQ_wF (2P×2P) and linear term γ̄FᵀQ_w b, b = Φx + FU; by the S-lemma its
+/// value is
+///   min_{λ ≥ ‖H‖} bᵀ(γ̄Q_w + γ̄Q_wF(λI − H)^†Fᵀγ̄Q_w)b + λg²‖U‖².
+/// For fixed λ > ‖H‖, with r = γ̄FᵀQ_wΦx and functions of H taken in its eigenbasis,
+///   (Q + λg²I + λH(λI − H)⁻¹) U = −λ(λI − H)⁻¹ r,
+///   Û = (λI − H)⁻¹(r + HU),  dL/dλ = g²‖U‖² − ‖Û‖²,
+/// and L(λ) is minimised over λ by MinimizeOverLambda (limit λ → ∞: U = 0, cost ‖Φx‖²_{Q_w}).
+/// `lambda` is the λ of this problem (its lower end is ‖H‖, not γ̄‖Q_w‖).
+template <int P, typename Scalar>
+SolverResult<P, Scalar> SolveStructured(const Prediction<P, Scalar>& prediction, const StateVector<Scalar>& x,
+                                        const ExactOptions<Scalar>& options = {}) {
+  constexpr int kNu = Prediction<P, Scalar>::kNu;
+  using Stack = StackedState<P, Scalar>;
+  using Inputs = StackedInput<P, Scalar>;
+  using System = StackedInputMatrix<P, Scalar>;
+  SolverResult<P, Scalar> result;
+  if (!prediction.valid || !internal::AllFinite(x) || !options.IsValid()) return result;
+  StateVector<Scalar> unit;
+  const Scalar scale = internal::NormalizeState(x, &unit);
+  if (scale == Scalar(0)) {
+    result.status = SolverStatus::kZeroState;
+    return result;
+  }
+  if (!(prediction.g > Scalar(0)) || !(prediction.norm_F > Scalar(0))) {
+    result = SolveNominal(prediction, unit);
+    if (result.status == SolverStatus::kOk) result.status = SolverStatus::kLambdaAtInfinity;
+    internal::FinishScaled(scale, &result);
+    return result;
+  }
+  const Stack phi_x = prediction.Phi * unit;
+  const Scalar g2 = prediction.g * prediction.g;
+  const Scalar qw_phi_x = prediction.QwNormSquared(phi_x);
+  const Eigen::Matrix<Scalar, Prediction<P, Scalar>::kNx, kNu> weighted_f = prediction.gamma_bar * (prediction.Qw * prediction.F);
+  const System h_matrix = prediction.F.transpose() * weighted_f;
+  const Eigen::SelfAdjointEigenSolver<System> h_eigen(Scalar(0.5) * (h_matrix + h_matrix.transpose()));
+  const System vectors = h_eigen.eigenvectors();
+  Inputs values = h_eigen.eigenvalues();
+  for (int i = 0; i < kNu; ++i) values(i) = std::max(values(i), Scalar(0));
+  const Scalar lambda_low = values(kNu - 1);
+  const Inputs r = weighted_f.transpose() * phi_x;
+  const Inputs r_coordinates = vectors.transpose() * r;
+  bool singular = false;
+  auto evaluate_with_u = [&](Scalar offset, Inputs* u_out) {
+    const Scalar lambda = lambda_low + offset;
+    Inputs system_diagonal, rhs_coordinates;
+    for (int i = 0; i < kNu; ++i) {
+      const Scalar shift = (lambda_low - values(i)) + offset;
+      system_diagonal(i) = lambda * values(i) / shift;
+      rhs_coordinates(i) = -lambda * r_coordinates(i) / shift;
+    }
+    const System system =
+        prediction.Q + lambda * g2 * System::Identity() + vectors * system_diagonal.asDiagonal() * vectors.transpose();
+    Eigen::LLT<System> llt(system);
+    LambdaPoint<Scalar> point;
+    if (llt.info() != Eigen::Success) {
+      singular = true;
+      point.value = std::numeric_limits<Scalar>::infinity();
+      return point;
+    }
+    const Inputs u = llt.solve(vectors * rhs_coordinates);
+    const Stack b = phi_x + prediction.F * u;
+    Inputs z = vectors.transpose() * (r + h_matrix * u);  // γ̄FᵀQ_w b in the eigenbasis of H
+    Scalar quadratic = 0, hat_u2 = 0;
+    for (int i = 0; i < kNu; ++i) {
+      const Scalar shift = (lambda_low - values(i)) + offset;
+      quadratic += z(i) * z(i) / shift;
+      hat_u2 += z(i) * z(i) / (shift * shift);
+    }
+    const Scalar u2 = u.squaredNorm();
+    point.value = prediction.gamma_bar * prediction.QwNormSquared(b) + quadratic + lambda * g2 * u2 + u.dot(prediction.Q * u);
+    point.slope = g2 * u2 - hat_u2;
+    if (u_out != nullptr) *u_out = u;
+    return point;
+  };
+  auto evaluate = [&](Scalar offset) { return evaluate_with_u(offset, nullptr); };
+  const Scalar lambda_scale = lambda_low > Scalar(0) ? lambda_low : Scalar(1);
+  const Scalar asymptotic = std::max(lambda_scale, (internal::InputWeightScale(prediction) + lambda_low) / g2);
+  const Scalar limit = prediction.gamma_bar * qw_phi_x;
+  const LambdaSearchResult<Scalar> search =
+      MinimizeOverLambda(evaluate, lambda_low, asymptotic * options.search.upper_margin, limit, options.search);
+  result.iterations = search.evaluations;
+  const Scalar rest = (Scalar(1) - prediction.gamma_bar) * qw_phi_x;
+  result.lambda = lambda_low + search.offset;
+  if (search.outcome == LambdaOutcome::kAtInfinity) {
+    result.U.setZero();
+    result.cost = qw_phi_x;
+    result.status = SolverStatus::kLambdaAtInfinity;
+  } else {
+    Inputs u;
+    const LambdaPoint<Scalar> point = evaluate_with_u(search.offset, &u);
+    ++result.iterations;
+    result.U = u;
+    result.cost = point.value + rest;
+    result.status =
+        search.outcome == LambdaOutcome::kAtLowerBound ? SolverStatus::kLambdaAtLowerBound : SolverStatus::kOk;
+  }
+  if (singular) {
+    result = SolverResult<P, Scalar>{};
+    result.status = SolverStatus::kSingular;
+    return result;
+  }
+  internal::FinishScaled(scale, &result);
+  return result;
+}
+
+}  // namespace almmpc

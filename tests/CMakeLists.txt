@@ -1,0 +1,17 @@
+include(Catch)
+# One Catch2 executable per module; the test of foo is foo_test.cpp.
+file(GLOB ALMMPC_ONLINE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/online/*_test.cpp)
+add_executable(almmpc_online_tests main_test.cpp ${ALMMPC_ONLINE_TESTS})
+target_link_libraries(almmpc_online_tests PRIVATE almmpc::online Catch2::Catch2)
+target_compile_options(almmpc_online_tests PRIVATE -Wall -Wextra)
+catch_discover_tests(almmpc_online_tests TEST_PREFIX "online/")
+if(TARGET almmpc_offline)
+  file(GLOB ALMMPC_OFFLINE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/offline/*_test.cpp)
+  add_executable(almmpc_offline_tests main_test.cpp ${ALMMPC_OFFLINE_TESTS})
+  target_link_libraries(almmpc_offline_tests PRIVATE almmpc::offline Catch2::Catch2)
+  target_compile_definitions(almmpc_offline_tests PRIVATE
+    ALMMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" ALMMPC_CLI="$<TARGET_FILE:almmpc>")
+  add_dependencies(almmpc_offline_tests almmpc)
+  target_compile_options(almmpc_offline_tests PRIVATE -Wall -Wextra)
+  catch_discover_tests(almmpc_offline_tests TEST_PREFIX "offline/")
+endif()
