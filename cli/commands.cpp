@@ -5,11 +5,18 @@
 #include <iostream>
 #include <map>
 #include <optional>
+#include <sstream>
 #include <string>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
+#include <unistd.h>
+
+#include "offline/certify.h"
+#include "offline/grid_driver.h"
 #include "offline/input_error.h"
+#include "offline/table.h"
 #include "offline/json_output.h"
 #include "offline/lmi_solver.h"
 #include "offline/scenario.h"
@@ -91,9 +98,189 @@ void RegisterLmi(CLI::App& app) {
   };
 }
 
+// ---- almmpc grid / merge / certify ----------------------------------------------------------
+
+inline constexpr int kExitNotCertified = 4;
+// --refine doubles the φ grid at most this many times (72 → 4608 points at most).
+constexpr int kMaxRefinements = 6;
+
+std::pair<int, int> ParseShard(const std::string& text) {
+  int i = 0, n = 0;
+  char slash = 0;
+  std::istringstream in(text);
+  if (!(in >> i >> slash >> n) || slash != '/' || !in.eof() || n < 1 || i < 0 || i >= n) {
+    throw InputError("--shard: \"" + text + "\" is not i/n with 0 <= i < n");
+  }
+  return {i, n};
+}
+
+nlohmann::json CertificationJson(const TableCertification& c) {
+  return {{"certified", c.certified},
+          {"worst_max_eig", c.worst_max_eig},
+          {"worst_at", {{"phi_rad", c.worst_at.heading_rad}, {"speed_mps", c.worst_at.speed_mps}, {"steer_rad", c.worst_at.steer_rad}}},
+          {"checked_points", c.checked_points},
+          {"subdivisions", c.subdivisions},
+          {"interp", ToString(c.interpolation)}};
+}
+
+// Lists infeasible points on stderr; returns how many there are.
+int ReportInfeasible(const Table& table) {
+  int count = 0;
+  for (const TablePoint& p : table.points) {
+    if (p.status == LmiStatus::kFeasible) continue;
+    ++count;
+    std::cerr << "almmpc: " << ToString(p.status) << " point " << p.index << ": phi_rad=" << p.op.heading_rad
+              << " speed_mps=" << p.op.speed_mps << " steer_rad=" << p.op.steer_rad << " best max_eig=" << p.max_eig << "\n";
+  }
+  return count;
+}
+
+struct GridCommand {
+  std::string config;
+  std::string out;
+  std::optional<int> phi_points;
+  int threads = 1;
+  std::optional<std::string> shard;
+  bool allow_infeasible = false;
+  bool refine = false;
+  int subdivisions = 4;
+  std::string interp = "linear";
+};
+
+void RegisterGrid(CLI::App& app) {
+  auto cmd = std::make_shared<GridCommand>();
+  cmd->threads = std::max(1u, std::thread::hardware_concurrency());
+  CLI::App* sub = app.add_subcommand("grid", "Solve LMI (19) on the scenario's grid, certify it, and write a table file");
+  sub->add_option("--config", cmd->config, "scenario file (JSON)")->required();
+  sub->add_option("--out", cmd->out, "table file to write (atomically)")->required();
+  sub->add_option("--phi-points", cmd->phi_points, "number of φ_d grid points on [0, 2π) (default: scenario's grid.phi_points)");
+  sub->add_option("--threads", cmd->threads, "worker processes (default: number of cores)");
+  sub->add_option("--shard", cmd->shard, "solve only shard i of n (i/n); combine the shards with almmpc merge");
+  sub->add_flag("--allow-infeasible", cmd->allow_infeasible, "record infeasible points in the table instead of failing (exit 3)");
+  sub->add_flag("--refine", cmd->refine, "double the φ grid until the table certifies (at most 6 times)");
+  sub->add_option("--subdivisions", cmd->subdivisions, "certification sub-points per cell and axis (default 4)");
+  sub->add_option("--interp", cmd->interp, "interpolation certified: linear | cubic (default linear)");
+  Runners()["grid"] = [cmd]() {
+    const Scenario scenario = LoadScenario(cmd->config);
+    GridOptions options;
+    options.phi_points = cmd->phi_points.value_or(scenario.grid.phi_points);
+    options.threads = cmd->threads;
+    if (cmd->shard) options.shard = ParseShard(*cmd->shard);
+    if (cmd->shard && cmd->refine) throw InputError("--refine: cannot be combined with --shard (refine the merged grid)");
+    options.show_progress = ::isatty(STDERR_FILENO) != 0;
+    CertifyOptions certify;
+    certify.subdivisions = cmd->subdivisions;
+    certify.interpolation = ParseInterpolation(cmd->interp);
+    certify.threads = cmd->threads;
+    if (certify.subdivisions < 1 || certify.subdivisions > 1000) throw InputError("--subdivisions: must be in [1, 1000]");
+    for (int round = 0;; ++round) {
+      Table table = SolveGrid(scenario, options);
+      const int infeasible = ReportInfeasible(table);
+      if (infeasible > 0 && !cmd->allow_infeasible) {
+        std::cerr << "almmpc: " << infeasible << " of " << table.points.size()
+                  << " grid points are not feasible; nothing written (use --allow-infeasible to record them)\n";
+        return kExitInfeasible;
+      }
+      if (table.shard) {
+        SaveTable(table, cmd->out);
+        std::cerr << "almmpc: wrote shard " << table.shard->first << "/" << table.shard->second << " (" << table.points.size()
+                  << " points) to " << cmd->out << "\n";
+        return infeasible > 0 ? kExitInfeasible : kExitOk;
+      }
+      table.certification = CertifyTable(table, certify);
+      const TableCertification& c = *table.certification;
+      if (!c.certified && cmd->refine && round < kMaxRefinements) {
+        std::cerr << "almmpc: " << options.phi_points << " phi points do not certify (worst max_eig " << c.worst_max_eig
+                  << " at phi_rad=" << c.worst_at.heading_rad << "); doubling\n";
+        options.phi_points *= 2;
+        continue;
+      }
+      SaveTable(table, cmd->out);
+      nlohmann::json summary = CertificationJson(c);
+      summary["table"] = cmd->out;
+      summary["phi_points"] = table.phi_points;
+      summary["points"] = table.points.size();
+      summary["infeasible_points"] = infeasible;
+      std::cout << summary.dump(2) << "\n";
+      if (!c.certified) {
+        std::cerr << "almmpc: table written but NOT certified between grid points: worst max_eig " << c.worst_max_eig
+                  << " at phi_rad=" << c.worst_at.heading_rad << " speed_mps=" << c.worst_at.speed_mps
+                  << " steer_rad=" << c.worst_at.steer_rad << " (use --refine or more --phi-points)\n";
+        return kExitNotCertified;
+      }
+      return infeasible > 0 ? kExitInfeasible : kExitOk;
+    }
+  };
+}
+
+struct MergeCommand {
+  std::vector<std::string> shards;
+  std::string out;
+  int subdivisions = 4;
+  std::string interp = "linear";
+};
+
+void RegisterMerge(CLI::App& app) {
+  auto cmd = std::make_shared<MergeCommand>();
+  CLI::App* sub = app.add_subcommand("merge", "Combine shard tables into the full table (the bytes of the unsharded run)");
+  sub->add_option("shards", cmd->shards, "shard table files")->required();
+  sub->add_option("--out", cmd->out, "merged table file")->required();
+  sub->add_option("--subdivisions", cmd->subdivisions, "certification sub-points (as given to grid; default 4)");
+  sub->add_option("--interp", cmd->interp, "interpolation certified (as given to grid; default linear)");
+  Runners()["merge"] = [cmd]() {
+    std::vector<Table> tables;
+    for (const auto& path : cmd->shards) tables.push_back(LoadTable(path));
+    Table merged = MergeTables(tables, cmd->shards);
+    CertifyOptions certify;
+    certify.subdivisions = cmd->subdivisions;
+    certify.interpolation = ParseInterpolation(cmd->interp);
+    certify.threads = std::max(1u, std::thread::hardware_concurrency());
+    merged.certification = CertifyTable(merged, certify);
+    SaveTable(merged, cmd->out);
+    nlohmann::json summary = CertificationJson(*merged.certification);
+    summary["table"] = cmd->out;
+    summary["points"] = merged.points.size();
+    std::cout << summary.dump(2) << "\n";
+    return merged.certification->certified ? kExitOk : kExitNotCertified;
+  };
+}
+
+struct CertifyCommand {
+  std::string config;
+  std::string table;
+  int subdivisions = 4;
+  std::string interp = "linear";
+};
+
+void RegisterCertify(CLI::App& app) {
+  auto cmd = std::make_shared<CertifyCommand>();
+  CLI::App* sub = app.add_subcommand("certify", "Check LMI (19) between grid points with interpolated decision variables");
+  sub->add_option("--config", cmd->config, "scenario file (JSON) the table must match")->required();
+  sub->add_option("--table", cmd->table, "table file")->required();
+  sub->add_option("--subdivisions", cmd->subdivisions, "sub-points per cell and axis (default 4)");
+  sub->add_option("--interp", cmd->interp, "linear | cubic (default linear)");
+  Runners()["certify"] = [cmd]() {
+    const Scenario scenario = LoadScenario(cmd->config);
+    const Table table = LoadTable(cmd->table);
+    CheckTableMatchesScenario(table, scenario, cmd->table);
+    CertifyOptions options;
+    options.subdivisions = cmd->subdivisions;
+    options.interpolation = ParseInterpolation(cmd->interp);
+    options.threads = std::max(1u, std::thread::hardware_concurrency());
+    const TableCertification c = CertifyTable(table, options);
+    std::cout << CertificationJson(c).dump(2) << "\n";
+    return c.certified ? kExitOk : kExitNotCertified;
+  };
+}
+
 }  // namespace
 
-void RegisterCommands(CLI::App& app) { RegisterLmi(app); }
+void RegisterCommands(CLI::App& app) {
+  RegisterLmi(app);
+  RegisterGrid(app);
+  RegisterMerge(app);
+  RegisterCertify(app);
+}
 
 int RunSelected(CLI::App& app) {
   for (CLI::App* sub : app.get_subcommands()) {

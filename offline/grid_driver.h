@@ -1,0 +1,33 @@
+// almmpc — solving LMI (19) on every point of a table's grid, in parallel processes, by shard.
+#pragma once
+
+#include <optional>
+#include <utility>
+#include <vector>
+
+#include "offline/scenario.h"
+#include "offline/table.h"
+
+namespace almmpc {
+
+struct GridOptions {
+  int phi_points = 72;
+  /// Worker processes. Ipopt with MUMPS is not thread-safe, so parallelism uses fork():
+  /// each worker owns its own Ipopt instance and writes into shared memory.
+  int threads = 1;
+  std::optional<std::pair<int, int>> shard;  ///< (i, n): solve only chunks c with c mod n = i.
+  bool show_progress = false;                ///< a progress bar on stderr.
+};
+
+/// Solves every grid point (of the shard) and returns the table, points in index order.
+/// Throws InputError on invalid options; a failed worker process is an std::runtime_error.
+Table SolveGrid(const Scenario& scenario, const GridOptions& options);
+
+/// Combines shard tables into the full table: same scenario and grid, every point exactly
+/// once. The result serialises to exactly the bytes of the unsharded run.
+Table MergeTables(const std::vector<Table>& shards, const std::vector<std::string>& sources);
+
+/// Indices of the grid points of chunk c.
+std::vector<int> ChunkPoints(const Table& table, int chunk);
+
+}  // namespace almmpc

@@ -1,0 +1,303 @@
+#include "offline/table.h"
+
+#include <cmath>
+#include <fstream>
+
+#include <Eigen/Cholesky>
+
+#include "offline/input_error.h"
+#include "offline/json_output.h"
+#include "offline/json_reader.h"
+
+namespace almmpc {
+namespace {
+
+nlohmann::json AxisJson(const TableAxis<double>& a) { return {{"min", a.min}, {"max", a.max}, {"points", a.points}}; }
+
+TableAxis<double> ReadTableAxis(JsonReader r) {
+  TableAxis<double> a;
+  a.min = r.Number("min", [](double) { return true; }, "finite");
+  a.max = r.Number("max", [&](double v) { return v >= a.min; }, "must be >= min");
+  a.points = static_cast<int>(r.Integer("points", 1, 100000));
+  if (a.points > 1 && !(a.max > a.min)) r.Fail("max", "must be > min for an axis of several points");
+  r.RejectUnknownKeys();
+  return a;
+}
+
+LmiStatus ParseStatus(JsonReader& r, const std::string& key) {
+  const std::string s = r.Enum(key, {"feasible", "infeasible", "failed"});
+  return s == "feasible" ? LmiStatus::kFeasible : s == "infeasible" ? LmiStatus::kInfeasible : LmiStatus::kFailed;
+}
+
+Eigen::MatrixXd ReadMatrix(JsonReader& r, const std::string& key, int rows, int cols) {
+  const nlohmann::json& m = r.Raw(key);
+  const std::string shape = std::to_string(rows) + "x" + std::to_string(cols);
+  if (!m.is_array() || static_cast<int>(m.size()) != rows) r.Fail(key, "expected a " + shape + " matrix (array of rows)");
+  Eigen::MatrixXd out(rows, cols);
+  for (int i = 0; i < rows; ++i) {
+    if (!m[i].is_array() || static_cast<int>(m[i].size()) != cols) r.Fail(key, "expected a " + shape + " matrix");
+    for (int j = 0; j < cols; ++j) {
+      if (!m[i][j].is_number() || !std::isfinite(m[i][j].get<double>())) {
+        r.Fail(key, "entry (" + std::to_string(i) + "," + std::to_string(j) + ") is not a finite number");
+      }
+      out(i, j) = m[i][j].get<double>();
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string ToString(Interpolation interpolation) {
+  return interpolation == Interpolation::kLinear ? "linear" : "cubic";
+}
+
+Interpolation ParseInterpolation(const std::string& text) {
+  if (text == "linear") return Interpolation::kLinear;
+  if (text == "cubic") return Interpolation::kCubic;
+  throw InputError("interp: \"" + text + "\" is not one of \"linear\", \"cubic\"");
+}
+
+int Table::NumChunks() const {
+  const int per_row = (phi_points + kTableChunkSize - 1) / kTableChunkSize;
+  return per_row * speed.points * steer.points;
+}
+
+OperatingPoint<double> Table::GridPoint(int index) const {
+  const int i_phi = index % phi_points;
+  const int rest = index / phi_points;
+  const int i_steer = rest % steer.points;
+  const int i_speed = rest / steer.points;
+  auto value = [](const TableAxis<double>& a, int i) {
+    return a.points == 1 ? a.min : a.min + (a.max - a.min) * i / (a.points - 1);
+  };
+  return {2 * M_PI * i_phi / phi_points, value(speed, i_speed), value(steer, i_steer)};
+}
+
+std::vector<double> Table::InterpolationValues() const {
+  std::vector<double> values(static_cast<std::size_t>(NumPoints()) * kTableValues, 0.0);
+  for (const TablePoint& p : points) {
+    const Eigen::VectorXd x = PackLmiVariables(p.variables, Multiplier::kScalar);
+    for (int k = 0; k < kTableValues; ++k) values[static_cast<std::size_t>(p.index) * kTableValues + k] = x[k];
+  }
+  return values;
+}
+
+std::vector<std::uint8_t> Table::FeasibleFlags() const {
+  std::vector<std::uint8_t> flags(static_cast<std::size_t>(NumPoints()), 0);
+  for (const TablePoint& p : points) flags[static_cast<std::size_t>(p.index)] = p.status == LmiStatus::kFeasible;
+  return flags;
+}
+
+Table MakeTableSkeleton(const Scenario& scenario, int phi_points) {
+  Table t;
+  t.scenario_name = scenario.name;
+  t.parameters = LmiParametersJson(scenario);
+  t.scenario_hash = Fnv1a64Hex(t.parameters.dump());
+  t.lmi = LmiParameters::FromScenario(scenario);
+  t.margin = scenario.lmi.margin;
+  t.objective = scenario.lmi.objective;
+  t.phi_points = phi_points;
+  const OperatingPoint<double> op0 = scenario.DefaultOperatingPoint(0.0);
+  if (scenario.grid.speed_mps) {
+    t.speed = {scenario.grid.speed_mps->min, scenario.grid.speed_mps->max, scenario.grid.speed_mps->points};
+  } else {
+    t.speed = {op0.speed_mps, op0.speed_mps, 1};
+  }
+  if (scenario.grid.steer_rad) {
+    t.steer = {scenario.grid.steer_rad->min, scenario.grid.steer_rad->max, scenario.grid.steer_rad->points};
+  } else {
+    t.steer = {op0.steer_rad, op0.steer_rad, 1};
+  }
+  return t;
+}
+
+nlohmann::json TableToJson(const Table& t) {
+  nlohmann::json j;
+  j["schema"] = kTableSchema;
+  j["scenario"] = {{"name", t.scenario_name}, {"hash", t.scenario_hash}, {"parameters", t.parameters}};
+  j["grid"] = {{"phi_points", t.phi_points}, {"speed_mps", AxisJson(t.speed)}, {"steer_rad", AxisJson(t.steer)},
+               {"chunk_size", kTableChunkSize}};
+  if (t.shard) j["shard"] = {{"index", t.shard->first}, {"count", t.shard->second}};
+  nlohmann::json points = nlohmann::json::array();
+  for (const TablePoint& p : t.points) {
+    nlohmann::json q;
+    q["index"] = p.index;
+    q["phi_rad"] = p.op.heading_rad;
+    q["speed_mps"] = p.op.speed_mps;
+    q["steer_rad"] = p.op.steer_rad;
+    q["status"] = ToString(p.status);
+    q["Wbar"] = MatrixToJson(p.variables.Wbar);
+    q["Sbar"] = MatrixToJson(p.variables.Sbar);
+    q["nu"] = p.variables.nu;
+    q["multiplier_m"] = p.variables.m;
+    q["max_eig"] = p.max_eig;
+    q["iterations"] = p.iterations;
+    if (p.status == LmiStatus::kFeasible) {
+      q["W"] = MatrixToJson(p.variables.W());
+      q["K"] = MatrixToJson(p.variables.K());
+      q["alpha_u"] = p.variables.AlphaU(t.lmi);
+    }
+    points.push_back(std::move(q));
+  }
+  j["points"] = std::move(points);
+  if (t.certification) {
+    const TableCertification& c = *t.certification;
+    j["certification"] = {{"certified", c.certified},
+                          {"subdivisions", c.subdivisions},
+                          {"interp", ToString(c.interpolation)},
+                          {"worst_max_eig", c.worst_max_eig},
+                          {"worst_at", {{"phi_rad", c.worst_at.heading_rad}, {"speed_mps", c.worst_at.speed_mps},
+                                        {"steer_rad", c.worst_at.steer_rad}}},
+                          {"checked_points", c.checked_points},
+                          {"cell_max_eig", c.cell_max_eig}};
+  }
+  return j;
+}
+
+std::string SerializeTable(const Table& table) { return TableToJson(table).dump(1) + "\n"; }
+
+Table ParseTable(const nlohmann::json& document, const std::string& source) {
+  Table t;
+  JsonReader top(document, source, "");
+  const std::string schema = top.String("schema");
+  if (schema != kTableSchema) top.Fail("schema", "\"" + schema + "\" is not \"" + kTableSchema + "\"");
+  {
+    JsonReader sc = top.Object("scenario");
+    t.scenario_name = sc.String("name");
+    t.scenario_hash = sc.String("hash");
+    t.parameters = sc.Raw("parameters");
+    if (Fnv1a64Hex(t.parameters.dump()) != t.scenario_hash) {
+      sc.Fail("hash", "does not match scenario.parameters (the table was edited or corrupted)");
+    }
+    JsonReader pr(t.parameters, source, "scenario.parameters");
+    auto positive = [](double v) { return v > 0; };
+    t.lmi.vehicle.sample_time_s = pr.Number("sample_time_s", positive, "must be > 0");
+    t.lmi.vehicle.wheelbase_m = pr.Number("wheelbase_m", positive, "must be > 0");
+    const auto q1 = pr.Numbers("Q1", 3, positive, "must be > 0");
+    const auto q2 = pr.Numbers("Q2", 2, positive, "must be > 0");
+    for (int i = 0; i < 3; ++i) t.lmi.q1[i] = q1[i];
+    for (int i = 0; i < 2; ++i) t.lmi.q2[i] = q2[i];
+    t.lmi.error_bound = pr.Number("error_bound", positive, "must be > 0");
+    t.lmi.range = pr.Number("range", [&](double v) { return v > t.lmi.error_bound; }, "must be > error_bound");
+    t.lmi.gamma_bar = pr.Number("success_probability", [](double v) { return v > 0 && v < 1; }, "must be in (0, 1)");
+    t.lmi.multiplier = ParseMultiplier(pr.Enum("multiplier", {"identity", "scalar"}));
+    t.objective = ParseLmiObjective(pr.Enum("objective", {"analytic-center", "max-margin", "min-alpha"}));
+    t.margin = pr.Number("margin", [](double v) { return v >= 0 && v < 1; }, "must be in [0, 1)");
+    pr.RejectUnknownKeys();
+    sc.RejectUnknownKeys();
+  }
+  {
+    JsonReader g = top.Object("grid");
+    t.phi_points = static_cast<int>(g.Integer("phi_points", 2, 100000));
+    t.speed = ReadTableAxis(g.Object("speed_mps"));
+    t.steer = ReadTableAxis(g.Object("steer_rad"));
+    const auto chunk = g.Integer("chunk_size", 1, 100000);
+    if (chunk != kTableChunkSize) g.Fail("chunk_size", "must be " + std::to_string(kTableChunkSize));
+    if (t.speed.points == 1 && !(t.speed.min > 0)) g.Fail("speed_mps", "v_d must be > 0");
+    if (std::abs(t.steer.min) >= 1.5 || std::abs(t.steer.max) >= 1.5) g.Fail("steer_rad", "|δ_d| must be below 1.5 rad");
+    if (t.speed.min <= 0) g.Fail("speed_mps", "v_d must be > 0");
+    if (static_cast<long>(t.phi_points) * t.speed.points * t.steer.points > 10000000) g.Fail("phi_points", "grid too large");
+    g.RejectUnknownKeys();
+  }
+  if (top.Has("shard")) {
+    JsonReader sh = top.Object("shard");
+    const int count = static_cast<int>(sh.Integer("count", 1, 100000));
+    const int index = static_cast<int>(sh.Integer("index", 0, count - 1));
+    t.shard = std::make_pair(index, count);
+    sh.RejectUnknownKeys();
+  }
+  const nlohmann::json& points = top.Raw("points");
+  if (!points.is_array()) top.Fail("points", "expected an array");
+  int previous = -1;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const std::string path = "points[" + std::to_string(i) + "]";
+    JsonReader q(points[i], source, path);
+    TablePoint p;
+    p.index = static_cast<int>(q.Integer("index", 0, t.NumPoints() - 1));
+    if (p.index <= previous) q.Fail("index", "points must be in increasing index order (duplicate or reordered point)");
+    previous = p.index;
+    p.op.heading_rad = q.Number("phi_rad", [](double) { return true; }, "finite");
+    p.op.speed_mps = q.Number("speed_mps", [](double v) { return v > 0; }, "must be > 0");
+    p.op.steer_rad = q.Number("steer_rad", [](double v) { return std::abs(v) < 1.5; }, "|δ_d| < 1.5");
+    const OperatingPoint<double> expected = t.GridPoint(p.index);
+    if (std::abs(p.op.heading_rad - expected.heading_rad) > 1e-12 ||
+        std::abs(p.op.speed_mps - expected.speed_mps) > 1e-12 || std::abs(p.op.steer_rad - expected.steer_rad) > 1e-12) {
+      q.Fail("index", "coordinates do not match grid point " + std::to_string(p.index));
+    }
+    p.status = ParseStatus(q, "status");
+    p.variables.Wbar = ReadMatrix(q, "Wbar", 3, 3);
+    p.variables.Sbar = ReadMatrix(q, "Sbar", 2, 3);
+    p.variables.nu = q.Number("nu", [](double) { return true; }, "finite");
+    p.variables.m = q.Number("multiplier_m", [](double) { return true; }, "finite");
+    p.max_eig = q.Number("max_eig", [](double) { return true; }, "finite");
+    p.iterations = static_cast<int>(q.Integer("iterations", 0, INT32_MAX));
+    if (q.Has("W")) ReadMatrix(q, "W", 3, 3);
+    if (q.Has("K")) ReadMatrix(q, "K", 2, 3);
+    if (q.Has("alpha_u")) q.Number("alpha_u", [](double v) { return v > 0 && v < 1; }, "must be in (0, 1)");
+    q.RejectUnknownKeys();
+    if (p.status == LmiStatus::kFeasible) {
+      if ((p.variables.Wbar - p.variables.Wbar.transpose()).cwiseAbs().maxCoeff() != 0) q.Fail("Wbar", "not symmetric");
+      Eigen::LLT<Eigen::Matrix3d> llt(p.variables.Wbar);
+      if (llt.info() != Eigen::Success) q.Fail("Wbar", "not positive definite");
+      if (!(p.variables.m > 0) || !(p.variables.nu > 0) || !(p.variables.nu < p.variables.m * t.lmi.NuBoundPerM())) {
+        q.Fail("nu", "violates 0 < alpha_u < 1 (or m <= 0)");
+      }
+      if (t.lmi.multiplier == Multiplier::kIdentity && p.variables.m != 1.0) q.Fail("multiplier_m", "must be 1 for the identity multiplier");
+      if (!(p.max_eig <= -t.margin)) q.Fail("max_eig", "a feasible point must have max_eig <= -margin");
+    }
+    t.points.push_back(std::move(p));
+  }
+  if (!t.shard && static_cast<int>(t.points.size()) != t.NumPoints()) {
+    top.Fail("points", "has " + std::to_string(t.points.size()) + " points, the grid needs " +
+                           std::to_string(t.NumPoints()) + " (truncated table?)");
+  }
+  if (top.Has("certification")) {
+    JsonReader c = top.Object("certification");
+    TableCertification cert;
+    cert.certified = c.Raw("certified").is_boolean() ? c.Raw("certified").get<bool>() : (c.Fail("certified", "expected a boolean"), false);
+    cert.subdivisions = static_cast<int>(c.Integer("subdivisions", 1, 1000));
+    cert.interpolation = ParseInterpolation(c.Enum("interp", {"linear", "cubic"}));
+    cert.worst_max_eig = c.Number("worst_max_eig", [](double) { return true; }, "finite");
+    JsonReader at = c.Object("worst_at");
+    cert.worst_at.heading_rad = at.Number("phi_rad", [](double) { return true; }, "finite");
+    cert.worst_at.speed_mps = at.Number("speed_mps", [](double) { return true; }, "finite");
+    cert.worst_at.steer_rad = at.Number("steer_rad", [](double) { return true; }, "finite");
+    at.RejectUnknownKeys();
+    cert.checked_points = static_cast<long>(c.Integer("checked_points", 0, INT64_MAX));
+    const nlohmann::json& cells = c.Raw("cell_max_eig");
+    if (!cells.is_array()) c.Fail("cell_max_eig", "expected an array");
+    for (const auto& v : cells) {
+      if (!v.is_number() || !std::isfinite(v.get<double>())) c.Fail("cell_max_eig", "entries must be finite numbers");
+      cert.cell_max_eig.push_back(v.get<double>());
+    }
+    c.RejectUnknownKeys();
+    t.certification = cert;
+  }
+  top.RejectUnknownKeys();
+  return t;
+}
+
+Table LoadTable(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open table file");
+  nlohmann::json document;
+  try {
+    document = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(path + ": not valid JSON (" + std::string(e.what()) + ")");
+  }
+  return ParseTable(document, path);
+}
+
+void SaveTable(const Table& table, const std::string& path) { WriteFileAtomically(path, SerializeTable(table)); }
+
+void CheckTableMatchesScenario(const Table& table, const Scenario& scenario, const std::string& source) {
+  const std::string hash = Fnv1a64Hex(LmiParametersJson(scenario).dump());
+  if (hash != table.scenario_hash) {
+    throw InputError(source + ": scenario.hash: table was solved for other LMI parameters (hash " +
+                     table.scenario_hash + ", this scenario's is " + hash + ")");
+  }
+}
+
+}  // namespace almmpc
