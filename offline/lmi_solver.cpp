@@ -200,7 +200,9 @@ LmiSolution SolveLmi(const LmiProblem& problem, const LmiOptions& options, Barri
       s.warm_started = true;
     }
   }
-  const Eigen::VectorXd x0 = have_point ? x : DefaultStart(problem);
+  // A warm start that is not strictly feasible here still starts phase I close to the set.
+  const Eigen::VectorXd x0 = warm_start && (have_point || ScalarBoundSlack(problem.params, *warm_start) > 0) ? x
+                                                                                                    : DefaultStart(problem);
   if (options.objective == LmiObjective::kMaxMargin) {
     const PathResult path = MaxMarginPath(problem, x0, options, solver, false, &s);
     x = path.x;

@@ -1,0 +1,102 @@
+// Scenario files: the examples load with the paper's parameters; invalid ones are refused
+// with a message naming the key and the rule.
+#include "offline/scenario.h"
+
+#include <fstream>
+
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include "offline/input_error.h"
+#include "test_paths.h"
+
+namespace almmpc {
+namespace {
+
+nlohmann::json Example1Json() {
+  std::ifstream in(test::Example1());
+  return nlohmann::json::parse(in);
+}
+
+std::string ErrorOf(const nlohmann::json& doc) {
+  try {
+    ParseScenario(doc, "s.json");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST_CASE("the example scenarios carry the paper's Section 4 parameters", "[scenario]") {
+  const Scenario e1 = LoadScenario(test::Example1());
+  CHECK(e1.reference.kind == ReferenceKind::kCircle);
+  CHECK(e1.reference.radius_m == 0.8);
+  CHECK(e1.reference.speed_mps == 0.4);
+  CHECK(e1.vehicle.sample_time_s == 0.1);
+  CHECK(e1.vehicle.wheelbase_m == 0.2);
+  CHECK(e1.q1 == std::array<double, 3>{2, 2, 2});
+  CHECK(e1.q2 == std::array<double, 2>{0.05, 0.05});
+  CHECK(e1.horizon == 2);
+  CHECK(e1.error_bound == 1);
+  CHECK(e1.range == 10);
+  CHECK(e1.success_probability == 0.9);
+  CHECK(e1.alm.max_iterations == 100);
+  CHECK(e1.alm.eta == 0.01);
+  // The circle's angular speed v/r = 0.5 rad/s, as the paper states.
+  CHECK(e1.reference.Sample(0, 0.2).heading_rate_radps == Approx(0.5));
+  const Scenario e2 = LoadScenario(test::Example2());
+  CHECK(e2.reference.kind == ReferenceKind::kFigureEight);
+  CHECK(e2.lmi.multiplier == Multiplier::kScalar);
+  CHECK(e2.grid.speed_mps.has_value());
+  CHECK(e2.grid.steer_rad.has_value());
+}
+
+TEST_CASE("invalid scenarios are refused naming the key", "[scenario][validation]") {
+  struct Case {
+    std::string pointer;
+    nlohmann::json value;
+    std::string fragment;
+  };
+  const std::vector<Case> cases = {
+      {"/dropout/success_probability", 1.0, "dropout.success_probability"},
+      {"/dropout/success_probability", 0.0, "open interval (0, 1)"},
+      {"/sample_time_s", 0.0, "sample_time_s"},
+      {"/sample_time_s", -0.1, "must be > 0"},
+      {"/vehicle/wheelbase_m", -0.2, "vehicle.wheelbase_m"},
+      {"/weights/Q1/1", 0.0, "weights.Q1[1]"},
+      {"/weights/Q2", nlohmann::json::array({1.0}), "weights.Q2"},
+      {"/quantizer/range", 0.5, "quantizer.range"},
+      {"/horizon", 0, "horizon"},
+      {"/horizon", 1000000, "horizon"},
+      {"/horizon", 2.5, "expected an integer"},
+      {"/reference/speed_mps", 0.0, "reference.speed_mps"},
+      {"/reference/kind", "spiral", "reference.kind"},
+      {"/grid/phi_points", 1, "grid.phi_points"},
+      {"/grid/phi_points", 0, "grid.phi_points"},
+      {"/schema", "almmpc.scenario/9", "schema"},
+      {"/lmi/objective", "feasp", "lmi.objective"},
+      {"/alm/sigma0", "one", "alm.sigma0"},
+  };
+  for (const Case& c : cases) {
+    nlohmann::json doc = Example1Json();
+    doc[nlohmann::json::json_pointer(c.pointer)] = c.value;
+    const std::string message = ErrorOf(doc);
+    INFO(c.pointer << " -> " << message);
+    CHECK(message.find(c.fragment) != std::string::npos);
+    CHECK(message.find("s.json") == 0);
+    CHECK(message.find('\n') == std::string::npos);
+  }
+}
+
+TEST_CASE("unknown keys are refused with a did-you-mean", "[scenario][validation]") {
+  nlohmann::json doc = Example1Json();
+  doc["horizn"] = 2;
+  CHECK(ErrorOf(doc).find("did you mean \"horizon\"") != std::string::npos);
+  doc = Example1Json();
+  doc["dropout"].erase("success_probability");
+  CHECK(ErrorOf(doc).find("dropout.success_probability: missing required key") != std::string::npos);
+}
+
+}  // namespace almmpc
