@@ -1,6 +1,8 @@
 #include "cli/commands.h"
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <functional>
 #include <iostream>
 #include <map>
@@ -13,6 +15,7 @@
 
 #include <unistd.h>
 
+#include "codegen/codegen.h"
 #include "offline/certify.h"
 #include "offline/grid_driver.h"
 #include "offline/input_error.h"
@@ -273,9 +276,63 @@ void RegisterCertify(CLI::App& app) {
   };
 }
 
+// ---- almmpc codegen ---------------------------------------------------------------------
+
+struct CodegenCommand {
+  std::string table;
+  std::string name;
+  std::string out_dir;
+  std::optional<std::string> interp;
+  std::string scalar = "double";
+};
+
+std::string ReadWholeFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void RegisterCodegen(CLI::App& app) {
+  auto cmd = std::make_shared<CodegenCommand>();
+  CLI::App* sub = app.add_subcommand("codegen", "Emit a dependency-free C++ header with the table and its lookup");
+  sub->add_option("--table", cmd->table, "certified table file")->required();
+  sub->add_option("--name", cmd->name, "C++ identifier of the generated struct (file NAME.hpp)")->required();
+  sub->add_option("--out-dir", cmd->out_dir, "directory to write NAME.hpp into")->required();
+  sub->add_option("--interp", cmd->interp, "linear | cubic (default: the table's certified interpolation)");
+  sub->add_option("--scalar", cmd->scalar, "double | float (default double)");
+  Runners()["codegen"] = [cmd]() {
+    const std::string bytes = ReadWholeFile(cmd->table);
+    nlohmann::json document;
+    try {
+      document = nlohmann::json::parse(bytes);
+    } catch (const nlohmann::json::parse_error& e) {
+      throw InputError(cmd->table + ": not valid JSON (" + std::string(e.what()) + ")");
+    }
+    const Table table = ParseTable(document, cmd->table);
+    CodegenOptions options;
+    options.name = cmd->name;
+    options.interpolation = cmd->interp ? ParseInterpolation(*cmd->interp)
+                                        : (table.certification ? table.certification->interpolation : Interpolation::kLinear);
+    if (cmd->scalar != "double" && cmd->scalar != "float") {
+      throw InputError("--scalar: \"" + cmd->scalar + "\" is not one of \"double\", \"float\"");
+    }
+    options.scalar = cmd->scalar == "double" ? GeneratedScalar::kDouble : GeneratedScalar::kFloat;
+    options.table_hash = Fnv1a64Hex(bytes);
+    const std::string header = GenerateTableHeader(table, options);
+    if (!std::filesystem::is_directory(cmd->out_dir)) throw InputError("--out-dir: " + cmd->out_dir + " is not a directory");
+    const std::string path = (std::filesystem::path(cmd->out_dir) / (cmd->name + ".hpp")).string();
+    WriteFileAtomically(path, header);
+    std::cerr << "almmpc: wrote " << path << "\n";
+    return kExitOk;
+  };
+}
+
 }  // namespace
 
 void RegisterCommands(CLI::App& app) {
+  RegisterCodegen(app);
   RegisterLmi(app);
   RegisterGrid(app);
   RegisterMerge(app);
