@@ -18,6 +18,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_subdirectory(online)
+add_subdirectory(generated)
 if(ALMMPC_BUILD_OFFLINE)
   find_package(nlohmann_json 3.10 REQUIRED)
   find_package(CLI11 2.0 REQUIRED)

@@ -308,7 +308,8 @@ struct MarginOutcome {
 // objective is rescaled to a_t = 1/|t| (bounded) and the problem solved again, so that the
 // gap test becomes relative to t itself.
 MarginOutcome MinMaxEig(const LmiProblem& problem, double shift,
-                        const std::vector<std::pair<double, Eigen::VectorXd>>& extra, const CsdpOptions& options) {
+                        const std::vector<std::pair<double, Eigen::VectorXd>>& extra, const CsdpOptions& options,
+                        bool rescale) {
   constexpr double kMaxObjectiveScale = 1e8;
   DualSdp s = LmiDualSdp(problem, shift, true, extra);
   const int n = problem.NumVariables();
@@ -325,7 +326,7 @@ MarginOutcome MinMaxEig(const LmiProblem& problem, double shift,
     out.pobj = out.sdp.pobj / scale;
     out.dobj = out.sdp.dobj / scale;
     const double magnitude = std::abs(out.t);
-    if (pass == 0 && magnitude < 1.0 && magnitude > 0) scale = std::min(1.0 / magnitude, kMaxObjectiveScale);
+    if (rescale && pass == 0 && magnitude < 1.0 && magnitude > 0) scale = std::min(1.0 / magnitude, kMaxObjectiveScale);
     else break;
   }
   if (out.x.size() == n) out.max_eig = MaxEig(problem.lmi.Evaluate(out.x));
@@ -348,7 +349,7 @@ constexpr int kMIndex = 13;   // m (scalar multiplier only)
 CsdpResult SolveMaxMarginCsdp(const LmiProblem& problem, const CsdpOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   CsdpResult r;
-  const MarginOutcome m = MinMaxEig(problem, 0.0, {}, options);
+  const MarginOutcome m = MinMaxEig(problem, 0.0, {}, options, true);
   r.return_code = m.sdp.return_code;
   r.sdp_solves = m.solves;
   r.ok = Usable(m.sdp.return_code) && m.x.size() == problem.NumVariables();
@@ -402,7 +403,10 @@ CsdpResult SolveMinAlphaCsdp(const LmiProblem& problem, double margin, const Csd
     Eigen::VectorXd c = Eigen::VectorXd::Zero(n);
     c[kNuIndex] = -1;
     c[kMIndex] = alpha * nu_per_m;
-    return MinMaxEig(problem, margin, {{0.0, c}}, options);
+    // Near the infimum t*(α) → 0 with a small slope (the optimal m is small, ~1e-4): the
+    // objective is rescaled (as for max-margin) to decide the sign of t* accurately; CSDP
+    // then often reports reduced accuracy (return code 3), which is still usable.
+    return MinMaxEig(problem, margin, {{0.0, c}}, options, true);
   };
   r.return_code = 0;
   double lo = 0, hi = 1;  // α_u ∈ (0, 1) by the problem's own bounds
@@ -428,7 +432,8 @@ CsdpResult SolveMinAlphaCsdp(const LmiProblem& problem, double margin, const Csd
     r.max_eig = m.max_eig;
     hi = std::min(hi, AlphaOf(problem, m.x));
   }
-  int steps = 0;
+  int steps = 0, undecided = 0;
+  double proven_lo = 0;
   while (hi - lo > options.bisection_relative_tol * hi && steps < options.max_bisection_steps) {
     ++steps;
     const double mid = 0.5 * (lo + hi);
@@ -443,22 +448,31 @@ CsdpResult SolveMinAlphaCsdp(const LmiProblem& problem, double margin, const Csd
     // α_u (≤ mid up to CSDP's infeasibility tolerance) is the new upper end. Infeasible:
     // CSDP's primal objective, a lower bound of the shifted optimum t*, is > 0.
     if (m.max_eig <= -margin) {
-      hi = AlphaOf(problem, m.x);
+      const double own = AlphaOf(problem, m.x);
+      if (own >= hi) {  // no progress (cannot happen beyond CSDP's tolerance): stop
+        r.detail = "bisection stalled at CSDP's accuracy";
+        break;
+      }
+      hi = own;
       r.x = m.x;
       r.max_eig = m.max_eig;
-    } else if (m.pobj > 0) {
-      lo = mid;
     } else {
-      // CSDP's bracket [pobj, λ_max + margin] straddles 0: undecidable at its accuracy.
-      r.detail = "bisection stopped at CSDP's accuracy";
-      break;
+      // Not certified feasible: α is taken as infeasible. It is proved so when CSDP's primal
+      // objective (a lower bound of t*) is > 0; otherwise CSDP's bracket [pobj, λ_max + margin]
+      // straddles 0 and the decision is only CSDP's best guess (counted, not a proof).
+      lo = mid;
+      if (m.pobj > 0) proven_lo = mid;
+      else ++undecided;
     }
   }
   r.ok = Usable(r.return_code) && r.x.size() == n && r.max_eig <= -margin;
   if (r.ok && r.detail.empty() && hi - lo > options.bisection_relative_tol * hi)
     r.detail = "bisection step limit reached";
+  if (undecided > 0)
+    r.detail += (r.detail.empty() ? "" : "; ") + std::to_string(undecided) +
+                " bisection steps undecided at CSDP's accuracy (taken as infeasible)";
   r.value = AlphaOf(problem, r.x);
-  r.lower_bound = lo;
+  r.lower_bound = proven_lo;
   r.solve_time_s = Seconds(start);
   return r;
 }

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -11,6 +12,8 @@ namespace {
 
 // Barrier weight reduction per path-following stage.
 constexpr double kMuFactor = 0.1;
+// Relative duality gap accepted when Ipopt can no longer centre at the target gap.
+constexpr double kAcceptableRelativeGap = 1e-6;
 
 // The affine function −M(x) − margin·I (≻ 0 is the certified feasible set).
 AffineMatrix NegatedLmi(const LmiProblem& p, double margin) {
@@ -92,25 +95,31 @@ PathResult MaxMarginPath(const LmiProblem& p, const Eigen::VectorXd& x0, const L
   z[n] = eig0 + std::max(1.0, std::abs(eig0));
   b.mu = std::max(1.0, std::abs(eig0)) / degree;
   PathResult out;
+  double achieved_gap = std::numeric_limits<double>::infinity();  // of the last centred stage
   for (int stage = 0; stage < options.max_stages; ++stage) {
     const BarrierResult r = solver.Minimize(b, z);
     stats->iterations += r.iterations;
     stats->stages += 1;
     stats->newton_decrement = r.newton_decrement;
-    z = r.z;
+    z = r.z;  // always strictly inside the domain, centred or not
     const double t = z[n];
-    const double gap = 2.0 * degree * b.mu;  // ≥ t(μ) − t* near the central path
     out.x = z.head(n);
     out.t = MaxEig(p.lmi.Evaluate(out.x));
+    if (!r.converged) {
+      // At very small μ Ipopt cannot centre any further (its tolerances are absolute): keep
+      // what the last centred stage guaranteed if it is within kAcceptableRelativeGap.
+      out.converged = achieved_gap <= kAcceptableRelativeGap * std::max(std::abs(t), 1e-300);
+      return out;
+    }
+    const double gap = 2.0 * degree * b.mu;  // ≥ t(μ) − t* near the central path
+    achieved_gap = gap;
     if (phase_one && out.t < -options.margin && gap < 0.5 * std::abs(t + options.margin)) {
       out.converged = true;
       return out;
     }
-    if (!r.converged) return out;  // numerically stuck: report what was reached
-    if (t - gap > -options.margin) {
-      out.proved_infeasible = true;
-      return out;
-    }
+    // t* ≥ t − gap > −margin: no certified point exists. Keep following the path so that the
+    // reported best margin is the optimum, not just a bound.
+    if (t - gap > -options.margin) out.proved_infeasible = true;
     if (gap <= options.relative_gap * std::max(std::abs(t), 1e-300)) {
       out.converged = true;
       return out;
@@ -213,12 +222,12 @@ LmiSolution SolveLmi(const LmiProblem& problem, const LmiOptions& options, Barri
     if (!have_point) {
       const PathResult phase_one = MaxMarginPath(problem, x0, options, solver, true, &s);
       x = phase_one.x;
-      if (!phase_one.converged) {
+      if (phase_one.proved_infeasible || !phase_one.converged) {
         s.variables = UnpackLmiVariables(x, problem.multiplier);
         s.max_eig = LmiMaxEigenvalue(problem.params, problem.op, s.variables);
         s.status = phase_one.proved_infeasible ? LmiStatus::kInfeasible : LmiStatus::kFailed;
         s.detail = phase_one.proved_infeasible
-                       ? "phase I proves no point with max_eig <= -margin exists (best max_eig shown)"
+                       ? "phase I proves no point with max_eig <= -margin exists (optimal max_eig shown)"
                        : "phase I did not converge";
         s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
         return s;

@@ -8,7 +8,7 @@ catch_discover_tests(almmpc_online_tests TEST_PREFIX "online/")
 if(TARGET almmpc_offline)
   file(GLOB ALMMPC_OFFLINE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/offline/*_test.cpp)
   add_executable(almmpc_offline_tests main_test.cpp ${ALMMPC_OFFLINE_TESTS})
-  target_link_libraries(almmpc_offline_tests PRIVATE almmpc::offline Catch2::Catch2)
+  target_link_libraries(almmpc_offline_tests PRIVATE almmpc::offline almmpc::codegen almmpc::generated Catch2::Catch2)
   target_compile_definitions(almmpc_offline_tests PRIVATE
     ALMMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" ALMMPC_CLI="$<TARGET_FILE:almmpc>")
   add_dependencies(almmpc_offline_tests almmpc)

@@ -1,0 +1,180 @@
+// Generated tables: the lookup equals the certified interpolation, wraps periodically, clamps
+// with a flag, and approximates LMI (19) solved at off-grid points within the interpolation
+// error bound of its grid.
+#include "codegen/codegen.h"
+
+#include <algorithm>
+#include <iostream>
+#include <random>
+
+#include <Eigen/Eigenvalues>
+
+#include <catch2/catch.hpp>
+
+#include "Example1CircleTable.hpp"
+#include "Example2FigureEightTable.hpp"
+#include "offline/certify.h"
+#include "offline/grid_driver.h"
+#include "offline/input_error.h"
+#include "offline/table_schedule.h"
+#include "online/generated_schedule.h"
+#include "test_paths.h"
+
+namespace almmpc {
+namespace {
+
+Table Example1Table(int phi_points) {
+  const Scenario s = LoadScenario(test::Example1());
+  GridOptions o;
+  o.phi_points = phi_points;
+  Table t = SolveGrid(s, o);
+  t.certification = CertifyTable(t, {});
+  return t;
+}
+
+double RelativeError(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) { return (a - b).norm() / b.norm(); }
+
+}  // namespace
+
+TEST_CASE("the generated lookup equals the certified interpolation (Example 1)", "[codegen]") {
+  // The committed header was generated from exactly this grid (the drift test checks it).
+  TableSchedule table(Example1Table(Example1CircleTable::kPhiPoints));
+  GeneratedSchedule<Example1CircleTable> generated;
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> phi(-10, 10);
+  const double speed = Example1CircleTable::kSpeedMin, steer = Example1CircleTable::kSteerMin;
+  double worst = 0;
+  for (int i = 0; i < 1000 + Example1CircleTable::kPhiPoints; ++i) {
+    const double heading = i < Example1CircleTable::kPhiPoints ? 2 * M_PI * i / Example1CircleTable::kPhiPoints : phi(rng);
+    ScheduleEntry<double> a, b;
+    REQUIRE(table.Lookup({heading, speed, steer}, &a) == ScheduleStatus::kOk);
+    REQUIRE(generated.Lookup({heading, speed, steer}, &b) == ScheduleStatus::kOk);
+    worst = std::max({worst, RelativeError(b.W, a.W), RelativeError(b.K, a.K), std::abs(b.alpha_u - a.alpha_u) / a.alpha_u});
+    CHECK(b.max_eig == a.max_eig);
+    CHECK(b.max_eig < 0);
+  }
+  std::cout << "generated vs table schedule: worst relative difference " << worst << "\n";
+  // Same arithmetic in the same order; only W = W̄⁻¹ (adjugate vs Cholesky) differs in rounding.
+  CHECK(worst < 1e-13);
+}
+
+TEST_CASE("the generated lookup reproduces grid points exactly and wraps periodically", "[codegen]") {
+  using T = Example1CircleTable;
+  const double speed = T::kSpeedMin, steer = T::kSteerMin;
+  for (int i = 0; i < T::kPhiPoints; ++i) {
+    const double phi = 2 * M_PI * i / T::kPhiPoints;
+    const auto r = T::Lookup(phi, speed, steer);
+    REQUIRE(r.valid);
+    // α_u from the stored ν′, m at the node, exactly.
+    const double nu = T::kValues[static_cast<std::size_t>(i) * 14 + 12], m = T::kValues[static_cast<std::size_t>(i) * 14 + 13];
+    CHECK(r.alpha_u == T::kErrorBound * T::kErrorBound * nu / (m * T::kRange * T::kRange));
+    const auto wrapped = T::Lookup(phi + 2 * M_PI, speed, steer);
+    const auto negative = T::Lookup(phi - 4 * M_PI, speed, steer);
+    for (int k = 0; k < 9; ++k) {
+      CHECK(wrapped.W[k] == Approx(r.W[k]).epsilon(1e-12));
+      CHECK(negative.W[k] == Approx(r.W[k]).epsilon(1e-12));
+    }
+  }
+  // Far from 0 the reduction phi mod 2π loses about log10(|φ|/2π) digits.
+  const auto near = T::Lookup(0.3, speed, steer);
+  const auto far = T::Lookup(0.3 + 2 * M_PI * 1e5, speed, steer);
+  REQUIRE(far.valid);
+  for (int k = 0; k < 9; ++k) CHECK(far.W[k] == Approx(near.W[k]).epsilon(1e-8));
+  // The wrap point itself: 0 and 2π give the first node.
+  CHECK(T::Lookup(0.0, speed, steer).W[0] == T::Lookup(2 * M_PI, speed, steer).W[0]);
+}
+
+TEST_CASE("outside the speed/steer grid the generated lookup clamps and raises the flag", "[codegen]") {
+  using T = Example2FigureEightTable;
+  const double v_mid = 0.5 * (T::kSpeedMin + T::kSpeedMax), d_mid = 0.1;
+  const auto inside = T::Lookup(1.0, v_mid, d_mid);
+  REQUIRE(inside.valid);
+  CHECK_FALSE(inside.clamped);
+  CHECK_FALSE(T::Lookup(1.0, T::kSpeedMin, T::kSteerMax).clamped);  // edges belong to the grid
+  for (auto [v, d] : {std::pair{T::kSpeedMax + 0.05, d_mid}, std::pair{T::kSpeedMin - 0.01, d_mid},
+                      std::pair{v_mid, T::kSteerMax + 0.2}, std::pair{v_mid, T::kSteerMin - 0.2}}) {
+    const auto r = T::Lookup(1.0, v, d);
+    CHECK(r.valid);
+    CHECK(r.clamped);
+    // Clamping means the edge value, not an extrapolation.
+    const auto edge = T::Lookup(1.0, std::clamp(v, T::kSpeedMin, T::kSpeedMax), std::clamp(d, T::kSteerMin, T::kSteerMax));
+    for (int k = 0; k < 9; ++k) CHECK(r.W[k] == edge.W[k]);
+  }
+  // The circle's table has constant speed and steer axes: any other value is flagged.
+  CHECK(Example1CircleTable::Lookup(0.0, 0.3, Example1CircleTable::kSteerMin).clamped);
+  // Non-finite input: no entry.
+  CHECK_FALSE(T::Lookup(std::nan(""), v_mid, d_mid).valid);
+  CHECK_FALSE(T::Lookup(1.0, INFINITY, d_mid).valid);
+}
+
+TEST_CASE("the generated lookup against LMI (19) solved at 1,000 off-grid points", "[codegen][ipopt]") {
+  using T = Example1CircleTable;
+  const Scenario s = LoadScenario(test::Example1());
+  const Table t = Example1Table(T::kPhiPoints);
+  // Bound from the grid (linear interpolation of a C² function): |error| ≤ h²/8 · max|f''|,
+  // with f'' estimated by second differences of the nodes; W = W̄⁻¹ amplifies a relative
+  // error in W̄ by at most κ(W̄)/(1 − κ(W̄)·ε).
+  const double h = 2 * M_PI / T::kPhiPoints;
+  double wbar_bound = 0, nu_bound = 0, kappa = 0;
+  for (int i = 0; i < t.phi_points; ++i) {
+    const auto& a = t.points[static_cast<std::size_t>((i + t.phi_points - 1) % t.phi_points)].variables;
+    const auto& b = t.points[static_cast<std::size_t>(i)].variables;
+    const auto& c = t.points[static_cast<std::size_t>((i + 1) % t.phi_points)].variables;
+    wbar_bound = std::max(wbar_bound, (a.Wbar - 2 * b.Wbar + c.Wbar).norm() / 8 / b.Wbar.norm());
+    nu_bound = std::max(nu_bound, std::abs(a.nu - 2 * b.nu + c.nu) / 8 / b.nu);
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(b.Wbar);
+    kappa = std::max(kappa, es.eigenvalues().maxCoeff() / es.eigenvalues().minCoeff());
+  }
+  (void)h;  // second differences already carry h²
+  const double w_bound = kappa * wbar_bound / (1 - kappa * wbar_bound);
+  std::mt19937 rng(1000);
+  std::uniform_real_distribution<double> phi(0, 2 * M_PI);
+  std::vector<double> headings(1000);
+  for (double& p : headings) p = phi(rng);
+  std::sort(headings.begin(), headings.end());
+  BarrierSolver solver;
+  std::optional<LmiVariables> previous;
+  double previous_phi = 0, worst_w = 0, worst_alpha = 0, sum_w = 0;
+  for (double heading : headings) {
+    const OperatingPoint<double> op = s.DefaultOperatingPoint(heading);
+    std::optional<LmiVariables> warm;
+    if (previous) warm = RotateLmiVariables(*previous, heading - previous_phi);
+    const LmiSolution exact = SolveLmi(AssembleLmi(t.lmi, op), {}, solver, warm ? &*warm : nullptr);
+    REQUIRE(exact.status == LmiStatus::kFeasible);
+    previous = exact.variables;
+    previous_phi = heading;
+    const auto r = T::Lookup(heading, op.speed_mps, op.steer_rad);
+    REQUIRE(r.valid);
+    Eigen::Matrix3d w;
+    for (int k = 0; k < 9; ++k) w(k / 3, k % 3) = r.W[k];
+    const double ew = RelativeError(w, exact.W);
+    worst_w = std::max(worst_w, ew);
+    sum_w += ew;
+    worst_alpha = std::max(worst_alpha, std::abs(r.alpha_u - exact.alpha_u) / exact.alpha_u);
+  }
+  std::cout << "generated (72 points, linear) vs almmpc lmi at 1000 off-grid headings: max rel W error " << worst_w
+            << " (mean " << sum_w / 1000 << ", bound " << w_bound << "), max rel alpha_u error " << worst_alpha
+            << " (bound " << nu_bound << ")\n";
+  CHECK(worst_w <= w_bound);
+  CHECK(worst_alpha <= nu_bound + 1e-12);
+}
+
+TEST_CASE("codegen refuses what it must not emit", "[codegen][validation]") {
+  Table t = Example1Table(8);  // too coarse: not certified
+  CodegenOptions o;
+  o.name = "T";
+  CHECK_THROWS_AS(GenerateTableHeader(t, o), InputError);
+  t = Example1Table(24);
+  o.name = "9bad";
+  CHECK_THROWS_AS(GenerateTableHeader(t, o), InputError);
+  o.name = "Good";
+  o.interpolation = Interpolation::kCubic;  // certified for linear only
+  CHECK_THROWS_AS(GenerateTableHeader(t, o), InputError);
+  o.interpolation = Interpolation::kLinear;
+  const std::string a = GenerateTableHeader(t, o), b = GenerateTableHeader(t, o);
+  CHECK(a == b);
+  CHECK(a.find("DO NOT EDIT") == 3);
+  CHECK(a.find("#include <vector>") == std::string::npos);
+}
+
+}  // namespace almmpc
