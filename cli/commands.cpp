@@ -6,6 +6,7 @@
 #include <functional>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -15,7 +16,14 @@
 
 #include <unistd.h>
 
+#include "Example1CircleTable.hpp"
+#include "Example2FigureEightTable.hpp"
 #include "codegen/codegen.h"
+#include "online/generated_schedule.h"
+#include "online/minmax.h"
+#include "offline/table_schedule.h"
+#include "sim/compare.h"
+#include "sim/simulator.h"
 #include "offline/certify.h"
 #include "offline/grid_driver.h"
 #include "offline/input_error.h"
@@ -329,9 +337,220 @@ void RegisterCodegen(CLI::App& app) {
   };
 }
 
+// ---- schedules for step / simulate / compare -------------------------------------------------
+
+struct ScheduleChoice {
+  std::optional<std::string> table;
+  bool generated = false;
+  bool online_lmi = false;
+};
+
+void AddScheduleOptions(CLI::App* sub, ScheduleChoice* choice, bool with_generated) {
+  auto* t = sub->add_option("--table", choice->table, "certified table file (almmpc grid)");
+  if (with_generated) {
+    auto* g = sub->add_flag("--generated", choice->generated, "the generated table compiled into almmpc (generated/)");
+    g->excludes(t);
+  }
+  auto* o = sub->add_flag("--online-lmi", choice->online_lmi, "solve LMI (19) at every step (the paper's way)");
+  o->excludes(t);
+}
+
+template <typename Generated>
+bool GeneratedMatches(const Scenario& s) {
+  return Fnv1a64Hex(LmiParametersJson(s).dump()) == Generated::kScenarioHash;
+}
+
+std::unique_ptr<Schedule<double>> MakeSchedule(const Scenario& scenario, const ScheduleChoice& choice,
+                                               std::string* name) {
+  if (choice.table) {
+    Table table = LoadTable(*choice.table);
+    CheckTableMatchesScenario(table, scenario, *choice.table);
+    *name = "table";
+    return std::make_unique<TableSchedule>(std::move(table));
+  }
+  if (choice.generated) {
+    *name = "generated";
+    if (GeneratedMatches<Example1CircleTable>(scenario)) return std::make_unique<GeneratedSchedule<Example1CircleTable>>();
+    if (GeneratedMatches<Example2FigureEightTable>(scenario)) {
+      return std::make_unique<GeneratedSchedule<Example2FigureEightTable>>();
+    }
+    throw InputError("--generated: no generated table in this build was solved for this scenario's LMI parameters");
+  }
+  *name = "online-lmi";
+  LmiOptions options;
+  options.objective = scenario.lmi.objective;
+  options.margin = scenario.lmi.margin;
+  return std::make_unique<OnlineLmiSchedule>(LmiParameters::FromScenario(scenario), options);
+}
+
+std::array<double, 3> ParseError(const std::string& text) {
+  std::array<double, 3> e{};
+  std::istringstream in(text);
+  std::string item;
+  int i = 0;
+  while (std::getline(in, item, ',')) {
+    if (i >= 3) throw InputError("--error: expected 3 comma-separated numbers x,y,theta");
+    std::size_t used = 0;
+    try {
+      e[static_cast<std::size_t>(i)] = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != item.size() || item.empty() || !std::isfinite(e[static_cast<std::size_t>(i)])) {
+      throw InputError("--error: \"" + item + "\" is not a finite number");
+    }
+    ++i;
+  }
+  if (i != 3) throw InputError("--error: expected 3 comma-separated numbers x,y,theta");
+  return e;
+}
+
+// ---- almmpc step ----------------------------------------------------------------------------
+
+struct StepCommand {
+  std::string config;
+  ScheduleChoice schedule;
+  double phi_rad = 0;
+  std::string error;
+  std::string solver = "alm";
+};
+
+void RegisterStep(CLI::App& app) {
+  auto cmd = std::make_shared<StepCommand>();
+  CLI::App* sub = app.add_subcommand("step", "One controller step at heading phi and error x; prints JSON");
+  sub->add_option("--config", cmd->config, "scenario file (JSON)")->required();
+  AddScheduleOptions(sub, &cmd->schedule, true);
+  sub->add_option("--phi", cmd->phi_rad, "reference heading φ_d (rad)")->required();
+  sub->add_option("--error", cmd->error, "tracking error x,y,theta (use --error=-0.1,-0.2,0.2 for negatives)")->required();
+  sub->add_option("--solver", cmd->solver, "alm | exact | structured | nominal (default alm)");
+  Runners()["step"] = [cmd]() {
+    const Scenario scenario = LoadScenario(cmd->config);
+    const SolverKind solver = ParseSolverKind(cmd->solver);
+    const std::array<double, 3> error = ParseError(cmd->error);
+    if (!std::isfinite(cmd->phi_rad)) throw InputError("--phi: must be finite");
+    std::string name;
+    auto schedule = MakeSchedule(scenario, cmd->schedule, &name);
+    nlohmann::json j = StepReport(scenario, *schedule, solver, cmd->phi_rad, error);
+    j["schedule"] = name;
+    std::cout << j.dump(2) << "\n";
+    return j["status"] == "ok" ? kExitOk : 1;
+  };
+}
+
+// ---- almmpc simulate / compare --------------------------------------------------------------
+
+struct SimulateCommand {
+  std::string config;
+  ScheduleChoice schedule;
+  std::optional<std::string> solver;
+  std::optional<std::string> plant;
+  std::optional<std::uint64_t> seed;
+  std::optional<double> duration_s;
+  std::string out_dir;
+  bool no_plot = false;
+};
+
+SimulationOptions OptionsFor(const Scenario& scenario, const std::optional<std::string>& solver,
+                             const std::optional<std::string>& plant, const std::optional<std::uint64_t>& seed,
+                             const std::optional<double>& duration) {
+  SimulationOptions o = SimulationOptions::FromScenario(scenario);
+  if (solver) o.solver = ParseSolverKind(*solver);
+  if (plant) {
+    if (*plant != "linear" && *plant != "kinematic") throw InputError("--plant: must be linear or kinematic");
+    o.plant = *plant == "linear" ? PlantKind::kLinear : PlantKind::kKinematic;
+  }
+  if (seed) o.seed = *seed;
+  if (duration) {
+    if (!(*duration > 0 && *duration <= 1e6)) throw InputError("--duration: must be in (0, 1e6] s");
+    o.duration_s = *duration;
+  }
+  return o;
+}
+
+void MakeOutDir(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir)) throw InputError("--out-dir: cannot create " + dir);
+}
+
+void RegisterSimulate(CLI::App& app) {
+  auto cmd = std::make_shared<SimulateCommand>();
+  CLI::App* sub = app.add_subcommand("simulate", "Closed-loop simulation; writes trace.csv, summary.json, figure.png");
+  sub->add_option("--config", cmd->config, "scenario file (JSON)")->required();
+  AddScheduleOptions(sub, &cmd->schedule, true);
+  sub->add_option("--solver", cmd->solver, "alm | exact | structured | nominal (default alm)");
+  sub->add_option("--plant", cmd->plant, "linear | kinematic (default: scenario's)");
+  sub->add_option("--seed", cmd->seed, "dropout sequence seed (default: scenario's)");
+  sub->add_option("--duration", cmd->duration_s, "simulated time in s (default: scenario's)");
+  sub->add_option("--out-dir", cmd->out_dir, "output directory")->required();
+  sub->add_flag("--no-plot", cmd->no_plot, "skip the figure (gnuplot)");
+  Runners()["simulate"] = [cmd]() {
+    const Scenario scenario = LoadScenario(cmd->config);
+    const SimulationOptions options = OptionsFor(scenario, cmd->solver, cmd->plant, cmd->seed, cmd->duration_s);
+    std::string name;
+    auto schedule = MakeSchedule(scenario, cmd->schedule, &name);
+    MakeOutDir(cmd->out_dir);
+    const SimulationResult r = Simulate(scenario, *schedule, options);
+    nlohmann::json summary = r.summary;
+    summary["schedule"] = name;
+    summary["scenario"] = scenario.name;
+    WriteFileAtomically((std::filesystem::path(cmd->out_dir) / "trace.csv").string(), TraceCsv(r.trace));
+    if (!cmd->no_plot) {
+      summary["figures"] = PlotSimulation(r, cmd->out_dir, scenario.name + " (" + name + ", " + SolverName(options.solver) + ")",
+                                          scenario.vehicle.wheelbase_m);
+    }
+    WriteFileAtomically((std::filesystem::path(cmd->out_dir) / "summary.json").string(), summary.dump(2) + "\n");
+    std::cout << summary.dump(2) << "\n";
+    return kExitOk;
+  };
+}
+
+struct CompareCommand {
+  std::string config;
+  std::string table;
+  std::optional<std::string> solver;
+  std::optional<std::uint64_t> seed;
+  std::optional<double> duration_s;
+  std::string out_dir;
+  bool no_plot = false;
+};
+
+void RegisterCompare(CLI::App& app) {
+  auto cmd = std::make_shared<CompareCommand>();
+  CLI::App* sub = app.add_subcommand("compare", "Closed loop with the table vs LMI (19) solved online, same dropouts");
+  sub->add_option("--config", cmd->config, "scenario file (JSON)")->required();
+  sub->add_option("--table", cmd->table, "certified table file")->required();
+  sub->add_option("--solver", cmd->solver, "alm | exact | structured | nominal (default alm)");
+  sub->add_option("--seed", cmd->seed, "dropout sequence seed (default: scenario's)");
+  sub->add_option("--duration", cmd->duration_s, "simulated time in s (default: scenario's)");
+  sub->add_option("--out-dir", cmd->out_dir, "output directory")->required();
+  sub->add_flag("--no-plot", cmd->no_plot, "skip the figures (gnuplot)");
+  Runners()["compare"] = [cmd]() {
+    const Scenario scenario = LoadScenario(cmd->config);
+    const SimulationOptions options = OptionsFor(scenario, cmd->solver, std::nullopt, cmd->seed, cmd->duration_s);
+    ScheduleChoice table_choice;
+    table_choice.table = cmd->table;
+    std::string name;
+    auto table = MakeSchedule(scenario, table_choice, &name);
+    auto online = MakeSchedule(scenario, ScheduleChoice{}, &name);
+    MakeOutDir(cmd->out_dir);
+    const Comparison c = CompareSchedules(scenario, *table, *online, options);
+    nlohmann::json summary = c.summary;
+    if (!cmd->no_plot) {
+      summary["figures"] = PlotComparison(c, cmd->out_dir, scenario.name + ": table vs online LMI");
+    }
+    WriteFileAtomically((std::filesystem::path(cmd->out_dir) / "comparison.json").string(), summary.dump(2) + "\n");
+    std::cout << summary.dump(2) << "\n";
+    return kExitOk;
+  };
+}
+
 }  // namespace
 
 void RegisterCommands(CLI::App& app) {
+  RegisterStep(app);
+  RegisterSimulate(app);
+  RegisterCompare(app);
   RegisterCodegen(app);
   RegisterLmi(app);
   RegisterGrid(app);

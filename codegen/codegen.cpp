@@ -224,6 +224,8 @@ std::string GenerateTableHeader(const Table& table, const CodegenOptions& option
     << "struct " << options.name << " {\n"
     << "  using Scalar = " << scalar << ";\n"
     << "  using Index = std::array<int, 1>::size_type;\n"
+    << "  /// FNV-1a 64 of the LMI parameters the table was solved for (almmpc.table/1 scenario.hash).\n"
+    << "  static constexpr const char* kScenarioHash = \"" << table.scenario_hash << "\";\n"
     << "  static constexpr int kPhiPoints = " << table.phi_points << ";\n"
     << "  static constexpr int kSpeedPoints = " << table.speed.points << ";\n"
     << "  static constexpr int kSteerPoints = " << table.steer.points << ";\n"

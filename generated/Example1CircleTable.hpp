@@ -12,6 +12,8 @@
 struct Example1CircleTable {
   using Scalar = double;
   using Index = std::array<int, 1>::size_type;
+  /// FNV-1a 64 of the LMI parameters the table was solved for (almmpc.table/1 scenario.hash).
+  static constexpr const char* kScenarioHash = "a25d9d3aec1c1310";
   static constexpr int kPhiPoints = 72;
   static constexpr int kSpeedPoints = 1;
   static constexpr int kSteerPoints = 1;

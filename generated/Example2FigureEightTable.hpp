@@ -12,6 +12,8 @@
 struct Example2FigureEightTable {
   using Scalar = double;
   using Index = std::array<int, 1>::size_type;
+  /// FNV-1a 64 of the LMI parameters the table was solved for (almmpc.table/1 scenario.hash).
+  static constexpr const char* kScenarioHash = "825470633ac16766";
   static constexpr int kPhiPoints = 48;
   static constexpr int kSpeedPoints = 6;
   static constexpr int kSteerPoints = 15;

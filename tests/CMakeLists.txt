@@ -8,10 +8,17 @@ catch_discover_tests(almmpc_online_tests TEST_PREFIX "online/")
 if(TARGET almmpc_offline)
   file(GLOB ALMMPC_OFFLINE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/offline/*_test.cpp)
   add_executable(almmpc_offline_tests main_test.cpp ${ALMMPC_OFFLINE_TESTS})
-  target_link_libraries(almmpc_offline_tests PRIVATE almmpc::offline almmpc::codegen almmpc::generated Catch2::Catch2)
+  target_link_libraries(almmpc_offline_tests PRIVATE almmpc::offline almmpc::codegen almmpc::sim almmpc::generated Catch2::Catch2)
   target_compile_definitions(almmpc_offline_tests PRIVATE
     ALMMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" ALMMPC_CLI="$<TARGET_FILE:almmpc>")
   add_dependencies(almmpc_offline_tests almmpc)
   target_compile_options(almmpc_offline_tests PRIVATE -Wall -Wextra)
   catch_discover_tests(almmpc_offline_tests TEST_PREFIX "offline/")
 endif()
+
+# --- online: the step path built with -fno-exceptions -fno-rtti (one small translation unit) ---
+add_executable(almmpc_online_step_no_exceptions online/step_no_exceptions.cpp)
+target_link_libraries(almmpc_online_step_no_exceptions PRIVATE almmpc::online)
+target_compile_options(almmpc_online_step_no_exceptions PRIVATE -fno-exceptions -fno-rtti -Wall -Wextra)
+add_test(NAME online/step_no_exceptions COMMAND almmpc_online_step_no_exceptions)
+# --- end online block ---

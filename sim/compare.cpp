@@ -1,0 +1,211 @@
+#include "sim/compare.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "offline/input_error.h"
+#include "offline/json_output.h"
+#include "online/controller.h"
+
+namespace almmpc {
+namespace {
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+template <int P>
+nlohmann::json StepReportP(const Scenario& s, Schedule<double>& schedule, SolverKind solver, double phi_rad,
+                           const std::array<double, 3>& error) {
+  ControllerConfig<double> c;
+  c.vehicle = s.vehicle;
+  c.q1_diag = StateVector<double>(s.q1[0], s.q1[1], s.q1[2]);
+  c.q2_diag = InputVector<double>(s.q2[0], s.q2[1]);
+  c.gamma_bar = s.success_probability;
+  c.quantizer_error_bound = s.error_bound;
+  c.quantizer_range = s.range;
+  c.solver = solver;
+  c.alm.max_iterations = s.alm.max_iterations;
+  c.alm.sigma0 = s.alm.sigma0;
+  c.alm.rho = s.alm.rho;
+  c.alm.eta = s.alm.eta;
+  Controller<P, double> controller(c, schedule);
+  const OperatingPoint<double> op = s.DefaultOperatingPoint(phi_rad);
+  ReferenceSample<double> ref;
+  ref.heading_rad = op.heading_rad;
+  ref.speed_mps = op.speed_mps;
+  ref.steer_rad = op.steer_rad;
+  const StepResult<P, double> r = controller.Step(ref, StateVector<double>(error[0], error[1], error[2]), true);
+  static const char* kStatus[] = {"ok", "dropout", "invalid-config", "non-finite-error", "invalid-reference",
+                                  "schedule-unavailable", "solver-fallback"};
+  static const char* kSolverStatus[] = {"ok", "zero-state", "lambda-at-infinity", "lambda-at-lower-bound",
+                                        "max-iterations", "invalid-problem", "singular", "non-finite"};
+  static const char* kFallback[] = {"none", "certified-gain", "zero-correction"};
+  nlohmann::json j;
+  j["solver"] = SolverName(solver);
+  j["phi_rad"] = op.heading_rad;
+  j["speed_mps"] = op.speed_mps;
+  j["steer_rad"] = op.steer_rad;
+  j["W"] = MatrixToJson(r.entry.W);
+  j["K"] = MatrixToJson(r.entry.K);
+  j["alpha_u"] = r.entry.alpha_u;
+  j["f"] = r.solver.f;
+  j["U"] = std::vector<double>(r.U.data(), r.U.data() + r.U.size());
+  j["u"] = {r.u[0], r.u[1]};
+  j["u_quantized"] = {r.u_quantized[0], r.u_quantized[1]};
+  j["mu"] = r.mu;
+  j["lambda"] = r.solver.lambda;
+  j["lambda_lower"] = r.solver.lambda_lower;
+  j["cost"] = r.solver.cost;
+  j["iterations"] = r.solver.iterations;
+  j["status"] = kStatus[static_cast<int>(r.status)];
+  j["solver_status"] = kSolverStatus[static_cast<int>(r.solver.status)];
+  j["fallback"] = kFallback[static_cast<int>(r.fallback)];
+  j["schedule_status"] = r.schedule_status == ScheduleStatus::kOk        ? "ok"
+                         : r.schedule_status == ScheduleStatus::kClamped ? "clamped"
+                                                                         : "unavailable";
+  return j;
+}
+
+void RunGnuplot(const std::string& dir, const std::string& script) {
+  const std::string path = (std::filesystem::path(dir) / "plot.gp").string();
+  {
+    std::ofstream out(path);
+    out << script;
+  }
+  const std::string command = "cd '" + dir + "' && gnuplot plot.gp 2>gnuplot.log";
+  if (std::system(command.c_str()) != 0) {
+    throw std::runtime_error("gnuplot failed; see " + (std::filesystem::path(dir) / "gnuplot.log").string());
+  }
+}
+
+}  // namespace
+
+SolverKind ParseSolverKind(const std::string& text) {
+  if (text == "alm") return SolverKind::kAlm;
+  if (text == "exact") return SolverKind::kExact;
+  if (text == "structured") return SolverKind::kStructured;
+  if (text == "nominal") return SolverKind::kNominal;
+  throw InputError("--solver: \"" + text + "\" is not one of alm, exact, structured, nominal");
+}
+
+nlohmann::json StepReport(const Scenario& s, Schedule<double>& schedule, SolverKind solver, double phi_rad,
+                          const std::array<double, 3>& error) {
+  switch (s.horizon) {
+    case 1: return StepReportP<1>(s, schedule, solver, phi_rad, error);
+    case 2: return StepReportP<2>(s, schedule, solver, phi_rad, error);
+    default: throw InputError("horizon: " + std::to_string(s.horizon) + " is not supported by step (1, 2)");
+  }
+}
+
+Comparison CompareSchedules(const Scenario& scenario, Schedule<double>& table, Schedule<double>& online,
+                            const SimulationOptions& options) {
+  Comparison c;
+  c.table = Simulate(scenario, table, options);
+  c.online = Simulate(scenario, online, options);
+  double max_w = 0, max_alpha = 0, max_u = 0;
+  std::vector<double> t_table, t_online;
+  const std::size_t n = std::min(c.table.trace.size(), c.online.trace.size());
+  for (std::size_t k = 0; k < n; ++k) {
+    const TraceRow& a = c.table.trace[k];
+    const TraceRow& b = c.online.trace[k];
+    if (a.alpha_u > 0 && b.alpha_u > 0) {
+      double num = 0, den = 0;
+      for (int i = 0; i < 9; ++i) {
+        num += (a.W[static_cast<std::size_t>(i)] - b.W[static_cast<std::size_t>(i)]) *
+               (a.W[static_cast<std::size_t>(i)] - b.W[static_cast<std::size_t>(i)]);
+        den += b.W[static_cast<std::size_t>(i)] * b.W[static_cast<std::size_t>(i)];
+      }
+      max_w = std::max(max_w, std::sqrt(num / den));
+      max_alpha = std::max(max_alpha, std::abs(a.alpha_u - b.alpha_u));
+    }
+    max_u = std::max({max_u, std::abs(a.u[0] - b.u[0]), std::abs(a.u[1] - b.u[1])});
+    t_table.push_back(a.step_time_s);
+    t_online.push_back(b.step_time_s);
+  }
+  const double median_table = Median(t_table), median_online = Median(t_online);
+  c.summary = {{"max_rel_W_error", max_w},
+               {"max_abs_alpha_error", max_alpha},
+               {"max_abs_u_error", max_u},
+               {"rms_error_table", c.table.summary["rms_error"]},
+               {"rms_error_online", c.online.summary["rms_error"]},
+               {"final_error_table", c.table.summary["final_error"]},
+               {"final_error_online", c.online.summary["final_error"]},
+               {"step_time_median_table_s", median_table},
+               {"step_time_median_online_s", median_online},
+               {"speedup", median_table > 0 ? median_online / median_table : 0.0},
+               {"steps", n},
+               {"seed", options.seed},
+               {"solver", SolverName(options.solver)}};
+  return c;
+}
+
+std::vector<std::string> PlotSimulation(const SimulationResult& result, const std::string& dir,
+                                        const std::string& title, double wheelbase_m) {
+  std::filesystem::create_directories(dir);
+  WriteFileAtomically((std::filesystem::path(dir) / "trace.csv").string(), TraceCsv(result.trace));
+  std::ostringstream gp;
+  gp << "set datafile separator ','\nset key autotitle columnhead\nset terminal pngcairo size 1400,1000 font ',10'\n"
+     << "set output 'figure.png'\nset multiplot layout 2,2 title '" << title << "'\n"
+     << "set title '(a) trajectory'\nset xlabel 'x (m)'\nset ylabel 'y (m)'\nset size ratio -1\n"
+     << "plot 'trace.csv' using 2:3 with lines lw 2 lc rgb 'black' title 'reference', "
+        "'' using 5:6 with lines dt 2 lw 2 lc rgb 'red' title 'vehicle', "
+        "'' every ::0::0 using 5:6 with points pt 6 ps 3 lc rgb 'blue' title 'start'\n"
+     << "set size noratio\nset title '(b) tracking error'\nset xlabel 't (s)'\nset ylabel 'error'\n"
+     << "plot 'trace.csv' using 1:8 with lines lw 2 lc rgb 'red' title 'x error (m)', "
+        "'' using 1:9 with lines lw 2 lc rgb 'black' title 'y error (m)', "
+        "'' using 1:10 with lines lw 2 lc rgb 'blue' title 'heading error (rad)'\n"
+     << "set title '(c) velocities (axis clipped to [-3, 3]; trace.csv has the values)'\n"
+     << "set ylabel 'v (m/s), omega (rad/s)'\nset yrange [-3<*:*<3]\n"
+     << "l = " << wheelbase_m << "  # omega = v tan(delta) / l\n"
+     << "plot 'trace.csv' using 1:15 with lines lw 2 lc rgb 'red' title 'v_e', "
+        "'' using 1:13 with lines dt 2 lw 2 lc rgb 'black' title 'v_d', "
+        "'' using 1:($15*tan($16)/l) with lines lw 2 lc rgb 'blue' title 'omega_e', "
+        "'' using 1:($13*tan($14)/l) with lines dt 2 lw 2 lc rgb 'dark-green' title 'omega_d'\n"
+     << "set title '(d) cost J of (18)'\nset ylabel 'J'\nset autoscale y\n"
+     << "plot 'trace.csv' using 1:21 with lines lw 2 lc rgb 'black' title 'J'\n"
+     << "unset multiplot\n";
+  RunGnuplot(dir, gp.str());
+  return {(std::filesystem::path(dir) / "figure.png").string()};
+}
+
+std::vector<std::string> PlotComparison(const Comparison& c, const std::string& dir, const std::string& title) {
+  std::filesystem::create_directories(dir);
+  std::ostringstream data;
+  data.precision(17);
+  data << "t_s,rel_W_diff,u_v_diff,u_delta_diff,step_time_table_us,step_time_online_us\n";
+  const std::size_t n = std::min(c.table.trace.size(), c.online.trace.size());
+  for (std::size_t k = 0; k < n; ++k) {
+    const TraceRow& a = c.table.trace[k];
+    const TraceRow& b = c.online.trace[k];
+    double num = 0, den = 0;
+    for (std::size_t i = 0; i < 9; ++i) num += (a.W[i] - b.W[i]) * (a.W[i] - b.W[i]), den += b.W[i] * b.W[i];
+    data << a.t_s << ',' << (den > 0 ? std::sqrt(num / den) : 0.0) << ',' << a.u[0] - b.u[0] << ','
+         << a.u[1] - b.u[1] << ',' << a.step_time_s * 1e6 << ',' << b.step_time_s * 1e6 << '\n';
+  }
+  WriteFileAtomically((std::filesystem::path(dir) / "comparison.csv").string(), data.str());
+  std::ostringstream gp;
+  gp << "set datafile separator ','\nset key autotitle columnhead\nset terminal pngcairo size 1400,500 font ',10'\n"
+     << "set output 'comparison.png'\nset multiplot layout 1,3 title '" << title << "'\n"
+     << "set title 'W: table vs online LMI'\nset xlabel 't (s)'\nset ylabel 'relative difference'\n"
+     << "plot 'comparison.csv' using 1:2 with lines lw 2 title '|W_t - W_o| / |W_o|'\n"
+     << "set title 'u: table loop minus online loop'\nset ylabel 'difference'\n"
+     << "plot 'comparison.csv' using 1:3 with lines lw 2 title 'v (m/s)', '' using 1:4 with lines lw 2 title "
+        "'delta (rad)'\n"
+     << "set title 'step time distribution'\nset xlabel 'step time (us, log)'\nset ylabel 'steps'\nset logscale x\n"
+     << "set style fill transparent solid 0.5\nbw(x) = 10**(floor(log10(x)*20)/20.0)\n"
+     << "plot 'comparison.csv' using (bw($5)):(1) smooth frequency with boxes title 'table', "
+        "'' using (bw($6)):(1) smooth frequency with boxes title 'online LMI'\n"
+     << "unset multiplot\n";
+  RunGnuplot(dir, gp.str());
+  return {(std::filesystem::path(dir) / "comparison.png").string()};
+}
+
+}  // namespace almmpc

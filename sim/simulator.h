@@ -1,0 +1,76 @@
+// almmpc — closed-loop simulation: reference, plant (linear error model (4) or the kinematic
+// model (1)), measurement dropouts γ(k), quantiser, any schedule and any solver.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "offline/scenario.h"
+#include "online/schedule.h"
+#include "online/solver_result.h"
+
+namespace almmpc {
+
+struct SimulationOptions {
+  SolverKind solver = SolverKind::kAlm;
+  PlantKind plant = PlantKind::kLinear;
+  QuantizerKind quantizer = QuantizerKind::kSynthetic;
+  std::uint64_t seed = 1;
+  double duration_s = 15.0;
+  std::array<double, 3> initial_error{-0.1, -0.2, 0.2};
+  /// Settling: the error stays within these from some time on.
+  double settle_position_m = 0.01;
+  double settle_heading_rad = 0.02;
+  bool time_steps = true;  ///< measure each Step's wall time (off for bit-reproducibility tests)
+
+  static SimulationOptions FromScenario(const Scenario& scenario);
+};
+
+/// One control step of the trace.
+struct TraceRow {
+  double t_s = 0;
+  std::array<double, 3> reference{};  ///< x_d, y_d, φ_d
+  std::array<double, 3> vehicle{};    ///< x_e, y_e, φ_e
+  std::array<double, 3> error{};      ///< x = e − d (heading wrapped)
+  std::array<double, 2> u{};          ///< controller's correction
+  double reference_speed_mps = 0;     ///< v_d
+  double reference_steer_rad = 0;     ///< δ_d
+  double speed_mps = 0;               ///< v_e actually applied
+  double steer_rad = 0;               ///< δ_e actually applied
+  int gamma = 1;                      ///< γ(k)
+  double mu = 0;
+  double lambda = 0;
+  int iterations = 0;
+  double cost = 0;                    ///< J of (18) for the controller's sequence (γ = 1, Û = 0)
+  std::string status;
+  double step_time_s = 0;
+  std::array<double, 9> W{};          ///< schedule's W (row-major)
+  double alpha_u = 0;
+};
+
+struct SimulationResult {
+  std::vector<TraceRow> trace;
+  nlohmann::json summary;
+};
+
+/// Runs the closed loop for the scenario's horizon (supported: 1, 2).
+/// Throws InputError for an unsupported horizon. Deterministic for a given seed.
+SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, const SimulationOptions& options);
+
+/// One step of the kinematic model (1), forward Euler, written in error coordinates: the
+/// vehicle and the reference both advance by one Euler step from the operating point, so
+/// that x⁺ − (A x + B u) is of second order in (x, u) (the linearisation of (3)–(4)).
+std::array<double, 3> KinematicErrorStep(const std::array<double, 3>& x, const std::array<double, 2>& u,
+                                         const OperatingPoint<double>& op, const VehicleParams<double>& vehicle);
+
+/// Writes the trace as CSV (header line, one row per step).
+std::string TraceCsv(const std::vector<TraceRow>& trace);
+
+/// The uniform [0, 1) variate of the dropout sequence: splitmix64, portable across compilers.
+double DropoutUniform(std::uint64_t seed, std::uint64_t k);
+
+}  // namespace almmpc
