@@ -1,0 +1,115 @@
+// Closed-loop simulation: bit-reproducible, converging over 1,000 dropout seeds, and a
+// kinematic plant that agrees with the linear error model to second order.
+#include "sim/simulator.h"
+
+#include <iostream>
+#include <random>
+
+#include <catch2/catch.hpp>
+
+#include "Example1CircleTable.hpp"
+#include "online/generated_schedule.h"
+#include "online/minmax.h"
+#include "sim/compare.h"
+#include "test_paths.h"
+
+namespace almmpc {
+
+TEST_CASE("seeded simulations are bit-reproducible", "[sim]") {
+  const Scenario s = LoadScenario(test::Example1());
+  GeneratedSchedule<Example1CircleTable> schedule;
+  for (PlantKind plant : {PlantKind::kLinear, PlantKind::kKinematic}) {
+    SimulationOptions o = SimulationOptions::FromScenario(s);
+    o.plant = plant;
+    o.time_steps = false;
+    o.seed = 42;
+    const SimulationResult a = Simulate(s, schedule, o);
+    const SimulationResult b = Simulate(s, schedule, o);
+    CHECK(TraceCsv(a.trace) == TraceCsv(b.trace));
+    CHECK(a.summary.dump() == b.summary.dump());
+    o.seed = 43;
+    const SimulationResult c = Simulate(s, schedule, o);
+    CHECK(TraceCsv(a.trace) != TraceCsv(c.trace));  // the seed matters
+  }
+}
+
+TEST_CASE("the dropout sequence has the configured success probability", "[sim]") {
+  int successes = 0;
+  constexpr int kSamples = 200000;
+  for (int k = 0; k < kSamples; ++k) successes += DropoutUniform(7, static_cast<std::uint64_t>(k)) < 0.9;
+  // Binomial standard deviation √(n p (1−p)) ≈ 134: allow 5 of them.
+  CHECK(std::abs(successes - 0.9 * kSamples) < 5 * 134);
+}
+
+TEST_CASE("Monte Carlo over 1,000 dropout seeds: Example 1 converges under alm, structured, nominal", "[sim][slow]") {
+  const Scenario s = LoadScenario(test::Example1());
+  GeneratedSchedule<Example1CircleTable> schedule;
+  // The exact robust solver is excluded: its optimum is U = 0 over much of the state space
+  // (the unstructured Y can cancel any action, DESIGN.md §2), and it does not converge in 15 s.
+  for (SolverKind solver : {SolverKind::kAlm, SolverKind::kStructured, SolverKind::kNominal}) {
+    double worst_final = 0;
+    std::uint64_t worst_seed = 0;
+    for (std::uint64_t seed = 1; seed <= 1000; ++seed) {
+      SimulationOptions o = SimulationOptions::FromScenario(s);
+      o.solver = solver;
+      o.seed = seed;
+      o.time_steps = false;
+      const SimulationResult r = Simulate(s, schedule, o);
+      const auto e = r.summary["final_error"].get<std::array<double, 3>>();
+      const double norm = std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+      if (norm > worst_final) worst_final = norm, worst_seed = seed;
+    }
+    std::cout << "Monte Carlo (1000 seeds, 15 s, linear plant) solver " << SolverName(solver)
+              << ": worst final |error| = " << worst_final << " (seed " << worst_seed << ")\n";
+    CHECK(worst_final < 1e-3);
+  }
+}
+
+TEST_CASE("the kinematic plant agrees with the linear error model to second order", "[sim][model]") {
+  const Scenario s = LoadScenario(test::Example2());
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int trial = 0; trial < 20; ++trial) {
+    const OperatingPoint<double> op{3 * u(rng), 0.15 + 0.07 * u(rng), 0.9 * u(rng)};
+    const std::array<double, 3> dx{u(rng), u(rng), u(rng)};
+    const std::array<double, 2> du{u(rng), u(rng)};
+    const StateMatrix<double> a = ErrorModelA(op, s.vehicle);
+    const InputMatrix<double> b = ErrorModelB(op, s.vehicle);
+    double difference[2];
+    const double sizes[2] = {1e-2, 5e-3};
+    for (int k = 0; k < 2; ++k) {
+      const double h = sizes[k];
+      const std::array<double, 3> x{h * dx[0], h * dx[1], h * dx[2]};
+      const std::array<double, 2> v{h * du[0], h * du[1]};
+      const auto kin = KinematicErrorStep(x, v, op, s.vehicle);
+      const StateVector<double> lin = a * StateVector<double>(x[0], x[1], x[2]) + b * InputVector<double>(v[0], v[1]);
+      difference[k] = std::sqrt(std::pow(kin[0] - lin[0], 2) + std::pow(kin[1] - lin[1], 2) + std::pow(kin[2] - lin[2], 2));
+    }
+    // Halving the error divides a second-order difference by 4 (3 to 5 allows the third-order term).
+    const double ratio = difference[0] / difference[1];
+    INFO("trial " << trial << ": differences " << difference[0] << ", " << difference[1] << ", ratio " << ratio);
+    CHECK(ratio > 3.0);
+    CHECK(ratio < 5.0);
+    CHECK(difference[0] < 1e-3);
+  }
+}
+
+TEST_CASE("step report and comparison summaries carry the documented keys", "[sim]") {
+  const Scenario s = LoadScenario(test::Example1());
+  GeneratedSchedule<Example1CircleTable> a, b;
+  const nlohmann::json step = StepReport(s, a, SolverKind::kAlm, 0.0, {-0.1, -0.2, 0.2});
+  for (const char* key : {"solver", "W", "alpha_u", "f", "U", "u", "lambda", "lambda_lower", "cost", "iterations", "status"}) {
+    CHECK(step.contains(key));
+  }
+  CHECK(step["status"] == "ok");
+  CHECK(step["lambda"].get<double>() > step["lambda_lower"].get<double>());
+  SimulationOptions o = SimulationOptions::FromScenario(s);
+  o.duration_s = 2;
+  const Comparison c = CompareSchedules(s, a, b, o);
+  // The same schedule on both sides: identical loops.
+  CHECK(c.summary["max_rel_W_error"].get<double>() == 0.0);
+  CHECK(c.summary["max_abs_u_error"].get<double>() == 0.0);
+  CHECK(c.summary.contains("speedup"));
+}
+
+}  // namespace almmpc
