@@ -78,27 +78,48 @@ SolverResult<P, Scalar> SolveExact(const Prediction<P, Scalar>& prediction, cons
   const Stack phi_x = prediction.Phi * unit;
   const Scalar f2 = prediction.f * prediction.f;
   const Scalar qw_phi_x = prediction.QwNormSquared(phi_x);
-  bool singular = false;
-  // L, dL/dλ and U at λ = λ_low + t.
+  // Everything in the eigenbasis of γ̄Q_w = VΛVᵀ (block by block): F̃ = VᵀF, φ̃ = VᵀΦx.
+  constexpr int kNx = Prediction<P, Scalar>::kNx;
+  constexpr int kNu = Prediction<P, Scalar>::kNu;
+  Eigen::Matrix<Scalar, kNx, kNu> f_rot;
+  Stack phi_rot, h_values;
+  for (int blk = 0; blk <= P; ++blk) {
+    f_rot.template middleRows<kStateDim>(kStateDim * blk) =
+        prediction.block_vectors[blk].transpose() * prediction.F.template middleRows<kStateDim>(kStateDim * blk);
+    phi_rot.template segment<kStateDim>(kStateDim * blk) =
+        prediction.block_vectors[blk].transpose() * phi_x.template segment<kStateDim>(kStateDim * blk);
+    h_values.template segment<kStateDim>(kStateDim * blk) = prediction.block_values[blk];
+  }
+  const Eigen::Matrix<Scalar, kNx, kNu> lambda_f = h_values.asDiagonal() * f_rot;  // ΛF̃
+  const System ftf = f_rot.transpose() * lambda_f;                                  // F̃ᵀΛF̃
+  // L, dL/dλ and U at λ = λ_low + t, from the saddle-point form of (36) without σc:
+  //   [Q + λf²I + F̃ᵀΛF̃   F̃ᵀΛ] [U]   [−F̃ᵀΛφ̃]
+  //   [ΛF̃               −S  ] [Ỹ] = [−Λφ̃  ],   S = λI − Λ = diag((λ_low − h) + t),
+  // with Ỹ = VᵀY of (33). U is eliminated (its block is positive definite), leaving
+  // (S + ΛF̃M₀⁻¹F̃ᵀΛ)Ỹ = Λφ̃ − ΛF̃M₀⁻¹F̃ᵀΛφ̃, positive definite and well conditioned as λ → λ_low⁺
+  // (no 1/(λ − λ_low) is formed), which resolves the trust-region hard case.
   auto evaluate_with_u = [&](Scalar offset, Inputs* u_out) {
     const Scalar lambda = prediction.lambda_low + offset;
-    const StackedStateMatrix<P, Scalar> omega = prediction.OmegaAtOffset(offset);
-    const Eigen::Matrix<Scalar, Prediction<P, Scalar>::kNx, Prediction<P, Scalar>::kNu> omega_f = omega * prediction.F;
-    const System system = prediction.Q + lambda * f2 * System::Identity() + prediction.F.transpose() * omega_f;
-    Eigen::LLT<System> llt(system);
     LambdaPoint<Scalar> point;
-    if (llt.info() != Eigen::Success) {
-      singular = true;
-      point.value = std::numeric_limits<Scalar>::infinity();
-      point.slope = Scalar(0);
-      return point;
-    }
-    const Inputs u = -llt.solve(omega_f.transpose() * phi_x);
-    const Stack b = phi_x + prediction.F * u;
-    const Stack y = prediction.WorstCaseYAtOffset(offset, b);
+    point.value = std::numeric_limits<Scalar>::infinity();
+    point.slope = std::numeric_limits<Scalar>::infinity();  // unusable point: towards larger λ
+    const Eigen::LLT<System> m0(prediction.Q + lambda * f2 * System::Identity() + ftf);
+    if (m0.info() != Eigen::Success) return point;
+    const Eigen::Matrix<Scalar, kNu, kNx> x_matrix = m0.solve(lambda_f.transpose());  // M₀⁻¹F̃ᵀΛ
+    StackedStateMatrix<P, Scalar> schur = lambda_f * x_matrix;
+    for (int i = 0; i < kNx; ++i) schur(i, i) += (prediction.lambda_low - h_values(i)) + offset;
+    const Eigen::LLT<StackedStateMatrix<P, Scalar>> schur_llt(schur);
+    if (schur_llt.info() != Eigen::Success) return point;
+    const Stack y = schur_llt.solve(Stack(h_values.cwiseProduct(phi_rot) - lambda_f * (x_matrix * phi_rot)));
+    const Inputs u = -x_matrix * (phi_rot + y);
+    const Stack b = phi_rot + f_rot * u;
     const Scalar u2 = u.squaredNorm();
-    point.value = b.dot(omega * b) + lambda * f2 * u2 + u.dot(prediction.Q * u);
+    point.value = b.dot(h_values.cwiseProduct(b)) + y.dot(h_values.cwiseProduct(b)) + lambda * f2 * u2 +
+                  u.dot(prediction.Q * u);
     point.slope = f2 * u2 - y.squaredNorm();
+    if (!std::isfinite(point.value) || !std::isfinite(point.slope)) {
+      point.value = point.slope = std::numeric_limits<Scalar>::infinity();
+    }
     if (u_out != nullptr) *u_out = u;
     return point;
   };
@@ -120,16 +141,16 @@ SolverResult<P, Scalar> SolveExact(const Prediction<P, Scalar>& prediction, cons
     Inputs u;
     const LambdaPoint<Scalar> point = evaluate_with_u(search.offset, &u);
     ++result.iterations;
+    if (!std::isfinite(point.value)) {
+      result = SolverResult<P, Scalar>{};
+      result.status = SolverStatus::kSingular;
+      return result;
+    }
     result.U = u;
     result.lambda = lambda_low + search.offset;
     result.cost = point.value + rest;
     result.status =
         search.outcome == LambdaOutcome::kAtLowerBound ? SolverStatus::kLambdaAtLowerBound : SolverStatus::kOk;
-  }
-  if (singular) {
-    result = SolverResult<P, Scalar>{};
-    result.status = SolverStatus::kSingular;
-    return result;
   }
   internal::FinishScaled(scale, &result);
   return result;

@@ -199,6 +199,7 @@ LambdaSearchResult<Scalar> MinimizeOverLambda(const Evaluate& evaluate, Scalar l
       if (exp(s_new) < tiny_offset) break;
       const LambdaPoint<Scalar> lower = evaluate(exp(s_new));
       ++result.evaluations;
+      if (!std::isfinite(lower.value)) break;  // too close to λ_low for the arithmetic
       if (lower.slope < Scalar(0)) {
         refine(s_new, lower, s, point);
         bracketed = true;

@@ -49,38 +49,38 @@ SolverResult<P, Scalar> SolveStructured(const Prediction<P, Scalar>& prediction,
   Inputs values = h_eigen.eigenvalues();
   for (int i = 0; i < kNu; ++i) values(i) = std::max(values(i), Scalar(0));
   const Scalar lambda_low = values(kNu - 1);
-  const Inputs r = weighted_f.transpose() * phi_x;
-  const Inputs r_coordinates = vectors.transpose() * r;
-  bool singular = false;
+  // In the eigenbasis of H = VΛVᵀ: r̃ = Vᵀr, Q̃ = VᵀQV, Ũ = VᵀU. Saddle-point form (Ŷ = the
+  // worst Û): (Q̃ + λg²I + Λ)Ũ + ΛŶ = −r̃, (λI − Λ)Ŷ = r̃ + ΛŨ; eliminating Ũ gives
+  // (S + ΛM₀⁻¹Λ)Ŷ = r̃ − ΛM₀⁻¹r̃, S = diag((λ_low − h) + t): positive definite, no 1/(λ − λ_low).
+  const Inputs r = vectors.transpose() * (weighted_f.transpose() * phi_x);
+  const System q_rot = vectors.transpose() * prediction.Q * vectors;
   auto evaluate_with_u = [&](Scalar offset, Inputs* u_out) {
     const Scalar lambda = lambda_low + offset;
-    Inputs system_diagonal, rhs_coordinates;
-    for (int i = 0; i < kNu; ++i) {
-      const Scalar shift = (lambda_low - values(i)) + offset;
-      system_diagonal(i) = lambda * values(i) / shift;
-      rhs_coordinates(i) = -lambda * r_coordinates(i) / shift;
-    }
-    const System system =
-        prediction.Q + lambda * g2 * System::Identity() + vectors * system_diagonal.asDiagonal() * vectors.transpose();
-    Eigen::LLT<System> llt(system);
     LambdaPoint<Scalar> point;
-    if (llt.info() != Eigen::Success) {
-      singular = true;
-      point.value = std::numeric_limits<Scalar>::infinity();
-      return point;
-    }
-    const Inputs u = llt.solve(vectors * rhs_coordinates);
+    point.value = std::numeric_limits<Scalar>::infinity();
+    point.slope = std::numeric_limits<Scalar>::infinity();  // unusable point: towards larger λ
+    System m0 = q_rot + lambda * g2 * System::Identity();
+    m0.diagonal() += values;
+    const Eigen::LLT<System> m0_llt(m0);
+    if (m0_llt.info() != Eigen::Success) return point;
+    const System x_matrix = m0_llt.solve(System(values.asDiagonal()));  // M₀⁻¹Λ
+    System schur = values.asDiagonal() * x_matrix;
+    for (int i = 0; i < kNu; ++i) schur(i, i) += (lambda_low - values(i)) + offset;
+    const Eigen::LLT<System> schur_llt(Scalar(0.5) * (schur + schur.transpose()));
+    if (schur_llt.info() != Eigen::Success) return point;
+    const Inputs m0_r = m0_llt.solve(r);
+    const Inputs hat_u = schur_llt.solve(Inputs(r - values.cwiseProduct(m0_r)));
+    const Inputs u_rot = -(m0_r + x_matrix * hat_u);
+    const Inputs u = vectors * u_rot;
     const Stack b = phi_x + prediction.F * u;
-    Inputs z = vectors.transpose() * (r + h_matrix * u);  // γ̄FᵀQ_w b in the eigenbasis of H
-    Scalar quadratic = 0, hat_u2 = 0;
-    for (int i = 0; i < kNu; ++i) {
-      const Scalar shift = (lambda_low - values(i)) + offset;
-      quadratic += z(i) * z(i) / shift;
-      hat_u2 += z(i) * z(i) / (shift * shift);
+    const Inputs z = r + values.cwiseProduct(u_rot);  // γ̄FᵀQ_w b, rotated
+    const Scalar u2 = u_rot.squaredNorm();
+    point.value = prediction.gamma_bar * prediction.QwNormSquared(b) + hat_u.dot(z) + lambda * g2 * u2 +
+                  u_rot.dot(q_rot * u_rot);
+    point.slope = g2 * u2 - hat_u.squaredNorm();
+    if (!std::isfinite(point.value) || !std::isfinite(point.slope)) {
+      point.value = point.slope = std::numeric_limits<Scalar>::infinity();
     }
-    const Scalar u2 = u.squaredNorm();
-    point.value = prediction.gamma_bar * prediction.QwNormSquared(b) + quadratic + lambda * g2 * u2 + u.dot(prediction.Q * u);
-    point.slope = g2 * u2 - hat_u2;
     if (u_out != nullptr) *u_out = u;
     return point;
   };
@@ -101,15 +101,15 @@ SolverResult<P, Scalar> SolveStructured(const Prediction<P, Scalar>& prediction,
     Inputs u;
     const LambdaPoint<Scalar> point = evaluate_with_u(search.offset, &u);
     ++result.iterations;
+    if (!std::isfinite(point.value)) {
+      result = SolverResult<P, Scalar>{};
+      result.status = SolverStatus::kSingular;
+      return result;
+    }
     result.U = u;
     result.cost = point.value + rest;
     result.status =
         search.outcome == LambdaOutcome::kAtLowerBound ? SolverStatus::kLambdaAtLowerBound : SolverStatus::kOk;
-  }
-  if (singular) {
-    result = SolverResult<P, Scalar>{};
-    result.status = SolverStatus::kSingular;
-    return result;
   }
   internal::FinishScaled(scale, &result);
   return result;

@@ -19,23 +19,28 @@ constexpr double kCostRelativeTolerance = 1e-7;
 // itself is meaningless).
 constexpr double kInputRelativeTolerance = 1e-7;
 constexpr int kRandomStates = 50;
+// Relative noise of the reference's cost evaluation (eigen-decomposition + bisection, ~50 ulps).
+constexpr double kValueNoise = 1e-14;
 
 template <int P>
 void CheckAgainstBruteForce(unsigned seed) {
   std::mt19937 rng(seed);
-  int at_infinity = 0, interior = 0;
+  int at_infinity = 0, interior = 0, at_lower = 0;
   double worst_cost = 0, worst_input = 0;
+  int direct = 0;
   for (int trial = 0; trial < kRandomStates; ++trial) {
     const test::RandomInstance instance = test::MakeRandomInstance(rng);
     const Prediction<P, double> prediction = test::MakeInstancePrediction<P>(instance);
     REQUIRE(prediction.valid);
     const SolverResult<P, double> exact = SolveExact(prediction, instance.x);
     INFO("status " << int(exact.status) << " trial " << trial);
-    REQUIRE((exact.status == SolverStatus::kOk || exact.status == SolverStatus::kLambdaAtInfinity));
-    (exact.status == SolverStatus::kOk ? interior : at_infinity)++;
+    REQUIRE(IsUsable(exact.status));
+    if (exact.status == SolverStatus::kLambdaAtInfinity) ++at_infinity;
+    else if (exact.status == SolverStatus::kLambdaAtLowerBound) ++at_lower;
+    else ++interior;
     const test::ReferenceProblem reference = test::MakeReferenceProblem(prediction, instance.x);
     const SolverResult<P, double> nominal = SolveNominal(prediction, instance.x);
-    auto objective = [&](const Vec& u) { return test::WorstCaseCost(reference, u); };
+    const test::WorstCase objective(reference);
     const Vec start = nominal.U;
     const Vec u_ref = test::NelderMead(objective, start, 0.1 * (start.norm() + 1e-3));
     const double cost_ref = objective(u_ref);
@@ -43,16 +48,24 @@ void CheckAgainstBruteForce(unsigned seed) {
     const double cost_error = std::abs(exact.cost - cost_ref) / cost_ref;
     const double input_error = (Vec(exact.U) - u_ref).norm() / std::max(u_ref.norm(), nominal.U.norm());
     INFO("trial " << trial << " status " << int(exact.status) << " cost " << exact.cost << " ref " << cost_ref
-                  << " U " << exact.U.transpose() << " ref " << u_ref.transpose());
+                  << " U " << exact.U.transpose() << " ref " << u_ref.transpose() << " V(U) - V(U_ref) " << objective(Vec(exact.U)) - cost_ref);
     CHECK(cost_error <= kCostRelativeTolerance);
-    CHECK(input_error <= kInputRelativeTolerance);
+    // V is strongly convex, V(U) ≥ V* + λ_min(Q)‖U − U*‖² (V − ‖U‖²_Q is convex), so a reference
+    // known by its values only resolves U to √((V(U_ref) − V(U_solver) + noise)/λ_min(Q)); where
+    // that exceeds 1e-7 (weak curvature, hard case) the certificate replaces the direct check.
+    const double lambda_min_q = Eigen::SelfAdjointEigenSolver<test::Mat>(test::Mat(prediction.Q)).eigenvalues()(0);
+    const double excess = std::max(0.0, cost_ref - objective(Vec(exact.U))) + kValueNoise * cost_ref;
+    const double resolvable = std::sqrt(excess / lambda_min_q);
+    if (input_error <= kInputRelativeTolerance) ++direct;
+    CHECK((input_error <= kInputRelativeTolerance || (Vec(exact.U) - u_ref).norm() <= resolvable));
     // The solver's cost is the worst case at its own U (S-lemma duality, evaluated independently).
     CHECK(std::abs(objective(exact.U) - exact.cost) <= kCostRelativeTolerance * exact.cost);
     worst_cost = std::max(worst_cost, cost_error);
     worst_input = std::max(worst_input, input_error);
   }
-  std::cout << "exact vs brute force, P = " << P << ": " << interior << " interior, " << at_infinity
-            << " at λ → ∞; worst relative error cost " << worst_cost << ", U " << worst_input << "\n";
+  std::cout << "exact vs brute force, P = " << P << ": " << interior << " interior, " << at_lower << " at λ_low, " << at_infinity
+            << " at λ → ∞; worst relative error cost " << worst_cost << ", U " << worst_input << "; U within 1e-7 directly in " << direct << "/" << kRandomStates
+            << ", the rest within the strong-convexity resolution\n";
 }
 
 TEST_CASE("exact solver matches a brute-force min-max reference, P = 1", "[exact]") { CheckAgainstBruteForce<1>(11); }

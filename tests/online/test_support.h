@@ -65,57 +65,72 @@ class StubSchedule : public Schedule<double> {
   int lookups_{0};
 };
 
-/// max_{‖z‖ ≤ radius} zᵀHz + 2hᵀz + c for symmetric H ⪰ 0 (a trust-region problem), computed from
-/// the eigen-decomposition of H: on the boundary z(λ) = (λI − H)⁻¹h with the secular equation
-/// ‖z(λ)‖ = radius solved by bisection on log(λ − λ_max); the hard case (h ⟂ top eigenspace and
-/// ‖z(λ_max⁺)‖ < radius) is completed along the top eigenvector.
-inline double TrustRegionMax(const Mat& H, const Vec& h, double c, double radius) {
-  if (!(radius > 0)) return c;
-  Eigen::SelfAdjointEigenSolver<Mat> eigen(0.5 * (H + H.transpose()));
-  const Vec values = eigen.eigenvalues();
-  const Mat vectors = eigen.eigenvectors();
-  const Vec beta = vectors.transpose() * h;
-  const int n = static_cast<int>(values.size());
-  const double top = values(n - 1);
-  const double scale = std::max(1.0, std::abs(top));
-  auto z_of = [&](double offset) {  // coordinates of z at λ = top + offset
-    Vec z(n);
-    for (int i = 0; i < n; ++i) z(i) = beta(i) / ((top - values(i)) + offset);
-    return z;
-  };
-  auto value_of = [&](const Vec& z) {
-    double v = c;
-    for (int i = 0; i < n; ++i) v += values(i) * z(i) * z(i) + 2 * beta(i) * z(i);
-    return v;
-  };
-  // Hard case: the limit offset → 0 with the top components (β ≈ 0) removed.
-  const double tiny = 1e-300;
-  Vec z_limit(n);
-  bool top_supported = false;
-  for (int i = 0; i < n; ++i) {
-    const double gap = top - values(i);
-    if (gap <= 1e-14 * scale) {
-      z_limit(i) = 0;
-      if (std::abs(beta(i)) > tiny) top_supported = true;
-    } else {
-      z_limit(i) = beta(i) / gap;
-    }
+/// max_{‖z‖ ≤ radius} zᵀHz + 2hᵀz + c for a fixed symmetric H ⪰ 0 (a trust-region problem), from
+/// the eigen-decomposition of H (computed once): on the boundary z(λ) = (λI − H)⁻¹h with the
+/// secular equation ‖z(λ)‖ = radius solved by bisection on log(λ − λ_max); the hard case
+/// (h ⟂ top eigenspace and ‖z(λ_max⁺)‖ < radius) is completed along the top eigenvector.
+class TrustRegionMax {
+ public:
+  explicit TrustRegionMax(const Mat& H) {
+    Eigen::SelfAdjointEigenSolver<Mat> eigen(0.5 * (H + H.transpose()));
+    values_ = eigen.eigenvalues();
+    vectors_ = eigen.eigenvectors();
   }
-  if (!top_supported && z_limit.norm() <= radius) {
-    Vec z = z_limit;
-    z(n - 1) = std::sqrt(radius * radius - z_limit.squaredNorm());
+
+  double operator()(const Vec& h, double c, double radius) const {
+    if (!(radius > 0)) return c;
+    const Vec beta = vectors_.transpose() * h;
+    const int n = static_cast<int>(values_.size());
+    const double top = values_(n - 1);
+    const double scale = std::max(1.0, std::abs(top));
+    auto z_norm2 = [&](double offset) {
+      double sum = 0;
+      for (int i = 0; i < n; ++i) {
+        const double zi = beta(i) / ((top - values_(i)) + offset);
+        sum += zi * zi;
+      }
+      return sum;
+    };
+    auto value_of = [&](const Vec& z) {
+      double v = c;
+      for (int i = 0; i < n; ++i) v += values_(i) * z(i) * z(i) + 2 * beta(i) * z(i);
+      return v;
+    };
+    Vec z_limit(n);
+    bool top_supported = false;
+    for (int i = 0; i < n; ++i) {
+      const double gap = top - values_(i);
+      if (gap <= 1e-14 * scale) {
+        z_limit(i) = 0;
+        if (std::abs(beta(i)) > 1e-300) top_supported = true;
+      } else {
+        z_limit(i) = beta(i) / gap;
+      }
+    }
+    if (!top_supported && z_limit.norm() <= radius) {
+      Vec z = z_limit;
+      z(n - 1) = std::sqrt(radius * radius - z_limit.squaredNorm());
+      return value_of(z);
+    }
+    const double r2 = radius * radius;
+    double lo = std::log(1e-30 * scale), hi = std::log(h.norm() / radius + 1e-300) + 1.0;
+    while (z_norm2(std::exp(hi)) > r2) hi += 1.0;
+    while (z_norm2(std::exp(lo)) < r2 && lo > -700) lo -= 5.0;
+    for (int i = 0; i < 120 && hi - lo > 1e-15; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      if (z_norm2(std::exp(mid)) > r2) lo = mid;
+      else hi = mid;
+    }
+    const double offset = std::exp(0.5 * (lo + hi));
+    Vec z(n);
+    for (int i = 0; i < n; ++i) z(i) = beta(i) / ((top - values_(i)) + offset);
     return value_of(z);
   }
-  double lo = std::log(1e-300 + 1e-30 * scale), hi = std::log(h.norm() / radius + 1e-300) + 1.0;
-  while (z_of(std::exp(hi)).norm() > radius) hi += 1.0;
-  while (z_of(std::exp(lo)).norm() < radius && lo > -700) lo -= 5.0;
-  for (int i = 0; i < 400; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    if (z_of(std::exp(mid)).norm() > radius) lo = mid;
-    else hi = mid;
-  }
-  return value_of(z_of(std::exp(0.5 * (lo + hi))));
-}
+
+ private:
+  Vec values_;
+  Mat vectors_;
+};
 
 /// The data of the min-max problem, copied into dynamic matrices.
 struct ReferenceProblem {
@@ -130,35 +145,58 @@ ReferenceProblem MakeReferenceProblem(const Prediction<P, double>& p, const Stat
 }
 
 /// Worst-case expected cost max_{‖Y‖ ≤ f‖U‖} E{J} (the unstructured model of (27)).
-inline double WorstCaseCost(const ReferenceProblem& r, const Vec& U) {
-  const Vec phi_x = r.Phi * r.x;
-  const Vec b = phi_x + r.F * U;
-  const Mat H = r.gamma_bar * r.Qw;
-  const double inner = TrustRegionMax(H, H * b, b.dot(H * b), r.f * U.norm());
-  return inner + (1 - r.gamma_bar) * phi_x.dot(r.Qw * phi_x) + U.dot(r.Q * U);
-}
+class WorstCase {
+ public:
+  explicit WorstCase(const ReferenceProblem& r) : r_(r), inner_(r.gamma_bar * r.Qw) {}
+  double operator()(const Vec& U) const {
+    const Vec phi_x = r_.Phi * r_.x;
+    const Vec b = phi_x + r_.F * U;
+    const Vec hb = r_.gamma_bar * (r_.Qw * b);
+    return inner_(hb, b.dot(hb), r_.f * U.norm()) + (1 - r_.gamma_bar) * phi_x.dot(r_.Qw * phi_x) + U.dot(r_.Q * U);
+  }
+
+ private:
+  ReferenceProblem r_;
+  TrustRegionMax inner_;
+};
+inline double WorstCaseCost(const ReferenceProblem& r, const Vec& U) { return WorstCase(r)(U); }
 
 /// Worst-case expected cost with Y = FÛ, ‖Û‖ ≤ g‖U‖ (the structured model).
-inline double StructuredWorstCaseCost(const ReferenceProblem& r, const Vec& U) {
-  const Vec phi_x = r.Phi * r.x;
-  const Vec b = phi_x + r.F * U;
-  const Mat weighted = r.gamma_bar * r.Qw;
-  const Mat H = r.F.transpose() * weighted * r.F;
-  const double inner = TrustRegionMax(H, r.F.transpose() * weighted * b, b.dot(weighted * b), r.g * U.norm());
-  return inner + (1 - r.gamma_bar) * phi_x.dot(r.Qw * phi_x) + U.dot(r.Q * U);
-}
+class StructuredWorstCase {
+ public:
+  explicit StructuredWorstCase(const ReferenceProblem& r)
+      : r_(r), inner_(r.F.transpose() * (r.gamma_bar * r.Qw) * r.F) {}
+  double operator()(const Vec& U) const {
+    const Vec phi_x = r_.Phi * r_.x;
+    const Vec b = phi_x + r_.F * U;
+    const Vec hb = r_.gamma_bar * (r_.Qw * b);
+    return inner_(r_.F.transpose() * hb, b.dot(hb), r_.g * U.norm()) + (1 - r_.gamma_bar) * phi_x.dot(r_.Qw * phi_x) +
+           U.dot(r_.Q * U);
+  }
 
-/// Nelder–Mead (standard coefficients 1, 2, 0.5, 0.5) with restarts from the best point with a
-/// shrinking initial simplex; for the convex objectives here it converges to the minimiser.
+ private:
+  ReferenceProblem r_;
+  TrustRegionMax inner_;
+};
+
+/// Nelder–Mead (standard coefficients 1, 2, 0.5, 0.5) with restarts from the best point; each
+/// restart uses a randomly rotated initial simplex (seeded) whose size shrinks by √10, so that the
+/// method does not stall on the ridges of the nonsmooth (but strongly convex) worst-case cost.
 template <typename Function>
-Vec NelderMead(const Function& function, Vec start, double initial_step, int restarts = 12, int iterations = 4000) {
+Vec NelderMead(const Function& function, Vec start, double initial_step, int restarts = 80, int iterations = 3000) {
   const int n = static_cast<int>(start.size());
+  std::mt19937 rng(12345);
+  std::normal_distribution<double> normal(0, 1);
   Vec best = start;
+  double best_value = function(best);
   double step = initial_step;
   for (int restart = 0; restart < restarts; ++restart) {
+    Mat random(n, n);
+    for (int i = 0; i < n * n; ++i) random(i) = normal(rng);
+    const Mat basis = Eigen::HouseholderQR<Mat>(random).householderQ();
     std::vector<Vec> simplex(n + 1, best);
     std::vector<double> values(n + 1);
-    for (int i = 0; i < n; ++i) simplex[i + 1](i) += step;
+    for (int i = 0; i < n; ++i) simplex[i + 1] += step * basis.col(i);
     for (int i = 0; i <= n; ++i) values[i] = function(simplex[i]);
     for (int it = 0; it < iterations; ++it) {
       std::vector<int> order(n + 1);
@@ -172,9 +210,9 @@ Vec NelderMead(const Function& function, Vec start, double initial_step, int res
       }
       simplex = s2;
       values = v2;
-      if (std::abs(values[n] - values[0]) <= 1e-17 * std::abs(values[0]) &&
-          (simplex[n] - simplex[0]).norm() <= 1e-13 * (1 + simplex[0].norm()))
-        break;
+      double diameter = 0;
+      for (int i = 1; i <= n; ++i) diameter = std::max(diameter, (simplex[i] - simplex[0]).norm());
+      if (diameter <= 1e-14 * (1 + simplex[0].norm())) break;
       Vec centroid = Vec::Zero(n);
       for (int i = 0; i < n; ++i) centroid += simplex[i];
       centroid /= n;
@@ -212,8 +250,11 @@ Vec NelderMead(const Function& function, Vec start, double initial_step, int res
     int arg = 0;
     for (int i = 1; i <= n; ++i)
       if (values[i] < values[arg]) arg = i;
-    best = simplex[arg];
-    step = std::max(1e-3 * step, 1e-12);
+    if (values[arg] <= best_value) {
+      best = simplex[arg];
+      best_value = values[arg];
+    }
+    step = std::max(step / 3.0, 1e-12 * (1 + best.norm()));
   }
   return best;
 }
