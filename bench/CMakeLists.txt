@@ -4,7 +4,7 @@ file(GLOB ALMMPC_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_b
 foreach(source ${ALMMPC_BENCH_SOURCES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE almmpc::offline almmpc::generated)
+  target_link_libraries(${name} PRIVATE almmpc::offline almmpc::sim almmpc::generated)
   target_compile_definitions(${name} PRIVATE ALMMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_compile_options(${name} PRIVATE -Wall -Wextra)
 endforeach()

@@ -18,6 +18,7 @@
 #include "offline/table_schedule.h"
 #include "online/controller.h"
 #include "online/generated_schedule.h"
+#include "sim/simulator.h"
 
 namespace {
 
@@ -36,21 +37,6 @@ Stats Summarise(std::vector<double> v) {
   return s;
 }
 
-ControllerConfig<double> Config(const Scenario& s, SolverKind solver) {
-  ControllerConfig<double> c;
-  c.vehicle = s.vehicle;
-  c.q1_diag = StateVector<double>(s.q1[0], s.q1[1], s.q1[2]);
-  c.q2_diag = InputVector<double>(s.q2[0], s.q2[1]);
-  c.gamma_bar = s.success_probability;
-  c.quantizer_error_bound = s.error_bound;
-  c.quantizer_range = s.range;
-  c.solver = solver;
-  c.alm.max_iterations = s.alm.max_iterations;
-  c.alm.sigma0 = s.alm.sigma0;
-  c.alm.rho = s.alm.rho;
-  c.alm.eta = s.alm.eta;
-  return c;
-}
 
 // Times Controller<2>::Step along the reference with seeded errors; `fresh` builds a new
 // schedule for every step (a cold online LMI).
@@ -63,7 +49,7 @@ Stats TimeSteps(const Scenario& s, SolverKind solver, int steps, MakeSchedule ma
   double sink = 0;
   for (int k = 0; k < steps; ++k) {
     if (fresh) schedule = make();
-    Controller<2, double> controller(Config(s, solver), *schedule);
+    Controller<2, double> controller(ControllerConfigFromScenario(s, solver), *schedule);
     const ReferenceSample<double> ref = s.reference.Sample(0.1 * k, s.vehicle.wheelbase_m);
     const StateVector<double> x(e(rng), e(rng), e(rng));
     const auto t0 = Clock::now();

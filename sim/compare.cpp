@@ -24,19 +24,7 @@ double Median(std::vector<double> v) {
 template <int P>
 nlohmann::json StepReportP(const Scenario& s, Schedule<double>& schedule, SolverKind solver, double phi_rad,
                            const std::array<double, 3>& error) {
-  ControllerConfig<double> c;
-  c.vehicle = s.vehicle;
-  c.q1_diag = StateVector<double>(s.q1[0], s.q1[1], s.q1[2]);
-  c.q2_diag = InputVector<double>(s.q2[0], s.q2[1]);
-  c.gamma_bar = s.success_probability;
-  c.quantizer_error_bound = s.error_bound;
-  c.quantizer_range = s.range;
-  c.solver = solver;
-  c.alm.max_iterations = s.alm.max_iterations;
-  c.alm.sigma0 = s.alm.sigma0;
-  c.alm.rho = s.alm.rho;
-  c.alm.eta = s.alm.eta;
-  Controller<P, double> controller(c, schedule);
+  Controller<P, double> controller(ControllerConfigFromScenario(s, solver), schedule);
   const OperatingPoint<double> op = s.DefaultOperatingPoint(phi_rad);
   ReferenceSample<double> ref;
   ref.heading_rad = op.heading_rad;

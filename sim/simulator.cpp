@@ -41,7 +41,9 @@ nlohmann::json Distribution(const std::vector<double>& v) {
           {"max", v.empty() ? 0.0 : *std::max_element(v.begin(), v.end())}};
 }
 
-ControllerConfig<double> ConfigFor(const Scenario& s, SolverKind solver) {
+}  // namespace
+
+ControllerConfig<double> ControllerConfigFromScenario(const Scenario& s, SolverKind solver) {
   ControllerConfig<double> c;
   c.vehicle = s.vehicle;
   c.q1_diag = StateVector<double>(s.q1[0], s.q1[1], s.q1[2]);
@@ -56,6 +58,8 @@ ControllerConfig<double> ConfigFor(const Scenario& s, SolverKind solver) {
   c.alm.eta = s.alm.eta;
   return c;
 }
+
+namespace {
 
 nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<double, 3>& final_error,
                          const SimulationOptions& o, double sample_time_s) {
@@ -106,7 +110,7 @@ nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<do
 
 template <int P>
 SimulationResult SimulateP(const Scenario& s, Schedule<double>& schedule, const SimulationOptions& o) {
-  Controller<P, double> controller(ConfigFor(s, o.solver), schedule);
+  Controller<P, double> controller(ControllerConfigFromScenario(s, o.solver), schedule);
   if (!controller.config_valid()) throw InputError("simulate: the scenario gives an invalid controller configuration");
   const double t_sample = s.vehicle.sample_time_s, l = s.vehicle.wheelbase_m;
   const long steps = std::lround(o.duration_s / t_sample);

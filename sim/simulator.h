@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "offline/scenario.h"
+#include "online/controller.h"
 #include "online/schedule.h"
 #include "online/solver_result.h"
 
@@ -56,6 +57,9 @@ struct SimulationResult {
   std::vector<TraceRow> trace;
   nlohmann::json summary;
 };
+
+/// The controller configuration of a scenario (vehicle, weights, γ̄, quantiser, ALM settings).
+ControllerConfig<double> ControllerConfigFromScenario(const Scenario& scenario, SolverKind solver);
 
 /// Runs the closed loop for the scenario's horizon (supported: 1, 2).
 /// Throws InputError for an unsupported horizon. Deterministic for a given seed.
