@@ -1,6 +1,7 @@
 // almmpc — linearised tracking-error model of the kinematic vehicle, eqs. (3)–(4).
 #pragma once
 
+#include "online/constants.h"
 #include <cmath>
 
 #include <Eigen/Core>
@@ -74,9 +75,9 @@ InputMatrix<Scalar> ErrorModelB(const OperatingPoint<Scalar>& op, const VehicleP
 template <typename Scalar>
 Scalar WrapAngle(Scalar angle_rad) {
   using std::floor;
-  const Scalar two_pi = Scalar(2) * Scalar(M_PI);
-  Scalar wrapped = angle_rad - two_pi * floor((angle_rad + Scalar(M_PI)) / two_pi);
-  if (wrapped <= -Scalar(M_PI)) wrapped += two_pi;
+  const Scalar two_pi = Scalar(2) * Scalar(kPi);
+  Scalar wrapped = angle_rad - two_pi * floor((angle_rad + Scalar(kPi)) / two_pi);
+  if (wrapped <= -Scalar(kPi)) wrapped += two_pi;
   return wrapped;
 }
 

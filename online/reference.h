@@ -2,6 +2,7 @@
 // (Example 2), with speed, heading, curvature and steering angle computed analytically.
 #pragma once
 
+#include "online/constants.h"
 #include <cmath>
 
 #include "online/model.h"
@@ -60,7 +61,7 @@ struct Reference {
     s.time_s = t;
     s.x_m = center_x_m + radius_m * cos(theta);
     s.y_m = center_y_m + radius_m * sin(theta);
-    s.heading_rad = theta + Scalar(M_PI) / Scalar(2);
+    s.heading_rad = theta + Scalar(kPi) / Scalar(2);
     s.speed_mps = speed_mps;
     s.curvature_per_m = Scalar(1) / radius_m;
     s.steer_rad = atan(l / radius_m);
@@ -92,11 +93,11 @@ struct Reference {
     // according to the direction in which ẏ crosses zero (the sign of ÿ there).
     int turns = 0;
     for (int j = 0;; ++j) {
-      const Scalar tj = (Scalar(M_PI) / Scalar(2) + Scalar(j) * Scalar(M_PI)) / w2;
+      const Scalar tj = (Scalar(kPi) / Scalar(2) + Scalar(j) * Scalar(kPi)) / w2;
       if (tj > t) break;
       if (a * w1 * cos(w1 * tj) < Scalar(0)) turns += (-b * w2 * w2 * sin(w2 * tj) < Scalar(0)) ? 1 : -1;
     }
-    s.heading_rad = atan2(yd, xd) + Scalar(2) * Scalar(M_PI) * Scalar(turns);
+    s.heading_rad = atan2(yd, xd) + Scalar(2) * Scalar(kPi) * Scalar(turns);
     return s;
   }
 };

@@ -5,6 +5,7 @@
 // The certifier (offline/) and the generated code (codegen/) use exactly this scheme.
 #pragma once
 
+#include "online/constants.h"
 #include <cmath>
 #include <cstdint>
 
@@ -50,7 +51,7 @@ template <typename Scalar>
 AxisStencil<Scalar> PeriodicStencil(Scalar phi_rad, int n, Interpolation scheme) {
   using std::floor;
   AxisStencil<Scalar> s;
-  const Scalar two_pi = Scalar(2) * Scalar(M_PI);
+  const Scalar two_pi = Scalar(2) * Scalar(kPi);
   Scalar u = phi_rad / two_pi;
   u = (u - floor(u)) * Scalar(n);  // in [0, n]
   int i0 = static_cast<int>(floor(u));

@@ -5,7 +5,7 @@ packages=(
   g++ cmake make pkg-config
   libeigen3-dev coinor-libipopt-dev libsuitesparse-dev nlohmann-json3-dev
   catch2 libcli11-dev libbenchmark-dev libsdp-dev
-  gnuplot-nox
+  gnuplot-nox gcc-arm-none-eabi libnewlib-arm-none-eabi
 )
 missing=()
 for p in "${packages[@]}"; do

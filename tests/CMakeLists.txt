@@ -22,3 +22,15 @@ target_link_libraries(almmpc_online_step_no_exceptions PRIVATE almmpc::online)
 target_compile_options(almmpc_online_step_no_exceptions PRIVATE -fno-exceptions -fno-rtti -Wall -Wextra)
 add_test(NAME online/step_no_exceptions COMMAND almmpc_online_step_no_exceptions)
 # --- end online block ---
+
+# --- embedding and packaging: shell checks driven by ctest ---
+if(TARGET almmpc)
+  add_test(NAME embedding/native_and_cortex_m4
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/embedding/run.sh $<TARGET_FILE:almmpc> ${PROJECT_SOURCE_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/embedding-work)
+  set_tests_properties(embedding/native_and_cortex_m4 PROPERTIES TIMEOUT 900)
+endif()
+add_test(NAME package/install_and_find_package
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/consumer-work)
+set_tests_properties(package/install_and_find_package PROPERTIES TIMEOUT 900)

@@ -4,6 +4,9 @@
 #include "codegen/codegen.h"
 
 #include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <random>
 
@@ -157,6 +160,47 @@ TEST_CASE("the generated lookup against LMI (19) solved at 1,000 off-grid points
             << " (bound " << nu_bound << ")\n";
   CHECK(worst_w <= w_bound);
   CHECK(worst_alpha <= nu_bound + 1e-12);
+}
+
+TEST_CASE("a generated cubic table, compiled now, equals the certified cubic interpolation", "[codegen][cubic]") {
+  // Catmull-Rom needs a finer grid than linear to certify on Example 1; 96 headings do.
+  Table t = Example1Table(96);
+  CertifyOptions cubic;
+  cubic.interpolation = Interpolation::kCubic;
+  t.certification = CertifyTable(t, cubic);
+  REQUIRE(t.certification->certified);
+  CodegenOptions o;
+  o.name = "CubicTable";
+  o.interpolation = Interpolation::kCubic;
+  o.table_hash = "test";
+  const std::string dir = (std::filesystem::temp_directory_path() / ("almmpc-cubic-" + std::to_string(::getpid()))).string();
+  std::filesystem::create_directories(dir);
+  {
+    std::ofstream(dir + "/CubicTable.hpp") << GenerateTableHeader(t, o);
+    std::ofstream(dir + "/main.cpp") << "#include <cstdio>\n#include \"CubicTable.hpp\"\nint main() {\n"
+                                        "  for (int i = 0; i < 500; ++i) {\n"
+                                        "    const auto r = CubicTable::Lookup(0.0137 * i - 1.0, CubicTable::kSpeedMin, CubicTable::kSteerMin);\n"
+                                        "    std::printf(\"%d %.17g %.17g %.17g\\n\", r.valid, r.W[0], r.W[4], r.alpha_u);\n  }\n}\n";
+  }
+  const std::string command = "g++ -std=c++17 -O2 -Wall -Wextra -Werror -fno-exceptions -fno-rtti -I" + dir + " " + dir +
+                              "/main.cpp -o " + dir + "/lookup && " + dir + "/lookup > " + dir + "/out.txt";
+  REQUIRE(std::system(command.c_str()) == 0);
+  TableSchedule library(t, Interpolation::kCubic);
+  std::ifstream in(dir + "/out.txt");
+  double worst = 0;
+  for (int i = 0; i < 500; ++i) {
+    int valid = 0;
+    double w00 = 0, w11 = 0, alpha = 0;
+    REQUIRE(static_cast<bool>(in >> valid >> w00 >> w11 >> alpha));
+    ScheduleEntry<double> e;
+    REQUIRE(library.Lookup({0.0137 * i - 1.0, t.speed.min, t.steer.min}, &e) == ScheduleStatus::kOk);
+    CHECK(valid == 1);
+    worst = std::max({worst, std::abs(w00 - e.W(0, 0)) / std::abs(e.W(0, 0)), std::abs(w11 - e.W(1, 1)) / std::abs(e.W(1, 1)),
+                      std::abs(alpha - e.alpha_u) / e.alpha_u});
+  }
+  std::cout << "generated cubic vs library cubic (500 headings): worst relative difference " << worst << "\n";
+  CHECK(worst < 1e-13);
+  std::filesystem::remove_all(dir);
 }
 
 TEST_CASE("codegen refuses what it must not emit", "[codegen][validation]") {
