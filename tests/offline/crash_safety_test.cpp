@@ -1,0 +1,87 @@
+// Crash safety: `almmpc grid` killed with SIGKILL at any moment leaves the previous table file
+// (or a complete new one), never a partial file.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include <catch2/catch.hpp>
+
+#include "offline/input_error.h"
+#include "offline/table.h"
+#include "test_paths.h"
+
+namespace {
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Starts `almmpc grid` in its own process group (the workers are its children) and kills the
+// whole group with SIGKILL after `delay`; returns true if it had already finished.
+bool RunAndKill(const std::string& config, const std::string& out, std::chrono::milliseconds delay) {
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    ::setpgid(0, 0);
+    const std::string cli = ALMMPC_CLI;
+    ::execl(cli.c_str(), cli.c_str(), "grid", "--config", config.c_str(), "--out", out.c_str(), "--threads", "2",
+            static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  ::setpgid(pid, pid);
+  std::this_thread::sleep_for(delay);
+  int status = 0;
+  const bool finished = ::waitpid(pid, &status, WNOHANG) == pid;
+  if (!finished) {
+    ::kill(-pid, SIGKILL);
+    ::waitpid(pid, &status, 0);
+  }
+  return finished;
+}
+
+}  // namespace
+
+TEST_CASE("a grid run killed with SIGKILL leaves the previous file or a complete one", "[reliability][slow]") {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("almmpc-kill-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string out = (dir / "table.json").string();
+  // The previous file: a valid table of another grid.
+  const std::string make_previous = std::string(ALMMPC_CLI) + " grid --config " + almmpc::test::Example1() +
+                                    " --phi-points 24 --out " + out + " >/dev/null 2>&1";
+  REQUIRE(std::system(make_previous.c_str()) == 0);
+  const std::string previous = Slurp(out);
+  std::mt19937 rng(9);
+  std::uniform_int_distribution<int> ms(0, 1200);  // Example 1's full grid takes about 0.7 s
+  int kept = 0, replaced = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    RunAndKill(almmpc::test::Example1(), out, std::chrono::milliseconds(ms(rng)));
+    const std::string now = Slurp(out);
+    if (now == previous) {
+      ++kept;
+    } else {
+      // Anything else must be a complete, valid, certified table.
+      almmpc::Table t;
+      REQUIRE_NOTHROW(t = almmpc::ParseTable(nlohmann::json::parse(now), out));
+      CHECK(t.points.size() == 72u);
+      CHECK(t.certification.has_value());
+      ++replaced;
+      std::ofstream(out, std::ios::binary) << previous;  // restore for the next trial
+    }
+  }
+  std::cout << "SIGKILL at random times (20 runs): previous file kept " << kept << ", complete new file " << replaced
+            << ", partial 0\n";
+  CHECK(kept + replaced == 20);
+  fs::remove_all(dir);
+}
