@@ -31,8 +31,6 @@ nlohmann::json StepReportP(const Scenario& s, Schedule<double>& schedule, Solver
   ref.speed_mps = op.speed_mps;
   ref.steer_rad = op.steer_rad;
   const StepResult<P, double> r = controller.Step(ref, StateVector<double>(error[0], error[1], error[2]), true);
-  static const char* kStatus[] = {"ok", "dropout", "invalid-config", "non-finite-error", "invalid-reference",
-                                  "schedule-unavailable", "solver-fallback"};
   static const char* kSolverStatus[] = {"ok", "zero-state", "lambda-at-infinity", "lambda-at-lower-bound",
                                         "max-iterations", "invalid-problem", "singular", "non-finite"};
   static const char* kFallback[] = {"none", "certified-gain", "zero-correction"};
@@ -53,7 +51,7 @@ nlohmann::json StepReportP(const Scenario& s, Schedule<double>& schedule, Solver
   j["lambda_lower"] = r.solver.lambda_lower;
   j["cost"] = r.solver.cost;
   j["iterations"] = r.solver.iterations;
-  j["status"] = kStatus[static_cast<int>(r.status)];
+  j["status"] = StepStatusName(r.status);
   j["solver_status"] = kSolverStatus[static_cast<int>(r.solver.status)];
   j["fallback"] = kFallback[static_cast<int>(r.fallback)];
   j["schedule_status"] = r.schedule_status == ScheduleStatus::kOk        ? "ok"

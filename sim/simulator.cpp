@@ -16,18 +16,6 @@
 namespace almmpc {
 namespace {
 
-const char* StepStatusName(StepStatus s) {
-  switch (s) {
-    case StepStatus::kOk: return "ok";
-    case StepStatus::kMeasurementDropout: return "dropout";
-    case StepStatus::kInvalidConfig: return "invalid-config";
-    case StepStatus::kNonFiniteError: return "non-finite-error";
-    case StepStatus::kInvalidReference: return "invalid-reference";
-    case StepStatus::kScheduleUnavailable: return "schedule-unavailable";
-    case StepStatus::kSolverFallback: return "solver-fallback";
-  }
-  return "?";
-}
 
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0;
@@ -42,6 +30,19 @@ nlohmann::json Distribution(const std::vector<double>& v) {
 }
 
 }  // namespace
+
+const char* StepStatusName(StepStatus s) {
+  switch (s) {
+    case StepStatus::kOk: return "ok";
+    case StepStatus::kMeasurementDropout: return "dropout";
+    case StepStatus::kInvalidConfig: return "invalid-config";
+    case StepStatus::kNonFiniteError: return "non-finite-error";
+    case StepStatus::kInvalidReference: return "invalid-reference";
+    case StepStatus::kScheduleUnavailable: return "schedule-unavailable";
+    case StepStatus::kSolverFallback: return "solver-fallback";
+  }
+  return "?";
+}
 
 ControllerConfig<double> ControllerConfigFromScenario(const Scenario& s, SolverKind solver) {
   ControllerConfig<double> c;

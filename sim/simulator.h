@@ -58,6 +58,9 @@ struct SimulationResult {
   nlohmann::json summary;
 };
 
+/// The name of a step status as written in traces and JSON ("ok", "dropout", …).
+const char* StepStatusName(StepStatus status);
+
 /// The controller configuration of a scenario (vehicle, weights, γ̄, quantiser, ALM settings).
 ControllerConfig<double> ControllerConfigFromScenario(const Scenario& scenario, SolverKind solver);
 
