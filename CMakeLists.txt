@@ -19,6 +19,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_subdirectory(online)
 add_subdirectory(generated)
+add_subdirectory(horizon)
 if(ALMMPC_BUILD_OFFLINE)
   find_package(nlohmann_json 3.10 REQUIRED)
   find_package(CLI11 2.0 REQUIRED)

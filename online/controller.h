@@ -85,8 +85,111 @@ struct StepResult {
   ScheduleEntry<Scalar> entry{};  ///< the schedule entry used (W, α_u, K).
 };
 
+namespace internal {
+
+/// What a step computes before it solves: the operating point, A_k, B_k and the weights of (27).
+template <typename Scalar>
+struct StepFrame {
+  OperatingPoint<Scalar> op{};
+  StateMatrix<Scalar> A = StateMatrix<Scalar>::Identity();
+  InputMatrix<Scalar> B = InputMatrix<Scalar>::Zero();
+  PredictionWeights<Scalar> weights{};
+};
+
+/// The checks and the schedule lookup that open every step (Controller and HorizonController).
+/// Returns false, with result->status set and the zero correction in place, if no solve runs.
+template <typename Scalar, typename Result>
+bool BeginStep(const ControllerConfig<Scalar>& config, bool config_valid, Schedule<Scalar>& schedule,
+               const ReferenceSample<Scalar>& ref, const StateVector<Scalar>& measured_error, bool measurement_ok,
+               Result* result, StepFrame<Scalar>* frame) {
+  if (!config_valid) {
+    result->status = StepStatus::kInvalidConfig;
+    return false;
+  }
+  if (!measurement_ok) {
+    result->status = StepStatus::kMeasurementDropout;
+    return false;
+  }
+  if (!AllFinite(measured_error)) {
+    result->status = StepStatus::kNonFiniteError;
+    return false;
+  }
+  frame->op = ref.Operating();
+  const OperatingPoint<Scalar>& op = frame->op;
+  if (!std::isfinite(op.heading_rad) || !std::isfinite(op.speed_mps) || !std::isfinite(op.steer_rad)) {
+    result->status = StepStatus::kInvalidReference;
+    return false;
+  }
+  result->schedule_status = schedule.Lookup(op, &result->entry);
+  const ScheduleEntry<Scalar>& entry = result->entry;
+  const bool usable = std::isfinite(entry.alpha_u) && entry.alpha_u > Scalar(0) && entry.alpha_u < Scalar(1) &&
+                      AllFinite(entry.W);
+  if (result->schedule_status == ScheduleStatus::kUnavailable || !usable) {
+    result->status = StepStatus::kScheduleUnavailable;
+    return false;
+  }
+  frame->A = ErrorModelA(op, config.vehicle);
+  frame->B = ErrorModelB(op, config.vehicle);
+  PredictionWeights<Scalar>& weights = frame->weights;
+  weights.Q1 = config.q1_diag.asDiagonal();
+  weights.Q2 = config.q2_diag.asDiagonal();
+  weights.W = entry.W;
+  weights.gamma_bar = config.gamma_bar;
+  weights.error_bound = config.quantizer_error_bound;
+  weights.range = config.quantizer_range;
+  weights.alpha_u = entry.alpha_u;
+  return true;
+}
+
+/// u_quantized = q_u(u) (15) with the entry's α_u.
+template <typename Scalar, typename Result>
+void QuantizeStep(const ControllerConfig<Scalar>& config, Result* result) {
+  const VectorQuantization<Scalar, 2> q =
+      QuantizeInput(result->u, result->entry.alpha_u, config.quantizer_error_bound, config.quantizer_range);
+  result->u_quantized = q.quantized;
+  result->mu = q.mu;
+  result->saturated = q.saturated;
+}
+
+/// Records a solve in result->solver and, if its status is usable and u, λ and the cost are finite,
+/// applies u (status kOk, quantized) and returns true; else leaves the zero correction in place.
+template <typename Scalar, typename Result>
+bool AcceptSolve(const ControllerConfig<Scalar>& config, SolverStatus status, int iterations, bool clamped,
+                 bool sequence_finite, const InputVector<Scalar>& u, Scalar lambda, Scalar cost, Result* result) {
+  result->solver.status = status;
+  result->solver.iterations = iterations;
+  result->solver.clamped = clamped;
+  if (!IsUsable(status) || !sequence_finite || !AllFinite(u) || !std::isfinite(cost) || !std::isfinite(lambda))
+    return false;
+  result->u = u;
+  result->solver.lambda = lambda;
+  result->solver.cost = cost;
+  result->status = StepStatus::kOk;
+  result->fallback = FallbackInput::kNone;
+  QuantizeStep(config, result);
+  return true;
+}
+
+/// The fallback of a failed solve: status kSolverFallback and u = K x if it is finite, else u = 0;
+/// quantized. Returns true if K x was applied.
+template <typename Scalar, typename Result>
+bool FallBack(const ControllerConfig<Scalar>& config, const StateVector<Scalar>& measured_error, Result* result) {
+  result->status = StepStatus::kSolverFallback;
+  const InputVector<Scalar> ku = result->entry.K * measured_error;
+  const bool applied = AllFinite(result->entry.K) && AllFinite(ku);
+  if (applied) {
+    result->u = ku;
+    result->fallback = FallbackInput::kCertifiedGain;
+  }
+  QuantizeStep(config, result);
+  return applied;
+}
+
+}  // namespace internal
+
 /// The online controller of the paper with horizon P (Section 3, Algorithm 1 or an exact solver).
 /// Construction copies the configuration; Step never throws, never allocates, never returns NaN.
+/// For a horizon chosen at run time (and the sparse path of long horizons) see HorizonController.
 template <int P, typename Scalar>
 class Controller {
  public:
@@ -109,84 +212,25 @@ class Controller {
   StepResult<P, Scalar> Step(const ReferenceSample<Scalar>& ref, const StateVector<Scalar>& measured_error,
                              bool measurement_ok) {
     StepResult<P, Scalar> result;
-    if (!config_valid_) {
-      result.status = StepStatus::kInvalidConfig;
+    internal::StepFrame<Scalar> frame;
+    if (!internal::BeginStep(config_, config_valid_, *schedule_, ref, measured_error, measurement_ok, &result, &frame))
       return result;
-    }
-    if (!measurement_ok) {
-      result.status = StepStatus::kMeasurementDropout;
-      return result;
-    }
-    if (!internal::AllFinite(measured_error)) {
-      result.status = StepStatus::kNonFiniteError;
-      return result;
-    }
-    const OperatingPoint<Scalar> op = ref.Operating();
-    if (!std::isfinite(op.heading_rad) || !std::isfinite(op.speed_mps) || !std::isfinite(op.steer_rad)) {
-      result.status = StepStatus::kInvalidReference;
-      return result;
-    }
-    result.schedule_status = schedule_->Lookup(op, &result.entry);
-    if (result.schedule_status == ScheduleStatus::kUnavailable || !EntryUsable(result.entry)) {
-      result.status = StepStatus::kScheduleUnavailable;
-      return result;
-    }
-    const StateMatrix<Scalar> a = ErrorModelA(op, config_.vehicle);
-    const InputMatrix<Scalar> b = ErrorModelB(op, config_.vehicle);
-    PredictionWeights<Scalar> weights;
-    weights.Q1 = config_.q1_diag.asDiagonal();
-    weights.Q2 = config_.q2_diag.asDiagonal();
-    weights.W = result.entry.W;
-    weights.gamma_bar = config_.gamma_bar;
-    weights.error_bound = config_.quantizer_error_bound;
-    weights.range = config_.quantizer_range;
-    weights.alpha_u = result.entry.alpha_u;
-    const Prediction<P, Scalar> prediction = MakePrediction<P, Scalar>(a, b, weights);
+    const Prediction<P, Scalar> prediction = MakePrediction<P, Scalar>(frame.A, frame.B, frame.weights);
     result.solver.lambda_lower = std::isfinite(prediction.lambda_low) ? prediction.lambda_low : Scalar(0);
     result.solver.f = std::isfinite(prediction.f) ? prediction.f : Scalar(0);
     if (prediction.valid) {
       const SolverResult<P, Scalar> solve = SolveMinMax(config_.solver, prediction, measured_error, options_);
-      result.solver.status = solve.status;
-      result.solver.iterations = solve.iterations;
-      result.solver.clamped = solve.clamped;
-      if (IsUsable(solve.status) && internal::AllFinite(solve.U) && std::isfinite(solve.cost) &&
-          std::isfinite(solve.lambda)) {
+      if (internal::AcceptSolve(config_, solve.status, solve.iterations, solve.clamped, internal::AllFinite(solve.U),
+                                solve.u, solve.lambda, solve.cost, &result)) {
         result.U = solve.U;
-        result.u = solve.u;
-        result.solver.lambda = solve.lambda;
-        result.solver.cost = solve.cost;
-        result.status = StepStatus::kOk;
-        result.fallback = FallbackInput::kNone;
-        Quantize(&result);
         return result;
       }
     }
-    // Fallback: the certified gain, if it gives a finite input.
-    result.status = StepStatus::kSolverFallback;
-    const InputVector<Scalar> ku = result.entry.K * measured_error;
-    if (internal::AllFinite(result.entry.K) && internal::AllFinite(ku)) {
-      result.u = ku;
-      result.U.template head<kInputDim>() = ku;
-      result.fallback = FallbackInput::kCertifiedGain;
-    }
-    Quantize(&result);
+    if (internal::FallBack(config_, measured_error, &result)) result.U.template head<kInputDim>() = result.u;
     return result;
   }
 
  private:
-  static bool EntryUsable(const ScheduleEntry<Scalar>& entry) {
-    return std::isfinite(entry.alpha_u) && entry.alpha_u > Scalar(0) && entry.alpha_u < Scalar(1) &&
-           internal::AllFinite(entry.W);
-  }
-
-  void Quantize(StepResult<P, Scalar>* result) const {
-    const VectorQuantization<Scalar, 2> q = QuantizeInput(result->u, result->entry.alpha_u,
-                                                          config_.quantizer_error_bound, config_.quantizer_range);
-    result->u_quantized = q.quantized;
-    result->mu = q.mu;
-    result->saturated = q.saturated;
-  }
-
   ControllerConfig<Scalar> config_;
   Schedule<Scalar>* schedule_;
   MinMaxOptions<Scalar> options_{};

@@ -1,6 +1,7 @@
 // almmpc — stacked prediction matrices of (18) and the robust weight ω(λ) of (33)–(35).
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -140,6 +141,38 @@ typename Vector::Scalar SafeNorm(const Vector& v) {
   return largest * (v / largest).norm();
 }
 
+/// True if every input of (27) is finite and γ̄ ∈ (0, 1], α_u ∈ (0, 1), Δ_u ≥ 0, M_u > 0.
+template <typename Scalar>
+bool InputsUsable(const StateMatrix<Scalar>& A, const InputMatrix<Scalar>& B, const PredictionWeights<Scalar>& weights) {
+  const bool scalars_ok = std::isfinite(weights.gamma_bar) && weights.gamma_bar > Scalar(0) &&
+                          weights.gamma_bar <= Scalar(1) && std::isfinite(weights.alpha_u) &&
+                          weights.alpha_u > Scalar(0) && weights.alpha_u < Scalar(1) &&
+                          std::isfinite(weights.error_bound) && weights.error_bound >= Scalar(0) &&
+                          std::isfinite(weights.range) && weights.range > Scalar(0);
+  return scalars_ok && AllFinite(A) && AllFinite(B) && AllFinite(weights.Q1) && AllFinite(weights.Q2) &&
+         AllFinite(weights.W);
+}
+
+/// Eigen-decomposition of γ̄·(symmetric 3×3 weight): eigenvectors (columns) and eigenvalues ≥ 0.
+/// Negative rounding noise of a semidefinite weight is clipped to 0; returns false if an
+/// eigenvalue is clearly negative (the weight is not positive semidefinite).
+template <typename Scalar>
+bool DecomposeBlock(const StateMatrix<Scalar>& symmetric, Scalar gamma_bar, StateMatrix<Scalar>* vectors,
+                    StateVector<Scalar>* values) {
+  const Eigen::SelfAdjointEigenSolver<StateMatrix<Scalar>> eigen(symmetric);
+  *vectors = eigen.eigenvectors();
+  *values = gamma_bar * eigen.eigenvalues();
+  const Scalar scale = values->cwiseAbs().maxCoeff();
+  bool psd = true;
+  for (int i = 0; i < kStateDim; ++i) {
+    if ((*values)(i) < Scalar(0)) {
+      if ((*values)(i) < -Scalar(64) * std::numeric_limits<Scalar>::epsilon() * scale) psd = false;
+      (*values)(i) = Scalar(0);
+    }
+  }
+  return psd;
+}
+
 }  // namespace internal
 
 /// Builds Φ, F, Q_w, Q, ‖F‖₂, f and λ_low of (18), (26), (37) from A_k, B_k (4) and the weights.
@@ -151,15 +184,7 @@ Prediction<P, Scalar> MakePrediction(const StateMatrix<Scalar>& A, const InputMa
   using std::sqrt;
   constexpr int kNu = Prediction<P, Scalar>::kNu;
   Prediction<P, Scalar> p;
-  const bool scalars_ok = std::isfinite(weights.gamma_bar) && weights.gamma_bar > Scalar(0) &&
-                          weights.gamma_bar <= Scalar(1) && std::isfinite(weights.alpha_u) &&
-                          weights.alpha_u > Scalar(0) && weights.alpha_u < Scalar(1) &&
-                          std::isfinite(weights.error_bound) && weights.error_bound >= Scalar(0) &&
-                          std::isfinite(weights.range) && weights.range > Scalar(0);
-  if (!scalars_ok || !internal::AllFinite(A) || !internal::AllFinite(B) || !internal::AllFinite(weights.Q1) ||
-      !internal::AllFinite(weights.Q2) || !internal::AllFinite(weights.W)) {
-    return p;
-  }
+  if (!internal::InputsUsable(A, B, weights)) return p;
   p.gamma_bar = weights.gamma_bar;
   // Φ and F of (18).
   StateMatrix<Scalar> power = StateMatrix<Scalar>::Identity();  // A^i
@@ -182,25 +207,16 @@ Prediction<P, Scalar> MakePrediction(const StateMatrix<Scalar>& A, const InputMa
   Eigen::LLT<InputWeight<Scalar>> q2_llt(q2);
   if (q2_llt.info() != Eigen::Success) return p;
   // Blocks of γ̄Q_w, eigen-decomposed once; ‖Q_w‖ = max over blocks.
-  Scalar largest = 0;
-  bool psd = true;
-  const Eigen::SelfAdjointEigenSolver<StateMatrix<Scalar>> q1_eigen(q1);
-  const Eigen::SelfAdjointEigenSolver<StateMatrix<Scalar>> w_eigen(w);
+  StateMatrix<Scalar> q1_vectors, w_vectors;
+  StateVector<Scalar> q1_values, w_values;
+  const bool q1_psd = internal::DecomposeBlock(q1, weights.gamma_bar, &q1_vectors, &q1_values);
+  const bool w_psd = internal::DecomposeBlock(w, weights.gamma_bar, &w_vectors, &w_values);
+  const bool psd = q1_psd && w_psd;
   for (int b = 0; b <= P; ++b) {
-    const auto& eigen = (b < P) ? q1_eigen : w_eigen;
-    p.block_vectors[b] = eigen.eigenvectors();
-    StateVector<Scalar> values = weights.gamma_bar * eigen.eigenvalues();
-    // Negative rounding noise of a semidefinite block is clipped; a clearly negative one is invalid.
-    const Scalar scale = values.cwiseAbs().maxCoeff();
-    for (int i = 0; i < kStateDim; ++i) {
-      if (values(i) < Scalar(0)) {
-        if (values(i) < -Scalar(64) * std::numeric_limits<Scalar>::epsilon() * scale) psd = false;
-        values(i) = Scalar(0);
-      }
-    }
-    p.block_values[b] = values;
-    if (values.maxCoeff() > largest) largest = values.maxCoeff();
+    p.block_vectors[b] = (b < P) ? q1_vectors : w_vectors;
+    p.block_values[b] = (b < P) ? q1_values : w_values;
   }
+  const Scalar largest = std::max(q1_values.maxCoeff(), w_values.maxCoeff());
   if (!psd || !(largest > Scalar(0))) return p;
   p.lambda_low = largest;
   // ‖F‖₂ = √(largest eigenvalue of FᵀF).

@@ -5,6 +5,13 @@ add_executable(almmpc_online_tests main_test.cpp ${ALMMPC_ONLINE_TESTS})
 target_link_libraries(almmpc_online_tests PRIVATE almmpc::online Catch2::Catch2)
 target_compile_options(almmpc_online_tests PRIVATE -Wall -Wextra)
 catch_discover_tests(almmpc_online_tests TEST_PREFIX "online/")
+# Runtime-horizon controller (dense and sparse paths); its own executable because the allocation
+# test replaces malloc for the whole process.
+file(GLOB ALMMPC_HORIZON_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/horizon/*_test.cpp)
+add_executable(almmpc_horizon_tests main_test.cpp ${ALMMPC_HORIZON_TESTS})
+target_link_libraries(almmpc_horizon_tests PRIVATE almmpc::horizon almmpc::generated Catch2::Catch2)
+target_compile_options(almmpc_horizon_tests PRIVATE -Wall -Wextra)
+catch_discover_tests(almmpc_horizon_tests TEST_PREFIX "horizon/")
 if(TARGET almmpc_offline)
   file(GLOB ALMMPC_OFFLINE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/offline/*_test.cpp)
   add_executable(almmpc_offline_tests main_test.cpp ${ALMMPC_OFFLINE_TESTS})

@@ -1,0 +1,348 @@
+// almmpc_bench — every figure of docs/performance.md, measured in one run on one machine and
+// printed as one table (bench/run builds and runs it):
+//   - per-step control time at p = 2 (Controller<2>, ALM) with the generated table, the table
+//     file and the online-LMI schedule (warm and cold), and the ratios;
+//   - lookup time of the generated table and of the table file;
+//   - per-point LMI (19) time: Ipopt warm-started against CSDP on the same problems;
+//   - per-step time against the horizon p = 1…128 on the dense and the sparse path;
+//   - wall time and peak memory of a 360-point Example 1 grid run with certification.
+// Micro benchmarks run under Google Benchmark with a fixed number of iterations; each iteration's
+// time is also taken with steady_clock so that the median and the 99th percentile per step are
+// reported (not only the mean).
+//
+// Usage: almmpc_bench [--cli PATH] [--quick] [Google Benchmark flags]
+#include <benchmark/benchmark.h>
+#include <fcntl.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "Example1CircleTable.hpp"
+#include "horizon/horizon_controller.h"
+#include "offline/certify.h"
+#include "offline/csdp_backend.h"
+#include "offline/grid_driver.h"
+#include "offline/lmi_solver.h"
+#include "offline/table_schedule.h"
+#include "online/controller.h"
+#include "online/generated_schedule.h"
+#include "sim/simulator.h"
+
+namespace {
+
+using namespace almmpc;
+using Clock = std::chrono::steady_clock;
+
+bool quick = false;
+
+struct Percentiles {
+  double median_ns = 0, p99_ns = 0;
+  long samples = 0;
+};
+std::map<std::string, Percentiles> results;  // by benchmark name
+
+Percentiles Summarise(std::vector<double>& v) {
+  Percentiles p;
+  if (v.empty()) return p;
+  std::sort(v.begin(), v.end());
+  p.median_ns = v[v.size() / 2];
+  p.p99_ns = v[std::min(v.size() - 1, static_cast<std::size_t>(0.99 * static_cast<double>(v.size())))];
+  p.samples = static_cast<long>(v.size());
+  return p;
+}
+
+// The scenario, the table solved from it and the step inputs, shared by the benchmarks.
+struct Fixture {
+  Scenario scenario;
+  Table table;
+  LmiParameters params;
+  LmiOptions lmi;
+  std::vector<ReferenceSample<double>> refs;
+  std::vector<StateVector<double>> errors;
+};
+Fixture* fixture = nullptr;
+
+constexpr int kSamples = 1000;
+
+// Times `step(i)` once per iteration (i cycles over the fixture's samples).
+template <typename Step>
+void TimedLoop(benchmark::State& state, const std::string& key, Step&& step) {
+  std::vector<double> times;
+  times.reserve(static_cast<std::size_t>(state.max_iterations));
+  int i = 0;
+  for (auto _ : state) {
+    const auto t0 = Clock::now();
+    benchmark::DoNotOptimize(step(i));
+    const auto t1 = Clock::now();
+    times.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
+    i = (i + 1) % kSamples;
+  }
+  results[key] = Summarise(times);
+}
+
+template <typename MakeSchedule>
+void StepP2(benchmark::State& state, const std::string& key, MakeSchedule make, bool fresh) {
+  const ControllerConfig<double> config = ControllerConfigFromScenario(fixture->scenario, SolverKind::kAlm);
+  std::unique_ptr<Schedule<double>> schedule = make();
+  auto controller = std::make_unique<Controller<2, double>>(config, *schedule);
+  TimedLoop(state, key, [&](int i) {
+    if (fresh) {  // a cold online LMI: no previous solution to start from
+      schedule = make();
+      controller = std::make_unique<Controller<2, double>>(config, *schedule);
+    }
+    return controller->Step(fixture->refs[i], fixture->errors[i], true).u_quantized(0);
+  });
+}
+
+void BM_StepGenerated(benchmark::State& state, const std::string& key) {
+  StepP2(state, key, [] { return std::make_unique<GeneratedSchedule<Example1CircleTable>>(); }, false);
+}
+void BM_StepTableFile(benchmark::State& state, const std::string& key) {
+  StepP2(state, key, [] { return std::make_unique<TableSchedule>(fixture->table); }, false);
+}
+void BM_StepOnlineLmiWarm(benchmark::State& state, const std::string& key) {
+  StepP2(state, key, [] { return std::make_unique<OnlineLmiSchedule>(fixture->params, fixture->lmi); }, false);
+}
+void BM_StepOnlineLmiCold(benchmark::State& state, const std::string& key) {
+  StepP2(state, key, [] { return std::make_unique<OnlineLmiSchedule>(fixture->params, fixture->lmi); }, true);
+}
+
+// 1000 lookups per iteration (one lookup is ~50 ns, below the clock's resolution for p99).
+constexpr int kLookupBatch = 1000;
+void BM_LookupGenerated(benchmark::State& state, const std::string& key) {
+  TimedLoop(state, key, [](int i) {
+    double sink = 0;
+    for (int k = 0; k < kLookupBatch; ++k)
+      sink += Example1CircleTable::Lookup(0.00628 * (i + k), 0.4, Example1CircleTable::kSteerMin).W[0];
+    return sink;
+  });
+}
+void BM_LookupTableFile(benchmark::State& state, const std::string& key) {
+  TableSchedule schedule(fixture->table);
+  TimedLoop(state, key, [&](int i) {
+    double sink = 0;
+    ScheduleEntry<double> e;
+    for (int k = 0; k < kLookupBatch; ++k) {
+      schedule.Lookup({0.00628 * (i + k), 0.4, Example1CircleTable::kSteerMin}, &e);
+      sink += e.W(0, 0);
+    }
+    return sink;
+  });
+}
+
+void BM_Horizon(benchmark::State& state, const std::string& key, HorizonPath path) {
+  const int p = static_cast<int>(state.range(0));
+  const ControllerConfig<double> config = ControllerConfigFromScenario(fixture->scenario, SolverKind::kAlm);
+  GeneratedSchedule<Example1CircleTable> schedule;
+  HorizonController controller(config, schedule, p, path);
+  TimedLoop(state, key, [&](int i) { return controller.Step(fixture->refs[i], fixture->errors[i], true).u_quantized(0); });
+}
+
+const std::vector<int> kHorizons = {1, 2, 4, 8, 16, 32, 64, 128};
+
+// Registers `fn` under `name`; the function receives the name as the key of its figures.
+template <typename Function, typename... Args>
+benchmark::internal::Benchmark* Add(const std::string& name, Function fn, Args... args) {
+  return benchmark::RegisterBenchmark(name.c_str(), [=](benchmark::State& state) { fn(state, name, args...); });
+}
+
+void Register() {
+  const int steps = quick ? 2000 : 20000;
+  Add("step_p2/generated", BM_StepGenerated)->Iterations(steps);
+  Add("step_p2/table_file", BM_StepTableFile)->Iterations(steps);
+  Add("step_p2/online_lmi_warm", BM_StepOnlineLmiWarm)->Iterations(quick ? 50 : 300);
+  Add("step_p2/online_lmi_cold", BM_StepOnlineLmiCold)->Iterations(quick ? 10 : 40);
+  Add("lookup/generated", BM_LookupGenerated)->Iterations(quick ? 200 : 2000);
+  Add("lookup/table_file", BM_LookupTableFile)->Iterations(quick ? 200 : 2000);
+  for (int p : kHorizons) {
+    // Dense costs O(p³) per iteration: fewer steps for long horizons.
+    const int dense_steps = p >= 64 ? (quick ? 5 : 20) : p >= 16 ? (quick ? 50 : 300) : (quick ? 500 : 3000);
+    const int sparse_steps = p >= 64 ? (quick ? 50 : 300) : (quick ? 200 : 2000);
+    Add("horizon/dense/" + std::to_string(p), BM_Horizon, HorizonPath::kDense)->Arg(p)->Iterations(dense_steps);
+    Add("horizon/sparse/" + std::to_string(p), BM_Horizon, HorizonPath::kSparse)->Arg(p)->Iterations(sparse_steps);
+  }
+}
+
+// --- per-point LMI: Ipopt warm-started against CSDP on the same problems ---------------------
+struct LmiFigures {
+  double ipopt_warm_ms = 0, ipopt_cold_ms = 0, csdp_ms = 0, center_warm_ms = 0;
+  int points = 0, warm_used = 0;
+  double worst_relative_difference = 0;
+};
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[v.size() / 2];
+}
+
+LmiFigures MeasureLmi(const Scenario& s, int points) {
+  BarrierSolver solver;
+  LmiOptions max_margin;
+  max_margin.objective = LmiObjective::kMaxMargin;
+  max_margin.margin = s.lmi.margin;
+  LmiOptions center = max_margin;
+  center.objective = LmiObjective::kAnalyticCenter;
+  const LmiParameters params = LmiParameters::FromScenario(s);
+  const double neighbour = 2 * kPi / 360;  // the warm start: the solution 1° away
+  std::vector<double> warm, cold, csdp, center_warm;
+  LmiFigures f;
+  for (int i = 0; i < points; ++i) {
+    const double phi = 2 * kPi * i / points;
+    const LmiProblem problem = AssembleLmi(params, s.DefaultOperatingPoint(phi));
+    const LmiProblem previous = AssembleLmi(params, s.DefaultOperatingPoint(phi - neighbour));
+    // The warm start is the neighbour's analytic center (what the grid driver has at hand; a
+    // max-margin optimum sits on the boundary and is not strictly feasible 1° away).
+    const LmiSolution start_center = SolveLmi(previous, center, solver);
+    const LmiSolution w = SolveLmi(problem, max_margin, solver, &start_center.variables);
+    const LmiSolution c = SolveLmi(problem, max_margin, solver);
+    const LmiSolution wc = SolveLmi(problem, center, solver, &start_center.variables);
+    const CsdpResult d = SolveMaxMarginCsdp(problem);
+    warm.push_back(w.solve_time_s * 1e3);
+    cold.push_back(c.solve_time_s * 1e3);
+    center_warm.push_back(wc.solve_time_s * 1e3);
+    csdp.push_back(d.solve_time_s * 1e3);
+    f.warm_used += w.warm_started ? 1 : 0;
+    f.worst_relative_difference =
+        std::max(f.worst_relative_difference,
+                 std::abs(w.objective_value - d.value) / std::max(std::abs(w.objective_value), std::abs(d.value)));
+  }
+  f.points = points;
+  f.ipopt_warm_ms = Median(warm);
+  f.ipopt_cold_ms = Median(cold);
+  f.center_warm_ms = Median(center_warm);
+  f.csdp_ms = Median(csdp);
+  return f;
+}
+
+// --- a 360-point grid with certification, as a user runs it -----------------------------------
+struct GridFigures {
+  double wall_s = 0;
+  long peak_rss_kib = 0;
+  int exit_code = -1;
+};
+
+GridFigures MeasureGrid(const std::string& cli, const std::string& config, const std::string& out) {
+  GridFigures g;
+  const auto t0 = Clock::now();
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const int devnull = open("/dev/null", O_WRONLY);
+    if (devnull >= 0) dup2(devnull, 1);
+    execl(cli.c_str(), cli.c_str(), "grid", "--config", config.c_str(), "--phi-points", "360", "--threads", "2",
+          "--out", out.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  g.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  g.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  rusage usage{};
+  getrusage(RUSAGE_CHILDREN, &usage);  // the largest descendant waited for: the grid or a worker
+  g.peak_rss_kib = usage.ru_maxrss;
+  return g;
+}
+
+// --- the one table ----------------------------------------------------------------------------
+const char* Verdict(bool met) { return met ? "met" : "NOT met"; }
+
+void PrintReport(const LmiFigures& lmi, const GridFigures& grid) {
+  auto r = [](const std::string& name) { return results.count(name) ? results.at(name) : Percentiles{}; };
+  const Percentiles gen = r("step_p2/generated"), tab = r("step_p2/table_file");
+  const Percentiles warm = r("step_p2/online_lmi_warm"), cold = r("step_p2/online_lmi_cold");
+  std::printf("\n=== almmpc performance, one run (medians; p99 in brackets) ===\n");
+  std::printf("%-44s %14s %14s   %s\n", "measure", "median", "p99", "target");
+  auto row_us = [](const char* name, const Percentiles& p, const char* target) {
+    std::printf("%-44s %11.2f us %11.2f us   %s\n", name, p.median_ns * 1e-3, p.p99_ns * 1e-3, target);
+  };
+  row_us("step p=2, generated table + ALM", gen, gen.median_ns <= 1000 ? "<= 1 us: met" : "<= 1 us: NOT met");
+  row_us("step p=2, table file + ALM", tab, "");
+  row_us("step p=2, online LMI (warm) + ALM", warm, "");
+  row_us("step p=2, online LMI (cold) + ALM", cold, "");
+  const double ratio_warm = warm.median_ns / gen.median_ns, ratio_cold = cold.median_ns / gen.median_ns;
+  std::printf("%-44s %13.0fx %14s   >= 1000x: %s\n", "online LMI warm / generated", ratio_warm, "",
+              Verdict(ratio_warm >= 1000));
+  std::printf("%-44s %13.0fx %14s   >= 1000x: %s\n", "online LMI cold / generated", ratio_cold, "",
+              Verdict(ratio_cold >= 1000));
+  const Percentiles lg = r("lookup/generated"), lt = r("lookup/table_file");
+  std::printf("%-44s %11.1f ns %11.1f ns\n", "lookup, generated table", lg.median_ns / kLookupBatch,
+              lg.p99_ns / kLookupBatch);
+  std::printf("%-44s %11.1f ns %11.1f ns\n", "lookup, table file", lt.median_ns / kLookupBatch, lt.p99_ns / kLookupBatch);
+  std::printf("%-44s %11.2f ms %14s   (%d points, warm start used at %d)\n", "LMI per point, Ipopt max-margin warm",
+              lmi.ipopt_warm_ms, "", lmi.points, lmi.warm_used);
+  std::printf("%-44s %11.2f ms\n", "LMI per point, Ipopt max-margin cold", lmi.ipopt_cold_ms);
+  std::printf("%-44s %11.2f ms\n", "LMI per point, Ipopt analytic center warm", lmi.center_warm_ms);
+  std::printf("%-44s %11.2f ms %14s   Ipopt warm <= CSDP: %s (ratio %.1f; optima agree to %.1e)\n",
+              "LMI per point, CSDP max-margin", lmi.csdp_ms, "", Verdict(lmi.ipopt_warm_ms <= lmi.csdp_ms),
+              lmi.ipopt_warm_ms / lmi.csdp_ms, lmi.worst_relative_difference);
+  std::printf("\nper step against the horizon (ALM, Example 1, HorizonController):\n");
+  std::printf("%5s %14s %14s %14s %14s %10s\n", "p", "dense median", "dense p99", "sparse median", "sparse p99",
+              "dense/sparse");
+  for (int p : kHorizons) {
+    const Percentiles d = r("horizon/dense/" + std::to_string(p)), s = r("horizon/sparse/" + std::to_string(p));
+    std::printf("%5d %11.1f us %11.1f us %11.1f us %11.1f us %10.2f\n", p, d.median_ns * 1e-3, d.p99_ns * 1e-3,
+                s.median_ns * 1e-3, s.p99_ns * 1e-3, d.median_ns / s.median_ns);
+  }
+  const double s16 = r("horizon/sparse/16").median_ns, s128 = r("horizon/sparse/128").median_ns;
+  const double d64 = r("horizon/dense/64").median_ns, s64 = r("horizon/sparse/64").median_ns;
+  std::printf("sparse 128/16 = %.2f (linear growth: <= 8): %s; sparse beats dense at p = 64: %s\n", s128 / s16,
+              Verdict(s128 / s16 <= 8.0), Verdict(s64 < d64));
+  std::printf("\n%-44s %11.2f s  peak RSS %.1f MiB (exit %d)   < 5 s: %s\n", "360-point grid + certification, 2 workers",
+              grid.wall_s, grid.peak_rss_kib / 1024.0, grid.exit_code, Verdict(grid.wall_s < 5.0 && grid.exit_code == 0));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string cli = ALMMPC_CLI;
+  std::vector<char*> args = {argv[0]};
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--quick")) {
+      quick = true;
+    } else if (!std::strcmp(argv[i], "--cli") && i + 1 < argc) {
+      cli = argv[++i];
+    } else {
+      args.push_back(argv[i]);
+    }
+  }
+  int gb_argc = static_cast<int>(args.size());
+  benchmark::Initialize(&gb_argc, args.data());
+  const std::string config = std::string(ALMMPC_SOURCE_DIR) + "/configs/example1-circle.json";
+  // The grid run first: getrusage(RUSAGE_CHILDREN) then sees only its processes.
+  const std::string out =
+      (std::filesystem::temp_directory_path() / ("almmpc-bench-grid-" + std::to_string(getpid()) + ".json")).string();
+  const GridFigures g = MeasureGrid(cli, config, out);
+  std::filesystem::remove(out);
+  Fixture f;
+  f.scenario = LoadScenario(config);
+  GridOptions grid;
+  grid.phi_points = Example1CircleTable::kPhiPoints;
+  f.table = SolveGrid(f.scenario, grid);
+  f.table.certification = CertifyTable(f.table, {});
+  f.params = LmiParameters::FromScenario(f.scenario);
+  f.lmi.margin = f.scenario.lmi.margin;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> e(-0.2, 0.2);
+  for (int k = 0; k < kSamples; ++k) {
+    f.refs.push_back(f.scenario.reference.Sample(0.1 * k, f.scenario.vehicle.wheelbase_m));
+    f.errors.emplace_back(e(rng), e(rng), e(rng));
+  }
+  fixture = &f;
+  Register();
+  benchmark::RunSpecifiedBenchmarks();
+  const LmiFigures lmi = MeasureLmi(f.scenario, quick ? 4 : 12);
+  PrintReport(lmi, g);
+  return 0;
+}

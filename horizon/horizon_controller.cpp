@@ -1,0 +1,59 @@
+// almmpc — HorizonController (see horizon_controller.h).
+#include "horizon/horizon_controller.h"
+
+#include <stdexcept>
+#include <string>
+
+namespace almmpc {
+
+namespace {
+int CheckedHorizon(int horizon) {
+  if (horizon < 1 || horizon > HorizonController::kMaxHorizon)
+    throw std::invalid_argument("HorizonController: horizon " + std::to_string(horizon) + " is outside [1, " +
+                                std::to_string(HorizonController::kMaxHorizon) + "]");
+  return horizon;
+}
+}  // namespace
+
+HorizonController::HorizonController(const ControllerConfig<double>& config, Schedule<double>& schedule, int horizon,
+                                     HorizonPath path)
+    : config_(config),
+      schedule_(&schedule),
+      horizon_(CheckedHorizon(horizon)),
+      path_(path == HorizonPath::kAuto ? (horizon < kSparseFrom ? HorizonPath::kDense : HorizonPath::kSparse) : path),
+      config_valid_(config.IsValid() && config.solver == SolverKind::kAlm),
+      norm_(horizon),
+      sequence_(Eigen::VectorXd::Zero(kInputDim * horizon)) {
+  if (path_ == HorizonPath::kDense)
+    dense_ = std::make_unique<DenseHorizonAlm<double>>(horizon);
+  else
+    sparse_ = std::make_unique<SparseHorizonAlm>(horizon);
+}
+
+HorizonStepResult HorizonController::Step(const ReferenceSample<double>& ref, const StateVector<double>& measured_error,
+                                          bool measurement_ok) {
+  HorizonStepResult result;
+  sequence_.setZero();
+  internal::StepFrame<double> frame;
+  if (!internal::BeginStep(config_, config_valid_, *schedule_, ref, measured_error, measurement_ok, &result, &frame))
+    return result;
+  model_ = MakeHorizonModel(frame.A, frame.B, frame.weights, norm_, horizon_);
+  result.solver.lambda_lower = std::isfinite(model_.lambda_low) ? model_.lambda_low : 0.0;
+  result.solver.f = std::isfinite(model_.f) ? model_.f : 0.0;
+  if (model_.valid) {
+    const HorizonSolve<double> solve = dense_ ? dense_->Solve(model_, measured_error, config_.alm)
+                                              : sparse_->Solve(model_, measured_error, config_.alm);
+    const Eigen::VectorXd& u = dense_ ? dense_->U() : sparse_->U();
+    const bool zero = solve.status == SolverStatus::kZeroState;  // U = 0, the kernel's U is stale
+    const InputVector<double> u0 = zero ? InputVector<double>::Zero() : InputVector<double>(u.head<kInputDim>());
+    if (internal::AcceptSolve(config_, solve.status, solve.iterations, solve.clamped, zero || internal::AllFinite(u), u0,
+                              solve.lambda, solve.cost, &result)) {
+      if (!zero) sequence_ = u;
+      return result;
+    }
+  }
+  if (internal::FallBack(config_, measured_error, &result)) sequence_.head<kInputDim>() = result.u;
+  return result;
+}
+
+}  // namespace almmpc

@@ -1,0 +1,377 @@
+// almmpc — the min-max problem (27) with a horizon chosen at run time: the model data without
+// Φ and F, ‖F‖₂ by Lanczos from products with F and Fᵀ (F is never formed), and the dense
+// condensed ALM path on preallocated storage. The sparse KKT path is in horizon/.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+
+#include "online/alm_core.h"
+#include "online/cholesky.h"
+#include "online/prediction.h"
+
+namespace almmpc {
+
+/// A_k, B_k and the weights of (27) for horizon p, with the eigen-decompositions of γ̄Q1 and γ̄W
+/// (the blocks of γ̄Q_w: blocks 0…p−1 are γ̄Q1, block p is γ̄W). f and λ_low as in Prediction.
+template <typename Scalar>
+struct HorizonModel {
+  int horizon{0};
+  StateMatrix<Scalar> A = StateMatrix<Scalar>::Identity();
+  InputMatrix<Scalar> B = InputMatrix<Scalar>::Zero();
+  InputWeight<Scalar> Q2 = InputWeight<Scalar>::Identity();
+  StateMatrix<Scalar> q1_vectors = StateMatrix<Scalar>::Identity();  ///< eigenvectors of Q1 (columns)
+  StateVector<Scalar> q1_values = StateVector<Scalar>::Zero();       ///< eigenvalues of γ̄Q1, ≥ 0
+  StateMatrix<Scalar> w_vectors = StateMatrix<Scalar>::Identity();
+  StateVector<Scalar> w_values = StateVector<Scalar>::Zero();
+  Scalar gamma_bar{0};
+  Scalar norm_F{0};
+  Scalar g{0};
+  Scalar f{0};
+  Scalar lambda_low{0};
+  bool valid{false};
+
+  const StateMatrix<Scalar>& BlockVectors(int block) const { return block < horizon ? q1_vectors : w_vectors; }
+  const StateVector<Scalar>& BlockValues(int block) const { return block < horizon ? q1_values : w_values; }
+};
+
+/// Products with F of (18) by simulation, for a horizon p: F v is the state sequence
+/// [0; z_1; …; z_p] of z_{i+1} = A z_i + B v_i from z_0 = 0, and (Fᵀz)_j = Bᵀμ_{j+1} with
+/// μ_p = z_p, μ_i = z_i + Aᵀμ_{i+1}. O(p) each; F is never formed.
+template <typename Scalar>
+struct PredictionOperator {
+  const StateMatrix<Scalar>* A;
+  const InputMatrix<Scalar>* B;
+  int horizon;
+
+  template <typename In, typename Out>
+  void Apply(const In& v, Out& z) const {  // z (3(p+1)) = F v (2p)
+    z.template head<kStateDim>().setZero();
+    for (int i = 0; i < horizon; ++i)
+      z.template segment<kStateDim>(kStateDim * (i + 1)).noalias() =
+          (*A) * z.template segment<kStateDim>(kStateDim * i) + (*B) * v.template segment<kInputDim>(kInputDim * i);
+  }
+  template <typename In, typename Out>
+  void ApplyTranspose(const In& z, Out& v) const {  // v (2p) = Fᵀ z (3(p+1))
+    StateVector<Scalar> mu = StateVector<Scalar>::Zero();
+    for (int i = horizon; i >= 1; --i) {
+      mu = z.template segment<kStateDim>(kStateDim * i) + A->transpose() * mu;
+      v.template segment<kInputDim>(kInputDim * (i - 1)).noalias() = B->transpose() * mu;
+    }
+  }
+};
+
+namespace internal {
+
+/// Number of eigenvalues of the symmetric tridiagonal matrix (diagonal a, off-diagonal b) below x
+/// (Sturm sequence).
+template <typename Scalar, typename Diagonal, typename OffDiagonal>
+int EigenvaluesBelow(const Diagonal& a, const OffDiagonal& b, int n, Scalar x) {
+  int count = 0;
+  Scalar d = 1;
+  for (int i = 0; i < n; ++i) {
+    const Scalar b2 = i > 0 ? b(i - 1) * b(i - 1) : Scalar(0);
+    d = (a(i) - x) - (i > 0 ? b2 / d : Scalar(0));
+    if (d == Scalar(0)) d = -std::numeric_limits<Scalar>::epsilon() * (std::abs(x) + Scalar(1));
+    if (d < Scalar(0)) ++count;
+  }
+  return count;
+}
+
+}  // namespace internal
+
+/// ‖F‖₂ by Lanczos on FᵀF with full reorthogonalisation, from products with F and Fᵀ only.
+/// The largest Ritz value (found by bisection on the tridiagonal matrix) rises monotonically to
+/// λ_max(FᵀF); the iteration stops when it moves by less than 4ε relative, when the Krylov space
+/// is invariant, or after 2p steps (the Krylov space is then the whole space). Storage for the
+/// basis (2p × 2p at most) is allocated at construction; Compute never allocates.
+template <typename Scalar>
+class NormEstimator {
+ public:
+  using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+  explicit NormEstimator(int horizon)
+      : horizon_(horizon),
+        n_(kInputDim * horizon),
+        basis_(n_, n_),
+        alpha_(n_),
+        beta_(n_),
+        w_(n_),
+        z_(kStateDim * (horizon + 1)) {}
+
+  int horizon() const { return horizon_; }
+
+  /// ‖F‖₂ for A, B; `steps` (optional) receives the number of Lanczos steps.
+  Scalar Compute(const StateMatrix<Scalar>& a, const InputMatrix<Scalar>& b, int* steps = nullptr) {
+    const PredictionOperator<Scalar> op{&a, &b, horizon_};
+    // A fixed, deterministic start vector with no special structure (a linear congruential sequence).
+    std::uint32_t state = 12345u;
+    for (int i = 0; i < n_; ++i) {
+      state = state * 1664525u + 1013904223u;
+      basis_(i, 0) = Scalar(0.5) + Scalar(state >> 8) / Scalar(1u << 24);
+    }
+    basis_.col(0) /= basis_.col(0).norm();
+    Scalar ritz = 0;
+    int k = 0;
+    for (; k < n_; ++k) {
+      op.Apply(basis_.col(k), z_);
+      op.ApplyTranspose(z_, w_);
+      alpha_(k) = w_.dot(basis_.col(k));
+      for (int pass = 0; pass < 2; ++pass)  // full reorthogonalisation, twice is enough
+        for (int m = 0; m <= k; ++m) w_ -= basis_.col(m).dot(w_) * basis_.col(m);
+      beta_(k) = w_.norm();
+      const Scalar next = LargestRitzValue(k + 1, ritz);
+      const bool invariant = !(beta_(k) > Scalar(64) * std::numeric_limits<Scalar>::epsilon() * std::max(next, Scalar(1e-300)));
+      const bool settled = k > 0 && next - ritz <= Scalar(4) * std::numeric_limits<Scalar>::epsilon() * next;
+      ritz = next;
+      if (invariant || settled || k + 1 == n_) {
+        ++k;
+        break;
+      }
+      basis_.col(k + 1) = w_ / beta_(k);
+    }
+    if (steps) *steps = k;
+    return ritz > Scalar(0) ? std::sqrt(ritz) : Scalar(0);
+  }
+
+ private:
+  // Largest eigenvalue of the leading m×m tridiagonal block, by bisection from [lower, Gershgorin].
+  Scalar LargestRitzValue(int m, Scalar lower) const {
+    Scalar upper = 0;
+    for (int i = 0; i < m; ++i) {
+      const Scalar left = i > 0 ? std::abs(beta_(i - 1)) : Scalar(0);
+      const Scalar right = i + 1 < m ? std::abs(beta_(i)) : Scalar(0);
+      upper = std::max(upper, alpha_(i) + left + right);
+    }
+    Scalar lo = std::min(lower, upper);
+    Scalar hi = upper;
+    for (int it = 0; it < 200 && hi - lo > Scalar(2) * std::numeric_limits<Scalar>::epsilon() * hi; ++it) {
+      const Scalar mid = Scalar(0.5) * (lo + hi);
+      if (internal::EigenvaluesBelow(alpha_, beta_, m, mid) == m)
+        hi = mid;  // every eigenvalue is below mid
+      else
+        lo = mid;
+    }
+    return hi;
+  }
+
+  int horizon_, n_;
+  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> basis_;
+  Vector alpha_, beta_, w_, z_;
+};
+
+/// Builds the HorizonModel: checks the weights as MakePrediction does, eigen-decomposes γ̄Q1 and
+/// γ̄W, and computes ‖F‖₂ with `norm` (whose horizon is the model's). Never allocates.
+template <typename Scalar>
+HorizonModel<Scalar> MakeHorizonModel(const StateMatrix<Scalar>& A, const InputMatrix<Scalar>& B,
+                                      const PredictionWeights<Scalar>& weights, NormEstimator<Scalar>& norm,
+                                      int horizon) {
+  HorizonModel<Scalar> m;
+  m.horizon = horizon;
+  if (horizon < 1 || norm.horizon() != horizon || !internal::InputsUsable(A, B, weights)) return m;
+  m.A = A;
+  m.B = B;
+  m.gamma_bar = weights.gamma_bar;
+  m.Q2 = Scalar(0.5) * (weights.Q2 + weights.Q2.transpose());
+  Eigen::LLT<InputWeight<Scalar>> q2_llt(m.Q2);
+  if (q2_llt.info() != Eigen::Success) return m;
+  const StateMatrix<Scalar> q1 = Scalar(0.5) * (weights.Q1 + weights.Q1.transpose());
+  const StateMatrix<Scalar> w = Scalar(0.5) * (weights.W + weights.W.transpose());
+  const bool q1_psd = internal::DecomposeBlock(q1, weights.gamma_bar, &m.q1_vectors, &m.q1_values);
+  const bool w_psd = internal::DecomposeBlock(w, weights.gamma_bar, &m.w_vectors, &m.w_values);
+  const bool psd = q1_psd && w_psd;
+  m.lambda_low = std::max(m.q1_values.maxCoeff(), m.w_values.maxCoeff());
+  if (!psd || !(m.lambda_low > Scalar(0))) return m;
+  m.norm_F = norm.Compute(A, B);
+  m.g = weights.error_bound / (std::sqrt(weights.alpha_u) * weights.range);
+  m.f = m.g * m.norm_F;
+  m.valid = std::isfinite(m.f) && std::isfinite(m.lambda_low);
+  return m;
+}
+
+/// What a runtime-horizon ALM solve reports; U stays in the solver (Solver::U()).
+template <typename Scalar>
+struct HorizonSolve {
+  SolverStatus status{SolverStatus::kInvalidProblem};
+  InputVector<Scalar> u = InputVector<Scalar>::Zero();  ///< first block of U.
+  Scalar lambda{0};
+  Scalar cost{0};  ///< L_h + (1−γ̄)‖Φx‖²_{Q_w}, as SolverResult::cost.
+  int iterations{0};
+  bool clamped{false};
+};
+
+namespace internal {
+
+/// ‖Φx‖²_{Q_w}/γ̄ … written as Σ_j h_j β_j² over the eigen-coordinates of the free response
+/// Φx = [x; Ax; …; A^p x], divided by γ̄ (h are eigenvalues of γ̄Q_w). Used for the (1−γ̄) rest.
+template <typename Scalar>
+Scalar FreeResponseCost(const HorizonModel<Scalar>& m, const StateVector<Scalar>& x) {
+  Scalar sum = 0;
+  StateVector<Scalar> z = x;
+  for (int b = 0; b <= m.horizon; ++b) {
+    const StateVector<Scalar> c = m.BlockVectors(b).transpose() * z;
+    sum += c.dot(m.BlockValues(b).cwiseProduct(c));
+    z = m.A * z;
+  }
+  return sum / m.gamma_bar;
+}
+
+/// The common frame of the runtime-horizon solvers: validity, x = 0, the loop and the result.
+template <typename Scalar, typename Kernel, typename Prepare>
+HorizonSolve<Scalar> SolveHorizonAlm(Kernel& kernel, const HorizonModel<Scalar>& model, const StateVector<Scalar>& x,
+                                     const AlmOptions<Scalar>& options, const Prepare& prepare) {
+  HorizonSolve<Scalar> result;
+  if (!model.valid || !AllFinite(x) || !options.IsValid()) return result;
+  result.lambda = model.lambda_low * (Scalar(1) + options.lambda_start_offset);
+  if (x.isZero(Scalar(0))) {
+    result.status = SolverStatus::kZeroState;
+    return result;
+  }
+  if (!prepare()) return result;
+  const AlmLoopResult<Scalar> loop = RunAlmLoop(kernel, model.lambda_low, model.f, options);
+  if (loop.iterations > 0) result.u = kernel.U().template head<kInputDim>();
+  result.lambda = loop.lambda;
+  result.cost = loop.cost + (Scalar(1) - model.gamma_bar) * FreeResponseCost(model, x);
+  result.iterations = loop.iterations;
+  result.status = loop.status;
+  result.clamped = loop.clamped;
+  return result;
+}
+
+}  // namespace internal
+
+/// Algorithm 1 on the condensed system (36) for a runtime horizon p, on storage allocated at
+/// construction (Solve never allocates). The same grouped form as CondensedAlmKernel: F is formed
+/// column by column by simulation, R_j = v_jᵀF_block, and Fᵀω(λ)F = Σ_g d_g(λ)M_g over six groups.
+/// Cost per iteration O(p³) (the Cholesky factorisation of the 2p×2p matrix); per solve O(p³).
+template <typename Scalar>
+class DenseHorizonAlm {
+ public:
+  using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+  using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  static constexpr int kGroups = 2 * kStateDim;
+
+  explicit DenseHorizonAlm(int horizon)
+      : horizon_(horizon),
+        nu_(kInputDim * horizon),
+        nc_(kStateDim * (horizon + 1)),
+        r_(nc_, nu_),
+        s_(nc_),
+        h_(nc_),
+        beta_(nc_),
+        rhs_(nu_),
+        u_(nu_),
+        column_(nu_),
+        state_(nc_),
+        factor_(nu_, nu_) {
+    for (auto& m : m_) m.resize(nu_, nu_);
+    for (auto& n : n_) n.resize(nu_);
+  }
+
+  int horizon() const { return horizon_; }
+
+  /// Solves (27) with Algorithm 1 for the model (whose horizon must be this solver's) and x.
+  HorizonSolve<Scalar> Solve(const HorizonModel<Scalar>& model, const StateVector<Scalar>& x,
+                             const AlmOptions<Scalar>& options) {
+    model_ = &model;
+    return internal::SolveHorizonAlm(*this, model, x, options, [&] { return model.horizon == horizon_ && Prepare(x); });
+  }
+
+  const Vector& U() const { return u_; }
+
+  // --- the kernel of RunAlmLoop ---
+  bool Factor(Scalar offset, Scalar diagonal) {
+    const Scalar lambda = model_->lambda_low + offset;
+    const Scalar low = model_->lambda_low;
+    rhs_.setZero();
+    for (int c = 0; c < nu_; ++c) {
+      for (int r = c; r < nu_; ++r) factor_(r, c) = Scalar(0);
+      factor_(c, c) = diagonal;
+    }
+    for (int i = 0; i < horizon_; ++i)
+      for (int a = 0; a < kInputDim; ++a)
+        for (int b = 0; b <= a; ++b) factor_(kInputDim * i + a, kInputDim * i + b) += model_->Q2(a, b);
+    for (int g = 0; g < kGroups; ++g) {
+      const Scalar d = lambda * group_h_[g] / ((low - group_h_[g]) + offset);
+      if (d == Scalar(0)) continue;
+      for (int c = 0; c < nu_; ++c)
+        for (int r = c; r < nu_; ++r) factor_(r, c) += d * m_[g](r, c);
+      rhs_ += d * n_[g];
+    }
+    return internal::CholeskyInPlace(factor_);
+  }
+  void Solve() {
+    u_ = -rhs_;
+    internal::CholeskySolveInPlace(factor_, u_);
+    beta_ = s_;
+    for (int c = 0; c < nu_; ++c) beta_ += r_.col(c) * u_(c);
+  }
+  Scalar InputSquaredNorm() const { return u_.squaredNorm(); }
+  Scalar InputWeightCost() const {
+    Scalar sum = 0;
+    for (int i = 0; i < horizon_; ++i) {
+      const auto ui = u_.template segment<kInputDim>(kInputDim * i);
+      sum += ui.dot(model_->Q2 * ui);
+    }
+    return sum;
+  }
+  Scalar StateCost(Scalar offset, Scalar* worst_case_squared) const {
+    Scalar cost = 0;
+    StateCosts(h_, beta_, nc_, model_->lambda_low, offset, &cost, worst_case_squared);
+    return cost;
+  }
+  bool Finite() const { return internal::AllFinite(u_); }
+
+ private:
+  // R, s, h and the group sums M_g, n_g for this model and x.
+  bool Prepare(const StateVector<Scalar>& x) {
+    const HorizonModel<Scalar>& m = *model_;
+    const PredictionOperator<Scalar> op{&m.A, &m.B, horizon_};
+    for (int c = 0; c < nu_; ++c) {  // column c of F, then of R = blockwise Vᵀ F
+      column_.setZero();
+      column_(c) = Scalar(1);
+      op.Apply(column_, state_);
+      for (int b = 0; b <= horizon_; ++b)
+        r_.col(c).template segment<kStateDim>(kStateDim * b).noalias() =
+            m.BlockVectors(b).transpose() * state_.template segment<kStateDim>(kStateDim * b);
+    }
+    StateVector<Scalar> z = x;
+    for (int b = 0; b <= horizon_; ++b) {
+      s_.template segment<kStateDim>(kStateDim * b).noalias() = m.BlockVectors(b).transpose() * z;
+      h_.template segment<kStateDim>(kStateDim * b) = m.BlockValues(b);
+      z = m.A * z;
+    }
+    for (int g = 0; g < kGroups; ++g) {
+      m_[g].setZero();
+      n_[g].setZero();
+      group_h_[g] = g < kStateDim ? m.q1_values(g) : m.w_values(g - kStateDim);
+    }
+    for (int j = 0; j < nc_; ++j) {
+      const int b = j / kStateDim, i = j % kStateDim;
+      const int g = (b < horizon_) ? i : kStateDim + i;
+      for (int c = 0; c < nu_; ++c) {
+        const Scalar rc = r_(j, c);
+        if (rc == Scalar(0)) continue;
+        for (int r = c; r < nu_; ++r) m_[g](r, c) += r_(j, r) * rc;  // lower triangle
+        n_[g](c) += rc * s_(j);
+      }
+    }
+    return AllFiniteRows();
+  }
+  bool AllFiniteRows() const { return internal::AllFinite(r_) && internal::AllFinite(s_); }
+
+  int horizon_, nu_, nc_;
+  const HorizonModel<Scalar>* model_{nullptr};
+  Matrix r_;
+  Vector s_, h_, beta_, rhs_, u_, column_, state_;
+  std::array<Matrix, kGroups> m_;
+  std::array<Vector, kGroups> n_;
+  std::array<Scalar, kGroups> group_h_{};
+  Matrix factor_;
+};
+
+}  // namespace almmpc

@@ -1,0 +1,197 @@
+// almmpc tests — the runtime-horizon paths: ‖F‖₂ by Lanczos against an SVD of the formed F, the
+// dense path against the fixed-size SolveAlm, the sparse KKT path against the dense path (the
+// same U to 1e-9), and HorizonController's statuses and path choice.
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <stdexcept>
+
+#include <catch2/catch.hpp>
+#include <Eigen/Dense>
+
+#include "Example1CircleTable.hpp"
+#include "horizon/horizon_controller.h"
+#include "online/alm_solver.h"
+#include "online/generated_schedule.h"
+
+namespace almmpc {
+namespace {
+
+struct Case {
+  StateMatrix<double> A;
+  InputMatrix<double> B;
+  PredictionWeights<double> weights;
+  StateVector<double> x;
+};
+
+// Operating points around Example 1 and Example 2, a random SPD W and a random state.
+Case RandomCase(std::mt19937& rng) {
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  const OperatingPoint<double> op{3.2 * unit(rng), 0.25 + 0.2 * unit(rng), 0.9 * unit(rng)};
+  const VehicleParams<double> vehicle{};
+  Case c;
+  c.A = ErrorModelA(op, vehicle);
+  c.B = ErrorModelB(op, vehicle);
+  c.weights.Q1 = StateMatrix<double>::Identity() * 2.0;
+  c.weights.Q2 = InputWeight<double>::Identity() * 0.05;
+  StateMatrix<double> m;
+  for (int i = 0; i < 9; ++i) m(i) = unit(rng);
+  c.weights.W = m * m.transpose() + StateMatrix<double>::Identity() * (2.0 + 2.0 * (unit(rng) + 1.0));
+  c.weights.alpha_u = 0.5 + 0.3 * (unit(rng) + 1.0) / 2.0;
+  c.x = StateVector<double>(0.3 * unit(rng), 0.3 * unit(rng), 0.5 * unit(rng));
+  return c;
+}
+
+Eigen::MatrixXd FormF(const Case& c, int p) {
+  const PredictionOperator<double> op{&c.A, &c.B, p};
+  Eigen::MatrixXd f(kStateDim * (p + 1), kInputDim * p);
+  Eigen::VectorXd e(kInputDim * p), z(kStateDim * (p + 1));
+  for (int j = 0; j < kInputDim * p; ++j) {
+    e.setZero();
+    e(j) = 1.0;
+    op.Apply(e, z);
+    f.col(j) = z;
+  }
+  return f;
+}
+
+TEST_CASE("Lanczos gives ||F||_2 of the formed F, and F^T by the adjoint recursion", "[horizon][norm]") {
+  std::mt19937 rng(3);
+  double worst = 0, worst_adjoint = 0;
+  int most_steps = 0;
+  for (int p : {1, 2, 3, 4, 8, 16, 32, 64, 128}) {
+    for (int trial = 0; trial < 4; ++trial) {
+      const Case c = RandomCase(rng);
+      const Eigen::MatrixXd f = FormF(c, p);
+      const double svd = Eigen::JacobiSVD<Eigen::MatrixXd>(f).singularValues()(0);
+      NormEstimator<double> norm(p);
+      int steps = 0;
+      const double lanczos = norm.Compute(c.A, c.B, &steps);
+      worst = std::max(worst, std::abs(lanczos - svd) / svd);
+      most_steps = std::max(most_steps, steps);
+      // Fᵀ z by the recursion against the formed F.
+      Eigen::VectorXd z = Eigen::VectorXd::Random(kStateDim * (p + 1)), v(kInputDim * p);
+      const PredictionOperator<double> op{&c.A, &c.B, p};
+      op.ApplyTranspose(z, v);
+      worst_adjoint = std::max(worst_adjoint, (v - f.transpose() * z).norm() / (f.norm() * z.norm()));
+    }
+  }
+  std::printf("||F||_2: Lanczos against SVD, worst relative error %.3g over p = 1..128 (at most %d steps); "
+              "F^T z recursion error %.3g\n", worst, most_steps, worst_adjoint);
+  CHECK(worst < 1e-12);
+  CHECK(worst_adjoint < 1e-14);
+}
+
+// The fixed-size SolveAlm<P> against DenseHorizonAlm at horizon P.
+template <int P>
+void CompareFixedAndDense(std::mt19937& rng, double* worst_u, int* iteration_mismatches) {
+  for (int trial = 0; trial < 10; ++trial) {
+    const Case c = RandomCase(rng);
+    const Prediction<P, double> prediction = MakePrediction<P, double>(c.A, c.B, c.weights);
+    const SolverResult<P, double> fixed = SolveAlm(prediction, c.x, AlmOptions<double>{});
+    NormEstimator<double> norm(P);
+    const HorizonModel<double> model = MakeHorizonModel(c.A, c.B, c.weights, norm, P);
+    REQUIRE(model.valid);
+    CHECK(std::abs(model.f - prediction.f) <= 1e-12 * prediction.f);
+    CHECK(model.lambda_low == Approx(prediction.lambda_low).epsilon(1e-14));
+    DenseHorizonAlm<double> dense(P);
+    const HorizonSolve<double> solve = dense.Solve(model, c.x, AlmOptions<double>{});
+    REQUIRE(IsUsable(solve.status));
+    REQUIRE(IsUsable(fixed.status));
+    *worst_u = std::max(*worst_u, (dense.U() - fixed.U).norm() / std::max(1e-12, fixed.U.norm()));
+    if (solve.iterations != fixed.iterations) ++*iteration_mismatches;
+    CHECK(solve.cost == Approx(fixed.cost).epsilon(1e-9));
+  }
+}
+
+TEST_CASE("the dense runtime-horizon path equals the fixed-size condensed path", "[horizon][dense]") {
+  std::mt19937 rng(5);
+  double worst = 0;
+  int mismatches = 0;
+  CompareFixedAndDense<1>(rng, &worst, &mismatches);
+  CompareFixedAndDense<2>(rng, &worst, &mismatches);
+  CompareFixedAndDense<4>(rng, &worst, &mismatches);
+  CompareFixedAndDense<8>(rng, &worst, &mismatches);
+  std::printf("dense runtime vs fixed-size SolveAlm, P = 1, 2, 4, 8 (40 cases): worst relative |dU| %.3g, "
+              "%d iteration-count mismatches\n", worst, mismatches);
+  CHECK(worst < 1e-9);
+  CHECK(mismatches == 0);
+}
+
+TEST_CASE("the sparse KKT path gives the dense path's U to 1e-9", "[horizon][sparse]") {
+  std::mt19937 rng(7);
+  for (int p : {1, 2, 4, 8, 16, 32, 64, 128}) {
+    DenseHorizonAlm<double> dense(p);
+    SparseHorizonAlm sparse(p);
+    NormEstimator<double> norm(p);
+    double worst = 0;
+    int clamped = 0;
+    const int trials = p >= 64 ? 3 : 8;
+    for (int trial = 0; trial < trials; ++trial) {
+      const Case c = RandomCase(rng);
+      const HorizonModel<double> model = MakeHorizonModel(c.A, c.B, c.weights, norm, p);
+      REQUIRE(model.valid);
+      const HorizonSolve<double> d = dense.Solve(model, c.x, AlmOptions<double>{});
+      const HorizonSolve<double> s = sparse.Solve(model, c.x, AlmOptions<double>{});
+      REQUIRE(IsUsable(d.status));
+      REQUIRE(s.status == d.status);
+      CHECK(s.iterations == d.iterations);
+      CHECK(s.clamped == d.clamped);
+      CHECK(s.cost == Approx(d.cost).epsilon(1e-9));
+      worst = std::max(worst, (sparse.U() - dense.U()).norm() / std::max(1e-12, dense.U().norm()));
+      clamped += d.clamped ? 1 : 0;
+    }
+    std::printf("p = %3d: sparse vs dense worst relative |dU| %.3g over %d states (%d with a safeguard), "
+                "L nonzeros %d\n", p, worst, trials, clamped, sparse.FactorNonzeros());
+    CHECK(worst < 1e-9);
+  }
+}
+
+TEST_CASE("HorizonController chooses the path by p and keeps the statuses of Controller", "[horizon][controller]") {
+  GeneratedSchedule<Example1CircleTable> schedule;
+  ControllerConfig<double> config;
+  REQUIRE(HorizonController(config, schedule, 4).path() == HorizonPath::kDense);
+  REQUIRE(HorizonController(config, schedule, HorizonController::kSparseFrom).path() == HorizonPath::kSparse);
+  REQUIRE(HorizonController(config, schedule, 4, HorizonPath::kSparse).path() == HorizonPath::kSparse);
+  REQUIRE_THROWS_AS(HorizonController(config, schedule, 0), std::invalid_argument);
+  REQUIRE_THROWS_AS(HorizonController(config, schedule, HorizonController::kMaxHorizon + 1), std::invalid_argument);
+
+  const Reference<double> circle;
+  const ReferenceSample<double> ref = circle.Sample(1.0, config.vehicle.wheelbase_m);
+  const StateVector<double> x(0.1, -0.05, 0.2);
+  // At p = 2 both paths give Controller<2>'s input.
+  Controller<2, double> fixed(config, schedule);
+  const StepResult<2, double> expected = fixed.Step(ref, x, true);
+  REQUIRE(expected.status == StepStatus::kOk);
+  for (HorizonPath path : {HorizonPath::kDense, HorizonPath::kSparse}) {
+    HorizonController controller(config, schedule, 2, path);
+    const HorizonStepResult r = controller.Step(ref, x, true);
+    REQUIRE(r.status == StepStatus::kOk);
+    CHECK((r.u - expected.u).norm() <= 1e-9 * expected.u.norm());
+    CHECK((controller.Sequence() - expected.U).norm() <= 1e-9 * expected.U.norm());
+    CHECK((r.u_quantized - expected.u_quantized).norm() <= 1e-9 * (1.0 + expected.u_quantized.norm()));
+    CHECK(r.solver.iterations == expected.solver.iterations);
+  }
+  HorizonController controller(config, schedule, 32);
+  CHECK(controller.Step(ref, x, false).status == StepStatus::kMeasurementDropout);
+  const StateVector<double> nan_x(std::nan(""), 0.0, 0.0);
+  const HorizonStepResult bad = controller.Step(ref, nan_x, true);
+  CHECK(bad.status == StepStatus::kNonFiniteError);
+  CHECK(bad.u.isZero(0.0));
+  const HorizonStepResult zero = controller.Step(ref, StateVector<double>::Zero(), true);
+  CHECK(zero.status == StepStatus::kOk);
+  CHECK(zero.u.isZero(0.0));
+  ControllerConfig<double> exact = config;
+  exact.solver = SolverKind::kExact;
+  HorizonController refused(exact, schedule, 8);
+  CHECK_FALSE(refused.config_valid());
+  CHECK(refused.Step(ref, x, true).status == StepStatus::kInvalidConfig);
+  // A huge state: the step stays finite (a solve or a fallback, never NaN).
+  const HorizonStepResult huge = controller.Step(ref, StateVector<double>(1e300, -1e300, 1e300), true);
+  CHECK(std::isfinite(huge.u(0)));
+  CHECK(std::isfinite(huge.u(1)));
+  CHECK(std::isfinite(huge.u_quantized(0)));
+}
+
+}  // namespace
+}  // namespace almmpc
