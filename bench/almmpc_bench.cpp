@@ -53,6 +53,7 @@ struct Percentiles {
   long samples = 0;
 };
 std::map<std::string, Percentiles> results;  // by benchmark name
+std::vector<int> alm_iterations;                // per step of step_p2/generated
 
 Percentiles Summarise(std::vector<double>& v) {
   Percentiles p;
@@ -103,7 +104,9 @@ void StepP2(benchmark::State& state, const std::string& key, MakeSchedule make, 
       schedule = make();
       controller = std::make_unique<Controller<2, double>>(config, *schedule);
     }
-    return controller->Step(fixture->refs[i], fixture->errors[i], true).u_quantized(0);
+    const StepResult<2, double> r = controller->Step(fixture->refs[i], fixture->errors[i], true);
+    if (key == "step_p2/generated") alm_iterations.push_back(r.solver.iterations);
+    return r.u_quantized(0);
   });
 }
 
@@ -271,6 +274,20 @@ void PrintReport(const LmiFigures& lmi, const GridFigures& grid) {
   row_us("step p=2, table file + ALM", tab, "");
   row_us("step p=2, online LMI (warm) + ALM", warm, "");
   row_us("step p=2, online LMI (cold) + ALM", cold, "");
+  if (!alm_iterations.empty()) {
+    std::vector<int> it = alm_iterations;
+    std::sort(it.begin(), it.end());
+    double mean = 0;
+    long at_limit = 0;
+    for (int v : it) {
+      mean += v;
+      at_limit += v >= fixture->scenario.alm.max_iterations ? 1 : 0;
+    }
+    mean /= static_cast<double>(it.size());
+    std::printf("%-44s %11d    %11d      mean %.1f, %.1f%% of steps stop on H = %d\n", "ALM iterations per step (generated)",
+                it[it.size() / 2], it[std::min(it.size() - 1, static_cast<std::size_t>(0.99 * it.size()))], mean,
+                100.0 * static_cast<double>(at_limit) / static_cast<double>(it.size()), fixture->scenario.alm.max_iterations);
+  }
   const double ratio_warm = warm.median_ns / gen.median_ns, ratio_cold = cold.median_ns / gen.median_ns;
   std::printf("%-44s %13.0fx %14s   >= 1000x: %s\n", "online LMI warm / generated", ratio_warm, "",
               Verdict(ratio_warm >= 1000));
