@@ -8,6 +8,7 @@
 #include <optional>
 #include <sstream>
 
+#include "horizon/horizon_controller.h"
 #include "offline/input_error.h"
 #include "online/controller.h"
 #include "online/prediction.h"
@@ -109,10 +110,27 @@ nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<do
   return j;
 }
 
-template <int P>
-SimulationResult SimulateP(const Scenario& s, Schedule<double>& schedule, const SimulationOptions& o) {
-  Controller<P, double> controller(ControllerConfigFromScenario(s, o.solver), schedule);
-  if (!controller.config_valid()) throw InputError("simulate: the scenario gives an invalid controller configuration");
+// ‖X‖²_{Q_w} + ‖U‖²_Q of the nominal prediction X = Φx + FU (Y = 0), the trace's cost_J, by
+// simulating x_{i+1} = A x_i + B u_i (any horizon; Q1 on x_0…x_{p−1}, W on x_p).
+template <typename Sequence>
+double PredictedCost(const Scenario& s, const StateMatrix<double>& a, const InputMatrix<double>& b,
+                     const StateMatrix<double>& w, StateVector<double> x, const Sequence& u_sequence, int horizon) {
+  const StateMatrix<double> q1 = StateVector<double>(s.q1[0], s.q1[1], s.q1[2]).asDiagonal();
+  const InputVector<double> q2(s.q2[0], s.q2[1]);
+  double cost = 0;
+  for (int i = 0; i < horizon; ++i) {
+    const InputVector<double> ui = u_sequence.template segment<kInputDim>(kInputDim * i);
+    cost += x.dot(q1 * x) + ui.dot(q2.cwiseProduct(ui));
+    x = a * x + b * ui;
+  }
+  return cost + x.dot(w * x);
+}
+
+// The closed loop with any controller: `step(ref, x, ok)` returns a StepResult-like value (u,
+// u_quantized, mu, status, solver, entry) and `sequence()` the U of the last step.
+template <typename StepFunction, typename SequenceFunction>
+SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, StepFunction&& controller_step,
+                              SequenceFunction&& sequence) {
   const double t_sample = s.vehicle.sample_time_s, l = s.vehicle.wheelbase_m;
   const long steps = std::lround(o.duration_s / t_sample);
   SimulationResult result;
@@ -126,7 +144,7 @@ SimulationResult SimulateP(const Scenario& s, Schedule<double>& schedule, const 
     const int gamma = DropoutUniform(o.seed, static_cast<std::uint64_t>(k)) < s.success_probability ? 1 : 0;
     const StateVector<double> xv(x[0], x[1], x[2]);
     const auto t0 = std::chrono::steady_clock::now();
-    const StepResult<P, double> step = controller.Step(ref, xv, gamma == 1);
+    const auto step = controller_step(ref, xv, gamma == 1);
     const auto t1 = std::chrono::steady_clock::now();
     // What reaches the vehicle: γ(k)·q_u(u) (4), with q_u the real quantiser or the paper's
     // synthetic error û = Δ cos(k) u/(√α M).
@@ -159,19 +177,7 @@ SimulationResult SimulateP(const Scenario& s, Schedule<double>& schedule, const 
     row.alpha_u = step.entry.alpha_u;
     const StateMatrix<double> a = ErrorModelA(ref.Operating(), s.vehicle);
     const InputMatrix<double> b = ErrorModelB(ref.Operating(), s.vehicle);
-    if (step.status == StepStatus::kOk) {
-      PredictionWeights<double> w;
-      w.Q1 = StateVector<double>(s.q1[0], s.q1[1], s.q1[2]).asDiagonal();
-      w.Q2 = InputVector<double>(s.q2[0], s.q2[1]).asDiagonal();
-      w.W = step.entry.W;
-      w.gamma_bar = s.success_probability;
-      w.error_bound = s.error_bound;
-      w.range = s.range;
-      w.alpha_u = step.entry.alpha_u;
-      const Prediction<P, double> pred = MakePrediction<P, double>(a, b, w);
-      const auto z = (pred.Phi * xv + pred.F * step.U).eval();
-      row.cost = z.dot(pred.Qw * z) + step.U.dot(pred.Q * step.U);
-    }
+    if (step.status == StepStatus::kOk) row.cost = PredictedCost(s, a, b, step.entry.W, xv, sequence(), s.horizon);
     result.trace.push_back(row);
     if (o.plant == PlantKind::kLinear) {
       const StateVector<double> next = a * xv + b * applied;
@@ -186,6 +192,19 @@ SimulationResult SimulateP(const Scenario& s, Schedule<double>& schedule, const 
   }
   result.summary = Summarise(result.trace, x, o, t_sample);
   return result;
+}
+
+template <int P>
+SimulationResult SimulateFixed(const Scenario& s, Schedule<double>& schedule, const SimulationOptions& o,
+                               const ControllerConfig<double>& config) {
+  Controller<P, double> controller(config, schedule);
+  StepResult<P, double> last;
+  return SimulateWith(
+      s, o, [&](const ReferenceSample<double>& ref, const StateVector<double>& x, bool ok) {
+        last = controller.Step(ref, x, ok);
+        return last;
+      },
+      [&]() -> const StackedInput<P, double>& { return last.U; });
 }
 
 }  // namespace
@@ -220,15 +239,20 @@ std::array<double, 3> KinematicErrorStep(const std::array<double, 3>& x, const s
 
 SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, const SimulationOptions& options) {
   if (!(options.duration_s > 0) || options.duration_s > 1e6) throw InputError("simulate: duration must be in (0, 1e6] s");
-  switch (scenario.horizon) {
-    case 1: return SimulateP<1>(scenario, schedule, options);
-    case 2: return SimulateP<2>(scenario, schedule, options);
-    default:
-      // Each fixed-size horizon instantiation costs tens of seconds of compile time; the paper uses
-      // p = 2 (and mentions p = 1). Long horizons are the sparse path's job.
-      throw InputError("horizon: " + std::to_string(scenario.horizon) +
-                       " is not compiled into the simulator (supported: 1, 2)");
-  }
+  const ControllerConfig<double> config = ControllerConfigFromScenario(scenario, options.solver);
+  if (!config.IsValid()) throw InputError("simulate: the scenario gives an invalid controller configuration");
+  // p = 1, 2 (the paper's): Controller<P>, fixed size, every solver. Other horizons:
+  // HorizonController (dense below p = 16, sparse from 16), Algorithm 1 only. Each fixed-size
+  // instantiation costs tens of seconds of compile time, so no others are compiled here.
+  if (scenario.horizon == 1) return SimulateFixed<1>(scenario, schedule, options, config);
+  if (scenario.horizon == 2) return SimulateFixed<2>(scenario, schedule, options, config);
+  if (options.solver != SolverKind::kAlm)
+    throw InputError("horizon: " + std::to_string(scenario.horizon) + " runs only with the alm solver (got " +
+                     SolverName(options.solver) + "); the other solvers are compiled for horizons 1 and 2");
+  HorizonController controller(config, schedule, scenario.horizon);
+  return SimulateWith(
+      scenario, options, [&](const auto& ref, const auto& x, bool ok) { return controller.Step(ref, x, ok); },
+      [&]() -> const Eigen::VectorXd& { return controller.Sequence(); });
 }
 
 std::string TraceCsv(const std::vector<TraceRow>& trace) {

@@ -113,3 +113,30 @@ TEST_CASE("step report and comparison summaries carry the documented keys", "[si
 }
 
 }  // namespace almmpc
+
+namespace almmpc {
+
+TEST_CASE("horizons other than 1 and 2 simulate with HorizonController, alm only", "[sim][horizon]") {
+  Scenario s = LoadScenario(test::Example1());
+  GeneratedSchedule<Example1CircleTable> schedule;
+  SimulationOptions o = SimulationOptions::FromScenario(s);
+  o.time_steps = false;
+  o.duration_s = 3.0;
+  for (int p : {3, 20}) {  // the dense path, then the sparse path
+    s.horizon = p;
+    const SimulationResult r = Simulate(s, schedule, o);
+    REQUIRE(r.trace.size() == 30);
+    int ok = 0;
+    for (const TraceRow& row : r.trace) {
+      REQUIRE(std::isfinite(row.u[0]));
+      REQUIRE(std::isfinite(row.u[1]));
+      REQUIRE(std::isfinite(row.cost));
+      ok += row.status == std::string("ok") ? 1 : 0;
+    }
+    CHECK(ok + r.summary["dropouts"].get<int>() == 30);
+  }
+  o.solver = SolverKind::kExact;
+  CHECK_THROWS_WITH(Simulate(s, schedule, o), Catch::Contains("runs only with the alm solver"));
+}
+
+}  // namespace almmpc
