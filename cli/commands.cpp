@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <functional>
 #include <iostream>
 #include <map>
@@ -29,6 +28,7 @@
 #include "offline/input_error.h"
 #include "offline/table.h"
 #include "offline/json_output.h"
+#include "offline/json_reader.h"
 #include "offline/lmi_solver.h"
 #include "offline/scenario.h"
 
@@ -125,6 +125,16 @@ std::pair<int, int> ParseShard(const std::string& text) {
   return {i, n};
 }
 
+// Refuses an output file that cannot be written before any work is done (a grid can run for
+// minutes): its directory must exist and it must not be a directory itself.
+void CheckOutputFile(const std::string& path) {
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  if (!parent.empty() && !std::filesystem::is_directory(parent)) {
+    throw InputError("--out: " + path + ": directory " + parent.string() + " does not exist");
+  }
+  if (std::filesystem::is_directory(path)) throw InputError("--out: " + path + " is a directory");
+}
+
 nlohmann::json CertificationJson(const TableCertification& c) {
   return {{"certified", c.certified},
           {"worst_max_eig", c.worst_max_eig},
@@ -173,6 +183,7 @@ void RegisterGrid(CLI::App& app) {
   sub->add_option("--interp", cmd->interp, "interpolation certified: linear | cubic (default linear)");
   Runners()["grid"] = [cmd]() {
     const Scenario scenario = LoadScenario(cmd->config);
+    CheckOutputFile(cmd->out);
     GridOptions options;
     options.phi_points = cmd->phi_points.value_or(scenario.grid.phi_points);
     options.threads = cmd->threads;
@@ -239,6 +250,7 @@ void RegisterMerge(CLI::App& app) {
   sub->add_option("--subdivisions", cmd->subdivisions, "certification sub-points (as given to grid; default 4)");
   sub->add_option("--interp", cmd->interp, "interpolation certified (as given to grid; default linear)");
   Runners()["merge"] = [cmd]() {
+    CheckOutputFile(cmd->out);
     std::vector<Table> tables;
     for (const auto& path : cmd->shards) tables.push_back(LoadTable(path));
     Table merged = MergeTables(tables, cmd->shards);
@@ -294,14 +306,6 @@ struct CodegenCommand {
   std::string scalar = "double";
 };
 
-std::string ReadWholeFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 void RegisterCodegen(CLI::App& app) {
   auto cmd = std::make_shared<CodegenCommand>();
   CLI::App* sub = app.add_subcommand("codegen", "Emit a dependency-free C++ header with the table and its lookup");
@@ -311,14 +315,8 @@ void RegisterCodegen(CLI::App& app) {
   sub->add_option("--interp", cmd->interp, "linear | cubic (default: the table's certified interpolation)");
   sub->add_option("--scalar", cmd->scalar, "double | float (default double)");
   Runners()["codegen"] = [cmd]() {
-    const std::string bytes = ReadWholeFile(cmd->table);
-    nlohmann::json document;
-    try {
-      document = nlohmann::json::parse(bytes);
-    } catch (const nlohmann::json::parse_error& e) {
-      throw InputError(cmd->table + ": not valid JSON (" + std::string(e.what()) + ")");
-    }
-    const Table table = ParseTable(document, cmd->table);
+    const std::string bytes = ReadInputFile(cmd->table, "table");
+    const Table table = ParseTable(ParseJsonText(bytes, cmd->table), cmd->table);
     CodegenOptions options;
     options.name = cmd->name;
     options.interpolation = cmd->interp ? ParseInterpolation(*cmd->interp)

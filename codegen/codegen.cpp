@@ -175,8 +175,8 @@ constexpr const char* kLookupBody = R"CPP(
     if (n <= 1) return 0;
     const Scalar u = (value - min) / (max - min) * Scalar(n - 1);
     if (!(u > Scalar(0))) return 0;
-    const int c = static_cast<int>(std::floor(u));
-    return c > n - 2 ? n - 2 : c;
+    if (u >= Scalar(n - 2)) return n - 2;  // compare before converting: u may exceed any int
+    return static_cast<int>(std::floor(u));
   }
 
   static int CellIndex(Scalar phi_rad, Scalar speed_mps, Scalar steer_rad) noexcept {

@@ -32,7 +32,8 @@ inline const char* HorizonPathName(HorizonPath path) {
 }
 
 /// The outcome of HorizonController::Step: StepResult without the fixed-size U (the sequence is
-/// HorizonController::Sequence()). Every number is finite.
+/// HorizonController::Sequence()). Every number the step computes is finite; `entry` is as the
+/// schedule returned it.
 struct HorizonStepResult {
   InputVector<double> u = InputVector<double>::Zero();
   InputVector<double> u_quantized = InputVector<double>::Zero();

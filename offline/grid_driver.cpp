@@ -24,9 +24,11 @@ struct PointRecord {
   double max_eig;
 };
 
-struct SharedBlock {
+// The records follow the block in the same mapping: the block's size must keep them aligned.
+struct alignas(PointRecord) SharedBlock {
   std::atomic<int> points_done;
 };
+static_assert(sizeof(SharedBlock) % alignof(PointRecord) == 0, "PointRecord after SharedBlock would be misaligned");
 
 void SolveChunk(const Table& table, const LmiOptions& options, int chunk, BarrierSolver& solver,
                 PointRecord* records, const std::vector<int>& slot_of_index, SharedBlock* shared) {

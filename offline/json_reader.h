@@ -52,6 +52,13 @@ class JsonReader {
   std::set<std::string> read_;
 };
 
+/// The bytes of an input file (`what`: "scenario", "table"). Throws InputError naming the path
+/// when it is missing, a directory or unreadable.
+std::string ReadInputFile(const std::string& path, const std::string& what);
+/// Parses JSON text; any syntax error or number overflow (1e400) is an InputError
+/// "<source>: not valid JSON (...)".
+nlohmann::json ParseJsonText(const std::string& text, const std::string& source);
+
 /// Levenshtein distance, for did-you-mean suggestions.
 std::size_t EditDistance(const std::string& a, const std::string& b);
 

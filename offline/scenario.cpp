@@ -2,8 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
-#include <fstream>
-#include <sstream>
+#include <functional>
 
 #include <nlohmann/json.hpp>
 
@@ -13,7 +12,6 @@
 namespace almmpc {
 namespace {
 
-bool Positive(double v) { return v > 0; }
 bool Any(double) { return true; }
 
 // Horizons above this make the condensed matrices of (18) absurdly large for a vehicle loop.
@@ -21,11 +19,44 @@ constexpr int kMaxHorizon = 4096;
 constexpr int kMaxGridPoints = 100000;
 // |δ_d| must stay below π/2 with room: cos² δ_d divides B_k(3,2).
 constexpr double kMaxSteerRad = 1.5;
+// Limits of the physical quantities: beyond them a value is a unit or exponent mistake (a
+// sample time of 1e300 s), not a vehicle. The lower limits of l, Q and Δ_u keep the data of
+// (4) and (19) finite: B_k divides by l, (19) holds Q₁⁻¹, Q₂⁻¹ and M_u²/Δ_u².
+constexpr double kMaxSampleTimeS = 10;
+constexpr double kMinWheelbaseM = 1e-3, kMaxWheelbaseM = 100;
+constexpr double kMaxLengthM = 1e6;  // radius, amplitudes
+constexpr double kMaxSpeedMps = 100;
+constexpr double kMaxFrequencyRadps = 100;
+constexpr double kMinWeight = 1e-6, kMaxWeight = 1e6;  // entries of Q₁, Q₂
+constexpr double kMinQuantizer = 1e-6, kMaxQuantizer = 1e6;  // Δ_u, M_u
+constexpr double kMaxAlmParameter = 1e6;
+constexpr double kMaxInitialError = 1e3;
 
-Axis ReadAxis(JsonReader reader, bool positive) {
+std::function<bool(double)> PositiveUpTo(double max) {
+  return [max](double v) { return v > 0 && v <= max; };
+}
+std::string PositiveUpToText(double max) {
+  char text[48];
+  std::snprintf(text, sizeof text, "must be > 0 and <= %g", max);
+  return text;
+}
+std::function<bool(double)> Between(double min, double max) {
+  return [min, max](double v) { return v >= min && v <= max; };
+}
+std::string BetweenText(double min, double max) {
+  char text[48];
+  std::snprintf(text, sizeof text, "must be in [%g, %g]", min, max);
+  return text;
+}
+
+// A speed axis lies in (0, kMaxSpeedMps]; a steering axis may hold any finite values (the
+// caller bounds them).
+Axis ReadAxis(JsonReader reader, bool speed) {
   Axis axis;
-  axis.min = reader.Number("min", positive ? Positive : Any, positive ? "must be > 0" : "any finite value");
-  axis.max = reader.Number("max", [&](double v) { return v >= axis.min; }, "must be >= min");
+  axis.min = reader.Number("min", speed ? PositiveUpTo(kMaxSpeedMps) : Any,
+                           speed ? PositiveUpToText(kMaxSpeedMps) : "any finite value");
+  axis.max = reader.Number("max", [&](double v) { return v >= axis.min && (!speed || v <= kMaxSpeedMps); },
+                           speed ? "must be >= min and <= 100" : "must be >= min");
   axis.points = static_cast<int>(reader.Integer("points", 2, kMaxGridPoints));
   if (axis.max == axis.min) reader.Fail("max", "must be > min for an axis of several points");
   reader.RejectUnknownKeys();
@@ -67,18 +98,20 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
 
   {
     JsonReader vehicle = top.Object("vehicle");
-    s.vehicle.wheelbase_m = vehicle.Number("wheelbase_m", Positive, "must be > 0");
+    s.vehicle.wheelbase_m = vehicle.Number("wheelbase_m", Between(kMinWheelbaseM, kMaxWheelbaseM),
+                                              BetweenText(kMinWheelbaseM, kMaxWheelbaseM));
     vehicle.RejectUnknownKeys();
   }
-  s.vehicle.sample_time_s = top.Number("sample_time_s", Positive, "must be > 0");
+  s.vehicle.sample_time_s = top.Number("sample_time_s", PositiveUpTo(kMaxSampleTimeS), PositiveUpToText(kMaxSampleTimeS));
 
   {
     JsonReader ref = top.Object("reference");
     const std::string kind = ref.Enum("kind", {"circle", "figure-eight"});
     if (kind == "circle") {
       s.reference.kind = ReferenceKind::kCircle;
-      s.reference.radius_m = ref.Number("radius_m", Positive, "must be > 0");
-      s.reference.speed_mps = ref.Number("speed_mps", Positive, "must be > 0 (v_d = 0 makes the error model uncontrollable)");
+      s.reference.radius_m = ref.Number("radius_m", PositiveUpTo(kMaxLengthM), PositiveUpToText(kMaxLengthM));
+      s.reference.speed_mps = ref.Number("speed_mps", PositiveUpTo(kMaxSpeedMps),
+                                         PositiveUpToText(kMaxSpeedMps) + " (v_d = 0 makes the error model uncontrollable)");
       const auto center = ref.Numbers("center_m", 2, Any, "finite");
       s.reference.center_x_m = center[0];
       s.reference.center_y_m = center[1];
@@ -88,8 +121,9 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
       }
     } else {
       s.reference.kind = ReferenceKind::kFigureEight;
-      const auto amplitude = ref.Numbers("amplitude_m", 2, Positive, "must be > 0");
-      const auto frequency = ref.Numbers("frequency_radps", 2, Positive, "must be > 0");
+      const auto amplitude = ref.Numbers("amplitude_m", 2, PositiveUpTo(kMaxLengthM), PositiveUpToText(kMaxLengthM));
+      const auto frequency =
+          ref.Numbers("frequency_radps", 2, PositiveUpTo(kMaxFrequencyRadps), PositiveUpToText(kMaxFrequencyRadps));
       s.reference.amplitude_x_m = amplitude[0];
       s.reference.amplitude_y_m = amplitude[1];
       s.reference.frequency_x_radps = frequency[0];
@@ -100,8 +134,8 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
 
   {
     JsonReader weights = top.Object("weights");
-    const auto q1 = weights.Numbers("Q1", 3, Positive, "weights must be > 0");
-    const auto q2 = weights.Numbers("Q2", 2, Positive, "weights must be > 0");
+    const auto q1 = weights.Numbers("Q1", 3, Between(kMinWeight, kMaxWeight), "weights " + BetweenText(kMinWeight, kMaxWeight));
+    const auto q2 = weights.Numbers("Q2", 2, Between(kMinWeight, kMaxWeight), "weights " + BetweenText(kMinWeight, kMaxWeight));
     for (int i = 0; i < 3; ++i) s.q1[i] = q1[i];
     for (int i = 0; i < 2; ++i) s.q2[i] = q2[i];
     weights.RejectUnknownKeys();
@@ -110,9 +144,10 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
 
   {
     JsonReader quantizer = top.Object("quantizer");
-    s.error_bound = quantizer.Number("error_bound", Positive, "must be > 0");
-    s.range = quantizer.Number("range", [&](double v) { return v > s.error_bound; },
-                               "must be > quantizer.error_bound (0 < Δ_u < M_u)");
+    s.error_bound = quantizer.Number("error_bound", Between(kMinQuantizer, kMaxQuantizer),
+                                     BetweenText(kMinQuantizer, kMaxQuantizer));
+    s.range = quantizer.Number("range", [&](double v) { return v > s.error_bound && v <= kMaxQuantizer; },
+                               "must be > quantizer.error_bound (0 < Δ_u < M_u) and <= 1e+06");
     quantizer.RejectUnknownKeys();
   }
   {
@@ -132,9 +167,9 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
   if (top.Has("alm")) {
     JsonReader alm = top.Object("alm");
     s.alm.max_iterations = static_cast<int>(alm.Integer("max_iterations", 1, 100000, s.alm.max_iterations));
-    s.alm.sigma0 = alm.Number("sigma0", Positive, "must be > 0", s.alm.sigma0);
-    s.alm.rho = alm.Number("rho", Positive, "must be > 0", s.alm.rho);
-    s.alm.eta = alm.Number("eta", Positive, "must be > 0", s.alm.eta);
+    s.alm.sigma0 = alm.Number("sigma0", PositiveUpTo(kMaxAlmParameter), PositiveUpToText(kMaxAlmParameter), s.alm.sigma0);
+    s.alm.rho = alm.Number("rho", PositiveUpTo(kMaxAlmParameter), PositiveUpToText(kMaxAlmParameter), s.alm.rho);
+    s.alm.eta = alm.Number("eta", PositiveUpTo(kMaxAlmParameter), PositiveUpToText(kMaxAlmParameter), s.alm.eta);
     alm.RejectUnknownKeys();
   }
   if (top.Has("grid")) {
@@ -155,7 +190,8 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
     s.simulation.duration_s = sim.Number("duration_s", [](double v) { return v > 0 && v <= 1e6; },
                                          "must be in (0, 1e6]", s.simulation.duration_s);
     if (sim.Has("initial_error")) {
-      const auto e = sim.Numbers("initial_error", 3, Any, "finite");
+      const auto e = sim.Numbers("initial_error", 3, [](double v) { return std::abs(v) <= kMaxInitialError; },
+                                  "|x| must be <= 1000");
       for (int i = 0; i < 3; ++i) s.simulation.initial_error[i] = e[i];
     }
     s.simulation.seed = static_cast<std::uint64_t>(sim.Integer("seed", 0, INT64_MAX, 1));
@@ -171,15 +207,7 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
 }
 
 Scenario LoadScenario(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open scenario file");
-  nlohmann::json document;
-  try {
-    document = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw InputError(path + ": not valid JSON (" + std::string(e.what()) + ")");
-  }
-  return ParseScenario(document, path);
+  return ParseScenario(ParseJsonText(ReadInputFile(path, "scenario"), path), path);
 }
 
 OperatingPoint<double> Scenario::DefaultOperatingPoint(double heading_rad) const {

@@ -1,7 +1,6 @@
 #include "offline/table.h"
 
 #include <cmath>
-#include <fstream>
 
 #include <Eigen/Cholesky>
 
@@ -61,6 +60,11 @@ Interpolation ParseInterpolation(const std::string& text) {
 int Table::NumChunks() const {
   const int per_row = (phi_points + kTableChunkSize - 1) / kTableChunkSize;
   return per_row * speed.points * steer.points;
+}
+
+long Table::NumCells() const {
+  auto cells = [](const TableAxis<double>& a) { return a.points == 1 ? 1L : a.points - 1L; };
+  return phi_points * cells(speed) * cells(steer);
 }
 
 OperatingPoint<double> Table::GridPoint(int index) const {
@@ -271,6 +275,21 @@ Table ParseTable(const nlohmann::json& document, const std::string& source) {
       if (!v.is_number() || !std::isfinite(v.get<double>())) c.Fail("cell_max_eig", "entries must be finite numbers");
       cert.cell_max_eig.push_back(v.get<double>());
     }
+    // A certificate that does not fit its table is damaged: codegen and the table schedule index
+    // cell_max_eig by cell, and `certified` must be what the cells say.
+    if (static_cast<long>(cert.cell_max_eig.size()) != t.NumCells()) {
+      c.Fail("cell_max_eig", "has " + std::to_string(cert.cell_max_eig.size()) + " entries, the grid has " +
+                                 std::to_string(t.NumCells()) + " cells");
+    }
+    for (std::size_t i = 0; i < cert.cell_max_eig.size(); ++i) {
+      if (cert.cell_max_eig[i] > cert.worst_max_eig) {
+        c.Fail("cell_max_eig", "entry " + std::to_string(i) + " exceeds worst_max_eig (damaged certificate)");
+      }
+    }
+    if (cert.certified != (cert.worst_max_eig <= -t.margin)) {
+      c.Fail("certified", std::string(cert.certified ? "true" : "false") + " contradicts worst_max_eig " +
+                              std::to_string(cert.worst_max_eig) + " and margin " + std::to_string(t.margin));
+    }
     c.RejectUnknownKeys();
     t.certification = cert;
   }
@@ -278,17 +297,7 @@ Table ParseTable(const nlohmann::json& document, const std::string& source) {
   return t;
 }
 
-Table LoadTable(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open table file");
-  nlohmann::json document;
-  try {
-    document = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw InputError(path + ": not valid JSON (" + std::string(e.what()) + ")");
-  }
-  return ParseTable(document, path);
-}
+Table LoadTable(const std::string& path) { return ParseTable(ParseJsonText(ReadInputFile(path, "table"), path), path); }
 
 void SaveTable(const Table& table, const std::string& path) { WriteFileAtomically(path, SerializeTable(table)); }
 

@@ -58,6 +58,8 @@ struct Table {
 
   int NumPoints() const { return phi_points * speed.points * steer.points; }
   int NumChunks() const;
+  /// Certification cells: φ-cells × v-cells × δ-cells (a constant axis counts one cell).
+  long NumCells() const;
   /// Values for InterpolateTable (point-major, kTableValues per point) and feasibility flags.
   std::vector<double> InterpolationValues() const;
   std::vector<std::uint8_t> FeasibleFlags() const;

@@ -13,7 +13,9 @@ int ClampedCell(double value, const TableAxis<double>& axis) {
   if (axis.points <= 1) return 0;
   const double u = (value - axis.min) / (axis.max - axis.min) * (axis.points - 1);
   if (!(u > 0)) return 0;
-  return std::min(static_cast<int>(std::floor(u)), axis.points - 2);
+  // Compare before converting: a huge u (a speed of 1e300) does not fit an int.
+  if (u >= axis.points - 2) return axis.points - 2;
+  return static_cast<int>(std::floor(u));
 }
 
 int CellsOf(const TableAxis<double>& axis) { return axis.points == 1 ? 1 : axis.points - 1; }

@@ -70,7 +70,8 @@ struct SolverStats {
   bool clamped{false};
 };
 
-/// The outcome of Controller::Step. Every number is finite.
+/// The outcome of Controller::Step. Every number the step computes is finite; `entry` is the
+/// schedule's entry as its Lookup returned it (the step checks it before use, internal::BeginStep).
 template <int P, typename Scalar>
 struct StepResult {
   StackedInput<P, Scalar> U = StackedInput<P, Scalar>::Zero();  ///< solver's sequence (2P); on a fallback [u; 0].

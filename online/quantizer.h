@@ -54,7 +54,11 @@ struct UniformQuantizer {
     using std::round;
     if (!(error_bound > Scalar(0))) return x;
     const Scalar step = Scalar(2) * error_bound;
-    return step * round(x / step);
+    const Scalar q = step * round(x / step);
+    if (std::isfinite(q)) return q;
+    // Δ at an end of the double range: x/step overflows (a denormal Δ: the levels are finer than
+    // any double, q(x) = x) or step does (Δ near the largest double: q(x) = 0); both within Δ of x.
+    return std::isfinite(step) ? x : Scalar(0);
   }
 };
 

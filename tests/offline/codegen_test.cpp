@@ -4,6 +4,7 @@
 #include "codegen/codegen.h"
 
 #include <algorithm>
+#include <cfloat>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -108,6 +109,22 @@ TEST_CASE("outside the speed/steer grid the generated lookup clamps and raises t
   // Non-finite input: no entry.
   CHECK_FALSE(T::Lookup(std::nan(""), v_mid, d_mid).valid);
   CHECK_FALSE(T::Lookup(1.0, INFINITY, d_mid).valid);
+}
+
+TEST_CASE("far outside the grid the generated lookup clamps its cell too (fuzzing regression)", "[codegen][validation]") {
+  // fuzz_step found CellOf converting u ≈ 7e300 to int before clamping (undefined; on x86 a
+  // negative cell index and a read outside kCellMaxEig).
+  using T = Example2FigureEightTable;
+  for (auto [v, d] : {std::pair{1e300, 0.1}, std::pair{-1e300, 0.1}, std::pair{0.1, 1e300}, std::pair{0.1, -1e300},
+                      std::pair{DBL_MAX, DBL_MAX}}) {
+    INFO("speed " << v << " steer " << d);
+    const auto r = T::Lookup(1.0, v, d);
+    const auto edge = T::Lookup(1.0, std::clamp(v, T::kSpeedMin, T::kSpeedMax), std::clamp(d, T::kSteerMin, T::kSteerMax));
+    CHECK(r.valid);
+    CHECK(r.clamped);
+    CHECK(r.max_eig == edge.max_eig);
+    CHECK(r.max_eig < 0);
+  }
 }
 
 TEST_CASE("the generated lookup against LMI (19) solved at 1,000 off-grid points", "[codegen][ipopt]") {

@@ -11,6 +11,7 @@
 #include <random>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include <catch2/catch.hpp>
 
@@ -83,5 +84,26 @@ TEST_CASE("a grid run killed with SIGKILL leaves the previous file or a complete
   std::cout << "SIGKILL at random times (20 runs): previous file kept " << kept << ", complete new file " << replaced
             << ", partial 0\n";
   CHECK(kept + replaced == 20);
+
+  // A killed writer's `table.json.tmp.<pid>` (planted here for a pid that has exited, since the
+  // kills above rarely land between open and rename) is removed by the next complete run; the
+  // temporary of a live writer (this process) is not.
+  const pid_t dead = ::fork();
+  REQUIRE(dead >= 0);
+  if (dead == 0) ::_exit(0);
+  ::waitpid(dead, nullptr, 0);
+  const fs::path stale = dir / ("table.json.tmp." + std::to_string(dead));
+  const fs::path live = dir / ("table.json.tmp." + std::to_string(::getpid()));
+  std::ofstream(stale) << "{\"partial";
+  std::ofstream(live) << "{\"partial";
+  RunAndKill(almmpc::test::Example1(), out, std::chrono::milliseconds(200));
+  REQUIRE(std::system(make_previous.c_str()) == 0);
+  CHECK(Slurp(out) == previous);
+  CHECK_FALSE(fs::exists(stale));
+  CHECK(fs::exists(live));
+  fs::remove(live);
+  std::vector<std::string> left;
+  for (const auto& entry : fs::directory_iterator(dir)) left.push_back(entry.path().filename().string());
+  CHECK(left == std::vector<std::string>{"table.json"});
   fs::remove_all(dir);
 }

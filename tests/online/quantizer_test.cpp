@@ -89,6 +89,31 @@ TEST_CASE("saturation of the vector quantizer is detected (α_u ≥ 1 is outside
   CHECK(out.saturated);
 }
 
+TEST_CASE("error bounds at the ends of the double range quantize to finite values (fuzzing regression)",
+          "[quantizer]") {
+  // fuzz_step found u_quantized = (inf, inf) with Δ_u = 5e-317 (the level index u/(2Δ)
+  // overflowed) and (NaN, NaN) with Δ_u = DBL_MAX (the step 2Δ overflowed: inf · 0).
+  struct Finding {
+    double error_bound, alpha_u;
+    InputVector<double> u;
+  };
+  for (const Finding& f : {Finding{4.9654595419649877e-317, 0.78428778779247155,
+                                   InputVector<double>(2.5425138919440708e-310, 5.1824431496318877e-310)},
+                           Finding{1.7976931348623157e308, 0.76634669652804854,
+                                   InputVector<double>(0.7116135461715658, 0.82025338566850636)}}) {
+    INFO("error bound " << f.error_bound);
+    const double range = 10;
+    const auto q = QuantizeInput(f.u, f.alpha_u, f.error_bound, range);
+    CHECK(q.quantized.allFinite());
+    CHECK(q.mu > 0);
+    const UniformQuantizer<double> scalar{f.error_bound, range};
+    CHECK(std::isfinite(scalar.Quantize(4.0).value));
+    CHECK(std::abs(scalar.Quantize(4.0).value - 4.0) <= f.error_bound);  // (5)
+    CHECK(std::isfinite(scalar.SaturationLevel()));
+    CHECK(scalar.Quantize(20.0).saturated);
+  }
+}
+
 TEST_CASE("synthetic quantization error of Section 4 meets (16)", "[quantizer]") {
   std::mt19937 rng(8);
   std::normal_distribution<double> normal(0, 1);
