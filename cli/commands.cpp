@@ -136,12 +136,41 @@ void CheckOutputFile(const std::string& path) {
 }
 
 nlohmann::json CertificationJson(const TableCertification& c) {
-  return {{"certified", c.certified},
-          {"worst_max_eig", c.worst_max_eig},
-          {"worst_at", {{"phi_rad", c.worst_at.heading_rad}, {"speed_mps", c.worst_at.speed_mps}, {"steer_rad", c.worst_at.steer_rad}}},
-          {"checked_points", c.checked_points},
-          {"subdivisions", c.subdivisions},
-          {"interp", ToString(c.interpolation)}};
+  nlohmann::json j = {
+      {"certified", c.certified},
+      {"method", ToString(c.method)},
+      {"worst_max_eig", c.worst_max_eig},
+      {"worst_at", {{"phi_rad", c.worst_at.heading_rad}, {"speed_mps", c.worst_at.speed_mps}, {"steer_rad", c.worst_at.steer_rad}}},
+      {"subdivisions", c.subdivisions},
+      {"interp", ToString(c.interpolation)}};
+  if (c.method == CertificationMethod::kSampled) {
+    j["checked_points"] = c.checked_points;
+  } else {
+    j["bound"] = c.worst_max_eig;  // proven: an upper bound on λ_max over every cell
+    j["worst_cell"] = c.worst_cell;
+    j["max_depth"] = c.max_depth;
+    j["undecided_cells"] = c.undecided_cells;
+    if (c.counterexample) {
+      j["counterexample"] = {{"phi_rad", c.counterexample->heading_rad}, {"speed_mps", c.counterexample->speed_mps},
+                             {"steer_rad", c.counterexample->steer_rad}, {"max_eig", c.counterexample_max_eig}};
+    }
+  }
+  return j;
+}
+
+// --method / --max-depth of grid, merge and certify.
+void AddCertifyOptions(CLI::App* sub, std::string* method, int* max_depth) {
+  sub->add_option("--method", *method,
+                  "certification: auto (proven for a reduced table with linear interpolation, else sampled) | proven | "
+                  "sampled (default auto)");
+  sub->add_option("--max-depth", *max_depth, "proven: bisection levels per cell axis (default 12)");
+}
+
+std::optional<CertificationMethod> ParseCertificationMethod(const std::string& text) {
+  if (text == "auto") return std::nullopt;
+  if (text == "proven") return CertificationMethod::kProven;
+  if (text == "sampled") return CertificationMethod::kSampled;
+  throw InputError("--method: \"" + text + "\" is not one of \"auto\", \"proven\", \"sampled\"");
 }
 
 // Lists infeasible points on stderr; returns how many there are.
@@ -166,6 +195,9 @@ struct GridCommand {
   bool refine = false;
   int subdivisions = 4;
   std::string interp = "linear";
+  std::optional<std::string> heading;
+  std::string method = "auto";
+  int max_depth = 12;
 };
 
 void RegisterGrid(CLI::App& app) {
@@ -178,15 +210,23 @@ void RegisterGrid(CLI::App& app) {
   sub->add_option("--threads", cmd->threads, "worker processes (default: number of cores)");
   sub->add_option("--shard", cmd->shard, "solve only shard i of n (i/n); combine the shards with almmpc merge");
   sub->add_flag("--allow-infeasible", cmd->allow_infeasible, "record infeasible points in the table instead of failing (exit 3)");
-  sub->add_flag("--refine", cmd->refine, "double the φ grid until the table certifies (at most 6 times)");
-  sub->add_option("--subdivisions", cmd->subdivisions, "certification sub-points per cell and axis (default 4)");
+  sub->add_flag("--refine", cmd->refine,
+                "refine until the table certifies (at most 6 times): double the φ grid (gridded) or halve the cells "
+                "of the speed and steering axes (reduced)");
+  sub->add_option("--subdivisions", cmd->subdivisions, "sampled certification: sub-points per cell and axis (default 4)");
   sub->add_option("--interp", cmd->interp, "interpolation certified: linear | cubic (default linear)");
+  sub->add_option("--heading", cmd->heading,
+                  "auto (reduced when Q1 commutes with the heading rotation) | reduced | gridded (default: the "
+                  "scenario's grid.heading, auto)");
+  AddCertifyOptions(sub, &cmd->method, &cmd->max_depth);
   Runners()["grid"] = [cmd]() {
     const Scenario scenario = LoadScenario(cmd->config);
     CheckOutputFile(cmd->out);
     GridOptions options;
     options.phi_points = cmd->phi_points.value_or(scenario.grid.phi_points);
+    options.heading = cmd->heading ? ParseHeadingChoice(*cmd->heading) : scenario.grid.heading;
     options.threads = cmd->threads;
+    Scenario refined = scenario;
     if (cmd->shard) options.shard = ParseShard(*cmd->shard);
     if (cmd->shard && cmd->refine) throw InputError("--refine: cannot be combined with --shard (refine the merged grid)");
     options.show_progress = ::isatty(STDERR_FILENO) != 0;
@@ -194,9 +234,11 @@ void RegisterGrid(CLI::App& app) {
     certify.subdivisions = cmd->subdivisions;
     certify.interpolation = ParseInterpolation(cmd->interp);
     certify.threads = cmd->threads;
+    certify.method = ParseCertificationMethod(cmd->method);
+    certify.max_depth = cmd->max_depth;
     if (certify.subdivisions < 1 || certify.subdivisions > 1000) throw InputError("--subdivisions: must be in [1, 1000]");
     for (int round = 0;; ++round) {
-      Table table = SolveGrid(scenario, options);
+      Table table = SolveGrid(refined, options);
       const int infeasible = ReportInfeasible(table);
       if (infeasible > 0 && !cmd->allow_infeasible) {
         std::cerr << "almmpc: " << infeasible << " of " << table.points.size()
@@ -211,23 +253,37 @@ void RegisterGrid(CLI::App& app) {
       }
       table.certification = CertifyTable(table, certify);
       const TableCertification& c = *table.certification;
-      if (!c.certified && cmd->refine && round < kMaxRefinements) {
-        std::cerr << "almmpc: " << options.phi_points << " phi points do not certify (worst max_eig " << c.worst_max_eig
-                  << " at phi_rad=" << c.worst_at.heading_rad << "); doubling\n";
-        options.phi_points *= 2;
+      const bool can_refine = table.heading == HeadingForm::kGridded || table.speed.points > 1 || table.steer.points > 1;
+      if (!c.certified && cmd->refine && round < kMaxRefinements && can_refine) {
+        if (table.heading == HeadingForm::kGridded) {
+          std::cerr << "almmpc: " << options.phi_points << " phi points do not certify (worst max_eig " << c.worst_max_eig
+                    << " at phi_rad=" << c.worst_at.heading_rad << "); doubling\n";
+          options.phi_points *= 2;
+        } else {  // reduced: halve every cell of the gridded axes (the old nodes stay nodes)
+          std::cerr << "almmpc: " << table.speed.points << "x" << table.steer.points
+                    << " (speed x steer) points do not certify (worst max_eig " << c.worst_max_eig << " at speed_mps="
+                    << c.worst_at.speed_mps << " steer_rad=" << c.worst_at.steer_rad << "); halving the cells\n";
+          for (std::optional<Axis>* axis : {&refined.grid.speed_mps, &refined.grid.steer_rad}) {
+            if (*axis && (*axis)->points > 1) (*axis)->points = 2 * (*axis)->points - 1;
+          }
+        }
         continue;
       }
       SaveTable(table, cmd->out);
       nlohmann::json summary = CertificationJson(c);
       summary["table"] = cmd->out;
+      summary["heading"] = ToString(table.heading);
+      summary["heading_reason"] = table.heading_reason;
       summary["phi_points"] = table.phi_points;
+      summary["speed_points"] = table.speed.points;
+      summary["steer_points"] = table.steer.points;
       summary["points"] = table.points.size();
       summary["infeasible_points"] = infeasible;
       std::cout << summary.dump(2) << "\n";
       if (!c.certified) {
         std::cerr << "almmpc: table written but NOT certified between grid points: worst max_eig " << c.worst_max_eig
                   << " at phi_rad=" << c.worst_at.heading_rad << " speed_mps=" << c.worst_at.speed_mps
-                  << " steer_rad=" << c.worst_at.steer_rad << " (use --refine or more --phi-points)\n";
+                  << " steer_rad=" << c.worst_at.steer_rad << " (use --refine, or a finer grid)\n";
         return kExitNotCertified;
       }
       return infeasible > 0 ? kExitInfeasible : kExitOk;
@@ -240,6 +296,8 @@ struct MergeCommand {
   std::string out;
   int subdivisions = 4;
   std::string interp = "linear";
+  std::string method = "auto";
+  int max_depth = 12;
 };
 
 void RegisterMerge(CLI::App& app) {
@@ -249,6 +307,7 @@ void RegisterMerge(CLI::App& app) {
   sub->add_option("--out", cmd->out, "merged table file")->required();
   sub->add_option("--subdivisions", cmd->subdivisions, "certification sub-points (as given to grid; default 4)");
   sub->add_option("--interp", cmd->interp, "interpolation certified (as given to grid; default linear)");
+  AddCertifyOptions(sub, &cmd->method, &cmd->max_depth);
   Runners()["merge"] = [cmd]() {
     CheckOutputFile(cmd->out);
     std::vector<Table> tables;
@@ -258,6 +317,8 @@ void RegisterMerge(CLI::App& app) {
     certify.subdivisions = cmd->subdivisions;
     certify.interpolation = ParseInterpolation(cmd->interp);
     certify.threads = std::max(1u, std::thread::hardware_concurrency());
+    certify.method = ParseCertificationMethod(cmd->method);
+    certify.max_depth = cmd->max_depth;
     merged.certification = CertifyTable(merged, certify);
     SaveTable(merged, cmd->out);
     nlohmann::json summary = CertificationJson(*merged.certification);
@@ -273,6 +334,8 @@ struct CertifyCommand {
   std::string table;
   int subdivisions = 4;
   std::string interp = "linear";
+  std::string method = "auto";
+  int max_depth = 12;
 };
 
 void RegisterCertify(CLI::App& app) {
@@ -282,6 +345,7 @@ void RegisterCertify(CLI::App& app) {
   sub->add_option("--table", cmd->table, "table file")->required();
   sub->add_option("--subdivisions", cmd->subdivisions, "sub-points per cell and axis (default 4)");
   sub->add_option("--interp", cmd->interp, "linear | cubic (default linear)");
+  AddCertifyOptions(sub, &cmd->method, &cmd->max_depth);
   Runners()["certify"] = [cmd]() {
     const Scenario scenario = LoadScenario(cmd->config);
     const Table table = LoadTable(cmd->table);
@@ -290,6 +354,8 @@ void RegisterCertify(CLI::App& app) {
     options.subdivisions = cmd->subdivisions;
     options.interpolation = ParseInterpolation(cmd->interp);
     options.threads = std::max(1u, std::thread::hardware_concurrency());
+    options.method = ParseCertificationMethod(cmd->method);
+    options.max_depth = cmd->max_depth;
     const TableCertification c = CertifyTable(table, options);
     std::cout << CertificationJson(c).dump(2) << "\n";
     return c.certified ? kExitOk : kExitNotCertified;
@@ -332,6 +398,74 @@ void RegisterCodegen(CLI::App& app) {
     WriteFileAtomically(path, header);
     std::cerr << "almmpc: wrote " << path << "\n";
     return kExitOk;
+  };
+}
+
+// ---- almmpc lookup ----------------------------------------------------------------------
+
+struct LookupCommand {
+  std::string table;
+  double phi_rad = 0;
+  std::optional<double> speed_mps;
+  std::optional<double> steer_rad;
+  std::optional<std::string> interp;
+};
+
+nlohmann::json RowMajor(const double* v, int rows, int cols) {
+  nlohmann::json m = nlohmann::json::array();
+  for (int i = 0; i < rows; ++i) {
+    nlohmann::json row = nlohmann::json::array();
+    for (int j = 0; j < cols; ++j) row.push_back(v[i * cols + j]);
+    m.push_back(row);
+  }
+  return m;
+}
+
+void RegisterLookup(CLI::App& app) {
+  auto cmd = std::make_shared<LookupCommand>();
+  CLI::App* sub = app.add_subcommand("lookup", "Print, as JSON, what the controller reads from a table at one operating point");
+  sub->add_option("--table", cmd->table, "table file")->required();
+  sub->add_option("--phi", cmd->phi_rad, "reference heading φ_d in rad (default 0)");
+  sub->add_option("--speed", cmd->speed_mps, "reference speed v_d in m/s (default: the table's lowest)");
+  sub->add_option("--steer", cmd->steer_rad, "reference steering δ_d in rad (default: the table's lowest)");
+  sub->add_option("--interp", cmd->interp, "linear | cubic (default: the table's certified interpolation)");
+  Runners()["lookup"] = [cmd]() {
+    const Table table = LoadTable(cmd->table);
+    if (table.shard) throw InputError(cmd->table + ": is one shard of a grid; merge the shards first");
+    const Interpolation interpolation = cmd->interp ? ParseInterpolation(*cmd->interp)
+                                        : (table.certification ? table.certification->interpolation : Interpolation::kLinear);
+    const bool certified = table.certification && table.certification->certified &&
+                           table.certification->interpolation == interpolation;
+    const std::vector<double> values = table.InterpolationValues();
+    const std::vector<std::uint8_t> feasible = table.FeasibleFlags();
+    const std::vector<double>* cells = certified ? &table.certification->cell_max_eig : nullptr;
+    const double speed = cmd->speed_mps.value_or(table.speed.min), steer = cmd->steer_rad.value_or(table.steer.min);
+    for (const auto& [name, value] : {std::pair<const char*, double>{"--phi", cmd->phi_rad}, {"--speed", speed}, {"--steer", steer}}) {
+      if (!std::isfinite(value)) throw InputError(std::string(name) + ": must be a finite number");
+    }
+    const TableLookupResult<double> r =
+        LookupTable(table.View(values, feasible, cells, interpolation), cmd->phi_rad, speed, steer);
+    nlohmann::json out;
+    out["table"] = cmd->table;
+    out["heading"] = ToString(table.heading);
+    out["interp"] = ToString(interpolation);
+    out["certified"] = certified;
+    out["at"] = {{"phi_rad", cmd->phi_rad}, {"speed_mps", speed}, {"steer_rad", steer}};
+    const double wbar[9] = {r.x[0], r.x[1], r.x[2], r.x[1], r.x[3], r.x[4], r.x[2], r.x[4], r.x[5]};
+    out["Wbar"] = RowMajor(wbar, 3, 3);
+    out["Sbar"] = RowMajor(r.x + kValueSbar, 2, 3);
+    out["nu"] = r.x[kValueNu];
+    out["multiplier_m"] = r.x[kValueM];
+    if (r.valid) {
+      out["W"] = RowMajor(r.W, 3, 3);
+      out["K"] = RowMajor(r.K, 2, 3);
+      out["alpha_u"] = r.alpha_u;
+      out["max_eig"] = r.max_eig;
+    }
+    out["clamped"] = r.clamped;
+    out["valid"] = r.valid && certified;
+    std::cout << out.dump(2) << "\n";
+    return r.valid ? kExitOk : kExitNotCertified;
   };
 }
 
@@ -595,6 +729,7 @@ void RegisterCommands(CLI::App& app) {
   RegisterGrid(app);
   RegisterMerge(app);
   RegisterCertify(app);
+  RegisterLookup(app);
 }
 
 int RunSelected(CLI::App& app) {

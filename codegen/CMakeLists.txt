@@ -1,5 +1,15 @@
 # almmpc::codegen — table file → dependency-free C++ header. Depends on almmpc::offline.
+# The generated headers contain online/table_interpolation.h verbatim: embed its text.
+set(ALMMPC_LOOKUP_HEADER ${PROJECT_SOURCE_DIR}/online/table_interpolation.h)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${ALMMPC_LOOKUP_HEADER})
+file(READ ${ALMMPC_LOOKUP_HEADER} ALMMPC_LOOKUP_SOURCE)
+string(FIND "${ALMMPC_LOOKUP_SOURCE}" ")ALMMPCLOOKUP" ALMMPC_DELIMITER_AT)
+if(NOT ALMMPC_DELIMITER_AT EQUAL -1)
+  message(FATAL_ERROR "online/table_interpolation.h contains the raw-string delimiter )ALMMPCLOOKUP")
+endif()
+configure_file(lookup_source.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/codegen/lookup_source.h @ONLY)
 add_library(almmpc_codegen STATIC codegen.cpp)
 add_library(almmpc::codegen ALIAS almmpc_codegen)
+target_include_directories(almmpc_codegen PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/include)
 target_link_libraries(almmpc_codegen PUBLIC almmpc::offline)
 target_compile_options(almmpc_codegen PRIVATE -Wall -Wextra)

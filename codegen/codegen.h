@@ -9,7 +9,7 @@
 
 namespace almmpc {
 
-inline constexpr const char* kGeneratorVersion = "almmpc-codegen 1";
+inline constexpr const char* kGeneratorVersion = "almmpc-codegen 2";
 
 enum class GeneratedScalar { kDouble, kFloat };
 

@@ -5,6 +5,7 @@
 #include <limits>
 #include <thread>
 
+#include "offline/cell_proof.h"
 #include "offline/input_error.h"
 
 namespace almmpc {
@@ -21,9 +22,8 @@ double NodeValue(const TableAxis<double>& axis, double cell_position) {
 LmiVariables InterpolateVariables(const Table& table, const std::vector<double>& values,
                                   const std::vector<std::uint8_t>& feasible, const OperatingPoint<double>& op,
                                   Interpolation interpolation, bool* uses_uncertified, bool* clamped) {
-  const InterpolatedValues<double> iv =
-      InterpolateTable(values.data(), feasible.data(), table.phi_points, table.speed, table.steer, op.heading_rad,
-                       op.speed_mps, op.steer_rad, interpolation);
+  const InterpolatedValues<double> iv = InterpolateTableView(table.View(values, feasible, nullptr, interpolation),
+                                                             op.heading_rad, op.speed_mps, op.steer_rad);
   if (uses_uncertified) *uses_uncertified = iv.uses_uncertified_point;
   if (clamped) *clamped = iv.clamped;
   Eigen::VectorXd x(kTableValues);
@@ -31,8 +31,145 @@ LmiVariables InterpolateVariables(const Table& table, const std::vector<double>&
   return UnpackLmiVariables(x, Multiplier::kScalar);
 }
 
+namespace {
+
+// One cell of a reduced table, proven by bisection (cell_proof.h).
+struct CellOutcome {
+  double bound = -std::numeric_limits<double>::infinity();  // max over proven boxes
+  bool refuted = false;
+  bool undecided = false;
+  OperatingPoint<double> at;       // centre of the worst box, or the counterexample
+  double counterexample_max_eig = 0;
+  long boxes = 0;
+  int depth = 0;
+};
+
+CellOutcome ProveCell(const LmiExpansion& expansion, const Table& table, const CellData& cell,
+                      const CertifyOptions& options) {
+  CellOutcome out;
+  const bool split_v = cell.v1 > cell.v0, split_d = cell.d1 > cell.d0;
+  struct Box {
+    double f0, f1, g0, g1;
+    int depth;
+  };
+  std::vector<Box> stack{{0, split_v ? 1.0 : 0.0, 0, split_d ? 1.0 : 0.0, 0}};
+  while (!stack.empty()) {
+    const Box b = stack.back();
+    stack.pop_back();
+    ++out.boxes;
+    out.depth = std::max(out.depth, b.depth);
+    const BoxBound bb = BoundBox(expansion, table.lmi, cell, b.f0, b.f1, b.g0, b.g1);
+    if (!(bb.center_max_eig <= -table.margin)) {  // the centre itself breaks the LMI (NaN too)
+      out.refuted = true;
+      out.at = bb.center;
+      out.counterexample_max_eig = std::isfinite(bb.center_max_eig) ? bb.center_max_eig : std::numeric_limits<double>::max();
+      return out;
+    }
+    if (bb.bounded && bb.bound <= -table.margin) {
+      if (bb.bound > out.bound) out.bound = bb.bound, out.at = bb.center;
+      continue;
+    }
+    const bool can_split = (split_v || split_d) && b.depth < options.max_depth && out.boxes < options.max_boxes_per_cell;
+    if (!can_split) {
+      out.undecided = true;
+      out.at = bb.center;
+      out.bound = std::max(out.bound, bb.bounded ? bb.bound : std::numeric_limits<double>::max());
+      continue;
+    }
+    const double fm = 0.5 * (b.f0 + b.f1), gm = 0.5 * (b.g0 + b.g1);
+    for (int i = 0; i < (split_v ? 2 : 1); ++i) {
+      for (int j = 0; j < (split_d ? 2 : 1); ++j) {
+        stack.push_back({split_v ? (i ? fm : b.f0) : b.f0, split_v ? (i ? b.f1 : fm) : b.f1,
+                         split_d ? (j ? gm : b.g0) : b.g0, split_d ? (j ? b.g1 : gm) : b.g1, b.depth + 1});
+      }
+    }
+  }
+  return out;
+}
+
+TableCertification ProveTable(const Table& table, const CertifyOptions& options) {
+  const LmiExpansion expansion = LmiExpansion::Build(table.lmi);
+  const std::vector<double> values = table.InterpolationValues();
+  const std::vector<std::uint8_t> feasible = table.FeasibleFlags();
+  const int cells_v = Cells(table.speed), cells_d = Cells(table.steer);
+  const int num_cells = cells_v * cells_d;
+  std::vector<CellOutcome> outcome(static_cast<std::size_t>(num_cells));
+  auto prove = [&](int cell) {
+    const int c_d = cell % cells_d, c_v = cell / cells_d;
+    CellData data;
+    data.v0 = NodeValue(table.speed, c_v), data.v1 = NodeValue(table.speed, table.speed.points == 1 ? c_v : c_v + 1);
+    data.d0 = NodeValue(table.steer, c_d), data.d1 = NodeValue(table.steer, table.steer.points == 1 ? c_d : c_d + 1);
+    CellOutcome& out = outcome[static_cast<std::size_t>(cell)];
+    for (int corner = 0; corner < 4; ++corner) {
+      const int i_v = std::min(c_v + (corner & 1), table.speed.points - 1);
+      const int i_d = std::min(c_d + (corner >> 1), table.steer.points - 1);
+      const int point = TablePointIndex(0, i_v, i_d, 1, table.steer.points);
+      std::array<double, kTableValues>& x = data.node[static_cast<std::size_t>(corner)];
+      for (int k = 0; k < kTableValues; ++k) x[static_cast<std::size_t>(k)] = values[static_cast<std::size_t>(point) * kTableValues + k];
+      // The α_u bounds and m > 0 are affine in x, so on a bilinear cell they hold iff they hold
+      // at the nodes; an infeasible node is refuted where it stands.
+      const LmiVariables v = UnpackLmiVariables(Eigen::Map<const Eigen::VectorXd>(x.data(), kTableValues), Multiplier::kScalar);
+      const OperatingPoint<double> op = table.GridPoint(point);
+      if (!feasible[static_cast<std::size_t>(point)] || !(ScalarBoundSlack(table.lmi, v) > 0)) {
+        out.refuted = true;
+        out.at = op;
+        out.counterexample_max_eig = std::max(LmiMaxEigenvalue(table.lmi, op, v), std::nextafter(-table.margin, 0.0));
+        return;
+      }
+    }
+    out = ProveCell(expansion, table, data, options);
+  };
+  const int threads = std::max(1, std::min(options.threads, num_cells));
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) {
+    pool.emplace_back([&, t] {
+      for (int cell = t; cell < num_cells; cell += threads) prove(cell);
+    });
+  }
+  for (auto& th : pool) th.join();
+
+  TableCertification cert;
+  cert.method = CertificationMethod::kProven;
+  cert.interpolation = Interpolation::kLinear;
+  cert.worst_max_eig = -std::numeric_limits<double>::infinity();
+  for (int cell = 0; cell < num_cells; ++cell) {
+    const CellOutcome& o = outcome[static_cast<std::size_t>(cell)];
+    const double entry = o.refuted ? o.counterexample_max_eig : o.bound;
+    cert.cell_max_eig.push_back(entry);
+    cert.subdivisions += o.boxes;
+    cert.checked_points += o.boxes;
+    cert.max_depth = std::max(cert.max_depth, o.depth);
+    if (o.undecided && !o.refuted) ++cert.undecided_cells;
+    if (o.refuted && !cert.counterexample) cert.counterexample = o.at, cert.counterexample_max_eig = o.counterexample_max_eig;
+    if (entry > cert.worst_max_eig) cert.worst_max_eig = entry, cert.worst_at = o.at, cert.worst_cell = cell;
+  }
+  cert.certified = cert.worst_max_eig <= -table.margin;
+  return cert;
+}
+
+}  // namespace
+
+CertificationMethod ChooseCertificationMethod(const Table& table, const CertifyOptions& options) {
+  if (options.method) return *options.method;
+  return table.heading == HeadingForm::kReduced && options.interpolation == Interpolation::kLinear
+             ? CertificationMethod::kProven
+             : CertificationMethod::kSampled;
+}
+
 TableCertification CertifyTable(const Table& table, const CertifyOptions& options) {
   if (table.shard) throw InputError("certify: the table is one shard; merge the shards first");
+  if (ChooseCertificationMethod(table, options) == CertificationMethod::kProven) {
+    if (table.heading != HeadingForm::kReduced) {
+      throw InputError("method: \"proven\" needs a reduced table (this one is gridded in heading: use \"sampled\")");
+    }
+    if (options.interpolation != Interpolation::kLinear) {
+      throw InputError("method: \"proven\" needs linear interpolation (cubic is certified by sampling)");
+    }
+    if (options.max_depth < 0 || options.max_depth > 30) {
+      throw InputError("max-depth: " + std::to_string(options.max_depth) + " is out of range [0, 30]");
+    }
+    return ProveTable(table, options);
+  }
   if (options.subdivisions < 1 || options.subdivisions > 1000) {
     throw InputError("subdivisions: " + std::to_string(options.subdivisions) + " is out of range [1, 1000]");
   }

@@ -76,13 +76,13 @@ std::vector<int> ChunkPoints(const Table& table, int chunk) {
 }
 
 Table SolveGrid(const Scenario& scenario, const GridOptions& options) {
-  if (options.phi_points < 2 || options.phi_points > 100000) {
+  if (options.heading != HeadingChoice::kReduced && (options.phi_points < 2 || options.phi_points > 100000)) {
     throw InputError("phi-points: " + std::to_string(options.phi_points) + " is out of range [2, 100000]");
   }
   if (options.threads < 1 || options.threads > 256) {
     throw InputError("threads: " + std::to_string(options.threads) + " is out of range [1, 256]");
   }
-  Table table = MakeTableSkeleton(scenario, options.phi_points);
+  Table table = MakeTableSkeleton(scenario, options.phi_points, options.heading);
   int shard_index = 0, shard_count = 1;
   if (options.shard) {
     shard_index = options.shard->first;
@@ -198,7 +198,7 @@ Table MergeTables(const std::vector<Table>& shards, const std::vector<std::strin
     const Table& t = shards[s];
     const std::string& src = sources[s];
     if (t.scenario_hash != merged.scenario_hash) throw InputError(src + ": scenario.hash differs from " + sources[0]);
-    if (t.phi_points != merged.phi_points || t.speed.points != merged.speed.points ||
+    if (t.heading != merged.heading || t.phi_points != merged.phi_points || t.speed.points != merged.speed.points ||
         t.steer.points != merged.steer.points || t.speed.min != merged.speed.min || t.speed.max != merged.speed.max ||
         t.steer.min != merged.steer.min || t.steer.max != merged.steer.max) {
       throw InputError(src + ": grid differs from " + sources[0]);

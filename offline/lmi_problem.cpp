@@ -53,8 +53,11 @@ LmiVariables UnpackLmiVariables(const Eigen::VectorXd& x, Multiplier multiplier)
 }
 
 Eigen::MatrixXd LmiMatrix(const LmiParameters& p, const OperatingPoint<double>& op, const LmiVariables& v) {
-  const Eigen::Matrix3d a = ErrorModelA(op, p.vehicle);
-  const Eigen::Matrix<double, 3, 2> b = ErrorModelB(op, p.vehicle);
+  return LmiMatrixFromModel(p, ErrorModelA(op, p.vehicle), ErrorModelB(op, p.vehicle), v);
+}
+
+Eigen::MatrixXd LmiMatrixFromModel(const LmiParameters& p, const Eigen::Matrix3d& a, const Eigen::Matrix<double, 3, 2>& b,
+                                   const LmiVariables& v) {
   const Eigen::Matrix3d bbt = b * b.transpose();
   const double g = p.gamma_bar;
   const auto& o = kLmiBlockOffset;
@@ -105,16 +108,16 @@ LmiProblem AssembleLmi(const LmiParameters& params, const OperatingPoint<double>
     problem.lmi.terms.push_back(LmiMatrix(params, op, vi) - problem.lmi.constant);
     problem.wbar.terms.push_back(i < 6 ? Eigen::MatrixXd(vi.Wbar) : Eigen::MatrixXd::Zero(3, 3));
   }
-  const int nu_index = 12;
+  const int nu_index = kValueNu;
   Eigen::VectorXd c = Eigen::VectorXd::Zero(n);
   c[nu_index] = 1;
   problem.scalar_bounds.push_back({0.0, c});  // ν′ > 0
   c[nu_index] = -1;
   if (params.multiplier == Multiplier::kScalar) {
-    c[13] = params.NuBoundPerM();
+    c[kValueM] = params.NuBoundPerM();
     problem.scalar_bounds.push_back({0.0, c});  // m M²/Δ² − ν′ > 0
     Eigen::VectorXd cm = Eigen::VectorXd::Zero(n);
-    cm[13] = 1;
+    cm[kValueM] = 1;
     problem.scalar_bounds.push_back({0.0, cm});  // m > 0
   } else {
     problem.scalar_bounds.push_back({params.NuBoundPerM(), c});  // M²/Δ² − ν > 0

@@ -8,6 +8,7 @@
 
 #include "offline/scenario.h"
 #include "online/model.h"
+#include "online/table_interpolation.h"
 
 namespace almmpc {
 
@@ -65,6 +66,10 @@ LmiVariables UnpackLmiVariables(const Eigen::VectorXd& x, Multiplier multiplier)
 ///   [ S̄              0           0        0      0     −ν′ I ]
 /// symmetric (the upper triangle mirrors the lower).
 Eigen::MatrixXd LmiMatrix(const LmiParameters& p, const OperatingPoint<double>& op, const LmiVariables& v);
+/// The same matrix for given model matrices A_k, B_k (LmiMatrix passes ErrorModelA/B at op).
+/// It is linear in A, and in B except for the m·B·Bᵀ terms: the certifier expands it so.
+Eigen::MatrixXd LmiMatrixFromModel(const LmiParameters& p, const Eigen::Matrix3d& a, const Eigen::Matrix<double, 3, 2>& b,
+                                   const LmiVariables& v);
 
 /// G(x) = G₀ + Σᵢ xᵢ Gᵢ.
 struct AffineMatrix {

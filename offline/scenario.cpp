@@ -98,6 +98,13 @@ std::shared_ptr<const PathReference> ReadPathReference(JsonReader& ref, const st
 
 }  // namespace
 
+HeadingChoice ParseHeadingChoice(const std::string& text) {
+  if (text == "auto") return HeadingChoice::kAuto;
+  if (text == "reduced") return HeadingChoice::kReduced;
+  if (text == "gridded") return HeadingChoice::kGridded;
+  throw InputError("heading: \"" + text + "\" is not one of \"auto\", \"reduced\", \"gridded\"");
+}
+
 std::string ToString(Multiplier multiplier) { return multiplier == Multiplier::kIdentity ? "identity" : "scalar"; }
 
 std::string ToString(LmiObjective objective) {
@@ -255,6 +262,7 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
   if (top.Has("grid")) {
     JsonReader grid = top.Object("grid");
     s.grid.phi_points = static_cast<int>(grid.Integer("phi_points", 2, kMaxGridPoints, s.grid.phi_points));
+    s.grid.heading = ParseHeadingChoice(grid.Enum("heading", {"auto", "reduced", "gridded"}, "auto"));
     s.grid.axes_from_reference = grid.Enum("axes", {"explicit", "from-reference"}, "explicit") == "from-reference";
     s.grid.speed_margin_mps = grid.Number("speed_margin_mps", Between(0, kMaxSpeedMps), BetweenText(0, kMaxSpeedMps),
                                           s.grid.speed_margin_mps);

@@ -51,7 +51,13 @@ struct Axis {
   double Value(int i) const { return points == 1 ? min : min + (max - min) * i / (points - 1); }
 };
 
+/// How a table covers the heading φ_d (grid.heading): `auto` reduces to heading 0 when Q1
+/// commutes with the heading rotation (exact by symmetry) and grids φ otherwise.
+enum class HeadingChoice { kAuto, kReduced, kGridded };
+HeadingChoice ParseHeadingChoice(const std::string& text);  ///< throws InputError
+
 struct GridSettings {
+  HeadingChoice heading = HeadingChoice::kAuto;
   int phi_points = 72;             ///< φ_d periodic on [0, 2π): φ_i = 2π i / phi_points.
   std::optional<Axis> speed_mps;   ///< v_d axis, when the reference's speed varies.
   std::optional<Axis> steer_rad;   ///< δ_d axis, when the reference's steering varies.

@@ -1,6 +1,7 @@
 #include "offline/table.h"
 
 #include <cmath>
+#include <cstdio>
 
 #include <Eigen/Cholesky>
 
@@ -46,6 +47,53 @@ Eigen::MatrixXd ReadMatrix(JsonReader& r, const std::string& key, int rows, int 
 }
 
 }  // namespace
+
+std::string ToString(HeadingForm heading) { return heading == HeadingForm::kReduced ? "reduced" : "gridded"; }
+
+std::string ToString(CertificationMethod method) {
+  return method == CertificationMethod::kProven ? "proven" : "sampled";
+}
+
+double HeadingSymmetryResidual(const LmiParameters& params, const OperatingPoint<double>& op) {
+  // A generic point: every entry of W̄ and S̄ nonzero and distinct, W̄ positive definite.
+  LmiVariables x;
+  x.Wbar << 1.3, 0.21, -0.17, 0.21, 0.9, 0.11, -0.17, 0.11, 1.1;
+  x.Sbar << 0.31, -0.23, 0.47, -0.19, 0.37, -0.29;
+  x.nu = 2.3;
+  x.m = 1.7;
+  OperatingPoint<double> op0 = op;
+  op0.heading_rad = 0;
+  const Eigen::MatrixXd m0 = LmiMatrix(params, op0, x);
+  const double scale = m0.cwiseAbs().maxCoeff();
+  double worst = 0;
+  for (double theta : {0.7, 2.1, 4.4}) {
+    OperatingPoint<double> op_theta = op0;
+    op_theta.heading_rad = theta;
+    Eigen::Matrix3d p = Eigen::Matrix3d::Identity();
+    p.topLeftCorner<2, 2>() << std::cos(theta), -std::sin(theta), std::sin(theta), std::cos(theta);
+    Eigen::MatrixXd t = Eigen::MatrixXd::Identity(kLmiSize, kLmiSize);
+    for (int b : {0, 1, 2, 4}) t.block<3, 3>(kLmiBlockOffset[static_cast<std::size_t>(b)], kLmiBlockOffset[static_cast<std::size_t>(b)]) = p;
+    const Eigen::MatrixXd rotated = LmiMatrix(params, op_theta, RotateLmiVariables(x, theta));
+    worst = std::max(worst, (rotated - t * m0 * t.transpose()).cwiseAbs().maxCoeff() / scale);
+  }
+  return worst;
+}
+
+TableView<double> Table::View(const std::vector<double>& values, const std::vector<std::uint8_t>& feasible,
+                              const std::vector<double>* cell_max_eig, Interpolation scheme) const {
+  TableView<double> v;
+  v.values = values.data();
+  v.feasible = feasible.data();
+  v.cell_max_eig = cell_max_eig && !cell_max_eig->empty() ? cell_max_eig->data() : nullptr;
+  v.heading = heading;
+  v.phi_points = phi_points;
+  v.speed = speed;
+  v.steer = steer;
+  v.scheme = scheme;
+  v.error_bound = lmi.error_bound;
+  v.range = lmi.range;
+  return v;
+}
 
 std::string ToString(Interpolation interpolation) {
   return interpolation == Interpolation::kLinear ? "linear" : "cubic";
@@ -93,7 +141,7 @@ std::vector<std::uint8_t> Table::FeasibleFlags() const {
   return flags;
 }
 
-Table MakeTableSkeleton(const Scenario& scenario, int phi_points) {
+Table MakeTableSkeleton(const Scenario& scenario, int phi_points, HeadingChoice heading) {
   Table t;
   t.scenario_name = scenario.name;
   t.parameters = LmiParametersJson(scenario);
@@ -113,6 +161,25 @@ Table MakeTableSkeleton(const Scenario& scenario, int phi_points) {
   } else {
     t.steer = {op0.steer_rad, op0.steer_rad, 1};
   }
+  t.symmetry_residual = HeadingSymmetryResidual(t.lmi, {0.0, t.speed.max, t.steer.max});
+  const bool symmetric = t.symmetry_residual <= kSymmetryTolerance;
+  char q1[96];
+  std::snprintf(q1, sizeof q1, "Q1 = diag(%g, %g, %g)", t.lmi.q1[0], t.lmi.q1[1], t.lmi.q1[2]);
+  if (heading == HeadingChoice::kReduced && !symmetric) {
+    throw InputError("heading: \"reduced\" needs Q1 to commute with the heading rotation; " + std::string(q1) +
+                     " does not (Q1[0] != Q1[1]; symmetry residual " + std::to_string(t.symmetry_residual) + ")");
+  }
+  if (heading == HeadingChoice::kGridded) {
+    t.heading = HeadingForm::kGridded;
+    t.heading_reason = "gridded on request";
+  } else if (symmetric) {
+    t.heading = HeadingForm::kReduced;
+    t.heading_reason = std::string(q1) + " commutes with the heading rotation: heading 0 solved, rotated at lookup";
+  } else {
+    t.heading = HeadingForm::kGridded;
+    t.heading_reason = std::string(q1) + " does not commute with the heading rotation (Q1[0] != Q1[1])";
+  }
+  if (t.heading == HeadingForm::kReduced) t.phi_points = 1;
   return t;
 }
 
@@ -121,7 +188,8 @@ nlohmann::json TableToJson(const Table& t) {
   j["schema"] = kTableSchema;
   j["scenario"] = {{"name", t.scenario_name}, {"hash", t.scenario_hash}, {"parameters", t.parameters}};
   j["grid"] = {{"phi_points", t.phi_points}, {"speed_mps", AxisJson(t.speed)}, {"steer_rad", AxisJson(t.steer)},
-               {"chunk_size", kTableChunkSize}};
+               {"chunk_size", kTableChunkSize}, {"heading", ToString(t.heading)},
+               {"heading_reason", t.heading_reason}, {"symmetry_residual", t.symmetry_residual}};
   if (t.shard) j["shard"] = {{"index", t.shard->first}, {"count", t.shard->second}};
   nlohmann::json points = nlohmann::json::array();
   for (const TablePoint& p : t.points) {
@@ -148,6 +216,7 @@ nlohmann::json TableToJson(const Table& t) {
   if (t.certification) {
     const TableCertification& c = *t.certification;
     j["certification"] = {{"certified", c.certified},
+                          {"method", ToString(c.method)},
                           {"subdivisions", c.subdivisions},
                           {"interp", ToString(c.interpolation)},
                           {"worst_max_eig", c.worst_max_eig},
@@ -155,6 +224,17 @@ nlohmann::json TableToJson(const Table& t) {
                                         {"steer_rad", c.worst_at.steer_rad}}},
                           {"checked_points", c.checked_points},
                           {"cell_max_eig", c.cell_max_eig}};
+    if (c.method == CertificationMethod::kProven) {
+      j["certification"]["max_depth"] = c.max_depth;
+      j["certification"]["undecided_cells"] = c.undecided_cells;
+      j["certification"]["worst_cell"] = c.worst_cell;
+      if (c.counterexample) {
+        j["certification"]["counterexample"] = {{"phi_rad", c.counterexample->heading_rad},
+                                                {"speed_mps", c.counterexample->speed_mps},
+                                                {"steer_rad", c.counterexample->steer_rad},
+                                                {"max_eig", c.counterexample_max_eig}};
+      }
+    }
   }
   return j;
 }
@@ -165,7 +245,10 @@ Table ParseTable(const nlohmann::json& document, const std::string& source) {
   Table t;
   JsonReader top(document, source, "");
   const std::string schema = top.String("schema");
-  if (schema != kTableSchema) top.Fail("schema", "\"" + schema + "\" is not \"" + kTableSchema + "\"");
+  if (schema != kTableSchema && schema != kTableSchemaV1) {
+    top.Fail("schema", "\"" + schema + "\" is not \"" + kTableSchema + "\" (or \"" + kTableSchemaV1 + "\")");
+  }
+  const bool v1 = schema == kTableSchemaV1;
   {
     JsonReader sc = top.Object("scenario");
     t.scenario_name = sc.String("name");
@@ -196,7 +279,18 @@ Table ParseTable(const nlohmann::json& document, const std::string& source) {
   }
   {
     JsonReader g = top.Object("grid");
-    t.phi_points = static_cast<int>(g.Integer("phi_points", 2, 100000));
+    if (!v1) {
+      t.heading = g.Enum("heading", {"reduced", "gridded"}) == "reduced" ? HeadingForm::kReduced : HeadingForm::kGridded;
+      t.heading_reason = g.String("heading_reason");
+      t.symmetry_residual = g.Number("symmetry_residual", [](double v) { return v >= 0; }, "must be >= 0");
+      if (t.heading == HeadingForm::kReduced && !(t.symmetry_residual <= kSymmetryTolerance)) {
+        g.Fail("symmetry_residual", "a reduced table needs the heading symmetry (residual <= 1e-12)");
+      }
+    } else {
+      t.heading_reason = "almmpc.table/1 (gridded)";
+    }
+    const bool reduced = t.heading == HeadingForm::kReduced;
+    t.phi_points = static_cast<int>(g.Integer("phi_points", reduced ? 1 : 2, reduced ? 1 : 100000));
     t.speed = ReadTableAxis(g.Object("speed_mps"));
     t.steer = ReadTableAxis(g.Object("steer_rad"));
     const auto chunk = g.Integer("chunk_size", 1, 100000);
@@ -263,7 +357,10 @@ Table ParseTable(const nlohmann::json& document, const std::string& source) {
     JsonReader c = top.Object("certification");
     TableCertification cert;
     cert.certified = c.Raw("certified").is_boolean() ? c.Raw("certified").get<bool>() : (c.Fail("certified", "expected a boolean"), false);
-    cert.subdivisions = static_cast<int>(c.Integer("subdivisions", 1, 1000));
+    cert.method = c.Enum("method", {"sampled", "proven"}, "sampled") == "proven" ? CertificationMethod::kProven
+                                                                             : CertificationMethod::kSampled;
+    const bool proven = cert.method == CertificationMethod::kProven;
+    cert.subdivisions = c.Integer("subdivisions", proven ? 0 : 1, proven ? INT64_MAX : 1000);
     cert.interpolation = ParseInterpolation(c.Enum("interp", {"linear", "cubic"}));
     cert.worst_max_eig = c.Number("worst_max_eig", [](double) { return true; }, "finite");
     JsonReader at = c.Object("worst_at");
@@ -292,6 +389,22 @@ Table ParseTable(const nlohmann::json& document, const std::string& source) {
     if (cert.certified != (cert.worst_max_eig <= -t.margin)) {
       c.Fail("certified", std::string(cert.certified ? "true" : "false") + " contradicts worst_max_eig " +
                               std::to_string(cert.worst_max_eig) + " and margin " + std::to_string(t.margin));
+    }
+    if (proven) {
+      cert.max_depth = static_cast<int>(c.Integer("max_depth", 0, 64));
+      cert.undecided_cells = c.Integer("undecided_cells", 0, t.NumCells());
+      cert.worst_cell = static_cast<int>(c.Integer("worst_cell", 0, t.NumCells() - 1));
+      if (c.Has("counterexample")) {
+        JsonReader ce = c.Object("counterexample");
+        OperatingPoint<double> op;
+        op.heading_rad = ce.Number("phi_rad", [](double) { return true; }, "finite");
+        op.speed_mps = ce.Number("speed_mps", [](double v) { return v > 0; }, "must be > 0");
+        op.steer_rad = ce.Number("steer_rad", [](double v) { return std::abs(v) < 1.5; }, "|δ_d| < 1.5");
+        cert.counterexample_max_eig = ce.Number("max_eig", [&](double v) { return v > -t.margin; }, "must be > -margin");
+        cert.counterexample = op;
+        ce.RejectUnknownKeys();
+        if (cert.certified) c.Fail("counterexample", "a certified table cannot have a counterexample");
+      }
     }
     c.RejectUnknownKeys();
     t.certification = cert;

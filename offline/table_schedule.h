@@ -4,6 +4,7 @@
 
 #include <memory>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "offline/barrier_solver.h"
@@ -13,8 +14,8 @@
 
 namespace almmpc {
 
-/// Reads W, α_u and K from a certified table, interpolating the decision variables
-/// (online/table_interpolation.h) exactly as certified. Lookup never allocates or throws.
+/// Reads W, α_u and K from a certified table through LookupTable (online/table_interpolation.h),
+/// the same code the generated headers contain. Lookup never allocates or throws.
 class TableSchedule final : public Schedule<double> {
  public:
   /// Throws InputError if the table is a shard or is not certified for `interpolation`
@@ -26,8 +27,6 @@ class TableSchedule final : public Schedule<double> {
   Interpolation interpolation() const { return interpolation_; }
 
  private:
-  int CellIndex(const OperatingPoint<double>& op) const;
-
   Table table_;
   Interpolation interpolation_;
   std::vector<double> values_;
@@ -44,6 +43,8 @@ class OnlineLmiSchedule final : public Schedule<double> {
   ScheduleStatus Lookup(const OperatingPoint<double>& op, ScheduleEntry<double>* entry) override;
   /// The last solve's statistics (iterations, time, status).
   const LmiSolution& last_solution() const { return last_; }
+  /// Why the last lookup threw inside the solver (empty when it did not).
+  const std::string& last_error() const { return last_error_; }
 
  private:
   LmiParameters params_;
@@ -52,6 +53,7 @@ class OnlineLmiSchedule final : public Schedule<double> {
   LmiSolution last_;
   std::optional<LmiVariables> previous_;
   double previous_heading_rad_ = 0;
+  std::string last_error_;
 };
 
 }  // namespace almmpc
