@@ -27,9 +27,11 @@
 namespace almmpc {
 namespace {
 
+// phi_points = 1: the reduced table (as committed in generated/); otherwise gridded in heading.
 Table Example1Table(int phi_points) {
   const Scenario s = LoadScenario(test::Example1());
   GridOptions o;
+  o.heading = phi_points == 1 ? HeadingChoice::kReduced : HeadingChoice::kGridded;
   o.phi_points = phi_points;
   Table t = SolveGrid(s, o);
   t.certification = CertifyTable(t, {});
@@ -128,13 +130,18 @@ TEST_CASE("far outside the grid the generated lookup clamps its cell too (fuzzin
 }
 
 TEST_CASE("the generated lookup against LMI (19) solved at 1,000 off-grid points", "[codegen][ipopt]") {
+  // Two forms on the same headings: the committed (reduced) header, exact in heading up to
+  // the solver's tolerance, and a 72-heading gridded table, within its interpolation bound.
   using T = Example1CircleTable;
+  static_assert(T::kHeading == HeadingForm::kReduced, "generated/ holds the reduced Example 1 table");
   const Scenario s = LoadScenario(test::Example1());
-  const Table t = Example1Table(T::kPhiPoints);
+  const Table t = Example1Table(72);
+  TableSchedule gridded(t);
+  double worst_reduced_w = 0, worst_reduced_alpha = 0;
   // Bound from the grid (linear interpolation of a C² function): |error| ≤ h²/8 · max|f''|,
   // with f'' estimated by second differences of the nodes; W = W̄⁻¹ amplifies a relative
   // error in W̄ by at most κ(W̄)/(1 − κ(W̄)·ε).
-  const double h = 2 * M_PI / T::kPhiPoints;
+  const double h = 2 * M_PI / t.phi_points;
   double wbar_bound = 0, nu_bound = 0, kappa = 0;
   for (int i = 0; i < t.phi_points; ++i) {
     const auto& a = t.points[static_cast<std::size_t>((i + t.phi_points - 1) % t.phi_points)].variables;
@@ -167,16 +174,24 @@ TEST_CASE("the generated lookup against LMI (19) solved at 1,000 off-grid points
     REQUIRE(r.valid);
     Eigen::Matrix3d w;
     for (int k = 0; k < 9; ++k) w(k / 3, k % 3) = r.W[k];
-    const double ew = RelativeError(w, exact.W);
+    worst_reduced_w = std::max(worst_reduced_w, RelativeError(w, exact.W));
+    worst_reduced_alpha = std::max(worst_reduced_alpha, std::abs(r.alpha_u - exact.alpha_u) / exact.alpha_u);
+    ScheduleEntry<double> g;
+    REQUIRE(gridded.Lookup(op, &g) == ScheduleStatus::kOk);
+    const double ew = RelativeError(g.W, exact.W);
     worst_w = std::max(worst_w, ew);
     sum_w += ew;
-    worst_alpha = std::max(worst_alpha, std::abs(r.alpha_u - exact.alpha_u) / exact.alpha_u);
+    worst_alpha = std::max(worst_alpha, std::abs(g.alpha_u - exact.alpha_u) / exact.alpha_u);
   }
-  std::cout << "generated (72 points, linear) vs almmpc lmi at 1000 off-grid headings: max rel W error " << worst_w
+  std::cout << "gridded (72 points, linear) vs almmpc lmi at 1000 off-grid headings: max rel W error " << worst_w
             << " (mean " << sum_w / 1000 << ", bound " << w_bound << "), max rel alpha_u error " << worst_alpha
             << " (bound " << nu_bound << ")\n";
+  std::cout << "generated reduced (1 point) vs almmpc lmi at the same headings: max rel W error " << worst_reduced_w
+            << ", max rel alpha_u error " << worst_reduced_alpha << "\n";
   CHECK(worst_w <= w_bound);
   CHECK(worst_alpha <= nu_bound + 1e-12);
+  CHECK(worst_reduced_w <= 1e-7);  // the rotation is exact: the solver's tolerance remains
+  CHECK(worst_reduced_alpha <= 1e-7);
 }
 
 TEST_CASE("a generated cubic table, compiled now, equals the certified cubic interpolation", "[codegen][cubic]") {
@@ -221,7 +236,7 @@ TEST_CASE("a generated cubic table, compiled now, equals the certified cubic int
 }
 
 TEST_CASE("codegen refuses what it must not emit", "[codegen][validation]") {
-  Table t = Example1Table(8);  // too coarse: not certified
+  Table t = Example1Table(8);  // gridded and too coarse: not certified
   CodegenOptions o;
   o.name = "T";
   CHECK_THROWS_AS(GenerateTableHeader(t, o), InputError);

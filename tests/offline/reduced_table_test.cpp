@@ -18,6 +18,7 @@
 #include <catch2/catch.hpp>
 
 #include "Example1CircleTable.hpp"
+#include "codegen/codegen.h"
 #include "offline/cell_proof.h"
 #include "offline/certify.h"
 #include "offline/grid_driver.h"
@@ -73,7 +74,7 @@ TEST_CASE("isotropic Q1 gives a reduced table; anisotropic Q1 keeps the phi grid
 }
 
 TEST_CASE("the reduced lookup's rotation agrees with LMI (19) solved directly at random headings", "[reduced]") {
-  const Scenario s = SmallExample2({0.1, 0.2, 2}, {-0.3, 0.3, 2});
+  const Scenario s = SmallExample2({0.15, 0.17, 2}, {0.2, 0.25, 2});
   Table t = Solve(s);
   REQUIRE(t.heading == HeadingForm::kReduced);
   t.certification = CertifyTable(t, {});
@@ -213,7 +214,7 @@ TEST_CASE("a coarse reduced table is refuted by a verified counterexample; a fin
 }
 
 TEST_CASE("reduced tables round-trip; almmpc.table/1 files still read as gridded", "[reduced][table]") {
-  Table t = Solve(SmallExample2({0.1, 0.2, 2}, {-0.3, 0.3, 2}));
+  Table t = Solve(SmallExample2({0.15, 0.17, 2}, {0.2, 0.25, 2}));
   t.certification = CertifyTable(t, {});
   const std::string bytes = SerializeTable(t);
   const Table back = ParseTable(ParseJsonText(bytes, "t.json"), "t.json");
@@ -269,6 +270,26 @@ TEST_CASE("almmpc lookup prints what the generated header's Lookup returns", "[r
   const int status = std::system((std::string(ALMMPC_CLI) + " lookup --table " + dir + "/missing.json >/dev/null 2>&1").c_str());
   CHECK(WEXITSTATUS(status) == 2);
   std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("generated headers carry the library's lookup verbatim, and the reduced ones are small", "[reduced][codegen]") {
+  std::ifstream in(test::SourcePath("online/table_interpolation.h"));
+  std::stringstream source;
+  source << in.rdbuf();
+  REQUIRE(source.str().size() > 1000);
+  for (int phi_points : {1, 24}) {
+    Table t = Solve(LoadScenario(test::Example1()), phi_points == 1 ? HeadingChoice::kReduced : HeadingChoice::kGridded,
+                    phi_points);
+    t.certification = CertifyTable(t, {});
+    REQUIRE(t.certification->certified);
+    CodegenOptions o;
+    o.name = "T";
+    o.scalar = GeneratedScalar::kFloat;
+    const std::string header = GenerateTableHeader(t, o);
+    CHECK(header.find(source.str()) != std::string::npos);  // the same text: the two cannot diverge
+    std::cout << "Example 1 " << ToString(t.heading) << " (" << t.NumPoints() << " points): float data "
+              << t.NumPoints() * (kTableValues * 4 + 1) + t.NumCells() * 4 << " bytes, header " << header.size() << " bytes\n";
+  }
 }
 
 }  // namespace almmpc

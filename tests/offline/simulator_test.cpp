@@ -145,7 +145,12 @@ TEST_CASE("horizons other than 1 and 2 simulate with HorizonController, alm only
 namespace almmpc {
 
 TEST_CASE("physical plants in the closed loop: Example 1 on the RK4 kinematic and the dynamic bicycle", "[sim][plant]") {
-  const Scenario s = LoadScenario(test::Example1());
+  // From a quarter of the paper's x(0). From the paper's x(0) itself the commanded steering
+  // passes ±90° and the loop on a nonlinear plant amplifies differences of 1e-10 (the gridded
+  // and the reduced table, or LMI (19) solved online) into different outcomes within 15 s
+  // (docs/reproduction.md): no property of the controller could be asserted there.
+  Scenario s = LoadScenario(test::Example1());
+  for (double& e : s.simulation.initial_error) e *= 0.25;
   GeneratedSchedule<Example1CircleTable> schedule;
   SimulationOptions o = SimulationOptions::FromScenario(s);
   o.time_steps = false;

@@ -37,9 +37,11 @@ int Run(const std::string& args) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
+// Gridded in heading on request: these tests are about the φ grid (sharding, sampling).
 Table SmallTable(int phi_points) {
   const Scenario s = LoadScenario(test::Example1());
   GridOptions o;
+  o.heading = HeadingChoice::kGridded;
   o.phi_points = phi_points;
   return SolveGrid(s, o);
 }
@@ -63,11 +65,11 @@ TEST_CASE("a table serialises deterministically and round-trips exactly", "[tabl
 TEST_CASE("shards merge into exactly the bytes of the unsharded run", "[table][cli]") {
   const std::string dir = TempDir("merge");
   const std::string cfg = test::Example1();
-  REQUIRE(Run("grid --config " + cfg + " --phi-points 40 --threads 2 --out " + dir + "/full.json") == 0);
-  REQUIRE(Run("grid --config " + cfg + " --phi-points 40 --threads 1 --out " + dir + "/full1.json") == 0);
+  REQUIRE(Run("grid --config " + cfg + " --heading gridded --phi-points 40 --threads 2 --out " + dir + "/full.json") == 0);
+  REQUIRE(Run("grid --config " + cfg + " --heading gridded --phi-points 40 --threads 1 --out " + dir + "/full1.json") == 0);
   CHECK(ReadFile(dir + "/full.json") == ReadFile(dir + "/full1.json"));  // independent of the worker count
   for (int i = 0; i < 3; ++i) {
-    REQUIRE(Run("grid --config " + cfg + " --phi-points 40 --shard " + std::to_string(i) + "/3 --out " + dir +
+    REQUIRE(Run("grid --config " + cfg + " --heading gridded --phi-points 40 --shard " + std::to_string(i) + "/3 --out " + dir +
                 "/s" + std::to_string(i) + ".json") == 0);
   }
   REQUIRE(Run("merge " + dir + "/s2.json " + dir + "/s0.json " + dir + "/s1.json --out " + dir + "/merged.json") == 0);

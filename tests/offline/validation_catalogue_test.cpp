@@ -364,8 +364,10 @@ const std::vector<Case>& Catalogue() {
        {"table.json: scenario.hash: table was solved for other LMI parameters"}},
       {"table: solved for another gamma_bar", STEP, SetScenario("/dropout/success_probability", 0.8),
        {"table.json: scenario.hash: table was solved for other LMI parameters"}},
-      {"table: schema version", CODEGEN, SetTable("/schema", "almmpc.table/2"),
-       {"table.json: schema: \"almmpc.table/2\" is not \"almmpc.table/1\""}},
+      {"table: schema version", CODEGEN, SetTable("/schema", "almmpc.table/3"),
+       {"table.json: schema: \"almmpc.table/3\" is not \"almmpc.table/2\" (or \"almmpc.table/1\")"}},
+      {"table: reduced with several headings", CODEGEN, SetTable("/grid/heading", "reduced"),
+       {"table.json: grid.phi_points: "}},
       {"table: chunk size", CERTIFY, SetTable("/grid/chunk_size", 4), {"table.json: grid.chunk_size: must be 8"}},
       {"table: certificate cells missing", STEP, [](Inputs& in) { in.table["certification"]["cell_max_eig"].erase(47); },
        {"table.json: certification.cell_max_eig: has 47 entries, the grid has 48 cells"}},
@@ -415,7 +417,7 @@ TEST_CASE("the validation catalogue: every malformed input is refused clearly an
   base.scenario = json::parse(ReadFile(test::Example1()));
   {
     const std::string make = std::string(ALMMPC_CLI) + " grid --config " + test::Example1() +
-                             " --phi-points 48 --threads 2 --out " + (root / "base.json").string() + " >/dev/null 2>&1";
+                             " --heading gridded --phi-points 48 --threads 2 --out " + (root / "base.json").string() + " >/dev/null 2>&1";
     REQUIRE(std::system(make.c_str()) == 0);
     base.table = json::parse(ReadFile(root / "base.json"));
     REQUIRE(base.table["certification"]["certified"] == true);
