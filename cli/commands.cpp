@@ -471,6 +471,8 @@ struct SimulateCommand {
   std::string out_dir;
   bool no_plot = false;
   bool allow_outside_table = false;
+  std::optional<double> channel_success_probability;
+  std::vector<std::string> gains;
 };
 
 SimulationOptions OptionsFor(const Scenario& scenario, const std::optional<std::string>& solver,
@@ -513,11 +515,24 @@ void RegisterSimulate(CLI::App& app) {
   sub->add_flag("--allow-outside-table", cmd->allow_outside_table,
                 "run with a table whose domain misses the reference (lookups clamp to its edge; counted in "
                 "clamped_lookups)");
+  // The channel apart from the design, and the baselines' gains (bench/tracking, bench/tune).
+  sub->add_option("--success-probability", cmd->channel_success_probability,
+                  "the channel's P(measurement arrives) in [0, 1] (1: no dropouts); the table and the controller "
+                  "keep the scenario's design value");
+  sub->add_option("--gain", cmd->gains, "a baseline gain NAME=VALUE (repeatable; docs/benchmark.md lists the names)");
   Runners()["simulate"] = [cmd]() {
     const Scenario scenario = LoadScenario(cmd->config);
     const SimulationOptions options = [&] {
       SimulationOptions o = OptionsFor(scenario, cmd->solver, cmd->plant, cmd->seed, cmd->duration_s);
       o.controller = ParseControllerKind(cmd->controller);
+      if (const auto& p = cmd->channel_success_probability) {
+        if (!(std::isfinite(*p) && *p >= 0 && *p <= 1)) throw InputError("--success-probability: must be in [0, 1]");
+        o.channel_success_probability = *p;
+      }
+      for (const std::string& g : cmd->gains) SetBaselineGain(g, &o.baseline_gains);
+      CheckBaselineGains(o.baseline_gains);
+      if (!cmd->gains.empty() && o.controller == ControllerKind::kMpc)
+        throw InputError("--gain: sets a baseline's gains; the mpc's are the scenario's weights");
       return o;
     }();
     std::string name;

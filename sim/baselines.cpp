@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
+#include <utility>
 
 #include <Eigen/LU>
 
+#include "offline/input_error.h"
 #include "online/input_limits.h"
 #include "online/model.h"
 #include "online/quantizer.h"
@@ -83,6 +86,45 @@ DareSolution SolveDare(const StateMatrix<double>& a, const InputMatrix<double>& 
   return out;
 }
 
+void SetBaselineGain(const std::string& assignment, BaselineGains* gains) {
+  const std::size_t eq = assignment.find('=');
+  const std::string name = assignment.substr(0, eq);
+  const std::pair<const char*, double*> table[] = {
+      {"pure-pursuit.lookahead_ratio_s", &gains->pure_pursuit.lookahead_ratio_s},
+      {"pure-pursuit.lookahead_min_m", &gains->pure_pursuit.lookahead_min_m},
+      {"pure-pursuit.lookahead_max_m", &gains->pure_pursuit.lookahead_max_m},
+      {"stanley.gain_per_s", &gains->stanley.gain_per_s},
+      {"stanley.softening_speed_mps", &gains->stanley.softening_speed_mps},
+      {"lqr.position_weight_scale", &gains->lqr_weights.position_weight_scale},
+      {"lqr.input_weight_scale", &gains->lqr_weights.input_weight_scale}};
+  double* target = nullptr;
+  for (const auto& [key, field] : table)
+    if (name == key) target = field;
+  if (eq == std::string::npos || target == nullptr) {
+    throw InputError("--gain: \"" + assignment + "\" is not NAME=VALUE with NAME one of pure-pursuit.lookahead_ratio_s, "
+                     "pure-pursuit.lookahead_min_m, pure-pursuit.lookahead_max_m, stanley.gain_per_s, "
+                     "stanley.softening_speed_mps, lqr.position_weight_scale, lqr.input_weight_scale");
+  }
+  const std::string text = assignment.substr(eq + 1);
+  std::size_t used = 0;
+  double value = 0;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (text.empty() || used != text.size() || !std::isfinite(value) || !(value > 0)) {
+    throw InputError("--gain: " + name + ": \"" + text + "\" is not a finite number > 0");
+  }
+  *target = value;
+}
+
+void CheckBaselineGains(const BaselineGains& gains) {
+  if (!(gains.pure_pursuit.lookahead_min_m <= gains.pure_pursuit.lookahead_max_m)) {
+    throw InputError("--gain: pure-pursuit.lookahead_min_m must be <= pure-pursuit.lookahead_max_m");
+  }
+}
+
 double PurePursuitSteer(double wheelbase_m, double alpha_rad, double distance_m) {
   return std::atan(2.0 * wheelbase_m * std::sin(alpha_rad) / distance_m);
 }
@@ -133,8 +175,12 @@ InputVector<double> BaselineController::Command(const ReferenceSample<double>& r
       if (!same) {
         const StateMatrix<double> a = ErrorModelA(op, scenario_->vehicle);
         const InputMatrix<double> b = ErrorModelB(op, scenario_->vehicle);
-        const StateMatrix<double> q = StateVector<double>(scenario_->q1[0], scenario_->q1[1], scenario_->q1[2]).asDiagonal();
-        const Eigen::Matrix2d r = Eigen::Vector2d(scenario_->q2[0], scenario_->q2[1]).asDiagonal();
+        const LqrWeights& w = gains_.lqr_weights;
+        const StateMatrix<double> q = StateVector<double>(w.position_weight_scale * scenario_->q1[0],
+                                                          w.position_weight_scale * scenario_->q1[1], scenario_->q1[2])
+                                          .asDiagonal();
+        const Eigen::Matrix2d r =
+            w.input_weight_scale * Eigen::Vector2d(scenario_->q2[0], scenario_->q2[1]).asDiagonal().toDenseMatrix();
         dare_ = SolveDare(a, b, q, r, gains_.lqr);
         dare_op_ = op;
         have_dare_ = true;

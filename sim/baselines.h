@@ -5,6 +5,7 @@
 #pragma once
 
 #include <memory>
+#include <string>
 
 #include "offline/path_reference.h"
 #include "offline/scenario.h"
@@ -36,11 +37,27 @@ struct LqrOptions {
   double tolerance = 1e-13;    ///< relative change of P at which the doubling stops
 };
 
+/// The LQR's weights relative to the scenario's (10): Q = diag(Q1) with its x, y entries times
+/// `position_weight_scale`, R = `input_weight_scale` diag(Q2). Defaults 1: the MPC's own weights.
+struct LqrWeights {
+  double position_weight_scale = 1.0;
+  double input_weight_scale = 1.0;
+};
+
 struct BaselineGains {
   PurePursuitGains pure_pursuit;
   StanleyGains stanley;
   LqrOptions lqr;
+  LqrWeights lqr_weights;
 };
+
+/// Sets one gain from "name=value" (simulate --gain): names pure-pursuit.lookahead_ratio_s,
+/// pure-pursuit.lookahead_min_m, pure-pursuit.lookahead_max_m, stanley.gain_per_s,
+/// stanley.softening_speed_mps, lqr.position_weight_scale, lqr.input_weight_scale. The value must
+/// be finite and > 0. Throws InputError naming the assignment and the rule.
+void SetBaselineGain(const std::string& assignment, BaselineGains* gains);
+/// Throws InputError unless pure pursuit's lookahead_min_m <= lookahead_max_m.
+void CheckBaselineGains(const BaselineGains& gains);
 
 /// The solution of the discrete algebraic Riccati equation
 ///   P = Q + AᵀPA − AᵀPB (R + BᵀPB)⁻¹ BᵀPA,   K = −(R + BᵀPB)⁻¹ BᵀPA   (u = K x).

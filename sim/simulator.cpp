@@ -68,7 +68,7 @@ ControllerConfig<double> ControllerConfigFromScenario(const Scenario& s, SolverK
 namespace {
 
 nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<double, 3>& final_error,
-                         const SimulationOptions& o, double sample_time_s) {
+                         const SimulationOptions& o, double sample_time_s, double design_success_probability) {
   nlohmann::json j;
   double sx = 0, sy = 0, sh = 0;
   std::vector<double> iterations, times;
@@ -113,6 +113,8 @@ nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<do
   j["plant"] = ToString(o.plant);
   j["quantizer"] = o.quantizer == QuantizerKind::kSynthetic ? "synthetic" : "uniform";
   j["seed"] = o.seed;
+  j["channel_success_probability"] = o.channel_success_probability.value_or(design_success_probability);
+  j["design_success_probability"] = design_success_probability;
   return j;
 }
 
@@ -162,6 +164,10 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
   // An open path ends in a stop at its end point: the run ends there.
   const double duration = s.EndTime_s() ? std::min(o.duration_s, *s.EndTime_s()) : o.duration_s;
   const long steps = std::max(1L, std::lround(duration / t_sample));
+  const double channel_probability = o.channel_success_probability.value_or(s.success_probability);
+  if (!(channel_probability >= 0 && channel_probability <= 1)) {
+    throw InputError("simulate: the channel's success probability must be in [0, 1]");
+  }
   SimulationResult result;
   result.trace.reserve(static_cast<std::size_t>(steps));
   std::array<double, 3> x = o.initial_error;
@@ -180,7 +186,7 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
   for (long k = 0; k < steps; ++k) {
     const double t = static_cast<double>(k) * t_sample;
     const ReferenceSample<double> ref = s.Sample(t);
-    const int gamma = DropoutUniform(o.seed, static_cast<std::uint64_t>(k)) < s.success_probability ? 1 : 0;
+    const int gamma = DropoutUniform(o.seed, static_cast<std::uint64_t>(k)) < channel_probability ? 1 : 0;
     const StateVector<double> xv(x[0], x[1], x[2]);
     const auto t0 = std::chrono::steady_clock::now();
     const auto step = controller_step(ref, xv, gamma == 1, previous_steer);
@@ -271,7 +277,7 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     position = plant ? track.Locate(plant->x_m(), plant->y_m(), plant->heading_rad())
                      : track.Locate(end.x_m + x[0], end.y_m + x[1], end.heading_rad + x[2]);
   }
-  result.summary = Summarise(result.trace, x, o, t_sample);
+  result.summary = Summarise(result.trace, x, o, t_sample, s.success_probability);
   nlohmann::json& j = result.summary;
   const double n = std::max<double>(1, static_cast<double>(result.trace.size()));
   j["lateral_error_m"] = {{"rms", std::sqrt(totals.lateral_sq / n)}, {"max", totals.lateral_max}};
@@ -329,7 +335,8 @@ SimulationResult SimulateBaseline(const Scenario& s, Schedule<double>& schedule,
   if (o.controller == ControllerKind::kPurePursuit) law = BaselineController::Law::kPurePursuit;
   if (o.controller == ControllerKind::kStanley) law = BaselineController::Law::kStanley;
   const double span_s = s.EndTime_s() ? std::min(o.duration_s, *s.EndTime_s()) : o.duration_s;
-  const BaselineGains gains;
+  const BaselineGains& gains = o.baseline_gains;
+  CheckBaselineGains(gains);
   BaselineController controller(law, s, schedule, span_s, gains);
   // The cost column: J of (18) for [u; 0; …] over the scenario's horizon.
   Eigen::VectorXd sequence = Eigen::VectorXd::Zero(kInputDim * std::max(1, s.horizon));
@@ -348,7 +355,13 @@ SimulationResult SimulateBaseline(const Scenario& s, Schedule<double>& schedule,
          {"lookahead_max_m", gains.pure_pursuit.lookahead_max_m}};
   if (law == BaselineController::Law::kStanley)
     g = {{"gain_per_s", gains.stanley.gain_per_s}, {"softening_speed_mps", gains.stanley.softening_speed_mps}};
-  if (law == BaselineController::Law::kLqr) g = {{"Q", s.q1}, {"R", s.q2}};
+  if (law == BaselineController::Law::kLqr) {
+    const LqrWeights& w = gains.lqr_weights;
+    g = {{"Q", {w.position_weight_scale * s.q1[0], w.position_weight_scale * s.q1[1], s.q1[2]}},
+         {"R", {w.input_weight_scale * s.q2[0], w.input_weight_scale * s.q2[1]}},
+         {"position_weight_scale", w.position_weight_scale},
+         {"input_weight_scale", w.input_weight_scale}};
+  }
   r.summary["baseline_gains"] = g;
   r.summary["dropout_rule"] = "hold the last command (v, delta)";
   return r;

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,7 @@
 #include "online/controller.h"
 #include "online/schedule.h"
 #include "online/solver_result.h"
+#include "sim/baselines.h"
 #include "sim/plant.h"
 
 namespace almmpc {
@@ -43,6 +45,10 @@ struct SimulationOptions {
   /// to the track exceeds this or the state is no longer finite.
   double stop_lateral_error_m = 5.0;
   bool time_steps = true;  ///< measure each Step's wall time (off for bit-reproducibility tests)
+  /// The channel's P(γ(k) = 1) when it differs from the design's γ̄ (the scenario's, which the
+  /// table and the controller use); in [0, 1], 1: no dropouts. Unset: the scenario's γ̄.
+  std::optional<double> channel_success_probability;
+  BaselineGains baseline_gains;  ///< the baselines' gains (defaults and sources: docs/benchmark.md)
 
   static SimulationOptions FromScenario(const Scenario& scenario);
 };

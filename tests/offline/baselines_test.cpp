@@ -220,6 +220,26 @@ TEST_CASE("every baseline completes car-circle on the kinematic plant within the
   const nlohmann::json summary = nlohmann::json::parse(in);
   CHECK(summary["controller"] == "stanley");
   CHECK(summary["solver_ignored"] == true);
+  // The channel's probability apart from the design (the table keeps γ̄ = 0.9), for the MPC too;
+  // out-of-range values and unknown or MPC gains are refused with exit 2.
+  const std::string base = std::string(ALMMPC_CLI) + " simulate --config " + config + " --table " + table.string() +
+                           " --duration 2 --no-plot --out-dir " + (dir / "out2").string();
+  const std::string quiet = " >" + (dir / "simulate2.log").string() + " 2>&1";
+  REQUIRE(std::system((base + " --success-probability 1" + quiet).c_str()) == 0);
+  std::ifstream in2(dir / "out2" / "summary.json");
+  const nlohmann::json no_dropouts = nlohmann::json::parse(in2);
+  CHECK(no_dropouts["controller"] == "mpc");
+  CHECK(no_dropouts["dropouts"] == 0);
+  CHECK(no_dropouts["channel_success_probability"] == 1.0);
+  CHECK(no_dropouts["design_success_probability"] == 0.9);
+  for (const char* bad : {" --success-probability 1.5", " --success-probability -0.1", " --success-probability nan",
+                          " --controller stanley --gain stanley.k=1", " --controller stanley --gain stanley.gain_per_s=0",
+                          " --gain stanley.gain_per_s=1"}) {
+    INFO(bad);
+    const int status = std::system((base + bad + quiet).c_str());
+    CHECK(WIFEXITED(status));
+    CHECK(WEXITSTATUS(status) == 2);
+  }
   fs::remove_all(dir);
 }
 
@@ -228,6 +248,96 @@ TEST_CASE("controller names parse and an unknown one is refused listing the name
                            ControllerKind::kLqr})
     CHECK(ParseControllerKind(ControllerName(k)) == k);
   CHECK_THROWS_WITH(ParseControllerKind("mppi"), Catch::Contains("mpc, pure-pursuit, stanley, lqr"));
+}
+
+TEST_CASE("baseline gains are set by name and checked", "[baselines]") {
+  using Field = double& (*)(BaselineGains&);
+  const std::pair<const char*, Field> fields[] = {
+      {"pure-pursuit.lookahead_ratio_s", [](BaselineGains& x) -> double& { return x.pure_pursuit.lookahead_ratio_s; }},
+      {"pure-pursuit.lookahead_min_m", [](BaselineGains& x) -> double& { return x.pure_pursuit.lookahead_min_m; }},
+      {"pure-pursuit.lookahead_max_m", [](BaselineGains& x) -> double& { return x.pure_pursuit.lookahead_max_m; }},
+      {"stanley.gain_per_s", [](BaselineGains& x) -> double& { return x.stanley.gain_per_s; }},
+      {"stanley.softening_speed_mps", [](BaselineGains& x) -> double& { return x.stanley.softening_speed_mps; }},
+      {"lqr.position_weight_scale", [](BaselineGains& x) -> double& { return x.lqr_weights.position_weight_scale; }},
+      {"lqr.input_weight_scale", [](BaselineGains& x) -> double& { return x.lqr_weights.input_weight_scale; }}};
+  BaselineGains g;
+  double value = 0.25;
+  for (const auto& [name, field] : fields) {
+    INFO(name);
+    value *= 2;  // 0.5, 1, 2, …, 32: each name sets its own field
+    SetBaselineGain(std::string(name) + "=" + std::to_string(value), &g);
+    CHECK(field(g) == value);
+  }
+  value = 0.25;
+  for (const auto& [name, field] : fields) CHECK(field(g) == (value *= 2));
+  CHECK_NOTHROW(CheckBaselineGains(g));
+  for (const char* bad : {"stanley.gain_per_s", "stanley.k=1", "=1", "stanley.gain_per_s=", "stanley.gain_per_s=0",
+                          "stanley.gain_per_s=-1", "stanley.gain_per_s=1x", "stanley.gain_per_s=inf",
+                          "stanley.gain_per_s=nan"}) {
+    INFO(bad);
+    BaselineGains h;
+    CHECK_THROWS_WITH(SetBaselineGain(bad, &h), Catch::Contains("--gain"));
+    CHECK(h.stanley.gain_per_s == StanleyGains{}.gain_per_s);  // unchanged
+  }
+  g.pure_pursuit.lookahead_min_m = 40;
+  CHECK_THROWS_WITH(CheckBaselineGains(g), Catch::Contains("lookahead_min_m"));
+}
+
+TEST_CASE("the LQR's weight scales give the DARE gain of the scaled weights", "[baselines]") {
+  const Scenario s = StraightScenario();
+  FixedSchedule schedule;
+  const ReferenceSample<double> ref = s.Sample(5.0);
+  const StateVector<double> x(0.002, 0.004, -0.0005);  // small: no limit is active
+  BaselineGains gains;
+  gains.lqr_weights = {4.0, 0.25};
+  BaselineController controller(Law::kLqr, s, schedule, 20.0, gains);
+  const StepResult<2, double> step = controller.Step(ref, x, true, ref.steer_rad);
+  REQUIRE(step.limits_active == 0);
+  const OperatingPoint<double> op = ref.Operating();
+  const StateMatrix<double> q = StateVector<double>(4.0 * s.q1[0], 4.0 * s.q1[1], s.q1[2]).asDiagonal();
+  const Eigen::Matrix2d r = 0.25 * Eigen::Vector2d(s.q2[0], s.q2[1]).asDiagonal().toDenseMatrix();
+  const DareSolution scaled = SolveDare(ErrorModelA(op, s.vehicle), ErrorModelB(op, s.vehicle), q, r);
+  REQUIRE(scaled.converged);
+  const InputVector<double> expected = scaled.K * x;
+  CHECK(step.u(0) == Approx(expected(0)).margin(1e-12));
+  CHECK(step.u(1) == Approx(expected(1)).margin(1e-12));
+  // Heavier position weights and a cheaper input: a larger correction than the defaults'.
+  BaselineController nominal(Law::kLqr, s, schedule, 20.0);
+  CHECK(step.u.norm() > nominal.Step(ref, x, true, ref.steer_rad).u.norm());
+}
+
+TEST_CASE("the channel's success probability overrides the design's in the dropout sequence only", "[baselines]") {
+  const Scenario s = StraightScenario();  // design γ̄ = 0.9
+  FixedSchedule schedule;
+  SimulationOptions o = SimulationOptions::FromScenario(s);
+  o.plant = PlantKind::kKinematic;
+  o.controller = ControllerKind::kLqr;
+  o.time_steps = false;
+  o.duration_s = 10.0;
+  const SimulationResult design = Simulate(s, schedule, o);
+  o.channel_success_probability = s.success_probability;
+  const SimulationResult same = Simulate(s, schedule, o);
+  REQUIRE(same.trace.size() == design.trace.size());
+  for (std::size_t k = 0; k < same.trace.size(); ++k) {
+    CHECK(same.trace[k].gamma == design.trace[k].gamma);
+    CHECK(same.trace[k].steer_rad == design.trace[k].steer_rad);
+  }
+  for (const double p : {1.0, 0.5, 0.0}) {
+    INFO("channel " << p);
+    o.channel_success_probability = p;
+    const SimulationResult r = Simulate(s, schedule, o);
+    int expected = 0;
+    for (std::size_t k = 0; k < r.trace.size(); ++k) {
+      const int gamma = DropoutUniform(o.seed, k) < p ? 1 : 0;
+      CHECK(r.trace[k].gamma == gamma);
+      expected += 1 - gamma;
+    }
+    CHECK(r.summary["dropouts"] == expected);
+    CHECK(r.summary["channel_success_probability"] == p);
+    CHECK(r.summary["design_success_probability"] == s.success_probability);
+  }
+  o.channel_success_probability = 1.5;
+  CHECK_THROWS_WITH(Simulate(s, schedule, o), Catch::Contains("[0, 1]"));
 }
 
 }  // namespace almmpc

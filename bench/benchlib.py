@@ -1,0 +1,96 @@
+"""Shared helpers of bench/tracking and bench/tune (docs/benchmark.md): scenario variants written
+beside the run's output, their tables (almmpc grid, once per variant), closed-loop runs
+(almmpc simulate --no-plot) and their summaries."""
+import json
+import os
+import statistics
+import subprocess
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ALMMPC = os.path.join(ROOT, 'build', 'bin', 'almmpc')
+CONFIGS = ('car-circle', 'car-double-lane-change', 'car-loop')
+PLANTS = ('kinematic', 'dynamic')
+CONTROLLERS = ('mpc', 'pure-pursuit', 'stanley', 'lqr')
+
+
+def check_build():
+    if not os.access(ALMMPC, os.X_OK):
+        sys.exit('bench: build %s first (cmake --build build --target almmpc)' % ALMMPC)
+
+
+def load_config(name):
+    with open(os.path.join(ROOT, 'configs', name + '.json')) as f:
+        s = json.load(f)
+    ref = s['reference']
+    if 'file' in ref and not os.path.isabs(ref['file']):
+        ref['file'] = os.path.join(ROOT, 'configs', ref['file'])  # the copy lives elsewhere
+    return s
+
+
+def variant(name, out, tag, success_probability=None, error_bound=None, q1_position_scale=1.0, q2_scale=1.0):
+    """Writes a copy of configs/<name>.json with the design changed (γ̄, Δ_u, the MPC's weights)
+    to out/<name>/<tag>/scenario.json, grids its table there once, and returns (scenario, table)
+    or None when LMI (19) is infeasible or the table does not certify."""
+    s = load_config(name)
+    if success_probability is not None:
+        s['dropout']['success_probability'] = success_probability
+    if error_bound is not None:
+        s['quantizer']['error_bound'] = error_bound
+    s['weights']['Q1'][0] *= q1_position_scale
+    s['weights']['Q1'][1] *= q1_position_scale
+    s['weights']['Q2'] = [q2_scale * w for w in s['weights']['Q2']]
+    d = os.path.join(out, name, tag)
+    os.makedirs(d, exist_ok=True)
+    scenario, table = os.path.join(d, 'scenario.json'), os.path.join(d, 'table.json')
+    text = json.dumps(s, indent=1)
+    old = open(scenario).read() if os.path.exists(scenario) else None
+    if old != text or not os.path.exists(table):
+        with open(scenario, 'w') as f:
+            f.write(text)
+        if os.path.exists(table):
+            os.remove(table)
+        with open(os.path.join(d, 'grid.json'), 'w') as log, open(os.path.join(d, 'grid.err'), 'w') as err:
+            rc = subprocess.call([ALMMPC, 'grid', '--config', scenario, '--out', table, '--threads', '2'],
+                                 stdout=log, stderr=err)
+        if rc != 0:
+            if os.path.exists(table):
+                os.remove(table)
+            return None
+    return scenario, table
+
+
+def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channel=None):
+    """One closed loop; returns its summary.json (as a dict)."""
+    args = [ALMMPC, 'simulate', '--config', scenario, '--table', table, '--plant', plant, '--controller', controller,
+            '--seed', str(seed), '--out-dir', run_dir, '--no-plot']
+    for g in gains:
+        args += ['--gain', g]
+    if channel is not None:
+        args += ['--success-probability', repr(channel)]
+    subprocess.check_call(args, stdout=subprocess.DEVNULL)
+    with open(os.path.join(run_dir, 'summary.json')) as f:
+        return json.load(f)
+
+
+def gain_args(gains):
+    """{"stanley.gain_per_s": 2} -> ["stanley.gain_per_s=2"]"""
+    return tuple('%s=%r' % (k, v) for k, v in sorted(gains.items()))
+
+
+def mean_rms(runs):
+    return statistics.mean(r['lateral_error_m']['rms'] for r in runs)
+
+
+def completed(runs):
+    return sum(1 for r in runs if r['completed'])
+
+
+def violations(runs):
+    return sum(r['limit_violations'] for r in runs)
+
+
+def machine_line():
+    with open('/proc/loadavg') as f:
+        load = ' '.join(f.read().split()[:3])
+    return '%d cores, load %s' % (os.cpu_count(), load)
