@@ -28,10 +28,11 @@ def load_config(name):
     return s
 
 
-def variant(name, out, tag, success_probability=None, error_bound=None, q1_position_scale=1.0, q2_scale=1.0):
+def variant(name, out, tag, success_probability=None, error_bound=None, q1_position_scale=1.0, q2_scale=1.0,
+            steer_rate_limit=True):
     """Writes a copy of configs/<name>.json with the design changed (γ̄, Δ_u, the MPC's weights)
-    to out/<name>/<tag>/scenario.json, grids its table there once, and returns (scenario, table)
-    or None when LMI (19) is infeasible or the table does not certify."""
+    to out/<name>/<tag>/scenario.json (steer_rate_limit=False: without the steering-rate limit, for
+    a diagnosis only), grids its table there once, and returns (scenario, table) or None when LMI (19) is infeasible or the table does not certify."""
     s = load_config(name)
     if success_probability is not None:
         s['dropout']['success_probability'] = success_probability
@@ -40,6 +41,8 @@ def variant(name, out, tag, success_probability=None, error_bound=None, q1_posit
     s['weights']['Q1'][0] *= q1_position_scale
     s['weights']['Q1'][1] *= q1_position_scale
     s['weights']['Q2'] = [q2_scale * w for w in s['weights']['Q2']]
+    if not steer_rate_limit:
+        s['limits'].pop('steer_rate_radps', None)
     d = os.path.join(out, name, tag)
     os.makedirs(d, exist_ok=True)
     scenario, table = os.path.join(d, 'scenario.json'), os.path.join(d, 'table.json')
@@ -60,7 +63,7 @@ def variant(name, out, tag, success_probability=None, error_bound=None, q1_posit
     return scenario, table
 
 
-def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channel=None):
+def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channel=None, solver=None):
     """One closed loop; returns its summary.json (as a dict)."""
     args = [ALMMPC, 'simulate', '--config', scenario, '--table', table, '--plant', plant, '--controller', controller,
             '--seed', str(seed), '--out-dir', run_dir, '--no-plot']
@@ -68,6 +71,8 @@ def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channe
         args += ['--gain', g]
     if channel is not None:
         args += ['--success-probability', repr(channel)]
+    if solver is not None:
+        args += ['--solver', solver]
     subprocess.check_call(args, stdout=subprocess.DEVNULL)
     with open(os.path.join(run_dir, 'summary.json')) as f:
         return json.load(f)
