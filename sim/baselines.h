@@ -24,8 +24,9 @@ struct PurePursuitGains {
 };
 
 /// Stanley: δ = θ_e + atan2(k e_fa, v_soft + v). k = 0.5 is the PythonRobotics default
-/// (stanley_controller, "control gain"); the softening speed v_soft of Hoffmann et al. (2007)
-/// is set to 1 m/s here (a choice, see docs/benchmark.md).
+/// (stanley_controller, "control gain"); the softening speed v_soft of "Autonomous automobile
+/// trajectory tracking for off-road driving" (ACC 2007) is set to 1 m/s here (a choice, see
+/// docs/benchmark.md).
 struct StanleyGains {
   double gain_per_s = 0.5;           ///< k (1/s: k e / v is dimensionless)
   double softening_speed_mps = 1.0;  ///< v_soft
