@@ -8,7 +8,7 @@ import subprocess
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-ALMMPC = os.path.join(ROOT, 'build', 'bin', 'almmpc')
+ALMMPC = os.environ.get('BENCH_ALMMPC', os.path.join(ROOT, 'build', 'bin', 'almmpc'))  # the test sets it
 CONFIGS = ('car-circle', 'car-double-lane-change', 'car-loop')
 PLANTS = ('kinematic', 'dynamic')
 CONTROLLERS = ('mpc', 'pure-pursuit', 'stanley', 'lqr')

@@ -340,4 +340,48 @@ TEST_CASE("the channel's success probability overrides the design's in the dropo
   CHECK_THROWS_WITH(Simulate(s, schedule, o), Catch::Contains("[0, 1]"));
 }
 
+TEST_CASE("bench/benchlib.py writes design copies the scenario parser accepts, with their own table",
+          "[baselines]") {
+  // The sweeps' and the tuning's designs (docs/benchmark.md): a copy of car-circle with γ̄, Δ_u
+  // and the weights changed and the rate limit dropped, gridded by the program into `dir`.
+  const fs::path dir = fs::temp_directory_path() / ("almmpc-benchlib-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string script =
+      "import json, os, sys\n"
+      "sys.path.insert(0, os.path.join(sys.argv[1], 'bench'))\n"
+      "import benchlib as b\n"
+      "v = b.variant('car-circle', sys.argv[2], 'd', success_probability=0.7, error_bound=3.0,\n"
+      "              q1_position_scale=2.0, q2_scale=0.5, steer_rate_limit=False)\n"
+      "assert v is not None and all(os.path.exists(p) for p in v), v\n"
+      "loop = b.load_config('car-loop')['reference']['file']\n"
+      "assert os.path.isabs(loop) and os.path.exists(loop), loop\n"
+      "assert b.gain_args({'stanley.gain_per_s': 4.0}) == ('stanley.gain_per_s=4.0',)\n";
+  {
+    std::ofstream out(dir / "check.py");
+    out << script;
+  }
+  const std::string run = "PYTHONDONTWRITEBYTECODE=1 BENCH_ALMMPC=" + std::string(ALMMPC_CLI) + " python3 " +
+                          (dir / "check.py").string() + " " + test::SourcePath("") + " " + dir.string() + " >" +
+                          (dir / "check.log").string() + " 2>&1";
+  REQUIRE(std::system(run.c_str()) == 0);
+  const Scenario original = LoadScenario(test::SourcePath("configs/car-circle.json"));
+  const Scenario copy = LoadScenario((dir / "car-circle" / "d" / "scenario.json").string());
+  CHECK(copy.success_probability == 0.7);
+  CHECK(copy.error_bound == 3.0);
+  CHECK(copy.range == original.range);
+  CHECK(copy.q1[0] == 2.0 * original.q1[0]);
+  CHECK(copy.q1[1] == 2.0 * original.q1[1]);
+  CHECK(copy.q1[2] == original.q1[2]);
+  CHECK(copy.q2[0] == 0.5 * original.q2[0]);
+  CHECK(copy.q2[1] == 0.5 * original.q2[1]);
+  CHECK(original.limits.HasSteerRate());
+  CHECK_FALSE(copy.limits.HasSteerRate());
+  CHECK(copy.limits.steer_max_rad == original.limits.steer_max_rad);
+  const Table table = LoadTable((dir / "car-circle" / "d" / "table.json").string());
+  CHECK_NOTHROW(CheckTableMatchesScenario(table, copy, "table.json"));
+  CHECK_THROWS(CheckTableMatchesScenario(table, original, "table.json"));
+  fs::remove_all(dir);
+}
+
 }  // namespace almmpc
