@@ -12,8 +12,6 @@ namespace {
 
 // Barrier weight reduction per path-following stage.
 constexpr double kMuFactor = 0.1;
-// Relative duality gap accepted when Ipopt can no longer centre at the target gap.
-constexpr double kAcceptableRelativeGap = 1e-6;
 
 // The affine function −M(x) − margin·I (≻ 0 is the certified feasible set).
 AffineMatrix NegatedLmi(const LmiProblem& p, double margin) {
@@ -72,9 +70,10 @@ struct PathResult {
   bool converged = false;
 };
 
-// min t s.t. tI − M(x) ≻ 0 and the scalar bounds, by a barrier path. `stop_when_below`:
-// return as soon as a well-centred iterate has t below it (phase I); otherwise run to the
-// relative gap. `extra_bound` adds one more scalar bound on x (used by nothing yet: nullptr).
+// min t s.t. tI − M(x) ≻ 0 and the scalar bounds, by a barrier path from x0. `phase_one`:
+// return as soon as a well-centred iterate has λ_max(M(x)) < −margin with a gap that cannot
+// undo it (a strictly feasible start for the other objectives); otherwise run to
+// options.relative_gap. Ipopt iterations and stages are added to `stats`.
 PathResult MaxMarginPath(const LmiProblem& p, const Eigen::VectorXd& x0, const LmiOptions& options,
                          BarrierSolver& solver, bool phase_one, LmiSolution* stats) {
   const int n = p.NumVariables();
@@ -107,8 +106,8 @@ PathResult MaxMarginPath(const LmiProblem& p, const Eigen::VectorXd& x0, const L
     out.t = MaxEig(p.lmi.Evaluate(out.x));
     if (!r.converged) {
       // At very small μ Ipopt cannot centre any further (its tolerances are absolute): keep
-      // what the last centred stage guaranteed if it is within kAcceptableRelativeGap.
-      out.converged = achieved_gap <= kAcceptableRelativeGap * std::max(std::abs(t), 1e-300);
+      // what the last centred stage guaranteed if it is within kLmiAcceptableRelativeGap.
+      out.converged = achieved_gap <= kLmiAcceptableRelativeGap * std::max(std::abs(t), 1e-300);
       return out;
     }
     const double gap = 2.0 * degree * b.mu;  // ≥ t(μ) − t* near the central path
@@ -212,11 +211,18 @@ LmiSolution SolveLmi(const LmiProblem& problem, const LmiOptions& options, Barri
   // A warm start that is not strictly feasible here still starts phase I close to the set.
   const Eigen::VectorXd x0 = warm_start && (have_point || ScalarBoundSlack(problem.params, *warm_start) > 0) ? x
                                                                                                     : DefaultStart(problem);
+  // Whether the objective's solve ran to completion: a point that passes the certificate but
+  // whose solve stopped early is not reported feasible (it is not the requested solution).
+  bool solve_converged = true;
+  auto not_converged = [&](std::string why) {
+    solve_converged = false;
+    s.detail = std::move(why);
+  };
   if (options.objective == LmiObjective::kMaxMargin) {
     const PathResult path = MaxMarginPath(problem, x0, options, solver, false, &s);
     x = path.x;
     s.objective_value = path.t;
-    if (!path.converged && !path.proved_infeasible) s.detail = "max-margin path did not converge";
+    if (!path.converged && !path.proved_infeasible) not_converged("max-margin path did not converge");
     have_point = true;
   } else {
     if (!have_point) {
@@ -236,14 +242,16 @@ LmiSolution SolveLmi(const LmiProblem& problem, const LmiOptions& options, Barri
     const BarrierResult center = AnalyticCenter(problem, x, options.margin, solver, &s);
     x = center.z;
     s.objective_value = center.objective;
-    if (!center.converged) s.detail = "analytic center: Ipopt " + center.ipopt_status + ", Newton decrement too large";
+    if (!center.converged) not_converged("analytic center: Ipopt " + center.ipopt_status + ", Newton decrement too large");
     if (options.objective == LmiObjective::kMinAlpha && center.converged) {
       const int n = problem.NumVariables();
       const int nu = 12;
       Eigen::VectorXd c = Eigen::VectorXd::Zero(n);
       c[nu] = 1;
       if (problem.multiplier == Multiplier::kIdentity) {
-        if (!LinearObjectivePath(problem, c, x, options, options.relative_gap, solver, &s, &x)) s.detail = "min-alpha path did not converge";
+        if (!LinearObjectivePath(problem, c, x, options, options.relative_gap, solver, &s, &x)) {
+          not_converged("min-alpha path did not converge");
+        }
       } else {
         // α_u ∝ ν′/m is linear-fractional: Dinkelbach's method, min ν′ − a·m with a updated
         // to the ratio at the minimiser, converges to min ν′/m (superlinearly). The inner
@@ -267,7 +275,7 @@ LmiSolution SolveLmi(const LmiProblem& problem, const LmiOptions& options, Barri
             break;
           }
         }
-        if (!ok) s.detail = "min-alpha (Dinkelbach) did not converge";
+        if (!ok) not_converged("min-alpha (Dinkelbach) did not converge");
       }
     }
   }
@@ -277,8 +285,8 @@ LmiSolution SolveLmi(const LmiProblem& problem, const LmiOptions& options, Barri
   if (options.objective == LmiObjective::kMinAlpha) s.objective_value = s.alpha_u;
   s.tau = s.variables.Tau();
   const bool certified = s.max_eig <= -options.margin && ScalarBoundSlack(problem.params, s.variables) > 0 &&
-                         s.alpha_u > 0 && s.alpha_u < 1 && s.detail.empty();
-  if (certified) {
+                         s.alpha_u > 0 && s.alpha_u < 1;
+  if (certified && solve_converged) {
     s.status = LmiStatus::kFeasible;
     s.W = s.variables.W();
     s.K = s.variables.K();

@@ -18,6 +18,11 @@ enum class LmiStatus {
 };
 std::string ToString(LmiStatus status);
 
+/// Relative duality gap a path-following stage may stop at when Ipopt can no longer centre at
+/// LmiOptions::relative_gap (its tolerances are absolute): the max-margin optimum t* is then
+/// known to |t − t*| ≤ kLmiAcceptableRelativeGap · |t|.
+inline constexpr double kLmiAcceptableRelativeGap = 1e-6;
+
 struct LmiOptions {
   LmiObjective objective = LmiObjective::kAnalyticCenter;
   double margin = 1e-9;
@@ -54,7 +59,7 @@ LmiSolution SolveLmi(const LmiProblem& problem, const LmiOptions& options, Barri
 LmiSolution SolveLmiAt(const Scenario& scenario, const OperatingPoint<double>& op, BarrierSolver& solver,
                        const LmiVariables* warm_start = nullptr);
 
-/// The rotation P = blkdiag(R(θ), 1) of DESIGN.md §2: with Q₁ = diag(q, q, q_φ),
+/// The rotation P = blkdiag(R(θ), 1) of docs/design.md §4: with Q₁ = diag(q, q, q_φ),
 /// W̄(φ+θ) = P W̄(φ) Pᵀ and S̄(φ+θ) = S̄(φ) Pᵀ solve the LMI at φ+θ.
 LmiVariables RotateLmiVariables(const LmiVariables& v, double angle_rad);
 

@@ -58,32 +58,50 @@ TEST_CASE("a grid run killed with SIGKILL leaves the previous file or a complete
   const fs::path dir = fs::temp_directory_path() / ("almmpc-kill-" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const std::string out = (dir / "table.json").string();
+  // What a complete run writes: the grid is solved in fixed chunks, so the bytes do not depend
+  // on timing or on the number of workers.
+  const std::string make_complete = std::string(ALMMPC_CLI) + " grid --config " + almmpc::test::Example1() +
+                                    " --threads 2 --out " + out + " >/dev/null 2>&1";
+  REQUIRE(std::system(make_complete.c_str()) == 0);
+  const std::string complete = Slurp(out);
+  {
+    almmpc::Table t;
+    REQUIRE_NOTHROW(t = almmpc::ParseTable(nlohmann::json::parse(complete), out));
+    REQUIRE(t.points.size() == 72u);
+    REQUIRE(t.certification.has_value());
+  }
   // The previous file: a valid table of another grid.
   const std::string make_previous = std::string(ALMMPC_CLI) + " grid --config " + almmpc::test::Example1() +
                                     " --phi-points 24 --out " + out + " >/dev/null 2>&1";
   REQUIRE(std::system(make_previous.c_str()) == 0);
   const std::string previous = Slurp(out);
+  REQUIRE(previous != complete);
   std::mt19937 rng(9);
   std::uniform_int_distribution<int> ms(0, 1200);  // Example 1's full grid takes about 0.7 s
-  int kept = 0, replaced = 0;
+  int kept = 0, replaced = 0, other = 0;
   for (int trial = 0; trial < 20; ++trial) {
-    RunAndKill(almmpc::test::Example1(), out, std::chrono::milliseconds(ms(rng)));
+    const int delay = ms(rng);
+    const bool finished = RunAndKill(almmpc::test::Example1(), out, std::chrono::milliseconds(delay));
     const std::string now = Slurp(out);
+    INFO("trial " << trial << ": killed after " << delay << " ms, finished before the kill: " << finished
+                  << ", file of " << now.size() << " bytes");
+    // The file on disk is byte for byte one of the two tables, and a run that finished on its
+    // own has replaced it.
     if (now == previous) {
       ++kept;
-    } else {
-      // Anything else must be a complete, valid, certified table.
-      almmpc::Table t;
-      REQUIRE_NOTHROW(t = almmpc::ParseTable(nlohmann::json::parse(now), out));
-      CHECK(t.points.size() == 72u);
-      CHECK(t.certification.has_value());
+      CHECK_FALSE(finished);
+    } else if (now == complete) {
       ++replaced;
       std::ofstream(out, std::ios::binary) << previous;  // restore for the next trial
+    } else {
+      ++other;
+      FAIL_CHECK("the file is neither the previous table nor the complete new one");
+      std::ofstream(out, std::ios::binary) << previous;
     }
   }
   std::cout << "SIGKILL at random times (20 runs): previous file kept " << kept << ", complete new file " << replaced
-            << ", partial 0\n";
-  CHECK(kept + replaced == 20);
+            << ", anything else " << other << "\n";
+  CHECK(other == 0);
 
   // A killed writer's `table.json.tmp.<pid>` (planted here for a pid that has exited, since the
   // kills above rarely land between open and rename) is removed by the next complete run; the

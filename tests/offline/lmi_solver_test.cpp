@@ -5,6 +5,7 @@
 #include <iostream>
 #include <random>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <catch2/catch.hpp>
 
@@ -17,6 +18,9 @@ namespace {
 // decrement < 1e-3 and then polished by Ipopt's own convergence; its entries are O(0.01..1),
 // and in tests it is reproduced to far better than this.
 constexpr double kCenterTolerance = 1e-8;
+// M(x) evaluated from the affine data and from the closed form: the same products summed in
+// another order, on entries of magnitude ≤ ~100 (W̄, S̄ of Example 1): rounding ≲ 1e-13.
+constexpr double kEvaluationTolerance = 1e-11;
 
 LmiSolution Solve(const Scenario& s, const OperatingPoint<double>& op, LmiObjective objective, Multiplier multiplier,
                   BarrierSolver& solver, const LmiVariables* warm = nullptr) {
@@ -47,7 +51,19 @@ TEST_CASE("feasible solutions carry an independent certificate and satisfy inequ
     const LmiSolution sol = Solve(s, op, LmiObjective::kAnalyticCenter, Multiplier::kIdentity, solver);
     REQUIRE(sol.status == LmiStatus::kFeasible);
     CHECK(sol.max_eig <= -s.lmi.margin);
-    CHECK(LmiMaxEigenvalue(p, op, sol.variables) == sol.max_eig);
+    // The certificate, recomputed on the other path: the affine data the solver was given
+    // (not the closed-form LmiMatrix that produced sol.max_eig), at the packed solution.
+    const LmiProblem problem = AssembleLmi(p, op);
+    const Eigen::MatrixXd m = problem.lmi.Evaluate(PackLmiVariables(sol.variables, Multiplier::kIdentity));
+    REQUIRE(m.rows() == kLmiSize);
+    CHECK((m - m.transpose()).cwiseAbs().maxCoeff() == 0.0);
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(m, Eigen::EigenvaluesOnly);
+    // The two evaluations differ by the order of the same floating-point sums: entries are at
+    // most ~100, so they agree to ~1e-13, far inside the certified margin.
+    CHECK(std::abs(eig.eigenvalues().maxCoeff() - sol.max_eig) < kEvaluationTolerance);
+    // −M − margin·I ≻ 0 without any eigenvalue: its Cholesky factorisation exists.
+    const Eigen::MatrixXd slack = -m - s.lmi.margin * Eigen::MatrixXd::Identity(kLmiSize, kLmiSize);
+    CHECK(Eigen::LLT<Eigen::MatrixXd>(slack).info() == Eigen::Success);
     CHECK(sol.alpha_u > 0);
     CHECK(sol.alpha_u < 1);
     CHECK((sol.W * sol.variables.Wbar - Eigen::Matrix3d::Identity()).norm() < 1e-10);
@@ -185,7 +201,7 @@ TEST_CASE("the figure-eight reference: speed, heading and steering against finit
   }
   std::cout << "figure-eight: speed in [" << min_speed << ", " << max_speed << "] m/s, |steer| up to " << max_steer
             << " rad\n";
-  // DESIGN.md: v_d runs between about 0.07 and 0.224 m/s, not the 0.2 m/s the paper states.
+  // docs/design.md §2: v_d runs between about 0.07 and 0.224 m/s, not the 0.2 m/s the paper states.
   CHECK(min_speed > 0.069);
   CHECK(max_speed < 0.2237);
   CHECK(max_speed > 0.22);

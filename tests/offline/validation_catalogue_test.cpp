@@ -12,6 +12,7 @@
 #include <functional>
 #include <iostream>
 #include <map>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -102,6 +103,10 @@ constexpr const char* kGoodPath = "x_m,y_m\n0,0\n1,0\n2,0.1\n3,0.3\n";
 #define CODEGEN "codegen --table {table} --name T --out-dir {out}"
 #define SIMULATE "simulate --config {scenario} --generated --out-dir {out} --no-plot"
 #define STEP "step --config {scenario} --table {table} --phi 0 --error=-0.1,-0.2,0.2"
+
+// The number of entries below: 86 of scenarios, tables and options, 21 of path references, 10
+// of the plants' keys, 13 of limits and axes, 1 of the controller option.
+constexpr std::size_t kCatalogueSize = 131;
 
 const std::vector<Case>& Catalogue() {
   static const std::vector<Case> cases = {
@@ -421,7 +426,17 @@ TEST_CASE("the validation catalogue: every malformed input is refused clearly an
     REQUIRE(base.table["certification"]["certified"] == true);
   }
   const std::vector<Case>& cases = Catalogue();
-  int run = 0;
+  {
+    // Each entry is distinct and says what its message must contain.
+    std::set<std::string> names;
+    for (const Case& c : cases) {
+      INFO("case " << c.name);
+      CHECK(names.insert(c.name).second);
+      REQUIRE_FALSE(c.expected.empty());
+      for (const std::string& fragment : c.expected) CHECK_FALSE(fragment.empty());
+    }
+  }
+  std::vector<std::string> refused;  // names of the entries refused exactly as specified
   for (std::size_t k = 0; k < cases.size(); ++k) {
     const Case& c = cases[k];
     INFO("case " << k << ": " << c.name << " (" << c.args << ")");
@@ -450,25 +465,33 @@ TEST_CASE("the validation catalogue: every malformed input is refused clearly an
     const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
     const std::string err = ReadFile(stderr_path);
     INFO("exit " << code << ", stderr: " << err);
-    CHECK(code == 2);
     const std::vector<std::string> lines = Lines(err);
-    CHECK(lines.size() == 1);
-    CHECK(err.size() > 0);
-    CHECK((!err.empty() && err.back() == '\n'));
-    CHECK(err.rfind("almmpc: error: ", 0) == 0);
+    const bool one_line = lines.size() == 1 && err.back() == '\n';
+    const bool prefixed = err.rfind("almmpc: error: ", 0) == 0;
+    CHECK(code == 2);
+    CHECK(one_line);
+    CHECK(prefixed);
+    bool fragments_found = true;
     for (const std::string& fragment : c.expected) {
       INFO("expected fragment: " << fragment);
-      CHECK(err.find(fragment) != std::string::npos);
+      const bool found = err.find(fragment) != std::string::npos;
+      CHECK(found);
+      fragments_found = fragments_found && found;
     }
-    CHECK(ReadFile(stdout_path).empty());
-    CHECK(Take(out_dir) == out_before);
-    CHECK(Take(in_dir) == in_before);
-    ++run;
+    const bool silent = ReadFile(stdout_path).empty();
+    const bool untouched = Take(out_dir) == out_before && Take(in_dir) == in_before;
+    CHECK(silent);
+    CHECK(untouched);
+    if (code == 2 && one_line && prefixed && fragments_found && silent && untouched) refused.push_back(c.name);
   }
-  std::cout << "validation catalogue: " << run << " malformed inputs run, each refused with exit 2, one line, "
-            << "nothing written\n";
-  CHECK(run >= 131);  // 86 earlier, 21 of path references, 10 of the plants' keys, 13 of limits and axes,
-                      // 1 of the controller option
+  std::cout << "validation catalogue: " << refused.size() << " of " << cases.size()
+            << " malformed inputs refused with exit 2, one line naming the rule, nothing written\n";
+  // Every entry, by name, was refused as its entry says; and the catalogue is the one
+  // documented in docs/reliability.md (an entry removed or added must be accounted for there).
+  std::vector<std::string> all;
+  for (const Case& c : cases) all.push_back(c.name);
+  CHECK(refused == all);
+  CHECK(cases.size() == kCatalogueSize);
   fs::remove_all(root);
 }
 
