@@ -44,7 +44,7 @@ struct LmiVariables {
   Eigen::Matrix3d W() const;
   /// K = S̄ W̄⁻¹, the certified state-feedback gain.
   Eigen::Matrix<double, 2, 3> K() const;
-  /// α_u = Δ_u² ν′ / (m M_u²) (DESIGN.md §2; with m = 1, α_u = Δ_u² ν / M_u²).
+  /// α_u = Δ_u² ν′ / (m M_u²) (docs/design.md §4; with m = 1, α_u = Δ_u² ν / M_u²).
   double AlphaU(const LmiParameters& p) const { return p.error_bound * p.error_bound * nu / (m * p.range * p.range); }
   /// τ = Δ_u²/(α_u M_u²) = m/ν′.
   double Tau() const { return m / nu; }

@@ -1,5 +1,5 @@
 // almmpc — Algorithm 1 of the paper (ALM iteration on the multiplier λ), faithful mode as
-// DESIGN.md §2 reads it, on the condensed system (36) with a fixed horizon.
+// docs/design.md §7 reads it, on the condensed system (36) with a fixed horizon.
 #pragma once
 
 #include <array>

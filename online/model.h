@@ -59,7 +59,7 @@ StateMatrix<Scalar> ErrorModelA(const OperatingPoint<Scalar>& op, const VehicleP
   return a;
 }
 
-/// B_k of (4), with the paper's misprint of B_k(3,1) corrected (DESIGN.md §2):
+/// B_k of (4), with the paper's misprint of B_k(3,1) corrected (docs/design.md §2):
 ///   B_k = [[T cos φ_d, 0], [T sin φ_d, 0], [T tan δ_d / l, T v_d / (l cos² δ_d)]].
 /// The paper prints tan δ_d for B_k(3,1); its Example 1 value 0.125 = T tan δ_d / l confirms
 /// the T/l factor (∂(v tan δ / l)/∂v times T).

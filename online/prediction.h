@@ -49,7 +49,7 @@ struct PredictionWeights {
 ///   Φ = [I; A; A²; …; A^P] (3(P+1)×3),
 ///   F (3(P+1)×2P) block lower triangular, first block row zero, block (i, j) = A^{i−1−j} B for i > j,
 ///   Q_w = diag(Q1, …, Q1 (P times), W), Q = diag(Q2, …, Q2 (P times)),
-///   g = Δ_u / (√α_u M_u) (the gain of (16)), f = g ‖F‖₂ (26; DESIGN.md §2: the paper misprints
+///   g = Δ_u / (√α_u M_u) (the gain of (16)), f = g ‖F‖₂ (26; docs/design.md §3: the paper misprints
 ///   √(α_u M_u)), λ_low = γ̄ ‖Q_w‖ (the lower end of (37)).
 /// The per-block eigen-decompositions of γ̄Q_w are kept so that ω(λ) is evaluated block by block in
 /// closed form, with the shifts λ − h computed as (λ_low − h) + t from the offset t = λ − λ_low
@@ -76,7 +76,7 @@ struct Prediction {
   Scalar lambda_low{0};  ///< γ̄ ‖Q_w‖.
   bool valid{false};     ///< false if an input was non-finite or a weight not positive (semi)definite.
 
-  /// ω(λ) v for λ = λ_low + offset, offset > 0, eq. (35) corrected (DESIGN.md §2):
+  /// ω(λ) v for λ = λ_low + offset, offset > 0, eq. (35) corrected (docs/design.md §6):
   ///   ω(λ) = γ̄Q_w + γ̄Q_w (λI − γ̄Q_w)⁻¹ γ̄Q_w, block by block λH_b(λI − H_b)⁻¹ with H_b = γ̄·block b.
   StateStack ApplyOmegaAtOffset(Scalar offset, const StateStack& v) const {
     return ApplyBlockFunction(offset, v, [](Scalar lambda, Scalar shift, Scalar h) { return lambda * h / shift; });
