@@ -485,7 +485,7 @@ SimulationOptions OptionsFor(const Scenario& scenario, const std::optional<std::
   }
   if (seed) o.seed = *seed;
   if (duration) {
-    if (!(*duration > 0 && *duration <= 1e6)) throw InputError("--duration: must be in (0, 1e6] s");
+    if (!DurationInRange(*duration)) throw InputError(std::string("--duration: ") + kDurationRule + " s");
     o.duration_s = *duration;
   }
   return o;

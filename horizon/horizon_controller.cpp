@@ -1,30 +1,27 @@
 // almmpc — HorizonController (see horizon_controller.h).
 #include "horizon/horizon_controller.h"
 
-#include <stdexcept>
-#include <string>
-
 namespace almmpc {
 
 namespace {
-int CheckedHorizon(int horizon) {
-  if (horizon < 1 || horizon > HorizonController::kMaxHorizon)
-    throw std::invalid_argument("HorizonController: horizon " + std::to_string(horizon) + " is outside [1, " +
-                                std::to_string(HorizonController::kMaxHorizon) + "]");
-  return horizon;
-}
+bool HorizonInRange(int horizon) { return horizon >= 1 && horizon <= HorizonController::kMaxHorizon; }
 }  // namespace
 
 HorizonController::HorizonController(const ControllerConfig<double>& config, Schedule<double>& schedule, int horizon,
                                      HorizonPath path)
     : config_(config),
       schedule_(&schedule),
-      horizon_(CheckedHorizon(horizon)),
+      horizon_(horizon),
       path_(path == HorizonPath::kAuto ? (horizon < kSparseFrom ? HorizonPath::kDense : HorizonPath::kSparse) : path),
       // Input limits run only on the fixed-size path (Controller<P>): kInvalidConfig here.
       config_valid_(config.IsValid() && config.solver == SolverKind::kAlm && !config.limits.Any()),
-      norm_(horizon),
-      sequence_(Eigen::VectorXd::Zero(kInputDim * horizon)) {
+      status_(!HorizonInRange(horizon) ? HorizonControllerStatus::kHorizonOutOfRange
+              : config_valid_          ? HorizonControllerStatus::kOk
+                                       : HorizonControllerStatus::kInvalidConfig),
+      // An out-of-range horizon allocates nothing (the estimator of p = 1 is a few numbers).
+      norm_(HorizonInRange(horizon) ? horizon : 1),
+      sequence_(Eigen::VectorXd::Zero(HorizonInRange(horizon) ? kInputDim * horizon : 0)) {
+  if (!HorizonInRange(horizon)) return;
   if (path_ == HorizonPath::kDense)
     dense_ = std::make_unique<DenseHorizonAlm<double>>(horizon);
   else
@@ -36,7 +33,7 @@ HorizonStepResult HorizonController::Step(const ReferenceSample<double>& ref, co
   HorizonStepResult result;
   sequence_.setZero();
   internal::StepFrame<double> frame;
-  if (!internal::BeginStep(config_, config_valid_, *schedule_, ref, measured_error, measurement_ok, &result, &frame))
+  if (!internal::BeginStep(config_, ok(), *schedule_, ref, measured_error, measurement_ok, &result, &frame))
     return result;
   model_ = MakeHorizonModel(frame.A, frame.B, frame.weights, norm_, horizon_);
   result.solver.lambda_lower = std::isfinite(model_.lambda_low) ? model_.lambda_low : 0.0;

@@ -3,6 +3,7 @@
 // both run the same Algorithm 1 iteration and give the same U to rounding.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 
@@ -19,45 +20,40 @@ enum class HorizonPath : std::uint8_t {
   kSparse = 2,  ///< KKT system with LDL in an AMD ordering, O(p) per iteration.
 };
 
-inline const char* HorizonPathName(HorizonPath path) {
-  switch (path) {
-    case HorizonPath::kAuto:
-      return "auto";
-    case HorizonPath::kDense:
-      return "dense";
-    case HorizonPath::kSparse:
-      return "sparse";
-  }
-  return "unknown";
-}
+inline constexpr std::array<const char*, 3> kHorizonPathNames{"auto", "dense", "sparse"};
+static_assert(NamesEveryValue(kHorizonPathNames, HorizonPath::kSparse));
+inline const char* HorizonPathName(HorizonPath path) { return EnumName(path, kHorizonPathNames, "unknown"); }
 
-/// The outcome of HorizonController::Step: StepResult without the fixed-size U (the sequence is
-/// HorizonController::Sequence()). Every number the step computes is finite; `entry` is as the
-/// schedule returned it.
-struct HorizonStepResult {
-  InputVector<double> u = InputVector<double>::Zero();
-  InputVector<double> u_quantized = InputVector<double>::Zero();
-  double mu{0};
-  bool saturated{false};
-  StepStatus status{StepStatus::kInvalidConfig};
-  FallbackInput fallback{FallbackInput::kZeroCorrection};
-  SolverStats<double> solver{};
-  ScheduleStatus schedule_status{ScheduleStatus::kUnavailable};
-  ScheduleEntry<double> entry{};
-  std::uint8_t limits_active{0};  ///< always 0: no input limits on this path
-  bool projected{false};          ///< always false: no input limits on this path
+/// Whether a HorizonController was constructed ready to step.
+enum class HorizonControllerStatus : std::uint8_t {
+  kOk = 0,
+  kHorizonOutOfRange = 1,  ///< the horizon is outside [1, kMaxHorizon]: nothing was allocated.
+  kInvalidConfig = 2,      ///< the configuration fails IsValid(), names another solver or has input limits.
 };
 
+inline constexpr std::array<const char*, 3> kHorizonControllerStatusNames{"ok", "horizon-out-of-range",
+                                                                         "invalid-config"};
+static_assert(NamesEveryValue(kHorizonControllerStatusNames, HorizonControllerStatus::kInvalidConfig));
+inline const char* HorizonControllerStatusName(HorizonControllerStatus status) {
+  return EnumName(status, kHorizonControllerStatusNames, "unknown");
+}
+
+/// The outcome of HorizonController::Step: the StepOutcome of every controller (its sequence of
+/// run-time length is HorizonController::Sequence()).
+using HorizonStepResult = StepOutcome<double>;
+
 /// The controller of the paper with Algorithm 1 for a horizon p given at construction (1 ≤ p ≤
-/// kMaxHorizon). Construction allocates every buffer of the chosen path and throws
-/// std::invalid_argument for a horizon out of range; Step never throws, never allocates and never
-/// returns NaN (statuses and fallbacks as Controller::Step). Only the `alm` solver runs here: a
-/// configuration with another solver, or with input limits, is kInvalidConfig (the exact,
-/// structured and nominal solvers and the limits are in Controller<P>).
+/// kMaxHorizon). Construction never throws: it allocates every buffer of the chosen path, and
+/// status() says whether the controller can step (a horizon out of range allocates nothing and
+/// is kHorizonOutOfRange). Step never throws, never allocates and never returns NaN (statuses
+/// and fallbacks as Controller::Step; a controller that is not ok() steps kInvalidConfig with the
+/// zero correction). Only the `alm` solver runs here: a configuration with another solver, or
+/// with input limits, is kInvalidConfig (the exact, structured and nominal solvers and the
+/// limits are in Controller<P>).
 class HorizonController {
  public:
   static constexpr int kSparseFrom = 16;   ///< kAuto: the horizon from which the sparse path runs.
-  static constexpr int kMaxHorizon = 4096;
+  static constexpr int kMaxHorizon = almmpc::kMaxHorizon;
 
   HorizonController(const ControllerConfig<double>& config, Schedule<double>& schedule, int horizon,
                     HorizonPath path = HorizonPath::kAuto);
@@ -68,7 +64,10 @@ class HorizonController {
   int horizon() const { return horizon_; }
   HorizonPath path() const { return path_; }  ///< kDense or kSparse (kAuto resolved).
   bool config_valid() const { return config_valid_; }
-  /// U of the last step (2p): the solver's sequence after kOk, [u; 0] after a fallback.
+  HorizonControllerStatus status() const { return status_; }
+  bool ok() const { return status_ == HorizonControllerStatus::kOk; }
+  /// U of the last step (2p; empty when not ok()): the solver's sequence after kOk, [u; 0] after
+  /// a fallback.
   const Eigen::VectorXd& Sequence() const { return sequence_; }
 
  private:
@@ -77,6 +76,7 @@ class HorizonController {
   int horizon_;
   HorizonPath path_;
   bool config_valid_;
+  HorizonControllerStatus status_;
   NormEstimator<double> norm_;
   std::unique_ptr<DenseHorizonAlm<double>> dense_;
   std::unique_ptr<SparseHorizonAlm> sparse_;

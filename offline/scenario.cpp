@@ -9,14 +9,13 @@
 
 #include "offline/input_error.h"
 #include "offline/json_reader.h"
+#include "online/controller.h"
 
 namespace almmpc {
 namespace {
 
 bool Any(double) { return true; }
 
-// Horizons above this make the condensed matrices of (18) absurdly large for a vehicle loop.
-constexpr int kMaxHorizon = 4096;
 constexpr int kMaxGridPoints = 100000;
 // |δ_d| must stay below π/2 with room: cos² δ_d divides B_k(3,2).
 constexpr double kMaxSteerRad = 1.5;
@@ -31,6 +30,9 @@ constexpr double kMaxFrequencyRadps = 100;
 constexpr double kMinWeight = 1e-6, kMaxWeight = 1e6;  // entries of Q₁, Q₂
 constexpr double kMinQuantizer = 1e-6, kMaxQuantizer = 1e6;  // Δ_u, M_u
 constexpr double kMaxAlmParameter = 1e6;
+// λ₁ = γ̄‖Q_w‖(1 + offset): an offset below this puts λ₁ within a few thousand rounding units of
+// the singular end γ̄‖Q_w‖ of λI − γ̄Q_w.
+constexpr double kMinLambdaStartOffset = 1e-12;
 constexpr double kMaxInitialError = 1e3;
 // A limit below this is a unit mistake (a steering limit in degrees·1e-3), not an actuator.
 constexpr double kMinLimit = 1e-3;
@@ -250,6 +252,9 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
     s.alm.sigma0 = alm.Number("sigma0", PositiveUpTo(kMaxAlmParameter), PositiveUpToText(kMaxAlmParameter), s.alm.sigma0);
     s.alm.rho = alm.Number("rho", PositiveUpTo(kMaxAlmParameter), PositiveUpToText(kMaxAlmParameter), s.alm.rho);
     s.alm.eta = alm.Number("eta", PositiveUpTo(kMaxAlmParameter), PositiveUpToText(kMaxAlmParameter), s.alm.eta);
+    s.alm.lambda_start_offset = alm.Number("lambda_start_offset", Between(kMinLambdaStartOffset, kMaxAlmParameter),
+                                           BetweenText(kMinLambdaStartOffset, kMaxAlmParameter),
+                                           s.alm.lambda_start_offset);
     alm.RejectUnknownKeys();
   }
   if (top.Has("grid")) {
@@ -308,8 +313,7 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
   }
   if (top.Has("simulation")) {
     JsonReader sim = top.Object("simulation");
-    s.simulation.duration_s = sim.Number("duration_s", [](double v) { return v > 0 && v <= 1e6; },
-                                         "must be in (0, 1e6]", s.simulation.duration_s);
+    s.simulation.duration_s = sim.Number("duration_s", DurationInRange, kDurationRule, s.simulation.duration_s);
     if (sim.Has("initial_error")) {
       const auto e = sim.Numbers("initial_error", 3, [](double v) { return std::abs(v) <= kMaxInitialError; },
                                   "|x| must be <= 1000");

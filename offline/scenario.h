@@ -9,6 +9,7 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include "online/alm_core.h"
 #include "online/input_limits.h"
 #include "offline/path_reference.h"
 #include "online/model.h"
@@ -19,9 +20,9 @@ namespace almmpc {
 inline constexpr const char* kScenarioSchema = "almmpc.scenario/1";
 
 /// Lemma 1's multiplier M: `identity` is the paper's M = I; `scalar` makes M = mI with m a
-/// decision variable (DESIGN.md §2), which extends feasibility to large steering angles.
+/// decision variable (docs/design.md §4), which extends feasibility to large steering angles.
 enum class Multiplier { kIdentity, kScalar };
-/// What LMI (19) is solved for (DESIGN.md §2 "Objectives").
+/// What LMI (19) is solved for (docs/design.md §4, "Objectives").
 enum class LmiObjective { kAnalyticCenter, kMaxMargin, kMinAlpha };
 
 std::string ToString(Multiplier multiplier);
@@ -34,13 +35,6 @@ struct LmiSettings {
   Multiplier multiplier = Multiplier::kIdentity;
   /// Certification margin: a solution is `feasible` only when λ_max(M(x)) ≤ −margin.
   double margin = 1e-9;
-};
-
-struct AlmSettings {
-  int max_iterations = 100;  ///< H of Algorithm 1.
-  double sigma0 = 1.0;       ///< σ₀, initial penalty / step size.
-  double rho = 1.0;          ///< ρ, penalty growth factor.
-  double eta = 0.01;         ///< η, stopping threshold on L_{h−1} − L_h.
 };
 
 /// A closed interval sampled at `points` equally spaced values (points = 1 means {min}).
@@ -98,6 +92,13 @@ struct VehicleDynamics {
   }
 };
 
+/// The longest closed-loop simulation, s: the scenario's `simulation.duration_s`,
+/// `simulate --duration` and Simulate() all refuse a duration outside (0, kMaxDurationS].
+inline constexpr double kMaxDurationS = 1e6;
+/// The rule as the messages state it (kMaxDurationS written as in the documents).
+inline constexpr const char* kDurationRule = "must be in (0, 1e6]";
+inline bool DurationInRange(double seconds) { return seconds > 0 && seconds <= kMaxDurationS; }
+
 struct SimulationSettings {
   double duration_s = 15.0;
   std::array<double, 3> initial_error{-0.1, -0.2, 0.2};
@@ -126,7 +127,7 @@ struct Scenario {
   double range = 10.0;                    ///< M_u.
   double success_probability = 0.9;       ///< γ̄ = E{γ(k)}.
   LmiSettings lmi;
-  AlmSettings alm;
+  AlmOptions<double> alm;  ///< Algorithm 1's parameters (the `alm` block), as the controller takes them.
   GridSettings grid;
   SimulationSettings simulation;
   /// The `limits` block: |δ_e| ≤ steer_rad, |δ̇_e| ≤ steer_rate_radps, speed_mps = [v_min, v_max];

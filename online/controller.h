@@ -2,10 +2,12 @@
 // (18), solves the min-max problem (27) and quantizes the input (15).
 #pragma once
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 
+#include "online/enum_names.h"
 #include "online/input_limits.h"
 #include "online/minmax.h"
 #include "online/model.h"
@@ -47,6 +49,10 @@ struct ControllerConfig {
   }
 };
 
+/// The longest horizon p any controller accepts (HorizonController; a scenario's `horizon`):
+/// beyond it the matrices of (18) are absurdly large for a vehicle loop.
+inline constexpr int kMaxHorizon = 4096;
+
 enum class StepStatus : std::uint8_t {
   kOk = 0,                   ///< the configured solver's input is applied.
   kMeasurementDropout = 1,   ///< measurement_ok false (γ = 0): zero correction u = 0.
@@ -54,8 +60,24 @@ enum class StepStatus : std::uint8_t {
   kNonFiniteError = 3,       ///< NaN/Inf in the measured error: zero correction (K x is not finite).
   kInvalidReference = 4,     ///< non-finite operating point: zero correction.
   kScheduleUnavailable = 5,  ///< schedule kUnavailable or an unusable entry: zero correction.
-  kSolverFallback = 6,       ///< the solve failed or its result was not finite: see `fallback`.
+  /// alm stopped on h = H, not on η (SolverStatus::kMaxIterations): its last iterate's input is
+  /// applied, as for kOk, but Algorithm 1 did not meet its stopping rule.
+  kIterationLimit = 6,
+  kSolverFallback = 7,       ///< the solve failed or its result was not finite: see `fallback`.
 };
+
+/// The name of a step status, as the trace, the summary and `almmpc step` print it.
+inline constexpr std::array<const char*, 8> kStepStatusNames{
+    "ok", "dropout", "invalid-config", "non-finite-error", "invalid-reference", "schedule-unavailable",
+    "iteration-limit", "solver-fallback"};
+static_assert(NamesEveryValue(kStepStatusNames, StepStatus::kSolverFallback));
+inline const char* StepStatusName(StepStatus status) { return EnumName(status, kStepStatusNames); }
+
+/// True when the step applied the solver's input (kOk, or kIterationLimit: the input of the
+/// last iterate).
+inline bool AppliedSolverInput(StepStatus status) {
+  return status == StepStatus::kOk || status == StepStatus::kIterationLimit;
+}
 
 /// What a step applied instead of the solver's input.
 enum class FallbackInput : std::uint8_t {
@@ -63,6 +85,11 @@ enum class FallbackInput : std::uint8_t {
   kCertifiedGain = 1,   ///< u = K x, K the schedule's certified gain of Theorem 1.
   kZeroCorrection = 2,  ///< u = 0: the vehicle runs on the reference input u_d.
 };
+
+/// The name of a fallback, as `almmpc step` prints it.
+inline constexpr std::array<const char*, 3> kFallbackInputNames{"none", "certified-gain", "zero-correction"};
+static_assert(NamesEveryValue(kFallbackInputNames, FallbackInput::kZeroCorrection));
+inline const char* FallbackInputName(FallbackInput fallback) { return EnumName(fallback, kFallbackInputNames); }
 
 /// Solver statistics of one step.
 template <typename Scalar>
@@ -76,11 +103,11 @@ struct SolverStats {
   bool clamped{false};
 };
 
-/// The outcome of Controller::Step. Every number the step computes is finite; `entry` is the
-/// schedule's entry as its Lookup returned it (the step checks it before use, internal::BeginStep).
-template <int P, typename Scalar>
-struct StepResult {
-  StackedInput<P, Scalar> U = StackedInput<P, Scalar>::Zero();  ///< solver's sequence (2P); on a fallback [u; 0].
+/// What every step reports, whatever its horizon (Controller::Step, HorizonController::Step).
+/// Every number the step computes is finite; `entry` is the schedule's entry as its Lookup
+/// returned it (the step checks it before use, internal::BeginStep).
+template <typename Scalar>
+struct StepOutcome {
   InputVector<Scalar> u = InputVector<Scalar>::Zero();           ///< correction u = u_e − u_d (m/s, rad).
   InputVector<Scalar> u_quantized = InputVector<Scalar>::Zero(); ///< q_u(u) (15), what is transmitted.
   Scalar mu{0};                                                  ///< μ of (15).
@@ -92,11 +119,18 @@ struct StepResult {
   ScheduleEntry<Scalar> entry{};  ///< the schedule entry used (W, α_u, K).
   /// LimitFlag bits: the limits the solver's U meets with equality, and those of the first-input
   /// box that moved the transmitted input (quantised, fallback or dropout input; see `projected`).
+  /// Always 0 on HorizonController, which runs no input limits.
   std::uint8_t limits_active{0};
   /// The transmitted input was moved into the box of the first input (FirstInputBox): the
   /// quantiser's output (quantising within the box), or a fallback or dropout input u = K x, u = 0
-  /// that broke a limit.
+  /// that broke a limit. Always false on HorizonController.
   bool projected{false};
+};
+
+/// The outcome of Controller::Step: StepOutcome and the fixed-size sequence U.
+template <int P, typename Scalar>
+struct StepResult : StepOutcome<Scalar> {
+  StackedInput<P, Scalar> U = StackedInput<P, Scalar>::Zero();  ///< solver's sequence (2P); on a fallback [u; 0].
 };
 
 namespace internal {
@@ -189,7 +223,8 @@ void KeepWithinLimits(const ControllerConfig<Scalar>& config, const OperatingPoi
 }
 
 /// Records a solve in result->solver and, if its status is usable and u, λ and the cost are finite,
-/// applies u (status kOk, quantized) and returns true; else leaves the zero correction in place.
+/// applies u (quantized; status kOk, or kIterationLimit when alm stopped on h = H) and returns
+/// true; else leaves the zero correction in place.
 template <typename Scalar, typename Result>
 bool AcceptSolve(const ControllerConfig<Scalar>& config, SolverStatus status, int iterations, bool clamped,
                  bool sequence_finite, const InputVector<Scalar>& u, Scalar lambda, Scalar cost, Result* result) {
@@ -201,7 +236,7 @@ bool AcceptSolve(const ControllerConfig<Scalar>& config, SolverStatus status, in
   result->u = u;
   result->solver.lambda = lambda;
   result->solver.cost = cost;
-  result->status = StepStatus::kOk;
+  result->status = status == SolverStatus::kMaxIterations ? StepStatus::kIterationLimit : StepStatus::kOk;
   result->fallback = FallbackInput::kNone;
   QuantizeStep(config, result);
   return true;

@@ -35,19 +35,4 @@ SolverResult<P, Scalar> SolveMinMax(SolverKind kind, const Prediction<P, Scalar>
   return SolverResult<P, Scalar>{};
 }
 
-/// The name used in configuration files and JSON output: "alm", "exact", "structured", "nominal".
-inline const char* SolverName(SolverKind kind) {
-  switch (kind) {
-    case SolverKind::kAlm:
-      return "alm";
-    case SolverKind::kExact:
-      return "exact";
-    case SolverKind::kStructured:
-      return "structured";
-    case SolverKind::kNominal:
-      return "nominal";
-  }
-  return "unknown";
-}
-
 }  // namespace almmpc

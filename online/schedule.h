@@ -2,8 +2,10 @@
 // Theorem 1 for the current operating point (φ_d, v_d, δ_d).
 #pragma once
 
+#include <array>
 #include <cstdint>
 
+#include "online/enum_names.h"
 #include "online/model.h"
 
 namespace almmpc {
@@ -23,6 +25,11 @@ enum class ScheduleStatus : std::uint8_t {
   kClamped = 1,      ///< outside the table's speed/steer range: the entry of the nearest edge.
   kUnavailable = 2,  ///< no certified entry (solve failed, infeasible): do not use the entry.
 };
+
+/// The name of a schedule status, as `almmpc step` prints it.
+inline constexpr std::array<const char*, 3> kScheduleStatusNames{"ok", "clamped", "unavailable"};
+static_assert(NamesEveryValue(kScheduleStatusNames, ScheduleStatus::kUnavailable));
+inline const char* ScheduleStatusName(ScheduleStatus status) { return EnumName(status, kScheduleStatusNames); }
 
 /// The schedule interface. Implementations: a table file (offline/), generated code
 /// (generated/, through an adapter) and LMI (19) solved at every step (offline/).

@@ -2,9 +2,11 @@
 // nominal).
 #pragma once
 
+#include <array>
 #include <cstdint>
 
 #include "online/active_set_qp.h"
+#include "online/enum_names.h"
 #include "online/input_limits.h"
 #include "online/prediction.h"
 
@@ -12,11 +14,16 @@ namespace almmpc {
 
 /// Which solver of the min-max problem (27) to run.
 enum class SolverKind : std::uint8_t {
-  kAlm = 0,         ///< Algorithm 1, faithful mode (DESIGN.md §2).
+  kAlm = 0,         ///< Algorithm 1, faithful mode (docs/design.md §7).
   kExact = 1,       ///< min over λ of L(λ), (30)/(37), to ~1e-12 relative in λ.
   kStructured = 2,  ///< uncertainty Y = FÛ, ‖Û‖ ≤ g‖U‖, exact.
   kNominal = 3,     ///< expectation over γ only, no Y.
 };
+
+/// The names used in configuration files and JSON output, by SolverKind.
+inline constexpr std::array<const char*, 4> kSolverNames{"alm", "exact", "structured", "nominal"};
+static_assert(NamesEveryValue(kSolverNames, SolverKind::kNominal));
+inline const char* SolverName(SolverKind kind) { return EnumName(kind, kSolverNames, "unknown"); }
 
 enum class SolverStatus : std::uint8_t {
   kOk = 0,                 ///< converged: interior λ* (exact, structured), stopped on η (alm), solved (nominal).
@@ -30,7 +37,15 @@ enum class SolverStatus : std::uint8_t {
   kLimitsFailed = 8,       ///< the constrained QP of the input limits failed (active_set_qp.h): U = 0.
 };
 
-/// True if the result's U is the solver's answer (possibly at a limit of λ) and finite.
+/// The name of a solver status, as `almmpc step` prints it.
+inline constexpr std::array<const char*, 9> kSolverStatusNames{
+    "ok", "zero-state", "lambda-at-infinity", "lambda-at-lower-bound", "max-iterations",
+    "invalid-problem", "singular", "non-finite", "limits-failed"};
+static_assert(NamesEveryValue(kSolverStatusNames, SolverStatus::kLimitsFailed));
+inline const char* SolverStatusName(SolverStatus status) { return EnumName(status, kSolverStatusNames); }
+
+/// True if the result's U may be applied: the solver's answer (possibly at a limit of λ), or
+/// alm's last iterate at h = H (kMaxIterations; the step then reports StepStatus::kIterationLimit).
 inline bool IsUsable(SolverStatus status) {
   return status == SolverStatus::kOk || status == SolverStatus::kZeroState ||
          status == SolverStatus::kLambdaAtInfinity || status == SolverStatus::kLambdaAtLowerBound ||

@@ -31,10 +31,6 @@ nlohmann::json StepReportP(const Scenario& s, Schedule<double>& schedule, Solver
   ref.speed_mps = op.speed_mps;
   ref.steer_rad = op.steer_rad;
   const StepResult<P, double> r = controller.Step(ref, StateVector<double>(error[0], error[1], error[2]), true);
-  static const char* kSolverStatus[] = {"ok", "zero-state", "lambda-at-infinity", "lambda-at-lower-bound",
-                                        "max-iterations", "invalid-problem", "singular", "non-finite",
-                                        "limits-failed"};
-  static const char* kFallback[] = {"none", "certified-gain", "zero-correction"};
   nlohmann::json j;
   j["solver"] = SolverName(solver);
   j["phi_rad"] = op.heading_rad;
@@ -53,15 +49,13 @@ nlohmann::json StepReportP(const Scenario& s, Schedule<double>& schedule, Solver
   j["cost"] = r.solver.cost;
   j["iterations"] = r.solver.iterations;
   j["status"] = StepStatusName(r.status);
-  j["solver_status"] = kSolverStatus[static_cast<int>(r.solver.status)];
-  j["fallback"] = kFallback[static_cast<int>(r.fallback)];
+  j["solver_status"] = SolverStatusName(r.solver.status);
+  j["fallback"] = FallbackInputName(r.fallback);
   j["limits_active"] = {{"steer", (r.limits_active & kLimitSteer) != 0},
                         {"steer_rate", (r.limits_active & kLimitSteerRate) != 0},
                         {"speed", (r.limits_active & kLimitSpeed) != 0}};
   j["projected"] = r.projected;
-  j["schedule_status"] = r.schedule_status == ScheduleStatus::kOk        ? "ok"
-                         : r.schedule_status == ScheduleStatus::kClamped ? "clamped"
-                                                                         : "unavailable";
+  j["schedule_status"] = ScheduleStatusName(r.schedule_status);
   return j;
 }
 

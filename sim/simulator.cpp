@@ -35,19 +35,6 @@ nlohmann::json Distribution(const std::vector<double>& v) {
 
 }  // namespace
 
-const char* StepStatusName(StepStatus s) {
-  switch (s) {
-    case StepStatus::kOk: return "ok";
-    case StepStatus::kMeasurementDropout: return "dropout";
-    case StepStatus::kInvalidConfig: return "invalid-config";
-    case StepStatus::kNonFiniteError: return "non-finite-error";
-    case StepStatus::kInvalidReference: return "invalid-reference";
-    case StepStatus::kScheduleUnavailable: return "schedule-unavailable";
-    case StepStatus::kSolverFallback: return "solver-fallback";
-  }
-  return "?";
-}
-
 ControllerConfig<double> ControllerConfigFromScenario(const Scenario& s, SolverKind solver) {
   ControllerConfig<double> c;
   c.vehicle = s.vehicle;
@@ -57,10 +44,7 @@ ControllerConfig<double> ControllerConfigFromScenario(const Scenario& s, SolverK
   c.quantizer_error_bound = s.error_bound;
   c.quantizer_range = s.range;
   c.solver = solver;
-  c.alm.max_iterations = s.alm.max_iterations;
-  c.alm.sigma0 = s.alm.sigma0;
-  c.alm.rho = s.alm.rho;
-  c.alm.eta = s.alm.eta;
+  c.alm = s.alm;
   c.limits = s.limits;
   return c;
 }
@@ -80,7 +64,10 @@ nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<do
     sh += r.error[2] * r.error[2];
     statuses[r.status] += 1;
     dropouts += r.gamma == 0;
-    if (r.status == "ok") iterations.push_back(r.iterations);
+    // Iterations of every step that applied a solve (ok, or stopped at H).
+    if (r.status == StepStatusName(StepStatus::kOk) || r.status == StepStatusName(StepStatus::kIterationLimit)) {
+      iterations.push_back(r.iterations);
+    }
     times.push_back(r.step_time_s);
   }
   const double n = std::max<double>(1, static_cast<double>(trace.size()));
@@ -245,7 +232,7 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     previous_steer = row.steer_rad;
     const StateMatrix<double> a = ErrorModelA(ref.Operating(), s.vehicle);
     const InputMatrix<double> b = ErrorModelB(ref.Operating(), s.vehicle);
-    if (step.status == StepStatus::kOk) row.cost = PredictedCost(s, a, b, step.entry.W, xv, sequence(), s.horizon);
+    if (AppliedSolverInput(step.status)) row.cost = PredictedCost(s, a, b, step.entry.W, xv, sequence(), s.horizon);
     result.trace.push_back(row);
     if (!plant) {
       const StateVector<double> next = a * xv + b * applied;
@@ -418,7 +405,7 @@ std::array<double, 3> KinematicErrorStep(const std::array<double, 3>& x, const s
 }
 
 SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, const SimulationOptions& options) {
-  if (!(options.duration_s > 0) || options.duration_s > 1e6) throw InputError("simulate: duration must be in (0, 1e6] s");
+  if (!DurationInRange(options.duration_s)) throw InputError(std::string("simulate: duration ") + kDurationRule + " s");
   const ControllerConfig<double> config = ControllerConfigFromScenario(scenario, options.solver);
   if (!config.IsValid()) throw InputError("simulate: the scenario gives an invalid controller configuration");
   if (options.controller != ControllerKind::kMpc) return SimulateBaseline(scenario, schedule, options);
@@ -434,6 +421,10 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
     throw InputError("limits: input limits run on horizons 1 and 2 (the fixed-size controller); horizon is " +
                      std::to_string(scenario.horizon));
   HorizonController controller(config, schedule, scenario.horizon);
+  if (!controller.ok()) {
+    throw InputError("horizon: " + std::to_string(scenario.horizon) + ": the runtime-horizon controller refuses it (" +
+                     HorizonControllerStatusName(controller.status()) + ")");
+  }
   return SimulateWith(
       scenario, options, [&](const auto& ref, const auto& x, bool ok, double) { return controller.Step(ref, x, ok); },
       [&]() -> const Eigen::VectorXd& { return controller.Sequence(); });

@@ -82,14 +82,13 @@ struct SimulationResult {
   nlohmann::json summary;
 };
 
-/// The name of a step status as written in traces and JSON ("ok", "dropout", …).
-const char* StepStatusName(StepStatus status);
-
 /// The controller configuration of a scenario (vehicle, weights, γ̄, quantiser, ALM settings).
 ControllerConfig<double> ControllerConfigFromScenario(const Scenario& scenario, SolverKind solver);
 
-/// Runs the closed loop for the scenario's horizon (supported: 1, 2).
-/// Throws InputError for an unsupported horizon. Deterministic for a given seed.
+/// Runs the closed loop for the scenario's horizon: 1 and 2 on Controller<P> (every solver, input
+/// limits); any other horizon in [1, kMaxHorizon] on HorizonController (the alm solver only,
+/// no input limits). Throws InputError for another solver or limits at such a horizon, and for
+/// a duration outside (0, kMaxDurationS]. Deterministic for a given seed.
 SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, const SimulationOptions& options);
 
 /// One step of the kinematic model (1), forward Euler, written in error coordinates: the

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
-#include <stdexcept>
+#include <string>
 
 #include <catch2/catch.hpp>
 #include <Eigen/Dense>
@@ -153,8 +153,20 @@ TEST_CASE("HorizonController chooses the path by p and keeps the statuses of Con
   REQUIRE(HorizonController(config, schedule, 4).path() == HorizonPath::kDense);
   REQUIRE(HorizonController(config, schedule, HorizonController::kSparseFrom).path() == HorizonPath::kSparse);
   REQUIRE(HorizonController(config, schedule, 4, HorizonPath::kSparse).path() == HorizonPath::kSparse);
-  REQUIRE_THROWS_AS(HorizonController(config, schedule, 0), std::invalid_argument);
-  REQUIRE_THROWS_AS(HorizonController(config, schedule, HorizonController::kMaxHorizon + 1), std::invalid_argument);
+  REQUIRE(HorizonController(config, schedule, 4).ok());
+  REQUIRE(HorizonController(config, schedule, HorizonController::kMaxHorizon).status() == HorizonControllerStatus::kOk);
+  // Out of range: constructed without throwing or allocating, and refuses every step.
+  for (int p : {0, -3, HorizonController::kMaxHorizon + 1}) {
+    HorizonController out_of_range(config, schedule, p);
+    CHECK_FALSE(out_of_range.ok());
+    CHECK(out_of_range.status() == HorizonControllerStatus::kHorizonOutOfRange);
+    CHECK(std::string(HorizonControllerStatusName(out_of_range.status())) == "horizon-out-of-range");
+    CHECK(out_of_range.Sequence().size() == 0);
+    const HorizonStepResult r = out_of_range.Step(Reference<double>{}.Sample(1.0, config.vehicle.wheelbase_m),
+                                                  StateVector<double>(0.1, -0.05, 0.2), true);
+    CHECK(r.status == StepStatus::kInvalidConfig);
+    CHECK(r.u.isZero(0.0));
+  }
 
   const Reference<double> circle;
   const ReferenceSample<double> ref = circle.Sample(1.0, config.vehicle.wheelbase_m);
@@ -185,6 +197,7 @@ TEST_CASE("HorizonController chooses the path by p and keeps the statuses of Con
   exact.solver = SolverKind::kExact;
   HorizonController refused(exact, schedule, 8);
   CHECK_FALSE(refused.config_valid());
+  CHECK(refused.status() == HorizonControllerStatus::kInvalidConfig);
   CHECK(refused.Step(ref, x, true).status == StepStatus::kInvalidConfig);
   // A huge state: the step stays finite (a solve or a fallback, never NaN).
   const HorizonStepResult huge = controller.Step(ref, StateVector<double>(1e300, -1e300, 1e300), true);

@@ -145,3 +145,37 @@ TEST_CASE("plant keys: dynamic plant, lag, delay and the dynamic bicycle's data,
 }
 
 }  // namespace almmpc
+
+#include "sim/simulator.h"
+
+namespace almmpc {
+
+TEST_CASE("the alm block is the controller's AlmOptions, lambda_start_offset included", "[scenario][alm]") {
+  const Scenario e1 = LoadScenario(test::Example1());
+  CHECK(e1.alm.lambda_start_offset == AlmOptions<double>{}.lambda_start_offset);  // absent: the default
+  nlohmann::json doc = Example1Json();
+  doc["alm"] = {{"max_iterations", 37}, {"sigma0", 0.5}, {"rho", 1.5}, {"eta", 0.002}, {"lambda_start_offset", 1e-3}};
+  const Scenario s = ParseScenario(doc, "s.json");
+  CHECK(s.alm.max_iterations == 37);
+  CHECK(s.alm.sigma0 == 0.5);
+  CHECK(s.alm.rho == 1.5);
+  CHECK(s.alm.eta == 0.002);
+  CHECK(s.alm.lambda_start_offset == 1e-3);
+  // The controller gets exactly these, field for field.
+  const AlmOptions<double> given = ControllerConfigFromScenario(s, SolverKind::kAlm).alm;
+  CHECK(given.max_iterations == 37);
+  CHECK(given.sigma0 == 0.5);
+  CHECK(given.rho == 1.5);
+  CHECK(given.eta == 0.002);
+  CHECK(given.lambda_start_offset == 1e-3);
+  for (const auto& [value, fragment] : std::vector<std::pair<nlohmann::json, std::string>>{
+           {0.0, "s.json: alm.lambda_start_offset: 0.0 violates the rule: must be in [1e-12, 1e+06]"},
+           {1e-13, "s.json: alm.lambda_start_offset: 1e-13 violates the rule: must be in [1e-12, 1e+06]"},
+           {2e6, "s.json: alm.lambda_start_offset: 2000000.0 violates the rule: must be in [1e-12, 1e+06]"},
+           {"small", "s.json: alm.lambda_start_offset: expected a number, got \"small\""}}) {
+    doc["alm"]["lambda_start_offset"] = value;
+    CHECK(ErrorOf(doc) == fragment);
+  }
+}
+
+}  // namespace almmpc

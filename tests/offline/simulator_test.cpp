@@ -8,7 +8,10 @@
 
 #include <catch2/catch.hpp>
 
+#include <Eigen/Eigenvalues>
+
 #include "Example1CircleTable.hpp"
+#include "offline/table_schedule.h"
 #include "online/generated_schedule.h"
 #include "online/minmax.h"
 #include "sim/compare.h"
@@ -46,7 +49,7 @@ TEST_CASE("Monte Carlo over 1,000 dropout seeds: Example 1 converges under alm, 
   const Scenario s = LoadScenario(test::Example1());
   GeneratedSchedule<Example1CircleTable> schedule;
   // The exact robust solver is excluded: its optimum is U = 0 over much of the state space
-  // (the unstructured Y can cancel any action, DESIGN.md §2), and it does not converge in 15 s.
+  // (the unstructured Y can cancel any action, docs/design.md §6), and it does not converge in 15 s.
   for (SolverKind solver : {SolverKind::kAlm, SolverKind::kStructured, SolverKind::kNominal}) {
     double worst_final = 0;
     std::uint64_t worst_seed = 0;
@@ -95,21 +98,56 @@ TEST_CASE("the kinematic plant agrees with the linear error model to second orde
   }
 }
 
-TEST_CASE("step report and comparison summaries carry the documented keys", "[sim]") {
+TEST_CASE("step report keys; the generated table against the online LMI within its interpolation bound", "[sim]") {
   const Scenario s = LoadScenario(test::Example1());
-  GeneratedSchedule<Example1CircleTable> a, b;
+  GeneratedSchedule<Example1CircleTable> a;
   const nlohmann::json step = StepReport(s, a, SolverKind::kAlm, 0.0, {-0.1, -0.2, 0.2});
   for (const char* key : {"solver", "W", "alpha_u", "f", "U", "u", "lambda", "lambda_lower", "cost", "iterations", "status"}) {
     CHECK(step.contains(key));
   }
-  CHECK(step["status"] == "ok");
+  // The step applies the solver's input; it names the iteration limit when alm stopped on H.
+  const bool at_limit = step["solver_status"] == "max-iterations";
+  CHECK(step["status"] == (at_limit ? "iteration-limit" : "ok"));
+  CHECK(step["fallback"] == "none");
+  if (at_limit) CHECK(step["iterations"].get<int>() == s.alm.max_iterations);
   CHECK(step["lambda"].get<double>() > step["lambda_lower"].get<double>());
   SimulationOptions o = SimulationOptions::FromScenario(s);
   o.duration_s = 2;
-  const Comparison c = CompareSchedules(s, a, b, o);
-  // The same schedule on both sides: identical loops.
-  CHECK(c.summary["max_rel_W_error"].get<double>() == 0.0);
-  CHECK(c.summary["max_abs_u_error"].get<double>() == 0.0);
+  // The generated table against LMI (19) solved online at every step. On the circle the
+  // schedule is looked up at the reference's (φ_d, v_d, δ_d), a function of time alone, so
+  // both loops ask for the same operating points and the W difference is the table's
+  // interpolation error. Bound (linear interpolation of a C² function, the nodes' second
+  // differences carry h²): ‖ΔW̄‖ ≤ max‖W̄(i−1) − 2W̄(i) + W̄(i+1)‖/8 relative to ‖W̄‖, and
+  // W = W̄⁻¹ amplifies a relative error ε of W̄ by at most κ(W̄)/(1 − κ(W̄)ε). The online
+  // analytic center is exact to ~1e-8, far below that bound.
+  using T = Example1CircleTable;
+  double wbar_bound = 0, kappa = 0;
+  auto node = [](int i) {
+    Eigen::VectorXd x(kTableValues);
+    const int k = (i + T::kPhiPoints) % T::kPhiPoints;
+    for (int j = 0; j < kTableValues; ++j) x[j] = T::kValues[static_cast<std::size_t>(k * kTableValues + j)];
+    return UnpackLmiVariables(x, Multiplier::kScalar);
+  };
+  for (int i = 0; i < T::kPhiPoints; ++i) {
+    const LmiVariables a = node(i - 1), b = node(i), c = node(i + 1);
+    wbar_bound = std::max(wbar_bound, (a.Wbar - 2 * b.Wbar + c.Wbar).norm() / 8 / b.Wbar.norm());
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(b.Wbar);
+    kappa = std::max(kappa, es.eigenvalues().maxCoeff() / es.eigenvalues().minCoeff());
+  }
+  REQUIRE(kappa * wbar_bound < 1);
+  const double w_bound = kappa * wbar_bound / (1 - kappa * wbar_bound);
+  LmiOptions lmi;
+  lmi.objective = s.lmi.objective;
+  lmi.margin = s.lmi.margin;
+  OnlineLmiSchedule online(LmiParameters::FromScenario(s), lmi);
+  const Comparison c = CompareSchedules(s, a, online, o);
+  const double w_error = c.summary["max_rel_W_error"].get<double>();
+  std::cout << "generated table vs online LMI over 2 s: max relative W error " << w_error << " (bound " << w_bound
+            << "), max |u| difference " << c.summary["max_abs_u_error"].get<double>() << "\n";
+  CHECK(c.summary["steps"].get<std::size_t>() == 20u);
+  CHECK(w_error > 0);  // two different schedules: the headings between the grid nodes differ
+  CHECK(w_error <= w_bound);
+  CHECK(std::isfinite(c.summary["max_abs_u_error"].get<double>()));
   CHECK(c.summary.contains("speedup"));
 }
 
@@ -127,14 +165,14 @@ TEST_CASE("horizons other than 1 and 2 simulate with HorizonController, alm only
     s.horizon = p;
     const SimulationResult r = Simulate(s, schedule, o);
     REQUIRE(r.trace.size() == 30);
-    int ok = 0;
+    int solved = 0;  // steps that applied the solver's input: ok, or alm stopped at H
     for (const TraceRow& row : r.trace) {
       REQUIRE(std::isfinite(row.u[0]));
       REQUIRE(std::isfinite(row.u[1]));
       REQUIRE(std::isfinite(row.cost));
-      ok += row.status == std::string("ok") ? 1 : 0;
+      solved += row.status == std::string("ok") || row.status == std::string("iteration-limit") ? 1 : 0;
     }
-    CHECK(ok + r.summary["dropouts"].get<int>() == 30);
+    CHECK(solved + r.summary["dropouts"].get<int>() == 30);
   }
   o.solver = SolverKind::kExact;
   CHECK_THROWS_WITH(Simulate(s, schedule, o), Catch::Contains("runs only with the alm solver"));

@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include <limits>
+#include <string>
 
 #include "tests/online/test_support.h"
 
@@ -64,6 +65,38 @@ TEST_CASE("controller step equals the configured solver on Example 1", "[control
     CHECK(step.entry.W == example.entry.W);
     // (16) on what is transmitted.
     CHECK((step.u_quantized - step.u).norm() <= 1.0 * step.u.norm() / (std::sqrt(0.5) * 10.0) * (1 + 1e-12));
+  }
+}
+
+TEST_CASE("alm stopped at H applies its last iterate and reports iteration-limit", "[controller]") {
+  ExampleOne example;
+  test::StubSchedule schedule(example.entry);
+  const StateVector<double> x(-0.1, -0.2, 0.2);
+  PredictionWeights<double> w;
+  w.W = example.entry.W;
+  w.alpha_u = 0.5;
+  const Prediction<2, double> p = MakePrediction<2, double>(ErrorModelA(example.ref.Operating(), example.config.vehicle),
+                                                            ErrorModelB(example.ref.Operating(), example.config.vehicle), w);
+  // H = 1 never stops on η (L₀ = ∞); the default H = 100 does on this state.
+  for (int h : {1, 100}) {
+    INFO("H = " << h);
+    example.config.alm.max_iterations = h;
+    Controller<2, double> controller(example.config, schedule);
+    const StepResult<2, double> step = controller.Step(example.ref, x, true);
+    MinMaxOptions<double> options;
+    options.alm.max_iterations = h;
+    const SolverResult<2, double> direct = SolveMinMax(SolverKind::kAlm, p, x, options);
+    const bool at_limit = direct.status == SolverStatus::kMaxIterations;
+    CHECK(at_limit == (h == 1));
+    CHECK(step.solver.status == direct.status);
+    CHECK(step.status == (at_limit ? StepStatus::kIterationLimit : StepStatus::kOk));
+    CHECK(AppliedSolverInput(step.status));
+    // The input is the solver's, exactly as for a converged step.
+    CHECK(step.fallback == FallbackInput::kNone);
+    CHECK(step.u == direct.u);
+    CHECK(step.U == direct.U);
+    CHECK(step.solver.iterations == direct.iterations);
+    CHECK(std::string(StepStatusName(step.status)) == (at_limit ? "iteration-limit" : "ok"));
   }
 }
 
@@ -183,7 +216,7 @@ TEST_CASE("closed loop on Example 1 with the synthetic quantization error stays 
       x = ErrorModelA(op, example.config.vehicle) * x + (ok ? 1.0 : 0.0) * ErrorModelB(op, example.config.vehicle) * applied;
     }
     INFO(SolverName(kind) << " final |x| " << x.norm());
-    // The exact solver may keep U = 0 (the unstructured Y cancels any action, DESIGN.md §2): only
+    // The exact solver may keep U = 0 (the unstructured Y cancels any action, docs/design.md §6): only
     // finiteness is required of it; the others must track.
     CHECK(internal::AllFinite(x));
     if (kind != SolverKind::kExact) CHECK(x.norm() < 0.05);
