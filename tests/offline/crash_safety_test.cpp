@@ -36,7 +36,7 @@ bool RunAndKill(const std::string& config, const std::string& out, std::chrono::
   if (pid == 0) {
     ::setpgid(0, 0);
     const std::string cli = ALMMPC_CLI;
-    ::execl(cli.c_str(), cli.c_str(), "grid", "--config", config.c_str(), "--out", out.c_str(), "--threads", "2",
+    ::execl(cli.c_str(), cli.c_str(), "grid", "--config", config.c_str(), "--heading", "gridded", "--out", out.c_str(), "--threads", "2",
             static_cast<char*>(nullptr));
     ::_exit(127);
   }
@@ -61,7 +61,7 @@ TEST_CASE("a grid run killed with SIGKILL leaves the previous file or a complete
   // What a complete run writes: the grid is solved in fixed chunks, so the bytes do not depend
   // on timing or on the number of workers.
   const std::string make_complete = std::string(ALMMPC_CLI) + " grid --config " + almmpc::test::Example1() +
-                                    " --threads 2 --out " + out + " >/dev/null 2>&1";
+                                    " --heading gridded --threads 2 --out " + out + " >/dev/null 2>&1";
   REQUIRE(std::system(make_complete.c_str()) == 0);
   const std::string complete = Slurp(out);
   {
@@ -72,7 +72,7 @@ TEST_CASE("a grid run killed with SIGKILL leaves the previous file or a complete
   }
   // The previous file: a valid table of another grid.
   const std::string make_previous = std::string(ALMMPC_CLI) + " grid --config " + almmpc::test::Example1() +
-                                    " --phi-points 24 --out " + out + " >/dev/null 2>&1";
+                                    " --heading gridded --phi-points 24 --out " + out + " >/dev/null 2>&1";
   REQUIRE(std::system(make_previous.c_str()) == 0);
   const std::string previous = Slurp(out);
   REQUIRE(previous != complete);

@@ -38,6 +38,7 @@ TEST_CASE("grid driver: the chunks cover every grid point exactly once", "[grid]
 TEST_CASE("grid driver: shards 0/2 and 1/2 merged serialise to the unsharded table's bytes", "[grid][ipopt]") {
   const Scenario s = LoadScenario(test::Example1());
   GridOptions o;
+  o.heading = HeadingChoice::kGridded;  // the φ chunks are what is sharded here
   o.phi_points = 20;  // chunks of 8, 8 and 4 headings: shard 0 gets two, shard 1 one
   const Table whole = SolveGrid(s, o);
   REQUIRE(whole.points.size() == 20u);

@@ -106,7 +106,7 @@ constexpr const char* kGoodPath = "x_m,y_m\n0,0\n1,0\n2,0.1\n3,0.3\n";
 
 // The number of entries below: 86 of scenarios, tables and options, 21 of path references, 10
 // of the plants' keys, 13 of limits and axes, 1 of the controller option.
-constexpr std::size_t kCatalogueSize = 131;
+constexpr std::size_t kCatalogueSize = 132;
 
 const std::vector<Case>& Catalogue() {
   static const std::vector<Case> cases = {
