@@ -53,7 +53,7 @@ struct Percentiles {
   long samples = 0;
 };
 std::map<std::string, Percentiles> results;  // by benchmark name
-std::vector<int> alm_iterations;                // per step of step_p2/generated
+std::vector<int> alm_iterations;             // per step of step_p2/generated
 
 Percentiles Summarise(std::vector<double>& v) {
   Percentiles p;
@@ -111,16 +111,20 @@ void StepP2(benchmark::State& state, const std::string& key, MakeSchedule make, 
 }
 
 void BM_StepGenerated(benchmark::State& state, const std::string& key) {
-  StepP2(state, key, [] { return std::make_unique<GeneratedSchedule<Example1CircleTable>>(); }, false);
+  StepP2(
+      state, key, [] { return std::make_unique<GeneratedSchedule<Example1CircleTable>>(); }, false);
 }
 void BM_StepTableFile(benchmark::State& state, const std::string& key) {
-  StepP2(state, key, [] { return std::make_unique<TableSchedule>(fixture->table); }, false);
+  StepP2(
+      state, key, [] { return std::make_unique<TableSchedule>(fixture->table); }, false);
 }
 void BM_StepOnlineLmiWarm(benchmark::State& state, const std::string& key) {
-  StepP2(state, key, [] { return std::make_unique<OnlineLmiSchedule>(fixture->params, fixture->lmi); }, false);
+  StepP2(
+      state, key, [] { return std::make_unique<OnlineLmiSchedule>(fixture->params, fixture->lmi); }, false);
 }
 void BM_StepOnlineLmiCold(benchmark::State& state, const std::string& key) {
-  StepP2(state, key, [] { return std::make_unique<OnlineLmiSchedule>(fixture->params, fixture->lmi); }, true);
+  StepP2(
+      state, key, [] { return std::make_unique<OnlineLmiSchedule>(fixture->params, fixture->lmi); }, true);
 }
 
 // 1000 lookups per iteration (one lookup is ~50 ns, below the clock's resolution for p99).
@@ -151,7 +155,8 @@ void BM_Horizon(benchmark::State& state, const std::string& key, HorizonPath pat
   const ControllerConfig<double> config = ControllerConfigFromScenario(fixture->scenario, SolverKind::kAlm);
   GeneratedSchedule<Example1CircleTable> schedule;
   HorizonController controller(config, schedule, p, path);
-  TimedLoop(state, key, [&](int i) { return controller.Step(fixture->refs[i], fixture->errors[i], true).u_quantized(0); });
+  TimedLoop(state, key,
+            [&](int i) { return controller.Step(fixture->refs[i], fixture->errors[i], true).u_quantized(0); });
 }
 
 const std::vector<int> kHorizons = {1, 2, 4, 8, 16, 32, 64, 128};
@@ -284,9 +289,10 @@ void PrintReport(const LmiFigures& lmi, const GridFigures& grid) {
       at_limit += v >= fixture->scenario.alm.max_iterations ? 1 : 0;
     }
     mean /= static_cast<double>(it.size());
-    std::printf("%-44s %11d    %11d      mean %.1f, %.1f%% of steps stop on H = %d\n", "ALM iterations per step (generated)",
-                it[it.size() / 2], it[std::min(it.size() - 1, static_cast<std::size_t>(0.99 * it.size()))], mean,
-                100.0 * static_cast<double>(at_limit) / static_cast<double>(it.size()), fixture->scenario.alm.max_iterations);
+    std::printf(
+        "%-44s %11d    %11d      mean %.1f, %.1f%% of steps stop on H = %d\n", "ALM iterations per step (generated)",
+        it[it.size() / 2], it[std::min(it.size() - 1, static_cast<std::size_t>(0.99 * it.size()))], mean,
+        100.0 * static_cast<double>(at_limit) / static_cast<double>(it.size()), fixture->scenario.alm.max_iterations);
   }
   const double ratio_warm = warm.median_ns / gen.median_ns, ratio_cold = cold.median_ns / gen.median_ns;
   std::printf("%-44s %13.0fx %14s   >= 1000x: %s\n", "online LMI warm / generated", ratio_warm, "",
@@ -296,7 +302,8 @@ void PrintReport(const LmiFigures& lmi, const GridFigures& grid) {
   const Percentiles lg = r("lookup/generated"), lt = r("lookup/table_file");
   std::printf("%-44s %11.1f ns %11.1f ns\n", "lookup, generated table", lg.median_ns / kLookupBatch,
               lg.p99_ns / kLookupBatch);
-  std::printf("%-44s %11.1f ns %11.1f ns\n", "lookup, table file", lt.median_ns / kLookupBatch, lt.p99_ns / kLookupBatch);
+  std::printf("%-44s %11.1f ns %11.1f ns\n", "lookup, table file", lt.median_ns / kLookupBatch,
+              lt.p99_ns / kLookupBatch);
   std::printf("%-44s %11.2f ms %14s   (%d points, warm start used at %d)\n", "LMI per point, Ipopt max-margin warm",
               lmi.ipopt_warm_ms, "", lmi.points, lmi.warm_used);
   std::printf("%-44s %11.2f ms\n", "LMI per point, Ipopt max-margin cold", lmi.ipopt_cold_ms);
@@ -316,8 +323,9 @@ void PrintReport(const LmiFigures& lmi, const GridFigures& grid) {
   const double d64 = r("horizon/dense/64").median_ns, s64 = r("horizon/sparse/64").median_ns;
   std::printf("sparse 128/16 = %.2f (linear growth: <= 8): %s; sparse beats dense at p = 64: %s\n", s128 / s16,
               Verdict(s128 / s16 <= 8.0), Verdict(s64 < d64));
-  std::printf("\n%-44s %11.2f s  peak RSS %.1f MiB (exit %d)   < 5 s: %s\n", "360-point grid + certification, 2 workers",
-              grid.wall_s, grid.peak_rss_kib / 1024.0, grid.exit_code, Verdict(grid.wall_s < 5.0 && grid.exit_code == 0));
+  std::printf("\n%-44s %11.2f s  peak RSS %.1f MiB (exit %d)   < 5 s: %s\n",
+              "360-point grid + certification, 2 workers", grid.wall_s, grid.peak_rss_kib / 1024.0, grid.exit_code,
+              Verdict(grid.wall_s < 5.0 && grid.exit_code == 0));
 }
 
 }  // namespace

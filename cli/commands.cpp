@@ -18,19 +18,19 @@
 #include "Example1CircleTable.hpp"
 #include "Example2FigureEightTable.hpp"
 #include "codegen/codegen.h"
-#include "online/generated_schedule.h"
-#include "online/minmax.h"
-#include "offline/table_schedule.h"
-#include "sim/compare.h"
-#include "sim/simulator.h"
 #include "offline/certify.h"
 #include "offline/grid_driver.h"
 #include "offline/input_error.h"
-#include "offline/table.h"
 #include "offline/json_output.h"
 #include "offline/json_reader.h"
 #include "offline/lmi_solver.h"
 #include "offline/scenario.h"
+#include "offline/table.h"
+#include "offline/table_schedule.h"
+#include "online/generated_schedule.h"
+#include "online/minmax.h"
+#include "sim/compare.h"
+#include "sim/simulator.h"
 
 namespace almmpc::cli {
 namespace {
@@ -140,7 +140,8 @@ nlohmann::json CertificationJson(const TableCertification& c) {
       {"certified", c.certified},
       {"method", ToString(c.method)},
       {"worst_max_eig", c.worst_max_eig},
-      {"worst_at", {{"phi_rad", c.worst_at.heading_rad}, {"speed_mps", c.worst_at.speed_mps}, {"steer_rad", c.worst_at.steer_rad}}},
+      {"worst_at",
+       {{"phi_rad", c.worst_at.heading_rad}, {"speed_mps", c.worst_at.speed_mps}, {"steer_rad", c.worst_at.steer_rad}}},
       {"subdivisions", c.subdivisions},
       {"interp", ToString(c.interpolation)}};
   if (c.method == CertificationMethod::kSampled) {
@@ -151,8 +152,10 @@ nlohmann::json CertificationJson(const TableCertification& c) {
     j["max_depth"] = c.max_depth;
     j["undecided_cells"] = c.undecided_cells;
     if (c.counterexample) {
-      j["counterexample"] = {{"phi_rad", c.counterexample->heading_rad}, {"speed_mps", c.counterexample->speed_mps},
-                             {"steer_rad", c.counterexample->steer_rad}, {"max_eig", c.counterexample_max_eig}};
+      j["counterexample"] = {{"phi_rad", c.counterexample->heading_rad},
+                             {"speed_mps", c.counterexample->speed_mps},
+                             {"steer_rad", c.counterexample->steer_rad},
+                             {"max_eig", c.counterexample_max_eig}};
     }
   }
   return j;
@@ -180,7 +183,8 @@ int ReportInfeasible(const Table& table) {
     if (p.status == LmiStatus::kFeasible) continue;
     ++count;
     std::cerr << "almmpc: " << ToString(p.status) << " point " << p.index << ": phi_rad=" << p.op.heading_rad
-              << " speed_mps=" << p.op.speed_mps << " steer_rad=" << p.op.steer_rad << " best max_eig=" << p.max_eig << "\n";
+              << " speed_mps=" << p.op.speed_mps << " steer_rad=" << p.op.steer_rad << " best max_eig=" << p.max_eig
+              << "\n";
   }
   return count;
 }
@@ -203,17 +207,21 @@ struct GridCommand {
 void RegisterGrid(CLI::App& app) {
   auto cmd = std::make_shared<GridCommand>();
   cmd->threads = std::max(1u, std::thread::hardware_concurrency());
-  CLI::App* sub = app.add_subcommand("grid", "Solve LMI (19) on the scenario's grid, certify it, and write a table file");
+  CLI::App* sub =
+      app.add_subcommand("grid", "Solve LMI (19) on the scenario's grid, certify it, and write a table file");
   sub->add_option("--config", cmd->config, "scenario file (JSON)")->required();
   sub->add_option("--out", cmd->out, "table file to write (atomically)")->required();
-  sub->add_option("--phi-points", cmd->phi_points, "number of φ_d grid points on [0, 2π) (default: scenario's grid.phi_points)");
+  sub->add_option("--phi-points", cmd->phi_points,
+                  "number of φ_d grid points on [0, 2π) (default: scenario's grid.phi_points)");
   sub->add_option("--threads", cmd->threads, "worker processes (default: number of cores)");
   sub->add_option("--shard", cmd->shard, "solve only shard i of n (i/n); combine the shards with almmpc merge");
-  sub->add_flag("--allow-infeasible", cmd->allow_infeasible, "record infeasible points in the table instead of failing (exit 3)");
+  sub->add_flag("--allow-infeasible", cmd->allow_infeasible,
+                "record infeasible points in the table instead of failing (exit 3)");
   sub->add_flag("--refine", cmd->refine,
                 "refine until the table certifies (at most 6 times): double the φ grid (gridded) or halve the cells "
                 "of the speed and steering axes (reduced)");
-  sub->add_option("--subdivisions", cmd->subdivisions, "sampled certification: sub-points per cell and axis (default 4)");
+  sub->add_option("--subdivisions", cmd->subdivisions,
+                  "sampled certification: sub-points per cell and axis (default 4)");
   sub->add_option("--interp", cmd->interp, "interpolation certified: linear | cubic (default linear)");
   sub->add_option("--heading", cmd->heading,
                   "auto (reduced when Q1 commutes with the heading rotation) | reduced | gridded (default: the "
@@ -228,7 +236,8 @@ void RegisterGrid(CLI::App& app) {
     options.threads = cmd->threads;
     Scenario refined = scenario;
     if (cmd->shard) options.shard = ParseShard(*cmd->shard);
-    if (cmd->shard && cmd->refine) throw InputError("--refine: cannot be combined with --shard (refine the merged grid)");
+    if (cmd->shard && cmd->refine)
+      throw InputError("--refine: cannot be combined with --shard (refine the merged grid)");
     options.show_progress = ::isatty(STDERR_FILENO) != 0;
     CertifyOptions certify;
     certify.subdivisions = cmd->subdivisions;
@@ -236,7 +245,8 @@ void RegisterGrid(CLI::App& app) {
     certify.threads = cmd->threads;
     certify.method = ParseCertificationMethod(cmd->method);
     certify.max_depth = cmd->max_depth;
-    if (certify.subdivisions < 1 || certify.subdivisions > 1000) throw InputError("--subdivisions: must be in [1, 1000]");
+    if (certify.subdivisions < 1 || certify.subdivisions > 1000)
+      throw InputError("--subdivisions: must be in [1, 1000]");
     for (int round = 0;; ++round) {
       Table table = SolveGrid(refined, options);
       const int infeasible = ReportInfeasible(table);
@@ -247,22 +257,24 @@ void RegisterGrid(CLI::App& app) {
       }
       if (table.shard) {
         SaveTable(table, cmd->out);
-        std::cerr << "almmpc: wrote shard " << table.shard->first << "/" << table.shard->second << " (" << table.points.size()
-                  << " points) to " << cmd->out << "\n";
+        std::cerr << "almmpc: wrote shard " << table.shard->first << "/" << table.shard->second << " ("
+                  << table.points.size() << " points) to " << cmd->out << "\n";
         return infeasible > 0 ? kExitInfeasible : kExitOk;
       }
       table.certification = CertifyTable(table, certify);
       const TableCertification& c = *table.certification;
-      const bool can_refine = table.heading == HeadingForm::kGridded || table.speed.points > 1 || table.steer.points > 1;
+      const bool can_refine =
+          table.heading == HeadingForm::kGridded || table.speed.points > 1 || table.steer.points > 1;
       if (!c.certified && cmd->refine && round < kMaxRefinements && can_refine) {
         if (table.heading == HeadingForm::kGridded) {
-          std::cerr << "almmpc: " << options.phi_points << " phi points do not certify (worst max_eig " << c.worst_max_eig
-                    << " at phi_rad=" << c.worst_at.heading_rad << "); doubling\n";
+          std::cerr << "almmpc: " << options.phi_points << " phi points do not certify (worst max_eig "
+                    << c.worst_max_eig << " at phi_rad=" << c.worst_at.heading_rad << "); doubling\n";
           options.phi_points *= 2;
         } else {  // reduced: halve every cell of the gridded axes (the old nodes stay nodes)
           std::cerr << "almmpc: " << table.speed.points << "x" << table.steer.points
-                    << " (speed x steer) points do not certify (worst max_eig " << c.worst_max_eig << " at speed_mps="
-                    << c.worst_at.speed_mps << " steer_rad=" << c.worst_at.steer_rad << "); halving the cells\n";
+                    << " (speed x steer) points do not certify (worst max_eig " << c.worst_max_eig
+                    << " at speed_mps=" << c.worst_at.speed_mps << " steer_rad=" << c.worst_at.steer_rad
+                    << "); halving the cells\n";
           for (std::optional<Axis>* axis : {&refined.grid.speed_mps, &refined.grid.steer_rad}) {
             if (*axis && (*axis)->points > 1) (*axis)->points = 2 * (*axis)->points - 1;
           }
@@ -302,7 +314,8 @@ struct MergeCommand {
 
 void RegisterMerge(CLI::App& app) {
   auto cmd = std::make_shared<MergeCommand>();
-  CLI::App* sub = app.add_subcommand("merge", "Combine shard tables into the full table (the bytes of the unsharded run)");
+  CLI::App* sub =
+      app.add_subcommand("merge", "Combine shard tables into the full table (the bytes of the unsharded run)");
   sub->add_option("shards", cmd->shards, "shard table files")->required();
   sub->add_option("--out", cmd->out, "merged table file")->required();
   sub->add_option("--subdivisions", cmd->subdivisions, "certification sub-points (as given to grid; default 4)");
@@ -340,7 +353,8 @@ struct CertifyCommand {
 
 void RegisterCertify(CLI::App& app) {
   auto cmd = std::make_shared<CertifyCommand>();
-  CLI::App* sub = app.add_subcommand("certify", "Check LMI (19) between grid points with interpolated decision variables");
+  CLI::App* sub =
+      app.add_subcommand("certify", "Check LMI (19) between grid points with interpolated decision variables");
   sub->add_option("--config", cmd->config, "scenario file (JSON) the table must match")->required();
   sub->add_option("--table", cmd->table, "table file")->required();
   sub->add_option("--subdivisions", cmd->subdivisions, "sub-points per cell and axis (default 4)");
@@ -385,15 +399,17 @@ void RegisterCodegen(CLI::App& app) {
     const Table table = ParseTable(ParseJsonText(bytes, cmd->table), cmd->table);
     CodegenOptions options;
     options.name = cmd->name;
-    options.interpolation = cmd->interp ? ParseInterpolation(*cmd->interp)
-                                        : (table.certification ? table.certification->interpolation : Interpolation::kLinear);
+    options.interpolation = cmd->interp
+                                ? ParseInterpolation(*cmd->interp)
+                                : (table.certification ? table.certification->interpolation : Interpolation::kLinear);
     if (cmd->scalar != "double" && cmd->scalar != "float") {
       throw InputError("--scalar: \"" + cmd->scalar + "\" is not one of \"double\", \"float\"");
     }
     options.scalar = cmd->scalar == "double" ? GeneratedScalar::kDouble : GeneratedScalar::kFloat;
     options.table_hash = Fnv1a64Hex(bytes);
     const std::string header = GenerateTableHeader(table, options);
-    if (!std::filesystem::is_directory(cmd->out_dir)) throw InputError("--out-dir: " + cmd->out_dir + " is not a directory");
+    if (!std::filesystem::is_directory(cmd->out_dir))
+      throw InputError("--out-dir: " + cmd->out_dir + " is not a directory");
     const std::string path = (std::filesystem::path(cmd->out_dir) / (cmd->name + ".hpp")).string();
     WriteFileAtomically(path, header);
     std::cerr << "almmpc: wrote " << path << "\n";
@@ -423,7 +439,8 @@ nlohmann::json RowMajor(const double* v, int rows, int cols) {
 
 void RegisterLookup(CLI::App& app) {
   auto cmd = std::make_shared<LookupCommand>();
-  CLI::App* sub = app.add_subcommand("lookup", "Print, as JSON, what the controller reads from a table at one operating point");
+  CLI::App* sub =
+      app.add_subcommand("lookup", "Print, as JSON, what the controller reads from a table at one operating point");
   sub->add_option("--table", cmd->table, "table file")->required();
   sub->add_option("--phi", cmd->phi_rad, "reference heading φ_d in rad (default 0)");
   sub->add_option("--speed", cmd->speed_mps, "reference speed v_d in m/s (default: the table's lowest)");
@@ -432,15 +449,17 @@ void RegisterLookup(CLI::App& app) {
   Runners()["lookup"] = [cmd]() {
     const Table table = LoadTable(cmd->table);
     if (table.shard) throw InputError(cmd->table + ": is one shard of a grid; merge the shards first");
-    const Interpolation interpolation = cmd->interp ? ParseInterpolation(*cmd->interp)
-                                        : (table.certification ? table.certification->interpolation : Interpolation::kLinear);
-    const bool certified = table.certification && table.certification->certified &&
-                           table.certification->interpolation == interpolation;
+    const Interpolation interpolation =
+        cmd->interp ? ParseInterpolation(*cmd->interp)
+                    : (table.certification ? table.certification->interpolation : Interpolation::kLinear);
+    const bool certified =
+        table.certification && table.certification->certified && table.certification->interpolation == interpolation;
     const std::vector<double> values = table.InterpolationValues();
     const std::vector<std::uint8_t> feasible = table.FeasibleFlags();
     const std::vector<double>* cells = certified ? &table.certification->cell_max_eig : nullptr;
     const double speed = cmd->speed_mps.value_or(table.speed.min), steer = cmd->steer_rad.value_or(table.steer.min);
-    for (const auto& [name, value] : {std::pair<const char*, double>{"--phi", cmd->phi_rad}, {"--speed", speed}, {"--steer", steer}}) {
+    for (const auto& [name, value] :
+         {std::pair<const char*, double>{"--phi", cmd->phi_rad}, {"--speed", speed}, {"--steer", steer}}) {
       if (!std::isfinite(value)) throw InputError(std::string(name) + ": must be a finite number");
     }
     const TableLookupResult<double> r =
@@ -525,7 +544,8 @@ std::unique_ptr<Schedule<double>> MakeSchedule(const Scenario& scenario, const S
   }
   if (choice.generated) {
     *name = "generated";
-    if (GeneratedMatches<Example1CircleTable>(scenario)) return std::make_unique<GeneratedSchedule<Example1CircleTable>>();
+    if (GeneratedMatches<Example1CircleTable>(scenario))
+      return std::make_unique<GeneratedSchedule<Example1CircleTable>>();
     if (GeneratedMatches<Example2FigureEightTable>(scenario)) {
       return std::make_unique<GeneratedSchedule<Example2FigureEightTable>>();
     }
@@ -576,7 +596,8 @@ void RegisterStep(CLI::App& app) {
   sub->add_option("--config", cmd->config, "scenario file (JSON)")->required();
   AddScheduleOptions(sub, &cmd->schedule, true);
   sub->add_option("--phi", cmd->phi_rad, "reference heading φ_d (rad)")->required();
-  sub->add_option("--error", cmd->error, "tracking error x,y,theta (use --error=-0.1,-0.2,0.2 for negatives)")->required();
+  sub->add_option("--error", cmd->error, "tracking error x,y,theta (use --error=-0.1,-0.2,0.2 for negatives)")
+      ->required();
   sub->add_option("--solver", cmd->solver, "alm | exact | structured | nominal (default alm)");
   Runners()["step"] = [cmd]() {
     const Scenario scenario = LoadScenario(cmd->config);
@@ -680,12 +701,13 @@ void RegisterSimulate(CLI::App& app) {
     summary["scenario"] = scenario.name;
     WriteFileAtomically((std::filesystem::path(cmd->out_dir) / "trace.csv").string(), TraceCsv(r.trace));
     if (!cmd->no_plot) {
-      summary["figures"] = PlotSimulation(r, cmd->out_dir, scenario.name + " (" + name + ", " +
-                                              (options.controller == ControllerKind::kMpc
-                                                   ? std::string(SolverName(options.solver))
-                                                   : std::string(ControllerName(options.controller))) +
-                                              ")",
-                                          scenario.vehicle.wheelbase_m);
+      summary["figures"] = PlotSimulation(
+          r, cmd->out_dir,
+          scenario.name + " (" + name + ", " +
+              (options.controller == ControllerKind::kMpc ? std::string(SolverName(options.solver))
+                                                          : std::string(ControllerName(options.controller))) +
+              ")",
+          scenario.vehicle.wheelbase_m);
     }
     WriteFileAtomically((std::filesystem::path(cmd->out_dir) / "summary.json").string(), summary.dump(2) + "\n");
     std::cout << summary.dump(2) << "\n";

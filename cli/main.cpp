@@ -12,8 +12,9 @@
 #include "offline/input_error.h"
 
 int main(int argc, char** argv) {
-  CLI::App app{"almmpc: ALM-based robust MPC for trajectory tracking with measurement dropouts and dynamic "
-               "quantization. Offline LMI tables, code generation, online control."};
+  CLI::App app{
+      "almmpc: ALM-based robust MPC for trajectory tracking with measurement dropouts and dynamic "
+      "quantization. Offline LMI tables, code generation, online control."};
   app.require_subcommand(1);
   almmpc::cli::RegisterCommands(app);
   try {

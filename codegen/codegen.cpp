@@ -47,7 +47,8 @@ std::string GenerateTableHeader(const Table& table, const CodegenOptions& option
   if (!table.certification || !table.certification->certified ||
       table.certification->interpolation != options.interpolation) {
     throw InputError("codegen: the table is not certified for " + ToString(options.interpolation) +
-                     " interpolation (run almmpc grid, or certify with --interp " + ToString(options.interpolation) + ")");
+                     " interpolation (run almmpc grid, or certify with --interp " + ToString(options.interpolation) +
+                     ")");
   }
   const GeneratedScalar sc = options.scalar;
   const std::string scalar = sc == GeneratedScalar::kDouble ? "double" : "float";

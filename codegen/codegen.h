@@ -14,10 +14,10 @@ inline constexpr const char* kGeneratorVersion = "almmpc-codegen 2";
 enum class GeneratedScalar { kDouble, kFloat };
 
 struct CodegenOptions {
-  std::string name;                               ///< C++ identifier of the generated struct.
+  std::string name;  ///< C++ identifier of the generated struct.
   Interpolation interpolation = Interpolation::kLinear;
   GeneratedScalar scalar = GeneratedScalar::kDouble;
-  std::string table_hash;                         ///< FNV-1a 64 of the table file's bytes (banner).
+  std::string table_hash;  ///< FNV-1a 64 of the table file's bytes (banner).
 };
 
 /// The header text. Throws InputError for an invalid name or a table that is a shard, has

@@ -25,8 +25,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     for (double q : p.q1) Require(q > 0 && std::isfinite(1 / q), "Q1 entry not invertible");
     for (double q : p.q2) Require(q > 0 && std::isfinite(1 / q), "Q2 entry not invertible");
     Require(s.horizon >= 1 && s.grid.phi_points >= 2, "horizon or phi grid out of range");
-    if (s.grid.speed_mps) Require(s.grid.speed_mps->points >= 2 && s.grid.speed_mps->max > s.grid.speed_mps->min, "speed axis");
-    if (s.grid.steer_rad) Require(std::abs(s.grid.steer_rad->max) < 1.5 && std::abs(s.grid.steer_rad->min) < 1.5, "steer axis");
+    if (s.grid.speed_mps)
+      Require(s.grid.speed_mps->points >= 2 && s.grid.speed_mps->max > s.grid.speed_mps->min, "speed axis");
+    if (s.grid.steer_rad)
+      Require(std::abs(s.grid.steer_rad->max) < 1.5 && std::abs(s.grid.steer_rad->min) < 1.5, "steer axis");
     // The canonical parameters a table records (and hashes) must serialise.
     Require(!almmpc::Fnv1a64Hex(almmpc::LmiParametersJson(s).dump()).empty(), "parameter hash");
   });

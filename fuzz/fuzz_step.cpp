@@ -38,17 +38,21 @@ class StubSchedule final : public almmpc::Schedule<double> {
 bool Finite(double v) { return std::isfinite(v); }
 
 void CheckResult(const almmpc::StepResult<2, double>& r) {
-  Require(static_cast<int>(r.status) <= static_cast<int>(almmpc::StepStatus::kSolverFallback), "step status out of range");
-  Require(static_cast<int>(r.fallback) <= static_cast<int>(almmpc::FallbackInput::kZeroCorrection), "fallback out of range");
+  Require(static_cast<int>(r.status) <= static_cast<int>(almmpc::StepStatus::kSolverFallback),
+          "step status out of range");
+  Require(static_cast<int>(r.fallback) <= static_cast<int>(almmpc::FallbackInput::kZeroCorrection),
+          "fallback out of range");
   Require(static_cast<int>(r.schedule_status) <= static_cast<int>(almmpc::ScheduleStatus::kUnavailable),
           "schedule status out of range");
-  Require(static_cast<int>(r.solver.status) <= static_cast<int>(almmpc::SolverStatus::kNonFinite), "solver status out of range");
+  Require(static_cast<int>(r.solver.status) <= static_cast<int>(almmpc::SolverStatus::kNonFinite),
+          "solver status out of range");
   Require(r.U.allFinite() && r.u.allFinite() && r.u_quantized.allFinite(), "non-finite input");
   Require(Finite(r.mu) && Finite(r.solver.lambda) && Finite(r.solver.lambda_lower) && Finite(r.solver.f) &&
               Finite(r.solver.cost),
           "non-finite solver statistic");
   Require(r.status != almmpc::StepStatus::kOk || r.fallback == almmpc::FallbackInput::kNone, "ok step with a fallback");
-  if (r.fallback == almmpc::FallbackInput::kZeroCorrection) Require(r.u.isZero(0), "zero-correction fallback with u != 0");
+  if (r.fallback == almmpc::FallbackInput::kZeroCorrection)
+    Require(r.u.isZero(0), "zero-correction fallback with u != 0");
 }
 
 }  // namespace

@@ -56,7 +56,8 @@ class ByteReader {
     if (at_ >= size_) return default_value;
     const std::uint8_t selector = Byte();
     switch (selector % 4) {
-      case 0: return default_value;
+      case 0:
+        return default_value;
       case 1: {
         static constexpr double kSpecial[] = {0.0,
                                               -0.0,
@@ -74,7 +75,8 @@ class ByteReader {
                                               1.5707963267948966};
         return kSpecial[Byte() % (sizeof kSpecial / sizeof kSpecial[0])];
       }
-      case 2: return default_value * std::pow(10.0, static_cast<int>(Byte() % 41) - 20) * ((Byte() & 1) ? -1 : 1);
+      case 2:
+        return default_value * std::pow(10.0, static_cast<int>(Byte() % 41) - 20) * ((Byte() & 1) ? -1 : 1);
       default: {
         std::uint8_t raw[8] = {};
         for (std::uint8_t& b : raw) b = Byte();

@@ -20,7 +20,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string source = "fuzz-table.json";
   return almmpc::fuzz::ParseOrRefuse(data, size, source, [&](const std::string& text) {
     const almmpc::Table table = almmpc::ParseTable(almmpc::ParseJsonText(text, source), source);
-    Require(table.shard || static_cast<int>(table.points.size()) == table.NumPoints(), "full table with missing points");
+    Require(table.shard || static_cast<int>(table.points.size()) == table.NumPoints(),
+            "full table with missing points");
     // Round trip: what was accepted serialises and parses back to the same bytes (the parser
     // refusing the writer's output is a finding, not an InputError).
     const std::string bytes = almmpc::SerializeTable(table);

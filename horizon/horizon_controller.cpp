@@ -44,8 +44,8 @@ HorizonStepResult HorizonController::Step(const ReferenceSample<double>& ref, co
     const Eigen::VectorXd& u = dense_ ? dense_->U() : sparse_->U();
     const bool zero = solve.status == SolverStatus::kZeroState;  // U = 0, the kernel's U is stale
     const InputVector<double> u0 = zero ? InputVector<double>::Zero() : InputVector<double>(u.head<kInputDim>());
-    if (internal::AcceptSolve(config_, solve.status, solve.iterations, solve.clamped, zero || internal::AllFinite(u), u0,
-                              solve.lambda, solve.cost, &result)) {
+    if (internal::AcceptSolve(config_, solve.status, solve.iterations, solve.clamped, zero || internal::AllFinite(u),
+                              u0, solve.lambda, solve.cost, &result)) {
       if (!zero) sequence_ = u;
       return result;
     }

@@ -32,7 +32,7 @@ enum class HorizonControllerStatus : std::uint8_t {
 };
 
 inline constexpr std::array<const char*, 3> kHorizonControllerStatusNames{"ok", "horizon-out-of-range",
-                                                                         "invalid-config"};
+                                                                          "invalid-config"};
 static_assert(NamesEveryValue(kHorizonControllerStatusNames, HorizonControllerStatus::kInvalidConfig));
 inline const char* HorizonControllerStatusName(HorizonControllerStatus status) {
   return EnumName(status, kHorizonControllerStatusNames, "unknown");
@@ -52,7 +52,7 @@ using HorizonStepResult = StepOutcome<double>;
 /// limits are in Controller<P>).
 class HorizonController {
  public:
-  static constexpr int kSparseFrom = 16;   ///< kAuto: the horizon from which the sparse path runs.
+  static constexpr int kSparseFrom = 16;  ///< kAuto: the horizon from which the sparse path runs.
   static constexpr int kMaxHorizon = almmpc::kMaxHorizon;
 
   HorizonController(const ControllerConfig<double>& config, Schedule<double>& schedule, int horizon,

@@ -20,7 +20,8 @@ constexpr int kMaxRefinementSteps = 50;
 
 SparseHorizonAlm::SparseHorizonAlm(int horizon)
     : horizon_(horizon), nu_(kInputDim * horizon), nx_(kStateDim * horizon), n_(nu_ + 2 * nx_) {
-  if (horizon < 1) throw std::invalid_argument("SparseHorizonAlm: the horizon must be at least 1, got " + std::to_string(horizon));
+  if (horizon < 1)
+    throw std::invalid_argument("SparseHorizonAlm: the horizon must be at least 1, got " + std::to_string(horizon));
   // Upper triangle of K, column by column, rows ascending (u block, then x, then ν).
   ap_.assign(n_ + 1, 0);
   ai_.clear();
@@ -166,15 +167,17 @@ bool SparseHorizonAlm::Factor(double offset, double diagonal) {
     }
   }
   for (std::size_t e = 0; e < kx_.size(); ++e) kx_[e] = ax_[k_source_[e]];
-  const int done = ldl_numeric(n_, kp_.data(), ki_.data(), kx_.data(), lp_.data(), parent_.data(), lnz_.data(),
-                               li_.data(), lx_.data(), d_.data(), y_.data(), pattern_.data(), flag_.data(),
-                               perm_.data(), perm_inv_.data());
+  const int done =
+      ldl_numeric(n_, kp_.data(), ki_.data(), kx_.data(), lp_.data(), parent_.data(), lnz_.data(), li_.data(),
+                  lx_.data(), d_.data(), y_.data(), pattern_.data(), flag_.data(), perm_.data(), perm_inv_.data());
   if (done != n_) return false;
   int positive = 0, negative = 0;
   for (int i = 0; i < n_; ++i) {
     if (!std::isfinite(d_[i])) return false;
-    if (d_[i] > 0.0) ++positive;
-    else if (d_[i] < 0.0) ++negative;
+    if (d_[i] > 0.0)
+      ++positive;
+    else if (d_[i] < 0.0)
+      ++negative;
   }
   return positive == nu_ + nx_ && negative == nx_;
 }

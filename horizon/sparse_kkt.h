@@ -44,21 +44,21 @@ class SparseHorizonAlm {
   bool Finite() const { return internal::AllFinite(u_); }
 
  private:
-  int UIndex(int step) const { return kInputDim * step; }                      // u_step, step 0…p−1
-  int XIndex(int step) const { return nu_ + kStateDim * (step - 1); }           // x_step, step 1…p
-  int NuIndex(int step) const { return nu_ + nx_ + kStateDim * (step - 1); }    // ν_step, step 1…p
-  void Multiply(const double* in, double* out) const;  // K₀ in (the unregularised matrix)
+  int UIndex(int step) const { return kInputDim * step; }                     // u_step, step 0…p−1
+  int XIndex(int step) const { return nu_ + kStateDim * (step - 1); }         // x_step, step 1…p
+  int NuIndex(int step) const { return nu_ + nx_ + kStateDim * (step - 1); }  // ν_step, step 1…p
+  void Multiply(const double* in, double* out) const;                         // K₀ in (the unregularised matrix)
   bool Prepare(const StateVector<double>& x);
 
   int horizon_, nu_, nx_, n_;
   const HorizonModel<double>* model_{nullptr};
   // Upper triangle of K in CSC, with the positions of the blocks that change.
   std::vector<int> ap_, ai_;
-  std::vector<double> ax_, ax0_;  // K_δ (factored) and K₀ (for the residual)
+  std::vector<double> ax_, ax0_;         // K_δ (factored) and K₀ (for the residual)
   std::vector<int> kp_, ki_, k_source_;  // K_δ with both triangles (for LDL), entries from ax_
   std::vector<double> kx_;
-  std::vector<int> r_pos_;        // 3 upper entries of each Q2 + dI block: (0,0), (0,1), (1,1)
-  std::vector<int> w_pos_;        // 6 upper entries of each ω block: (0,0) (0,1) (1,1) (0,2) (1,2) (2,2)
+  std::vector<int> r_pos_;  // 3 upper entries of each Q2 + dI block: (0,0), (0,1), (1,1)
+  std::vector<int> w_pos_;  // 6 upper entries of each ω block: (0,0) (0,1) (1,1) (0,2) (1,2) (2,2)
   // LDL.
   std::vector<int> lp_, parent_, lnz_, flag_, li_, pattern_, perm_, perm_inv_;
   std::vector<double> lx_, d_, y_;

@@ -18,24 +18,24 @@
 namespace almmpc {
 
 struct BarrierProblem {
-  Eigen::VectorXd linear;            ///< c (size n; zero for an analytic center).
-  double mu = 1.0;                   ///< barrier weight μ > 0.
-  std::vector<AffineMatrix> cones;   ///< Gₖ(z), each must be ≻ 0.
+  Eigen::VectorXd linear;           ///< c (size n; zero for an analytic center).
+  double mu = 1.0;                  ///< barrier weight μ > 0.
+  std::vector<AffineMatrix> cones;  ///< Gₖ(z), each must be ≻ 0.
   int NumVariables() const { return static_cast<int>(linear.size()); }
 };
 
 struct BarrierResult {
-  bool converged = false;        ///< Ipopt succeeded and the Newton decrement is small.
-  Eigen::VectorXd z;             ///< the last iterate (always strictly inside the domain).
+  bool converged = false;  ///< Ipopt succeeded and the Newton decrement is small.
+  Eigen::VectorXd z;       ///< the last iterate (always strictly inside the domain).
   double objective = 0;
-  double newton_decrement = 0;   ///< √(gᵀH⁻¹g) at z: the scale-free optimality certificate.
-  int iterations = 0;            ///< Ipopt iterations.
+  double newton_decrement = 0;  ///< √(gᵀH⁻¹g) at z: the scale-free optimality certificate.
+  int iterations = 0;           ///< Ipopt iterations.
   std::string ipopt_status;
 };
 
 /// Value, gradient and Hessian of the barrier objective at z; false outside the domain.
-bool EvaluateBarrier(const BarrierProblem& problem, const Eigen::VectorXd& z, double* value,
-                     Eigen::VectorXd* gradient, Eigen::MatrixXd* hessian);
+bool EvaluateBarrier(const BarrierProblem& problem, const Eigen::VectorXd& z, double* value, Eigen::VectorXd* gradient,
+                     Eigen::MatrixXd* hessian);
 
 /// Owns one Ipopt application (options parsed once) and reuses it for every solve.
 /// Not thread-safe (Ipopt with MUMPS is not): use one solver per process.

@@ -167,8 +167,9 @@ BoxBound BoundBox(const LmiExpansion& expansion, const LmiParameters& params, co
 
   // Enclosures of every coefficient over the box, and how far each moves from the centre.
   std::array<Interval, kTableValues> xr;
-  for (int k = 0; k < kTableValues; ++k) xr[static_cast<std::size_t>(k)] = {std::numeric_limits<double>::infinity(),
-                                                                             -std::numeric_limits<double>::infinity()};
+  for (int k = 0; k < kTableValues; ++k)
+    xr[static_cast<std::size_t>(k)] = {std::numeric_limits<double>::infinity(),
+                                       -std::numeric_limits<double>::infinity()};
   for (double f : {f0, f1}) {
     for (double g : {g0, g1}) {  // bilinear: the extremes are at the corners
       const std::array<double, kTableValues> xv = cell.At(f, g);
@@ -203,10 +204,16 @@ BoxBound BoundBox(const LmiExpansion& expansion, const LmiParameters& params, co
   const double hf = 0.5 * (f1 - f0), hg = 0.5 * (g1 - g0);
   std::array<Interval, 9> da;
   std::array<Interval, 6> db;
-  for (int e = 0; e < 9; ++e) da[static_cast<std::size_t>(e)] = {model.a_lo[static_cast<std::size_t>(e)] - ac(e / 3, e % 3), model.a_hi[static_cast<std::size_t>(e)] - ac(e / 3, e % 3)};
-  for (int e = 0; e < 6; ++e) db[static_cast<std::size_t>(e)] = {model.b_lo[static_cast<std::size_t>(e)] - bc(e / 2, e % 2), model.b_hi[static_cast<std::size_t>(e)] - bc(e / 2, e % 2)};
+  for (int e = 0; e < 9; ++e)
+    da[static_cast<std::size_t>(e)] = {model.a_lo[static_cast<std::size_t>(e)] - ac(e / 3, e % 3),
+                                       model.a_hi[static_cast<std::size_t>(e)] - ac(e / 3, e % 3)};
+  for (int e = 0; e < 6; ++e)
+    db[static_cast<std::size_t>(e)] = {model.b_lo[static_cast<std::size_t>(e)] - bc(e / 2, e % 2),
+                                       model.b_hi[static_cast<std::size_t>(e)] - bc(e / 2, e % 2)};
   std::array<Interval, kTableValues> dx;
-  for (int k = 0; k < kTableValues; ++k) dx[static_cast<std::size_t>(k)] = {xr[static_cast<std::size_t>(k)].lo - xc[static_cast<std::size_t>(k)], xr[static_cast<std::size_t>(k)].hi - xc[static_cast<std::size_t>(k)]};
+  for (int k = 0; k < kTableValues; ++k)
+    dx[static_cast<std::size_t>(k)] = {xr[static_cast<std::size_t>(k)].lo - xc[static_cast<std::size_t>(k)],
+                                       xr[static_cast<std::size_t>(k)].hi - xc[static_cast<std::size_t>(k)]};
   auto mag = [](Interval i) { return std::max(std::abs(i.lo), std::abs(i.hi)); };
 
   // Group matrices (dense 16×16, in the original coordinates) and their coefficient sizes.
@@ -215,12 +222,14 @@ BoxBound BoundBox(const LmiExpansion& expansion, const LmiParameters& params, co
   group_size[0] = hf, group_size[1] = hg, group_size[2] = hf * hg;
   for (int e = 0; e < 9; ++e) group_size[static_cast<std::size_t>(3 + e)] = mag(da[static_cast<std::size_t>(e)]);
   for (int e = 0; e < 6; ++e) group_size[static_cast<std::size_t>(12 + e)] = mag(db[static_cast<std::size_t>(e)]);
-  Eigen::MatrixXd spread = Eigen::MatrixXd::Zero(n, n);     // Σ |coefficient| |Xᵀ G X|
-  Eigen::MatrixXd magnitude = neg.cwiseAbs();               // |A_c| + Σ_t max|c_t| |H_t| (rounding slack)
+  Eigen::MatrixXd spread = Eigen::MatrixXd::Zero(n, n);  // Σ |coefficient| |Xᵀ G X|
+  Eigen::MatrixXd magnitude = neg.cwiseAbs();            // |A_c| + Σ_t max|c_t| |H_t| (rounding slack)
   Eigen::MatrixXd d(n, n);
-  auto congruence_abs = [&](const std::vector<std::pair<int, int>>& nz, const std::vector<double>& value, double scale) {
+  auto congruence_abs = [&](const std::vector<std::pair<int, int>>& nz, const std::vector<double>& value,
+                            double scale) {
     d.setZero();
-    for (std::size_t k = 0; k < nz.size(); ++k) d.noalias() += (scale * value[k]) * x.row(nz[k].first).transpose() * x.row(nz[k].second);
+    for (std::size_t k = 0; k < nz.size(); ++k)
+      d.noalias() += (scale * value[k]) * x.row(nz[k].first).transpose() * x.row(nz[k].second);
     return d.cwiseAbs();
   };
   for (const LmiExpansion::Term& t : expansion.terms) {
@@ -242,7 +251,8 @@ BoxBound BoundBox(const LmiExpansion& expansion, const LmiParameters& params, co
     Interval full{1, 1};
     for (int k = 0; k < nf; ++k) full = Multiply(full, {f[k].center + f[k].delta.lo, f[k].center + f[k].delta.hi});
     const double size = mag(full);
-    for (std::size_t k = 0; k < t.nonzero.size(); ++k) magnitude(t.nonzero[k].first, t.nonzero[k].second) += size * std::abs(t.value[k]);
+    for (std::size_t k = 0; k < t.nonzero.size(); ++k)
+      magnitude(t.nonzero[k].first, t.nonzero[k].second) += size * std::abs(t.value[k]);
     // First order: x-groups (t.x >= 0 always holds for LMI (19): every term carries a decision value).
     if (t.x >= 0) {
       const std::size_t i = static_cast<std::size_t>(t.x);
@@ -260,7 +270,8 @@ BoxBound BoundBox(const LmiExpansion& expansion, const LmiParameters& params, co
       double others = 1;
       for (int j = 0; j < nf; ++j)
         if (j != k) others *= f[j].center;
-      for (std::size_t q = 0; q < t.nonzero.size(); ++q) group[static_cast<std::size_t>(f[k].group)](t.nonzero[q].first, t.nonzero[q].second) += others * t.value[q];
+      for (std::size_t q = 0; q < t.nonzero.size(); ++q)
+        group[static_cast<std::size_t>(f[k].group)](t.nonzero[q].first, t.nonzero[q].second) += others * t.value[q];
     }
     // Second and higher order: Π(p_c + Δp) − Π p_c − Σ_k Δp_k Π_{j≠k} p_jc over all subsets of ≥ 2 factors.
     double higher = 0;

@@ -28,10 +28,10 @@ namespace almmpc {
 /// LMI (19) as M₀ + Σ_t c_t H_t over the entries of A_k, B_k and the decision vector.
 struct LmiExpansion {
   struct Term {
-    int x = -1;       ///< index of the decision value (kTableValues layout), −1: none
-    int a = -1;       ///< index of the A_k entry (row-major 3×3), −1: none
-    int b1 = -1;      ///< index of a B_k entry (row-major 3×2), −1: none
-    int b2 = -1;      ///< a second B_k entry (the m·B·Bᵀ terms), −1: none
+    int x = -1;                                ///< index of the decision value (kTableValues layout), −1: none
+    int a = -1;                                ///< index of the A_k entry (row-major 3×3), −1: none
+    int b1 = -1;                               ///< index of a B_k entry (row-major 3×2), −1: none
+    int b2 = -1;                               ///< a second B_k entry (the m·B·Bᵀ terms), −1: none
     std::vector<std::pair<int, int>> nonzero;  ///< (row, column) of the nonzero entries of H
     std::vector<double> value;                 ///< H at those entries
   };

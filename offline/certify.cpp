@@ -38,7 +38,7 @@ struct CellOutcome {
   double bound = -std::numeric_limits<double>::infinity();  // max over proven boxes
   bool refuted = false;
   bool undecided = false;
-  OperatingPoint<double> at;       // centre of the worst box, or the counterexample
+  OperatingPoint<double> at;  // centre of the worst box, or the counterexample
   double counterexample_max_eig = 0;
   long boxes = 0;
   int depth = 0;
@@ -62,14 +62,16 @@ CellOutcome ProveCell(const LmiExpansion& expansion, const Table& table, const C
     if (!(bb.center_max_eig <= -table.margin)) {  // the centre itself breaks the LMI (NaN too)
       out.refuted = true;
       out.at = bb.center;
-      out.counterexample_max_eig = std::isfinite(bb.center_max_eig) ? bb.center_max_eig : std::numeric_limits<double>::max();
+      out.counterexample_max_eig =
+          std::isfinite(bb.center_max_eig) ? bb.center_max_eig : std::numeric_limits<double>::max();
       return out;
     }
     if (bb.bounded && bb.bound <= -table.margin) {
       if (bb.bound > out.bound) out.bound = bb.bound, out.at = bb.center;
       continue;
     }
-    const bool can_split = (split_v || split_d) && b.depth < options.max_depth && out.boxes < options.max_boxes_per_cell;
+    const bool can_split =
+        (split_v || split_d) && b.depth < options.max_depth && out.boxes < options.max_boxes_per_cell;
     if (!can_split) {
       out.undecided = true;
       out.at = bb.center;
@@ -105,10 +107,12 @@ TableCertification ProveTable(const Table& table, const CertifyOptions& options)
       const int i_d = std::min(c_d + (corner >> 1), table.steer.points - 1);
       const int point = TablePointIndex(0, i_v, i_d, 1, table.steer.points);
       std::array<double, kTableValues>& x = data.node[static_cast<std::size_t>(corner)];
-      for (int k = 0; k < kTableValues; ++k) x[static_cast<std::size_t>(k)] = values[static_cast<std::size_t>(point) * kTableValues + k];
+      for (int k = 0; k < kTableValues; ++k)
+        x[static_cast<std::size_t>(k)] = values[static_cast<std::size_t>(point) * kTableValues + k];
       // The α_u bounds and m > 0 are affine in x, so on a bilinear cell they hold iff they hold
       // at the nodes; an infeasible node is refuted where it stands.
-      const LmiVariables v = UnpackLmiVariables(Eigen::Map<const Eigen::VectorXd>(x.data(), kTableValues), Multiplier::kScalar);
+      const LmiVariables v =
+          UnpackLmiVariables(Eigen::Map<const Eigen::VectorXd>(x.data(), kTableValues), Multiplier::kScalar);
       const OperatingPoint<double> op = table.GridPoint(point);
       if (!feasible[static_cast<std::size_t>(point)] || !(ScalarBoundSlack(table.lmi, v) > 0)) {
         out.refuted = true;
@@ -140,7 +144,8 @@ TableCertification ProveTable(const Table& table, const CertifyOptions& options)
     cert.checked_points += o.boxes;
     cert.max_depth = std::max(cert.max_depth, o.depth);
     if (o.undecided && !o.refuted) ++cert.undecided_cells;
-    if (o.refuted && !cert.counterexample) cert.counterexample = o.at, cert.counterexample_max_eig = o.counterexample_max_eig;
+    if (o.refuted && !cert.counterexample)
+      cert.counterexample = o.at, cert.counterexample_max_eig = o.counterexample_max_eig;
     if (entry > cert.worst_max_eig) cert.worst_max_eig = entry, cert.worst_at = o.at, cert.worst_cell = cell;
   }
   cert.certified = cert.worst_max_eig <= -table.margin;

@@ -20,11 +20,11 @@ namespace almmpc {
 struct CertifyOptions {
   /// Default: proven for a reduced table with linear interpolation, sampled otherwise.
   std::optional<CertificationMethod> method;
-  int subdivisions = 4;  ///< sampled: sub-points at fractions j/K, j = 0..K, along every axis of a cell.
-  int max_depth = 12;    ///< proven: bisection levels per cell axis before a cell is left undecided
+  int subdivisions = 4;                ///< sampled: sub-points at fractions j/K, j = 0..K, along every axis of a cell.
+  int max_depth = 12;                  ///< proven: bisection levels per cell axis before a cell is left undecided
   long max_boxes_per_cell = 1L << 16;  ///< proven: work limit per cell
   Interpolation interpolation = Interpolation::kLinear;
-  int threads = 1;       ///< certification uses no Ipopt, so it runs in threads.
+  int threads = 1;  ///< certification uses no Ipopt, so it runs in threads.
 };
 
 /// The interpolated decision variables at an operating point (as the lookup computes them).

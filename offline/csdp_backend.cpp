@@ -19,11 +19,11 @@ namespace {
 // A dual-form SDP with one dense block and one diagonal block:
 //   minimise aᵀy  s.t.  Σᵢ yᵢ [Dᵢ ⊕ diag(dᵢ)] − [C ⊕ diag(c)] ⪰ 0.
 struct DualSdp {
-  Eigen::MatrixXd dense_c;                 // C (symmetric)
-  Eigen::VectorXd diag_c;                  // c (may be empty: no LP block)
-  std::vector<Eigen::MatrixXd> dense_a;    // Dᵢ (symmetric)
-  std::vector<Eigen::VectorXd> diag_a;     // dᵢ
-  Eigen::VectorXd objective;               // a
+  Eigen::MatrixXd dense_c;               // C (symmetric)
+  Eigen::VectorXd diag_c;                // c (may be empty: no LP block)
+  std::vector<Eigen::MatrixXd> dense_a;  // Dᵢ (symmetric)
+  std::vector<Eigen::VectorXd> diag_a;   // dᵢ
+  Eigen::VectorXd objective;             // a
   int NumVariables() const { return static_cast<int>(objective.size()); }
 };
 
@@ -78,8 +78,10 @@ class CsdpCall {
         blocks_.push_back(std::move(b));
         SparseBlock& s = blocks_.back();
         s.Link(c, blocknum, blocksize);
-        if (last == nullptr) constraints_[c].blocks = &s.rec;
-        else last->rec.next = &s.rec;
+        if (last == nullptr)
+          constraints_[c].blocks = &s.rec;
+        else
+          last->rec.next = &s.rec;
         last = &s;
       };
       {
@@ -166,8 +168,10 @@ class CsdpCall {
         const bool dense = b->numentries > 0.25 * b->blocksize && b->numentries > 15;
         b->issparse = (c_.blocks[b->blocknum].blockcategory == DIAG || !dense) ? 1 : 0;
         b->nextbyblock = nullptr;
-        if (byblock_last[b->blocknum] == nullptr) byblocks_[b->blocknum] = b;
-        else byblock_last[b->blocknum]->nextbyblock = b;
+        if (byblock_last[b->blocknum] == nullptr)
+          byblocks_[b->blocknum] = b;
+        else
+          byblock_last[b->blocknum]->nextbyblock = b;
         byblock_last[b->blocknum] = b;
       }
     }
@@ -190,8 +194,7 @@ class CsdpCall {
     const std::size_t nk = static_cast<std::size_t>(std::max(n_, k_)) + 1;
     std::vector<std::vector<double>> workvec(8, std::vector<double>(nk, 0.0));
     std::vector<double> diag_o(nk, 0.0);
-    std::vector<double> besty(k_ + 1, 0.0), rhs(k_ + 1, 0.0), dy(k_ + 1, 0.0), dy1(k_ + 1, 0.0),
-        fp(k_ + 1, 0.0);
+    std::vector<double> besty(k_ + 1, 0.0), rhs(k_ + 1, 0.0), dy(k_ + 1, 0.0), dy1(k_ + 1, 0.0), fp(k_ + 1, 0.0);
     const int ldam = (k_ % 2 == 0) ? k_ + 1 : k_;
     std::vector<double> o(static_cast<std::size_t>(ldam) * ldam, 0.0);
 
@@ -199,12 +202,11 @@ class CsdpCall {
     have_solution_ = true;
 
     double pobj = 0, dobj = 0;
-    out.return_code =
-        sdp(n_, k_, c_, a_.data(), 0.0, constraints_.data(), byblocks_.data(), fill_, x_, y_, z_, cholxinv_,
-            cholzinv_, &pobj, &dobj, work1_, work2_, work3_, workvec[0].data(), workvec[1].data(),
-            workvec[2].data(), workvec[3].data(), workvec[4].data(), workvec[5].data(), workvec[6].data(),
-            workvec[7].data(), diag_o.data(), bestx_, besty.data(), bestz_, zi_, o.data(), rhs.data(), dz_,
-            dx_, dy.data(), dy1.data(), fp.data(), printlevel, params);
+    out.return_code = sdp(n_, k_, c_, a_.data(), 0.0, constraints_.data(), byblocks_.data(), fill_, x_, y_, z_,
+                          cholxinv_, cholzinv_, &pobj, &dobj, work1_, work2_, work3_, workvec[0].data(),
+                          workvec[1].data(), workvec[2].data(), workvec[3].data(), workvec[4].data(), workvec[5].data(),
+                          workvec[6].data(), workvec[7].data(), diag_o.data(), bestx_, besty.data(), bestz_, zi_,
+                          o.data(), rhs.data(), dz_, dx_, dy.data(), dy1.data(), fp.data(), printlevel, params);
     out.pobj = pobj;
     out.dobj = dobj;
     out.y.resize(k_);
@@ -297,8 +299,8 @@ DualSdp LmiDualSdp(const LmiProblem& problem, double shift, bool with_t,
 struct MarginOutcome {
   SdpOutput sdp;
   Eigen::VectorXd x;
-  double t = 0;         // y_t (descaled)
-  double max_eig = 0;   // λ_max(M(x)) (without the shift)
+  double t = 0;        // y_t (descaled)
+  double max_eig = 0;  // λ_max(M(x)) (without the shift)
   double pobj = 0, dobj = 0;
   int solves = 0;
 };
@@ -326,8 +328,10 @@ MarginOutcome MinMaxEig(const LmiProblem& problem, double shift,
     out.pobj = out.sdp.pobj / scale;
     out.dobj = out.sdp.dobj / scale;
     const double magnitude = std::abs(out.t);
-    if (rescale && pass == 0 && magnitude < 1.0 && magnitude > 0) scale = std::min(1.0 / magnitude, kMaxObjectiveScale);
-    else break;
+    if (rescale && pass == 0 && magnitude < 1.0 && magnitude > 0)
+      scale = std::min(1.0 / magnitude, kMaxObjectiveScale);
+    else
+      break;
   }
   if (out.x.size() == n) out.max_eig = MaxEig(problem.lmi.Evaluate(out.x));
   return out;
@@ -461,8 +465,10 @@ CsdpResult SolveMinAlphaCsdp(const LmiProblem& problem, double margin, const Csd
       // objective (a lower bound of t*) is > 0; otherwise CSDP's bracket [pobj, λ_max + margin]
       // straddles 0 and the decision is only CSDP's best guess (counted, not a proof).
       lo = mid;
-      if (m.pobj > 0) proven_lo = mid;
-      else ++undecided;
+      if (m.pobj > 0)
+        proven_lo = mid;
+      else
+        ++undecided;
     }
   }
   r.ok = Usable(r.return_code) && r.x.size() == n && r.max_eig <= -margin;

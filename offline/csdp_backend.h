@@ -35,21 +35,21 @@ struct CsdpResult {
   /// infeasible, 3 solved to reduced accuracy, ≥ 4 failure (see CSDP's documentation).
   /// −1: not called. For the bisection: the worst (largest) code seen, 0/3 being usable.
   int return_code = -1;
-  bool ok = false;         ///< every sdp() call returned 0 or 3 and `x` is meaningful.
+  bool ok = false;  ///< every sdp() call returned 0 or 3 and `x` is meaningful.
   /// max-margin: t = λ_max(M(x)) at CSDP's x (Eigen; an upper bound of the optimum);
   /// min-alpha: α_u = Δ_u² ν′/(m M_u²) at CSDP's x.
   double value = 0;
-  double t = 0;            ///< max-margin: CSDP's y_t (its dual objective, descaled).
+  double t = 0;                 ///< max-margin: CSDP's y_t (its dual objective, descaled).
   double primal_objective = 0;  ///< CSDP's tr(CX), descaled (a lower bound of the optimum).
   double dual_objective = 0;    ///< CSDP's aᵀy, descaled.
   /// Scalar min-alpha bisection: the bracket [lower_bound, value] of the infimum of α_u:
   /// `value` is attained by a point with λ_max(M(x)) ≤ −margin (checked with Eigen),
   /// `lower_bound` was proved infeasible by CSDP (max-margin subproblem t* > −margin).
   double lower_bound = 0;
-  Eigen::VectorXd x;       ///< decision vector, LmiProblem's layout (PackLmiVariables).
-  double max_eig = 0;      ///< λ_max(M(x)), Eigen.
-  int sdp_solves = 0;      ///< number of CSDP calls (1, or the bisection's count).
-  double solve_time_s = 0; ///< wall time of the whole call (data setup and CSDP).
+  Eigen::VectorXd x;        ///< decision vector, LmiProblem's layout (PackLmiVariables).
+  double max_eig = 0;       ///< λ_max(M(x)), Eigen.
+  int sdp_solves = 0;       ///< number of CSDP calls (1, or the bisection's count).
+  double solve_time_s = 0;  ///< wall time of the whole call (data setup and CSDP).
   std::string detail;
 };
 

@@ -30,8 +30,8 @@ struct alignas(PointRecord) SharedBlock {
 };
 static_assert(sizeof(SharedBlock) % alignof(PointRecord) == 0, "PointRecord after SharedBlock would be misaligned");
 
-void SolveChunk(const Table& table, const LmiOptions& options, int chunk, BarrierSolver& solver,
-                PointRecord* records, const std::vector<int>& slot_of_index, SharedBlock* shared) {
+void SolveChunk(const Table& table, const LmiOptions& options, int chunk, BarrierSolver& solver, PointRecord* records,
+                const std::vector<int>& slot_of_index, SharedBlock* shared) {
   std::optional<LmiVariables> previous;
   double previous_phi = 0;
   for (int index : ChunkPoints(table, chunk)) {
@@ -58,8 +58,8 @@ void SolveChunk(const Table& table, const LmiOptions& options, int chunk, Barrie
 void ShowProgress(int done, int total) {
   const int width = 40;
   const int filled = total > 0 ? width * done / total : width;
-  std::fprintf(stderr, "\r[%.*s%*s] %d/%d points", filled, "########################################", width - filled, "",
-               done, total);
+  std::fprintf(stderr, "\r[%.*s%*s] %d/%d points", filled, "########################################", width - filled,
+               "", done, total);
   std::fflush(stderr);
 }
 
@@ -101,7 +101,8 @@ Table SolveGrid(const Scenario& scenario, const GridOptions& options) {
     for (int i : ChunkPoints(table, c)) indices.push_back(i);
   std::sort(indices.begin(), indices.end());
   std::vector<int> slot_of_index(static_cast<std::size_t>(table.NumPoints()), -1);
-  for (std::size_t s = 0; s < indices.size(); ++s) slot_of_index[static_cast<std::size_t>(indices[s])] = static_cast<int>(s);
+  for (std::size_t s = 0; s < indices.size(); ++s)
+    slot_of_index[static_cast<std::size_t>(indices[s])] = static_cast<int>(s);
 
   LmiOptions lmi_options;
   lmi_options.objective = scenario.lmi.objective;

@@ -125,8 +125,8 @@ double JsonReader::Number(const std::string& key, const std::function<bool(doubl
   return number;
 }
 
-double JsonReader::Number(const std::string& key, const std::function<bool(double)>& rule,
-                          const std::string& rule_text, double default_value) {
+double JsonReader::Number(const std::string& key, const std::function<bool(double)>& rule, const std::string& rule_text,
+                          double default_value) {
   if (!Has(key)) {
     read_.insert(key);
     return default_value;

@@ -56,8 +56,8 @@ Eigen::MatrixXd LmiMatrix(const LmiParameters& p, const OperatingPoint<double>& 
   return LmiMatrixFromModel(p, ErrorModelA(op, p.vehicle), ErrorModelB(op, p.vehicle), v);
 }
 
-Eigen::MatrixXd LmiMatrixFromModel(const LmiParameters& p, const Eigen::Matrix3d& a, const Eigen::Matrix<double, 3, 2>& b,
-                                   const LmiVariables& v) {
+Eigen::MatrixXd LmiMatrixFromModel(const LmiParameters& p, const Eigen::Matrix3d& a,
+                                   const Eigen::Matrix<double, 3, 2>& b, const LmiVariables& v) {
   const Eigen::Matrix3d bbt = b * b.transpose();
   const double g = p.gamma_bar;
   const auto& o = kLmiBlockOffset;

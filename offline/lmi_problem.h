@@ -21,9 +21,9 @@ struct LmiParameters {
   VehicleParams<double> vehicle;
   std::array<double, 3> q1{2, 2, 2};
   std::array<double, 2> q2{0.05, 0.05};
-  double gamma_bar = 0.9;   ///< γ̄
-  double error_bound = 1;   ///< Δ_u
-  double range = 10;        ///< M_u
+  double gamma_bar = 0.9;  ///< γ̄
+  double error_bound = 1;  ///< Δ_u
+  double range = 10;       ///< M_u
   Multiplier multiplier = Multiplier::kIdentity;
 
   static LmiParameters FromScenario(const Scenario& scenario);
@@ -68,8 +68,8 @@ LmiVariables UnpackLmiVariables(const Eigen::VectorXd& x, Multiplier multiplier)
 Eigen::MatrixXd LmiMatrix(const LmiParameters& p, const OperatingPoint<double>& op, const LmiVariables& v);
 /// The same matrix for given model matrices A_k, B_k (LmiMatrix passes ErrorModelA/B at op).
 /// It is linear in A, and in B except for the m·B·Bᵀ terms: the certifier expands it so.
-Eigen::MatrixXd LmiMatrixFromModel(const LmiParameters& p, const Eigen::Matrix3d& a, const Eigen::Matrix<double, 3, 2>& b,
-                                   const LmiVariables& v);
+Eigen::MatrixXd LmiMatrixFromModel(const LmiParameters& p, const Eigen::Matrix3d& a,
+                                   const Eigen::Matrix<double, 3, 2>& b, const LmiVariables& v);
 
 /// G(x) = G₀ + Σᵢ xᵢ Gᵢ.
 struct AffineMatrix {

@@ -26,7 +26,8 @@ std::vector<AffineMatrix> ScalarCones(const LmiProblem& p, int extra_variables) 
   for (const auto& [offset, coefficients] : p.scalar_bounds) {
     AffineMatrix g;
     g.constant = Eigen::MatrixXd::Constant(1, 1, offset);
-    for (Eigen::Index i = 0; i < coefficients.size(); ++i) g.terms.push_back(Eigen::MatrixXd::Constant(1, 1, coefficients[i]));
+    for (Eigen::Index i = 0; i < coefficients.size(); ++i)
+      g.terms.push_back(Eigen::MatrixXd::Constant(1, 1, coefficients[i]));
     for (int i = 0; i < extra_variables; ++i) g.terms.push_back(Eigen::MatrixXd::Zero(1, 1));
     cones.push_back(std::move(g));
   }
@@ -175,9 +176,12 @@ bool LinearObjectivePath(const LmiProblem& p, const Eigen::VectorXd& c, const Ei
 
 std::string ToString(LmiStatus status) {
   switch (status) {
-    case LmiStatus::kFeasible: return "feasible";
-    case LmiStatus::kInfeasible: return "infeasible";
-    case LmiStatus::kFailed: return "failed";
+    case LmiStatus::kFeasible:
+      return "feasible";
+    case LmiStatus::kInfeasible:
+      return "infeasible";
+    case LmiStatus::kFailed:
+      return "failed";
   }
   return "?";
 }
@@ -209,8 +213,8 @@ LmiSolution SolveLmi(const LmiProblem& problem, const LmiOptions& options, Barri
     }
   }
   // A warm start that is not strictly feasible here still starts phase I close to the set.
-  const Eigen::VectorXd x0 = warm_start && (have_point || ScalarBoundSlack(problem.params, *warm_start) > 0) ? x
-                                                                                                    : DefaultStart(problem);
+  const Eigen::VectorXd x0 =
+      warm_start && (have_point || ScalarBoundSlack(problem.params, *warm_start) > 0) ? x : DefaultStart(problem);
   // Whether the objective's solve ran to completion: a point that passes the certificate but
   // whose solve stopped early is not reported feasible (it is not the requested solution).
   bool solve_converged = true;
@@ -242,7 +246,8 @@ LmiSolution SolveLmi(const LmiProblem& problem, const LmiOptions& options, Barri
     const BarrierResult center = AnalyticCenter(problem, x, options.margin, solver, &s);
     x = center.z;
     s.objective_value = center.objective;
-    if (!center.converged) not_converged("analytic center: Ipopt " + center.ipopt_status + ", Newton decrement too large");
+    if (!center.converged)
+      not_converged("analytic center: Ipopt " + center.ipopt_status + ", Newton decrement too large");
     if (options.objective == LmiObjective::kMinAlpha && center.converged) {
       const int n = problem.NumVariables();
       const int nu = 12;

@@ -39,14 +39,14 @@ struct LmiSolution {
   Eigen::Matrix<double, 2, 3> K = Eigen::Matrix<double, 2, 3>::Zero();
   double alpha_u = 0;
   double tau = 0;
-  double max_eig = 0;          ///< λ_max of (19) at the solution (or at the best point found).
-  double objective_value = 0;  ///< t (max-margin), α_u (min-alpha), barrier value (analytic center).
-  double newton_decrement = 0; ///< of the last barrier solve (scale-free optimality measure).
-  int iterations = 0;          ///< Ipopt iterations, all stages.
-  int stages = 0;              ///< barrier problems solved.
+  double max_eig = 0;           ///< λ_max of (19) at the solution (or at the best point found).
+  double objective_value = 0;   ///< t (max-margin), α_u (min-alpha), barrier value (analytic center).
+  double newton_decrement = 0;  ///< of the last barrier solve (scale-free optimality measure).
+  int iterations = 0;           ///< Ipopt iterations, all stages.
+  int stages = 0;               ///< barrier problems solved.
   bool warm_started = false;
   double solve_time_s = 0;
-  std::string detail;          ///< why it is not feasible, when it is not.
+  std::string detail;  ///< why it is not feasible, when it is not.
 };
 
 /// Solves LMI (19) for the chosen objective. `warm_start` (a neighbour's solution) is used

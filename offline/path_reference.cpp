@@ -283,9 +283,10 @@ void PathReference::Build(std::vector<Waypoint> w, const PathOptions& options, c
     out.y_m = p.y;
     out.curvature_per_m = Curvature(p);
     const double raw_heading = std::atan2(p.dy, p.dx);
-    out.heading_rad = k == 0 ? raw_heading
-                             : UnwrapNear(raw_heading, samples_[k - 1].heading_rad +
-                                                           0.5 * (samples_[k - 1].curvature_per_m + out.curvature_per_m) * ds);
+    out.heading_rad =
+        k == 0 ? raw_heading
+               : UnwrapNear(raw_heading, samples_[k - 1].heading_rad +
+                                             0.5 * (samples_[k - 1].curvature_per_m + out.curvature_per_m) * ds);
     // Nearest waypoint, for messages; the speed is interpolated linearly in s between knots.
     const double span = knot_s[segment + 1] - knot_s[segment];
     const double along = std::clamp((target - knot_s[segment]) / span, 0.0, 1.0);
@@ -293,11 +294,12 @@ void PathReference::Build(std::vector<Waypoint> w, const PathOptions& options, c
     if (std::abs(std::atan(options.wheelbase_m * out.curvature_per_m)) > kMaxSteerRad) {
       throw InputError(names.prefix(nearest) + ": curvature " + Format(out.curvature_per_m) +
                        " 1/m near this waypoint needs steering atan(l κ) = " +
-                       Format(std::atan(options.wheelbase_m * std::abs(out.curvature_per_m))) + " rad > 1.5 rad for wheelbase " +
-                       Format(options.wheelbase_m) + " m");
+                       Format(std::atan(options.wheelbase_m * std::abs(out.curvature_per_m))) +
+                       " rad > 1.5 rad for wheelbase " + Format(options.wheelbase_m) + " m");
     }
-    double v = options.speed_mps ? *options.speed_mps
-                                 : *w[segment].speed_mps + along * (*w[(segment + 1) % n].speed_mps - *w[segment].speed_mps);
+    double v = options.speed_mps
+                   ? *options.speed_mps
+                   : *w[segment].speed_mps + along * (*w[(segment + 1) % n].speed_mps - *w[segment].speed_mps);
     if (options.max_lateral_accel_mps2 && out.curvature_per_m != 0) {
       v = std::min(v, std::sqrt(*options.max_lateral_accel_mps2 / std::abs(out.curvature_per_m)));
     }
@@ -347,8 +349,8 @@ ReferenceSample<double> PathReference::Sample(double t_s, double wheelbase_m) co
   local = std::clamp(local, 0.0, period);  // an open path holds its end (and its start for t < 0)
   const auto after = std::upper_bound(samples_.begin(), samples_.end(), local,
                                       [](double t, const PathSample& p) { return t < p.t_s; });
-  const std::size_t i =
-      std::min<std::size_t>(samples_.size() - 2, static_cast<std::size_t>(std::max<std::ptrdiff_t>(0, after - samples_.begin() - 1)));
+  const std::size_t i = std::min<std::size_t>(
+      samples_.size() - 2, static_cast<std::size_t>(std::max<std::ptrdiff_t>(0, after - samples_.begin() - 1)));
   const double dt = samples_[i + 1].t_s - samples_[i].t_s;
   const PathSample p = At(i, std::clamp((local - samples_[i].t_s) / dt, 0.0, 1.0));
   ReferenceSample<double> out;
@@ -431,8 +433,8 @@ PathProjection PathReference::Project(double x_m, double y_m, double s_hint_m) c
       result.y_m = c.y_m;
       result.heading_rad = c.heading_rad;
       result.lateral_m = -dx * std::sin(c.heading_rad) + dy * std::cos(c.heading_rad);
-      result.beyond_end = !closed_ && j + 1 == last && f == 1.0 &&
-                          dx * std::cos(c.heading_rad) + dy * std::sin(c.heading_rad) > 0;
+      result.beyond_end =
+          !closed_ && j + 1 == last && f == 1.0 && dx * std::cos(c.heading_rad) + dy * std::sin(c.heading_rad) > 0;
     }
   }
   if (closed_ && result.s_m >= length_m()) {
@@ -443,16 +445,16 @@ PathProjection PathReference::Project(double x_m, double y_m, double s_hint_m) c
 }
 
 std::pair<double, double> PathReference::speed_range_mps() const {
-  const auto [lo, hi] = std::minmax_element(samples_.begin(), samples_.end(), [](const PathSample& a, const PathSample& b) {
-    return a.speed_mps < b.speed_mps;
-  });
+  const auto [lo, hi] =
+      std::minmax_element(samples_.begin(), samples_.end(),
+                          [](const PathSample& a, const PathSample& b) { return a.speed_mps < b.speed_mps; });
   return {lo->speed_mps, hi->speed_mps};
 }
 
 std::pair<double, double> PathReference::steer_range_rad(double wheelbase_m) const {
-  const auto [lo, hi] = std::minmax_element(samples_.begin(), samples_.end(), [](const PathSample& a, const PathSample& b) {
-    return a.curvature_per_m < b.curvature_per_m;
-  });
+  const auto [lo, hi] = std::minmax_element(
+      samples_.begin(), samples_.end(),
+      [](const PathSample& a, const PathSample& b) { return a.curvature_per_m < b.curvature_per_m; });
   return {std::atan(wheelbase_m * lo->curvature_per_m), std::atan(wheelbase_m * hi->curvature_per_m)};
 }
 

@@ -35,10 +35,10 @@ struct PathOptions {
 
 /// The closest point of a path to a position.
 struct PathProjection {
-  double s_m = 0;              ///< arc length of the closest point (in [0, L) for a closed path).
-  double lateral_m = 0;        ///< signed distance from the path to the position, > 0 to the left.
-  double heading_rad = 0;      ///< path heading φ(s) there (unwrapped, as in the sample table).
-  double x_m = 0, y_m = 0;     ///< the closest point itself.
+  double s_m = 0;           ///< arc length of the closest point (in [0, L) for a closed path).
+  double lateral_m = 0;     ///< signed distance from the path to the position, > 0 to the left.
+  double heading_rad = 0;   ///< path heading φ(s) there (unwrapped, as in the sample table).
+  double x_m = 0, y_m = 0;  ///< the closest point itself.
   /// Open path only: the closest point is the end point and the position lies past it.
   bool beyond_end = false;
 };

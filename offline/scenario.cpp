@@ -27,7 +27,7 @@ constexpr double kMinWheelbaseM = 1e-3, kMaxWheelbaseM = 100;
 constexpr double kMaxLengthM = 1e6;  // radius, amplitudes
 constexpr double kMaxSpeedMps = 100;
 constexpr double kMaxFrequencyRadps = 100;
-constexpr double kMinWeight = 1e-6, kMaxWeight = 1e6;  // entries of Q₁, Q₂
+constexpr double kMinWeight = 1e-6, kMaxWeight = 1e6;        // entries of Q₁, Q₂
 constexpr double kMinQuantizer = 1e-6, kMaxQuantizer = 1e6;  // Δ_u, M_u
 constexpr double kMaxAlmParameter = 1e6;
 // λ₁ = γ̄‖Q_w‖(1 + offset): an offset below this puts λ₁ within a few thousand rounding units of
@@ -70,8 +70,9 @@ Axis ReadAxis(JsonReader reader, bool speed) {
   Axis axis;
   axis.min = reader.Number("min", speed ? PositiveUpTo(kMaxSpeedMps) : Any,
                            speed ? PositiveUpToText(kMaxSpeedMps) : "any finite value");
-  axis.max = reader.Number("max", [&](double v) { return v >= axis.min && (!speed || v <= kMaxSpeedMps); },
-                           speed ? "must be >= min and <= 100" : "must be >= min");
+  axis.max = reader.Number(
+      "max", [&](double v) { return v >= axis.min && (!speed || v <= kMaxSpeedMps); },
+      speed ? "must be >= min and <= 100" : "must be >= min");
   axis.points = static_cast<int>(reader.Integer("points", 2, kMaxGridPoints));
   if (axis.max == axis.min) reader.Fail("max", "must be > min for an axis of several points");
   reader.RejectUnknownKeys();
@@ -84,10 +85,11 @@ std::shared_ptr<const PathReference> ReadPathReference(JsonReader& ref, const st
   const std::string file = ref.String("file");
   if (file.empty()) ref.Fail("file", "must name a CSV file");
   const bool closed = ref.Boolean("closed");
-  const std::optional<double> speed = ref.OptionalNumber(
-      "speed_mps", PositiveUpTo(kMaxSpeedMps), PositiveUpToText(kMaxSpeedMps) + " (v_d = 0 makes the error model uncontrollable)");
-  const std::optional<double> accel =
-      ref.OptionalNumber("max_lateral_accel_mps2", PositiveUpTo(kMaxLateralAccelMps2), PositiveUpToText(kMaxLateralAccelMps2));
+  const std::optional<double> speed =
+      ref.OptionalNumber("speed_mps", PositiveUpTo(kMaxSpeedMps),
+                         PositiveUpToText(kMaxSpeedMps) + " (v_d = 0 makes the error model uncontrollable)");
+  const std::optional<double> accel = ref.OptionalNumber("max_lateral_accel_mps2", PositiveUpTo(kMaxLateralAccelMps2),
+                                                         PositiveUpToText(kMaxLateralAccelMps2));
   const std::filesystem::path relative(file);
   const std::string resolved =
       relative.is_absolute() ? file : (std::filesystem::path(source).parent_path() / relative).string();
@@ -111,18 +113,24 @@ std::string ToString(Multiplier multiplier) { return multiplier == Multiplier::k
 
 std::string ToString(LmiObjective objective) {
   switch (objective) {
-    case LmiObjective::kAnalyticCenter: return "analytic-center";
-    case LmiObjective::kMaxMargin: return "max-margin";
-    case LmiObjective::kMinAlpha: return "min-alpha";
+    case LmiObjective::kAnalyticCenter:
+      return "analytic-center";
+    case LmiObjective::kMaxMargin:
+      return "max-margin";
+    case LmiObjective::kMinAlpha:
+      return "min-alpha";
   }
   return "?";
 }
 
 std::string ToString(PlantKind plant) {
   switch (plant) {
-    case PlantKind::kLinear: return "linear";
-    case PlantKind::kKinematic: return "kinematic";
-    case PlantKind::kDynamic: return "dynamic";
+    case PlantKind::kLinear:
+      return "linear";
+    case PlantKind::kKinematic:
+      return "kinematic";
+    case PlantKind::kDynamic:
+      return "dynamic";
   }
   return "?";
 }
@@ -157,15 +165,16 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
   {
     JsonReader vehicle = top.Object("vehicle");
     s.vehicle.wheelbase_m = vehicle.Number("wheelbase_m", Between(kMinWheelbaseM, kMaxWheelbaseM),
-                                              BetweenText(kMinWheelbaseM, kMaxWheelbaseM));
+                                           BetweenText(kMinWheelbaseM, kMaxWheelbaseM));
     VehicleDynamics& d = s.dynamics;
-    d.mass_kg = vehicle.Number("mass_kg", Between(kMinMassKg, kMaxMassKg), BetweenText(kMinMassKg, kMaxMassKg),
-                               d.mass_kg);
+    d.mass_kg =
+        vehicle.Number("mass_kg", Between(kMinMassKg, kMaxMassKg), BetweenText(kMinMassKg, kMaxMassKg), d.mass_kg);
     d.yaw_inertia_kgm2 = vehicle.Number("yaw_inertia_kgm2", Between(kMinYawInertiaKgm2, kMaxYawInertiaKgm2),
                                         BetweenText(kMinYawInertiaKgm2, kMaxYawInertiaKgm2), d.yaw_inertia_kgm2);
     const double l = s.vehicle.wheelbase_m;
-    d.front_axle_m = vehicle.Number("front_axle_m", [l](double v) { return v > 0 && v < l; },
-                                    "must be > 0 and < vehicle.wheelbase_m (l_r = l - l_f > 0)", d.FrontAxle(l));
+    d.front_axle_m = vehicle.Number(
+        "front_axle_m", [l](double v) { return v > 0 && v < l; },
+        "must be > 0 and < vehicle.wheelbase_m (l_r = l - l_f > 0)", d.FrontAxle(l));
     d.cornering_stiffness_front_npr =
         vehicle.Number("cornering_stiffness_front_npr", Between(kMinStiffnessNpr, kMaxStiffnessNpr),
                        BetweenText(kMinStiffnessNpr, kMaxStiffnessNpr), d.cornering_stiffness_front_npr);
@@ -174,7 +183,8 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
                        BetweenText(kMinStiffnessNpr, kMaxStiffnessNpr), d.cornering_stiffness_rear_npr);
     vehicle.RejectUnknownKeys();
   }
-  s.vehicle.sample_time_s = top.Number("sample_time_s", PositiveUpTo(kMaxSampleTimeS), PositiveUpToText(kMaxSampleTimeS));
+  s.vehicle.sample_time_s =
+      top.Number("sample_time_s", PositiveUpTo(kMaxSampleTimeS), PositiveUpToText(kMaxSampleTimeS));
   s.vehicle.discretization = top.Enum("discretization", {"euler", "zoh"}, "euler") == "euler"
                                  ? Discretization::kEuler
                                  : Discretization::kZeroOrderHold;
@@ -185,8 +195,9 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
     if (kind == "circle") {
       s.reference.kind = ReferenceKind::kCircle;
       s.reference.radius_m = ref.Number("radius_m", PositiveUpTo(kMaxLengthM), PositiveUpToText(kMaxLengthM));
-      s.reference.speed_mps = ref.Number("speed_mps", PositiveUpTo(kMaxSpeedMps),
-                                         PositiveUpToText(kMaxSpeedMps) + " (v_d = 0 makes the error model uncontrollable)");
+      s.reference.speed_mps =
+          ref.Number("speed_mps", PositiveUpTo(kMaxSpeedMps),
+                     PositiveUpToText(kMaxSpeedMps) + " (v_d = 0 makes the error model uncontrollable)");
       const auto center = ref.Numbers("center_m", 2, Any, "finite");
       s.reference.center_x_m = center[0];
       s.reference.center_y_m = center[1];
@@ -197,11 +208,14 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
     } else if (kind == "path") {
       s.path = ReadPathReference(ref, source, s.vehicle.wheelbase_m);
     } else if (kind == "double-lane-change") {
-      const double speed = ref.Number("speed_mps", PositiveUpTo(kMaxSpeedMps),
-                                      PositiveUpToText(kMaxSpeedMps) + " (v_d = 0 makes the error model uncontrollable)");
-      const double width = ref.Number("vehicle_width_m", PositiveUpTo(kMaxVehicleWidthM), PositiveUpToText(kMaxVehicleWidthM));
+      const double speed =
+          ref.Number("speed_mps", PositiveUpTo(kMaxSpeedMps),
+                     PositiveUpToText(kMaxSpeedMps) + " (v_d = 0 makes the error model uncontrollable)");
+      const double width =
+          ref.Number("vehicle_width_m", PositiveUpTo(kMaxVehicleWidthM), PositiveUpToText(kMaxVehicleWidthM));
       const double run_in = ref.Number("run_in_m", Between(kMinRunM, kMaxRunM), BetweenText(kMinRunM, kMaxRunM), 20.0);
-      const double run_out = ref.Number("run_out_m", Between(kMinRunM, kMaxRunM), BetweenText(kMinRunM, kMaxRunM), 20.0);
+      const double run_out =
+          ref.Number("run_out_m", Between(kMinRunM, kMaxRunM), BetweenText(kMinRunM, kMaxRunM), 20.0);
       try {
         s.path = std::make_shared<const PathReference>(
             PathReference::DoubleLaneChange(speed, width, s.vehicle.wheelbase_m, run_in, run_out));
@@ -223,8 +237,10 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
 
   {
     JsonReader weights = top.Object("weights");
-    const auto q1 = weights.Numbers("Q1", 3, Between(kMinWeight, kMaxWeight), "weights " + BetweenText(kMinWeight, kMaxWeight));
-    const auto q2 = weights.Numbers("Q2", 2, Between(kMinWeight, kMaxWeight), "weights " + BetweenText(kMinWeight, kMaxWeight));
+    const auto q1 =
+        weights.Numbers("Q1", 3, Between(kMinWeight, kMaxWeight), "weights " + BetweenText(kMinWeight, kMaxWeight));
+    const auto q2 =
+        weights.Numbers("Q2", 2, Between(kMinWeight, kMaxWeight), "weights " + BetweenText(kMinWeight, kMaxWeight));
     for (int i = 0; i < 3; ++i) s.q1[i] = q1[i];
     for (int i = 0; i < 2; ++i) s.q2[i] = q2[i];
     weights.RejectUnknownKeys();
@@ -235,33 +251,36 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
     JsonReader quantizer = top.Object("quantizer");
     s.error_bound = quantizer.Number("error_bound", Between(kMinQuantizer, kMaxQuantizer),
                                      BetweenText(kMinQuantizer, kMaxQuantizer));
-    s.range = quantizer.Number("range", [&](double v) { return v > s.error_bound && v <= kMaxQuantizer; },
-                               "must be > quantizer.error_bound (0 < Δ_u < M_u) and <= 1e+06");
+    s.range = quantizer.Number(
+        "range", [&](double v) { return v > s.error_bound && v <= kMaxQuantizer; },
+        "must be > quantizer.error_bound (0 < Δ_u < M_u) and <= 1e+06");
     quantizer.RejectUnknownKeys();
   }
   {
     JsonReader dropout = top.Object("dropout");
-    s.success_probability = dropout.Number("success_probability", [](double v) { return v > 0 && v < 1; },
-                                           "must be in the open interval (0, 1)");
+    s.success_probability = dropout.Number(
+        "success_probability", [](double v) { return v > 0 && v < 1; }, "must be in the open interval (0, 1)");
     dropout.RejectUnknownKeys();
   }
   if (top.Has("lmi")) {
     JsonReader lmi = top.Object("lmi");
-    s.lmi.objective = ParseLmiObjective(lmi.Enum("objective", {"analytic-center", "max-margin", "min-alpha"},
-                                                 "analytic-center"));
+    s.lmi.objective =
+        ParseLmiObjective(lmi.Enum("objective", {"analytic-center", "max-margin", "min-alpha"}, "analytic-center"));
     s.lmi.multiplier = ParseMultiplier(lmi.Enum("multiplier", {"identity", "scalar"}, "identity"));
-    s.lmi.margin = lmi.Number("margin", [](double v) { return v >= 0 && v < 1; }, "must be in [0, 1)", s.lmi.margin);
+    s.lmi.margin = lmi.Number(
+        "margin", [](double v) { return v >= 0 && v < 1; }, "must be in [0, 1)", s.lmi.margin);
     lmi.RejectUnknownKeys();
   }
   if (top.Has("alm")) {
     JsonReader alm = top.Object("alm");
     s.alm.max_iterations = static_cast<int>(alm.Integer("max_iterations", 1, 100000, s.alm.max_iterations));
-    s.alm.sigma0 = alm.Number("sigma0", PositiveUpTo(kMaxAlmParameter), PositiveUpToText(kMaxAlmParameter), s.alm.sigma0);
+    s.alm.sigma0 =
+        alm.Number("sigma0", PositiveUpTo(kMaxAlmParameter), PositiveUpToText(kMaxAlmParameter), s.alm.sigma0);
     s.alm.rho = alm.Number("rho", PositiveUpTo(kMaxAlmParameter), PositiveUpToText(kMaxAlmParameter), s.alm.rho);
     s.alm.eta = alm.Number("eta", PositiveUpTo(kMaxAlmParameter), PositiveUpToText(kMaxAlmParameter), s.alm.eta);
-    s.alm.lambda_start_offset = alm.Number("lambda_start_offset", Between(kMinLambdaStartOffset, kMaxAlmParameter),
-                                           BetweenText(kMinLambdaStartOffset, kMaxAlmParameter),
-                                           s.alm.lambda_start_offset);
+    s.alm.lambda_start_offset =
+        alm.Number("lambda_start_offset", Between(kMinLambdaStartOffset, kMaxAlmParameter),
+                   BetweenText(kMinLambdaStartOffset, kMaxAlmParameter), s.alm.lambda_start_offset);
     alm.RejectUnknownKeys();
   }
   if (top.Has("grid")) {
@@ -271,26 +290,30 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
     s.grid.axes_from_reference = grid.Enum("axes", {"explicit", "from-reference"}, "explicit") == "from-reference";
     s.grid.speed_margin_mps = grid.Number("speed_margin_mps", Between(0, kMaxSpeedMps), BetweenText(0, kMaxSpeedMps),
                                           s.grid.speed_margin_mps);
-    s.grid.steer_margin_rad = grid.Number("steer_margin_rad", Between(0, 1), BetweenText(0, 1), s.grid.steer_margin_rad);
+    s.grid.steer_margin_rad =
+        grid.Number("steer_margin_rad", Between(0, 1), BetweenText(0, 1), s.grid.steer_margin_rad);
     if (s.grid.axes_from_reference) {
       // v_d and δ_d axes over the reference's range widened by the margins; an axis whose range is
       // a single value (the circle's speed) is left out unless points are asked for.
       if (grid.Has("speed_mps") || grid.Has("steer_rad"))
-        grid.Fail("axes", "\"from-reference\" derives speed_mps and steer_rad: give speed_points and steer_points instead");
+        grid.Fail("axes",
+                  "\"from-reference\" derives speed_mps and steer_rad: give speed_points and steer_points instead");
       const ReferenceRange range = s.Range();
       const int speed_points = static_cast<int>(grid.Integer("speed_points", 0, kMaxGridPoints, 0));
       const int steer_points = static_cast<int>(grid.Integer("steer_points", 0, kMaxGridPoints, 0));
-      if (speed_points == 1 || steer_points == 1) grid.Fail(speed_points == 1 ? "speed_points" : "steer_points",
-                                                           "must be 0 (no axis) or at least 2");
+      if (speed_points == 1 || steer_points == 1)
+        grid.Fail(speed_points == 1 ? "speed_points" : "steer_points", "must be 0 (no axis) or at least 2");
       if (speed_points >= 2) {
         s.grid.speed_mps = Axis{std::max(0.1, range.speed_min_mps - s.grid.speed_margin_mps),
                                 std::min(kMaxSpeedMps, range.speed_max_mps + s.grid.speed_margin_mps), speed_points};
-        if (!(s.grid.speed_mps->max > s.grid.speed_mps->min)) grid.Fail("speed_margin_mps", "gives an empty speed axis");
+        if (!(s.grid.speed_mps->max > s.grid.speed_mps->min))
+          grid.Fail("speed_margin_mps", "gives an empty speed axis");
       }
       if (steer_points >= 2) {
         s.grid.steer_rad = Axis{std::max(-kMaxSteerRad, range.steer_min_rad - s.grid.steer_margin_rad),
                                 std::min(kMaxSteerRad, range.steer_max_rad + s.grid.steer_margin_rad), steer_points};
-        if (!(s.grid.steer_rad->max > s.grid.steer_rad->min)) grid.Fail("steer_margin_rad", "gives an empty steering axis");
+        if (!(s.grid.steer_rad->max > s.grid.steer_rad->min))
+          grid.Fail("steer_margin_rad", "gives an empty steering axis");
       }
     }
     if (grid.Has("speed_mps")) s.grid.speed_mps = ReadAxis(grid.Object("speed_mps"), true);
@@ -323,8 +346,8 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
     JsonReader sim = top.Object("simulation");
     s.simulation.duration_s = sim.Number("duration_s", DurationInRange, kDurationRule, s.simulation.duration_s);
     if (sim.Has("initial_error")) {
-      const auto e = sim.Numbers("initial_error", 3, [](double v) { return std::abs(v) <= kMaxInitialError; },
-                                  "|x| must be <= 1000");
+      const auto e = sim.Numbers(
+          "initial_error", 3, [](double v) { return std::abs(v) <= kMaxInitialError; }, "|x| must be <= 1000");
       for (int i = 0; i < 3; ++i) s.simulation.initial_error[i] = e[i];
     }
     s.simulation.seed = static_cast<std::uint64_t>(sim.Integer("seed", 0, INT64_MAX, 1));

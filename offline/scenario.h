@@ -9,9 +9,9 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include "offline/path_reference.h"
 #include "online/alm_core.h"
 #include "online/input_limits.h"
-#include "offline/path_reference.h"
 #include "online/model.h"
 #include "online/reference.h"
 
@@ -52,9 +52,9 @@ HeadingChoice ParseHeadingChoice(const std::string& text);  ///< throws InputErr
 
 struct GridSettings {
   HeadingChoice heading = HeadingChoice::kAuto;
-  int phi_points = 72;             ///< φ_d periodic on [0, 2π): φ_i = 2π i / phi_points.
-  std::optional<Axis> speed_mps;   ///< v_d axis, when the reference's speed varies.
-  std::optional<Axis> steer_rad;   ///< δ_d axis, when the reference's steering varies.
+  int phi_points = 72;            ///< φ_d periodic on [0, 2π): φ_i = 2π i / phi_points.
+  std::optional<Axis> speed_mps;  ///< v_d axis, when the reference's speed varies.
+  std::optional<Axis> steer_rad;  ///< δ_d axis, when the reference's steering varies.
   /// `"axes": "from-reference"`: the axes above were derived from the reference's range
   /// (Scenario::ReferenceRange) widened by these margins; also the tolerance with which
   /// `simulate` accepts a table whose domain misses the reference.
@@ -121,17 +121,17 @@ struct SimulationSettings {
 struct Scenario {
   std::string name;
   VehicleParams<double> vehicle;
-  VehicleDynamics dynamics;               ///< used by the `dynamic` plant only.
+  VehicleDynamics dynamics;  ///< used by the `dynamic` plant only.
   /// The analytic reference (kinds `circle`, `figure-eight`); unused when `path` is set.
   Reference<double> reference;
   /// The path reference (kinds `path`, `double-lane-change`); null for the analytic kinds.
   std::shared_ptr<const PathReference> path;
-  std::array<double, 3> q1{2, 2, 2};      ///< diagonal of Q₁ (state weight).
-  std::array<double, 2> q2{0.05, 0.05};   ///< diagonal of Q₂ (input weight).
-  int horizon = 2;                        ///< p.
-  double error_bound = 1.0;               ///< Δ_u.
-  double range = 10.0;                    ///< M_u.
-  double success_probability = 0.9;       ///< γ̄ = E{γ(k)}.
+  std::array<double, 3> q1{2, 2, 2};     ///< diagonal of Q₁ (state weight).
+  std::array<double, 2> q2{0.05, 0.05};  ///< diagonal of Q₂ (input weight).
+  int horizon = 2;                       ///< p.
+  double error_bound = 1.0;              ///< Δ_u.
+  double range = 10.0;                   ///< M_u.
+  double success_probability = 0.9;      ///< γ̄ = E{γ(k)}.
   LmiSettings lmi;
   AlmOptions<double> alm;  ///< Algorithm 1's parameters (the `alm` block), as the controller takes them.
   GridSettings grid;

@@ -16,8 +16,10 @@ nlohmann::json AxisJson(const TableAxis<double>& a) { return {{"min", a.min}, {"
 
 TableAxis<double> ReadTableAxis(JsonReader r) {
   TableAxis<double> a;
-  a.min = r.Number("min", [](double) { return true; }, "finite");
-  a.max = r.Number("max", [&](double v) { return v >= a.min; }, "must be >= min");
+  a.min = r.Number(
+      "min", [](double) { return true; }, "finite");
+  a.max = r.Number(
+      "max", [&](double v) { return v >= a.min; }, "must be >= min");
   a.points = static_cast<int>(r.Integer("points", 1, 100000));
   if (a.points > 1 && !(a.max > a.min)) r.Fail("max", "must be > min for an axis of several points");
   r.RejectUnknownKeys();
@@ -32,7 +34,8 @@ LmiStatus ParseStatus(JsonReader& r, const std::string& key) {
 Eigen::MatrixXd ReadMatrix(JsonReader& r, const std::string& key, int rows, int cols) {
   const nlohmann::json& m = r.Raw(key);
   const std::string shape = std::to_string(rows) + "x" + std::to_string(cols);
-  if (!m.is_array() || static_cast<int>(m.size()) != rows) r.Fail(key, "expected a " + shape + " matrix (array of rows)");
+  if (!m.is_array() || static_cast<int>(m.size()) != rows)
+    r.Fail(key, "expected a " + shape + " matrix (array of rows)");
   Eigen::MatrixXd out(rows, cols);
   for (int i = 0; i < rows; ++i) {
     if (!m[i].is_array() || static_cast<int>(m[i].size()) != cols) r.Fail(key, "expected a " + shape + " matrix");
@@ -72,7 +75,8 @@ double HeadingSymmetryResidual(const LmiParameters& params, const OperatingPoint
     Eigen::Matrix3d p = Eigen::Matrix3d::Identity();
     p.topLeftCorner<2, 2>() << std::cos(theta), -std::sin(theta), std::sin(theta), std::cos(theta);
     Eigen::MatrixXd t = Eigen::MatrixXd::Identity(kLmiSize, kLmiSize);
-    for (int b : {0, 1, 2, 4}) t.block<3, 3>(kLmiBlockOffset[static_cast<std::size_t>(b)], kLmiBlockOffset[static_cast<std::size_t>(b)]) = p;
+    for (int b : {0, 1, 2, 4})
+      t.block<3, 3>(kLmiBlockOffset[static_cast<std::size_t>(b)], kLmiBlockOffset[static_cast<std::size_t>(b)]) = p;
     const Eigen::MatrixXd rotated = LmiMatrix(params, op_theta, RotateLmiVariables(x, theta));
     worst = std::max(worst, (rotated - t * m0 * t.transpose()).cwiseAbs().maxCoeff() / scale);
   }
@@ -187,9 +191,13 @@ nlohmann::json TableToJson(const Table& t) {
   nlohmann::json j;
   j["schema"] = kTableSchema;
   j["scenario"] = {{"name", t.scenario_name}, {"hash", t.scenario_hash}, {"parameters", t.parameters}};
-  j["grid"] = {{"phi_points", t.phi_points}, {"speed_mps", AxisJson(t.speed)}, {"steer_rad", AxisJson(t.steer)},
-               {"chunk_size", kTableChunkSize}, {"heading", ToString(t.heading)},
-               {"heading_reason", t.heading_reason}, {"symmetry_residual", t.symmetry_residual}};
+  j["grid"] = {{"phi_points", t.phi_points},
+               {"speed_mps", AxisJson(t.speed)},
+               {"steer_rad", AxisJson(t.steer)},
+               {"chunk_size", kTableChunkSize},
+               {"heading", ToString(t.heading)},
+               {"heading_reason", t.heading_reason},
+               {"symmetry_residual", t.symmetry_residual}};
   if (t.shard) j["shard"] = {{"index", t.shard->first}, {"count", t.shard->second}};
   nlohmann::json points = nlohmann::json::array();
   for (const TablePoint& p : t.points) {
@@ -220,8 +228,10 @@ nlohmann::json TableToJson(const Table& t) {
                           {"subdivisions", c.subdivisions},
                           {"interp", ToString(c.interpolation)},
                           {"worst_max_eig", c.worst_max_eig},
-                          {"worst_at", {{"phi_rad", c.worst_at.heading_rad}, {"speed_mps", c.worst_at.speed_mps},
-                                        {"steer_rad", c.worst_at.steer_rad}}},
+                          {"worst_at",
+                           {{"phi_rad", c.worst_at.heading_rad},
+                            {"speed_mps", c.worst_at.speed_mps},
+                            {"steer_rad", c.worst_at.steer_rad}}},
                           {"checked_points", c.checked_points},
                           {"cell_max_eig", c.cell_max_eig}};
     if (c.method == CertificationMethod::kProven) {
@@ -269,20 +279,25 @@ Table ParseTable(const nlohmann::json& document, const std::string& source) {
     for (int i = 0; i < 3; ++i) t.lmi.q1[i] = q1[i];
     for (int i = 0; i < 2; ++i) t.lmi.q2[i] = q2[i];
     t.lmi.error_bound = pr.Number("error_bound", positive, "must be > 0");
-    t.lmi.range = pr.Number("range", [&](double v) { return v > t.lmi.error_bound; }, "must be > error_bound");
-    t.lmi.gamma_bar = pr.Number("success_probability", [](double v) { return v > 0 && v < 1; }, "must be in (0, 1)");
+    t.lmi.range = pr.Number(
+        "range", [&](double v) { return v > t.lmi.error_bound; }, "must be > error_bound");
+    t.lmi.gamma_bar = pr.Number(
+        "success_probability", [](double v) { return v > 0 && v < 1; }, "must be in (0, 1)");
     t.lmi.multiplier = ParseMultiplier(pr.Enum("multiplier", {"identity", "scalar"}));
     t.objective = ParseLmiObjective(pr.Enum("objective", {"analytic-center", "max-margin", "min-alpha"}));
-    t.margin = pr.Number("margin", [](double v) { return v >= 0 && v < 1; }, "must be in [0, 1)");
+    t.margin = pr.Number(
+        "margin", [](double v) { return v >= 0 && v < 1; }, "must be in [0, 1)");
     pr.RejectUnknownKeys();
     sc.RejectUnknownKeys();
   }
   {
     JsonReader g = top.Object("grid");
     if (!v1) {
-      t.heading = g.Enum("heading", {"reduced", "gridded"}) == "reduced" ? HeadingForm::kReduced : HeadingForm::kGridded;
+      t.heading =
+          g.Enum("heading", {"reduced", "gridded"}) == "reduced" ? HeadingForm::kReduced : HeadingForm::kGridded;
       t.heading_reason = g.String("heading_reason");
-      t.symmetry_residual = g.Number("symmetry_residual", [](double v) { return v >= 0; }, "must be >= 0");
+      t.symmetry_residual = g.Number(
+          "symmetry_residual", [](double v) { return v >= 0; }, "must be >= 0");
       if (t.heading == HeadingForm::kReduced && !(t.symmetry_residual <= kSymmetryTolerance)) {
         g.Fail("symmetry_residual", "a reduced table needs the heading symmetry (residual <= 1e-12)");
       }
@@ -296,9 +311,11 @@ Table ParseTable(const nlohmann::json& document, const std::string& source) {
     const auto chunk = g.Integer("chunk_size", 1, 100000);
     if (chunk != kTableChunkSize) g.Fail("chunk_size", "must be " + std::to_string(kTableChunkSize));
     if (t.speed.points == 1 && !(t.speed.min > 0)) g.Fail("speed_mps", "v_d must be > 0");
-    if (std::abs(t.steer.min) >= 1.5 || std::abs(t.steer.max) >= 1.5) g.Fail("steer_rad", "|δ_d| must be below 1.5 rad");
+    if (std::abs(t.steer.min) >= 1.5 || std::abs(t.steer.max) >= 1.5)
+      g.Fail("steer_rad", "|δ_d| must be below 1.5 rad");
     if (t.speed.min <= 0) g.Fail("speed_mps", "v_d must be > 0");
-    if (static_cast<long>(t.phi_points) * t.speed.points * t.steer.points > 10000000) g.Fail("phi_points", "grid too large");
+    if (static_cast<long>(t.phi_points) * t.speed.points * t.steer.points > 10000000)
+      g.Fail("phi_points", "grid too large");
     g.RejectUnknownKeys();
   }
   if (top.Has("shard")) {
@@ -318,24 +335,33 @@ Table ParseTable(const nlohmann::json& document, const std::string& source) {
     p.index = static_cast<int>(q.Integer("index", 0, t.NumPoints() - 1));
     if (p.index <= previous) q.Fail("index", "points must be in increasing index order (duplicate or reordered point)");
     previous = p.index;
-    p.op.heading_rad = q.Number("phi_rad", [](double) { return true; }, "finite");
-    p.op.speed_mps = q.Number("speed_mps", [](double v) { return v > 0; }, "must be > 0");
-    p.op.steer_rad = q.Number("steer_rad", [](double v) { return std::abs(v) < 1.5; }, "|δ_d| < 1.5");
+    p.op.heading_rad = q.Number(
+        "phi_rad", [](double) { return true; }, "finite");
+    p.op.speed_mps = q.Number(
+        "speed_mps", [](double v) { return v > 0; }, "must be > 0");
+    p.op.steer_rad = q.Number(
+        "steer_rad", [](double v) { return std::abs(v) < 1.5; }, "|δ_d| < 1.5");
     const OperatingPoint<double> expected = t.GridPoint(p.index);
     if (std::abs(p.op.heading_rad - expected.heading_rad) > 1e-12 ||
-        std::abs(p.op.speed_mps - expected.speed_mps) > 1e-12 || std::abs(p.op.steer_rad - expected.steer_rad) > 1e-12) {
+        std::abs(p.op.speed_mps - expected.speed_mps) > 1e-12 ||
+        std::abs(p.op.steer_rad - expected.steer_rad) > 1e-12) {
       q.Fail("index", "coordinates do not match grid point " + std::to_string(p.index));
     }
     p.status = ParseStatus(q, "status");
     p.variables.Wbar = ReadMatrix(q, "Wbar", 3, 3);
     p.variables.Sbar = ReadMatrix(q, "Sbar", 2, 3);
-    p.variables.nu = q.Number("nu", [](double) { return true; }, "finite");
-    p.variables.m = q.Number("multiplier_m", [](double) { return true; }, "finite");
-    p.max_eig = q.Number("max_eig", [](double) { return true; }, "finite");
+    p.variables.nu = q.Number(
+        "nu", [](double) { return true; }, "finite");
+    p.variables.m = q.Number(
+        "multiplier_m", [](double) { return true; }, "finite");
+    p.max_eig = q.Number(
+        "max_eig", [](double) { return true; }, "finite");
     p.iterations = static_cast<int>(q.Integer("iterations", 0, INT32_MAX));
     if (q.Has("W")) ReadMatrix(q, "W", 3, 3);
     if (q.Has("K")) ReadMatrix(q, "K", 2, 3);
-    if (q.Has("alpha_u")) q.Number("alpha_u", [](double v) { return v > 0 && v < 1; }, "must be in (0, 1)");
+    if (q.Has("alpha_u"))
+      q.Number(
+          "alpha_u", [](double v) { return v > 0 && v < 1; }, "must be in (0, 1)");
     q.RejectUnknownKeys();
     if (p.status == LmiStatus::kFeasible) {
       if ((p.variables.Wbar - p.variables.Wbar.transpose()).cwiseAbs().maxCoeff() != 0) q.Fail("Wbar", "not symmetric");
@@ -344,7 +370,8 @@ Table ParseTable(const nlohmann::json& document, const std::string& source) {
       if (!(p.variables.m > 0) || !(p.variables.nu > 0) || !(p.variables.nu < p.variables.m * t.lmi.NuBoundPerM())) {
         q.Fail("nu", "violates 0 < alpha_u < 1 (or m <= 0)");
       }
-      if (t.lmi.multiplier == Multiplier::kIdentity && p.variables.m != 1.0) q.Fail("multiplier_m", "must be 1 for the identity multiplier");
+      if (t.lmi.multiplier == Multiplier::kIdentity && p.variables.m != 1.0)
+        q.Fail("multiplier_m", "must be 1 for the identity multiplier");
       if (!(p.max_eig <= -t.margin)) q.Fail("max_eig", "a feasible point must have max_eig <= -margin");
     }
     t.points.push_back(std::move(p));
@@ -356,17 +383,22 @@ Table ParseTable(const nlohmann::json& document, const std::string& source) {
   if (top.Has("certification")) {
     JsonReader c = top.Object("certification");
     TableCertification cert;
-    cert.certified = c.Raw("certified").is_boolean() ? c.Raw("certified").get<bool>() : (c.Fail("certified", "expected a boolean"), false);
+    cert.certified = c.Raw("certified").is_boolean() ? c.Raw("certified").get<bool>()
+                                                     : (c.Fail("certified", "expected a boolean"), false);
     cert.method = c.Enum("method", {"sampled", "proven"}, "sampled") == "proven" ? CertificationMethod::kProven
-                                                                             : CertificationMethod::kSampled;
+                                                                                 : CertificationMethod::kSampled;
     const bool proven = cert.method == CertificationMethod::kProven;
     cert.subdivisions = c.Integer("subdivisions", proven ? 0 : 1, proven ? INT64_MAX : 1000);
     cert.interpolation = ParseInterpolation(c.Enum("interp", {"linear", "cubic"}));
-    cert.worst_max_eig = c.Number("worst_max_eig", [](double) { return true; }, "finite");
+    cert.worst_max_eig = c.Number(
+        "worst_max_eig", [](double) { return true; }, "finite");
     JsonReader at = c.Object("worst_at");
-    cert.worst_at.heading_rad = at.Number("phi_rad", [](double) { return true; }, "finite");
-    cert.worst_at.speed_mps = at.Number("speed_mps", [](double) { return true; }, "finite");
-    cert.worst_at.steer_rad = at.Number("steer_rad", [](double) { return true; }, "finite");
+    cert.worst_at.heading_rad = at.Number(
+        "phi_rad", [](double) { return true; }, "finite");
+    cert.worst_at.speed_mps = at.Number(
+        "speed_mps", [](double) { return true; }, "finite");
+    cert.worst_at.steer_rad = at.Number(
+        "steer_rad", [](double) { return true; }, "finite");
     at.RejectUnknownKeys();
     cert.checked_points = static_cast<long>(c.Integer("checked_points", 0, INT64_MAX));
     const nlohmann::json& cells = c.Raw("cell_max_eig");
@@ -397,10 +429,14 @@ Table ParseTable(const nlohmann::json& document, const std::string& source) {
       if (c.Has("counterexample")) {
         JsonReader ce = c.Object("counterexample");
         OperatingPoint<double> op;
-        op.heading_rad = ce.Number("phi_rad", [](double) { return true; }, "finite");
-        op.speed_mps = ce.Number("speed_mps", [](double v) { return v > 0; }, "must be > 0");
-        op.steer_rad = ce.Number("steer_rad", [](double v) { return std::abs(v) < 1.5; }, "|δ_d| < 1.5");
-        cert.counterexample_max_eig = ce.Number("max_eig", [&](double v) { return v > -t.margin; }, "must be > -margin");
+        op.heading_rad = ce.Number(
+            "phi_rad", [](double) { return true; }, "finite");
+        op.speed_mps = ce.Number(
+            "speed_mps", [](double v) { return v > 0; }, "must be > 0");
+        op.steer_rad = ce.Number(
+            "steer_rad", [](double v) { return std::abs(v) < 1.5; }, "|δ_d| < 1.5");
+        cert.counterexample_max_eig = ce.Number(
+            "max_eig", [&](double v) { return v > -t.margin; }, "must be > -margin");
         cert.counterexample = op;
         ce.RejectUnknownKeys();
         if (cert.certified) c.Fail("counterexample", "a certified table cannot have a counterexample");

@@ -54,9 +54,9 @@ struct TableCertification {
   /// best bound reached). Cell index order as points.
   std::vector<double> cell_max_eig;
   // proven only:
-  int max_depth = 0;            ///< deepest bisection level used
-  long undecided_cells = 0;     ///< cells neither proven nor refuted at the depth limit
-  int worst_cell = 0;           ///< index of the cell with the largest entry in cell_max_eig
+  int max_depth = 0;         ///< deepest bisection level used
+  long undecided_cells = 0;  ///< cells neither proven nor refuted at the depth limit
+  int worst_cell = 0;        ///< index of the cell with the largest entry in cell_max_eig
   /// An operating point where the interpolated LMI (19) has λ_max > −margin (refuted).
   std::optional<OperatingPoint<double>> counterexample;
   double counterexample_max_eig = 0;
@@ -72,12 +72,12 @@ struct Table {
   /// kReduced: one heading (0) per (v_d, δ_d), phi_points = 1, rotated at lookup; exact in
   /// heading when Q1 commutes with the heading rotation (checked: symmetry_residual).
   HeadingForm heading = HeadingForm::kGridded;
-  std::string heading_reason;     ///< why the table has this form
-  double symmetry_residual = 0;   ///< measured relative residual of the heading equivariance of (19)
+  std::string heading_reason;    ///< why the table has this form
+  double symmetry_residual = 0;  ///< measured relative residual of the heading equivariance of (19)
   int phi_points = 0;
   TableAxis<double> speed;
   TableAxis<double> steer;
-  std::vector<TablePoint> points;  ///< all points (a full table) or one shard's, by index.
+  std::vector<TablePoint> points;            ///< all points (a full table) or one shard's, by index.
   std::optional<std::pair<int, int>> shard;  ///< (index, count) of a shard file.
   std::optional<TableCertification> certification;
 
@@ -101,7 +101,6 @@ struct Table {
 double HeadingSymmetryResidual(const LmiParameters& params, const OperatingPoint<double>& op);
 /// Above this residual the reduced form is refused.
 inline constexpr double kSymmetryTolerance = 1e-12;
-
 
 /// An empty table (no points yet) for a scenario, with its grid axes. The circle's speed and
 /// steering are constant axes (one point); gridded axes come from the scenario's `grid`.

@@ -10,10 +10,10 @@ namespace almmpc {
 TableSchedule::TableSchedule(Table table, std::optional<Interpolation> interpolation, bool allow_uncertified)
     : table_(std::move(table)) {
   if (table_.shard) throw InputError("table: is one shard of a grid; merge the shards first");
-  interpolation_ = interpolation.value_or(table_.certification ? table_.certification->interpolation
-                                                               : Interpolation::kLinear);
-  const bool certified = table_.certification && table_.certification->certified &&
-                         table_.certification->interpolation == interpolation_;
+  interpolation_ =
+      interpolation.value_or(table_.certification ? table_.certification->interpolation : Interpolation::kLinear);
+  const bool certified =
+      table_.certification && table_.certification->certified && table_.certification->interpolation == interpolation_;
   if (!certified && !allow_uncertified) {
     throw InputError("table: not certified for " + ToString(interpolation_) +
                      " interpolation (run almmpc certify, or grid --refine)");

@@ -27,10 +27,10 @@ inline bool QpSolved(QpStatus status) { return status == QpStatus::kUnconstraine
 template <int N, typename Scalar>
 struct QpResult {
   QpStatus status{QpStatus::kUnconstrained};
-  int active_count{0};                  ///< |A|, rows held with equality.
-  int active[N]{};                      ///< their row indices
-  Scalar multipliers[N]{};              ///< and their multipliers μ ≥ 0: GU + a = Σ μ_i c_i.
-  int iterations{0};                    ///< active-set changes.
+  int active_count{0};      ///< |A|, rows held with equality.
+  int active[N]{};          ///< their row indices
+  Scalar multipliers[N]{};  ///< and their multipliers μ ≥ 0: GU + a = Σ μ_i c_i.
+  int iterations{0};        ///< active-set changes.
 };
 
 /// min ½UᵀGU + aᵀU subject to c_iᵀU ≥ b_i (the rows of `rows`), G ≻ 0 (N×N).

@@ -31,7 +31,8 @@ class CondensedAlmKernel {
   /// exactly by RefineWithConstraints on the same Cholesky factor.
   CondensedAlmKernel(const Prediction<P, Scalar>& prediction, const StackedState<P, Scalar>& phi_x,
                      const InputConstraints<P, Scalar>* constraints = nullptr)
-      : q_(prediction.Q), lambda_low_(prediction.lambda_low),
+      : q_(prediction.Q),
+        lambda_low_(prediction.lambda_low),
         constraints_(constraints != nullptr && !constraints->Empty() ? constraints : nullptr) {
     for (int g = 0; g < kGroups; ++g) {
       m_[g].setZero();

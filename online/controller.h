@@ -21,12 +21,12 @@ namespace almmpc {
 /// Configuration of the controller; plain data with the paper's Example 1 as defaults.
 template <typename Scalar>
 struct ControllerConfig {
-  VehicleParams<Scalar> vehicle{};                                     ///< l, T.
-  StateVector<Scalar> q1_diag{Scalar(2), Scalar(2), Scalar(2)};        ///< diagonal of Q1 (10).
-  InputVector<Scalar> q2_diag{Scalar(0.05), Scalar(0.05)};             ///< diagonal of Q2 (10).
-  Scalar gamma_bar{Scalar(0.9)};                                        ///< γ̄ = E{γ(k)}.
-  Scalar quantizer_error_bound{1};                                      ///< Δ_u (units of u).
-  Scalar quantizer_range{10};                                           ///< M_u (units of u).
+  VehicleParams<Scalar> vehicle{};                               ///< l, T.
+  StateVector<Scalar> q1_diag{Scalar(2), Scalar(2), Scalar(2)};  ///< diagonal of Q1 (10).
+  InputVector<Scalar> q2_diag{Scalar(0.05), Scalar(0.05)};       ///< diagonal of Q2 (10).
+  Scalar gamma_bar{Scalar(0.9)};                                 ///< γ̄ = E{γ(k)}.
+  Scalar quantizer_error_bound{1};                               ///< Δ_u (units of u).
+  Scalar quantizer_range{10};                                    ///< M_u (units of u).
   SolverKind solver{SolverKind::kAlm};
   AlmOptions<Scalar> alm{};
   ExactOptions<Scalar> exact{};  ///< λ search of the exact and structured solvers.
@@ -63,13 +63,18 @@ enum class StepStatus : std::uint8_t {
   /// alm stopped on h = H, not on η (SolverStatus::kMaxIterations): its last iterate's input is
   /// applied, as for kOk, but Algorithm 1 did not meet its stopping rule.
   kIterationLimit = 6,
-  kSolverFallback = 7,       ///< the solve failed or its result was not finite: see `fallback`.
+  kSolverFallback = 7,  ///< the solve failed or its result was not finite: see `fallback`.
 };
 
 /// The name of a step status, as the trace, the summary and `almmpc step` print it.
-inline constexpr std::array<const char*, 8> kStepStatusNames{
-    "ok", "dropout", "invalid-config", "non-finite-error", "invalid-reference", "schedule-unavailable",
-    "iteration-limit", "solver-fallback"};
+inline constexpr std::array<const char*, 8> kStepStatusNames{"ok",
+                                                             "dropout",
+                                                             "invalid-config",
+                                                             "non-finite-error",
+                                                             "invalid-reference",
+                                                             "schedule-unavailable",
+                                                             "iteration-limit",
+                                                             "solver-fallback"};
 static_assert(NamesEveryValue(kStepStatusNames, StepStatus::kSolverFallback));
 inline const char* StepStatusName(StepStatus status) { return EnumName(status, kStepStatusNames); }
 
@@ -108,10 +113,10 @@ struct SolverStats {
 /// returned it (the step checks it before use, internal::BeginStep).
 template <typename Scalar>
 struct StepOutcome {
-  InputVector<Scalar> u = InputVector<Scalar>::Zero();           ///< correction u = u_e − u_d (m/s, rad).
-  InputVector<Scalar> u_quantized = InputVector<Scalar>::Zero(); ///< q_u(u) (15), what is transmitted.
-  Scalar mu{0};                                                  ///< μ of (15).
-  bool saturated{false};                                         ///< the quantizer saturated.
+  InputVector<Scalar> u = InputVector<Scalar>::Zero();            ///< correction u = u_e − u_d (m/s, rad).
+  InputVector<Scalar> u_quantized = InputVector<Scalar>::Zero();  ///< q_u(u) (15), what is transmitted.
+  Scalar mu{0};                                                   ///< μ of (15).
+  bool saturated{false};                                          ///< the quantizer saturated.
   StepStatus status{StepStatus::kInvalidConfig};
   FallbackInput fallback{FallbackInput::kZeroCorrection};
   SolverStats<Scalar> solver{};
@@ -170,8 +175,8 @@ bool BeginStep(const ControllerConfig<Scalar>& config, bool config_valid, Schedu
   }
   result->schedule_status = schedule.Lookup(op, &result->entry);
   const ScheduleEntry<Scalar>& entry = result->entry;
-  const bool usable = std::isfinite(entry.alpha_u) && entry.alpha_u > Scalar(0) && entry.alpha_u < Scalar(1) &&
-                      AllFinite(entry.W);
+  const bool usable =
+      std::isfinite(entry.alpha_u) && entry.alpha_u > Scalar(0) && entry.alpha_u < Scalar(1) && AllFinite(entry.W);
   if (result->schedule_status == ScheduleStatus::kUnavailable || !usable) {
     result->status = StepStatus::kScheduleUnavailable;
     return false;

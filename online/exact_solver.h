@@ -105,7 +105,7 @@ SolverResult<P, Scalar> SolveExact(const Prediction<P, Scalar>& prediction, cons
     h_values.template segment<kStateDim>(kStateDim * blk) = prediction.block_values[blk];
   }
   const Eigen::Matrix<Scalar, kNx, kNu> lambda_f = h_values.asDiagonal() * f_rot;  // ΛF̃
-  const System ftf = f_rot.transpose() * lambda_f;                                  // F̃ᵀΛF̃
+  const System ftf = f_rot.transpose() * lambda_f;                                 // F̃ᵀΛF̃
   // L, dL/dλ and U at λ = λ_low + t, from the saddle-point form of (36) without σc:
   //   [Q + λf²I + F̃ᵀΛF̃   F̃ᵀΛ] [U]   [−F̃ᵀΛφ̃]
   //   [ΛF̃               −S  ] [Ỹ] = [−Λφ̃  ],   S = λI − Λ = diag((λ_low − h) + t),
@@ -138,15 +138,15 @@ SolverResult<P, Scalar> SolveExact(const Prediction<P, Scalar>& prediction, cons
       const Eigen::LLT<System> m_llt(m);
       if (m_llt.info() != Eigen::Success) return point;
       u = -m_llt.solve(Inputs(f_rot.transpose() * omega.cwiseProduct(phi_rot)));
-      const QpResult<kNu, Scalar> qp =
-          RefineWithConstraints<kNu, Scalar>(*rows, [&](Inputs& v) { m_llt.solveInPlace(v); }, &u);
+      const QpResult<kNu, Scalar> qp = RefineWithConstraints<kNu, Scalar>(
+          *rows, [&](Inputs& v) { m_llt.solveInPlace(v); }, &u);
       if (!QpSolved(qp.status)) return point;
       y = ratio.cwiseProduct(phi_rot + f_rot * u);
     }
     const Stack b = phi_rot + f_rot * u;
     const Scalar u2 = u.squaredNorm();
-    point.value = b.dot(h_values.cwiseProduct(b)) + y.dot(h_values.cwiseProduct(b)) + lambda * f2 * u2 +
-                  u.dot(prediction.Q * u);
+    point.value =
+        b.dot(h_values.cwiseProduct(b)) + y.dot(h_values.cwiseProduct(b)) + lambda * f2 * u2 + u.dot(prediction.Q * u);
     point.slope = f2 * u2 - y.squaredNorm();
     if (!std::isfinite(point.value) || !std::isfinite(point.slope)) {
       point.value = point.slope = std::numeric_limits<Scalar>::infinity();

@@ -125,7 +125,8 @@ class NormEstimator {
         for (int m = 0; m <= k; ++m) w_ -= basis_.col(m).dot(w_) * basis_.col(m);
       beta_(k) = w_.norm();
       const Scalar next = LargestRitzValue(k + 1, ritz);
-      const bool invariant = !(beta_(k) > Scalar(64) * std::numeric_limits<Scalar>::epsilon() * std::max(next, Scalar(1e-300)));
+      const bool invariant =
+          !(beta_(k) > Scalar(64) * std::numeric_limits<Scalar>::epsilon() * std::max(next, Scalar(1e-300)));
       const bool settled = k > 0 && next - ritz <= Scalar(4) * std::numeric_limits<Scalar>::epsilon() * next;
       ritz = next;
       if (invariant || settled || k + 1 == n_) {

@@ -110,7 +110,9 @@ struct InputConstraints {
     return true;
   }
 
-  void Add(int index, Scalar coefficient, Scalar bound, LimitFlag flag) { Add2(index, coefficient, index, 0, bound, flag); }
+  void Add(int index, Scalar coefficient, Scalar bound, LimitFlag flag) {
+    Add2(index, coefficient, index, 0, bound, flag);
+  }
   void Add2(int i0, Scalar c0, int i1, Scalar c1, Scalar bound, LimitFlag flag) {
     if (count >= kMaxRows || !std::isfinite(bound)) return;
     Row& r = rows[count++];
@@ -126,9 +128,8 @@ struct InputConstraints {
 /// The constraints of `limits` at the operating point (v_d, δ_d), sample time T and previously
 /// applied steering δ_{−1} (NaN: unknown). Never throws; non-finite data gives no rows for it.
 template <int P, typename Scalar>
-InputConstraints<P, Scalar> MakeInputConstraints(const InputLimits<Scalar>& limits, Scalar speed_mps,
-                                                 Scalar steer_rad, Scalar sample_time_s,
-                                                 Scalar previous_steer_rad) {
+InputConstraints<P, Scalar> MakeInputConstraints(const InputLimits<Scalar>& limits, Scalar speed_mps, Scalar steer_rad,
+                                                 Scalar sample_time_s, Scalar previous_steer_rad) {
   InputConstraints<P, Scalar> c;
   const Scalar rate_step = limits.steer_rate_max_radps * sample_time_s;
   for (int i = 0; i < P; ++i) {

@@ -12,7 +12,7 @@ namespace almmpc {
 template <typename Scalar>
 struct LambdaSearchOptions {
   static constexpr int kMaxScanPoints = 64;
-  Scalar relative_tolerance{Scalar(1e-12)};  ///< on λ* (refinement stops when the bracket is this narrow).
+  Scalar relative_tolerance{Scalar(1e-12)};   ///< on λ* (refinement stops when the bracket is this narrow).
   Scalar lowest_offset_ratio{Scalar(1e-12)};  ///< first scan point: λ − λ_low = ratio · λ_scale.
   Scalar upper_margin{Scalar(1e6)};           ///< last scan point: margin × the asymptotic scale of λ.
   int scan_points{48};                        ///< log-spaced bracketing points, 4…kMaxScanPoints.
@@ -232,7 +232,8 @@ LambdaSearchResult<Scalar> MinimizeOverLambda(const Evaluate& evaluate, Scalar l
   }
   // The limit λ → ∞ competes with every finite candidate; ties (within rounding) go to the limit.
   // An infinite limit (input limits that exclude U = 0) never wins.
-  const Scalar tie = Scalar(8) * std::numeric_limits<Scalar>::epsilon() * (limit_value > 0 ? limit_value : -limit_value);
+  const Scalar tie =
+      Scalar(8) * std::numeric_limits<Scalar>::epsilon() * (limit_value > 0 ? limit_value : -limit_value);
   if (std::isfinite(limit_value) && limit_value <= best_value + tie) {
     result.offset = exp(largest_s);
     result.value = limit_value;

@@ -1,9 +1,9 @@
 // almmpc — linearised tracking-error model of the kinematic vehicle, eqs. (3)–(4).
 #pragma once
 
-#include "online/constants.h"
 #include <cmath>
 #include <cstdint>
+#include "online/constants.h"
 
 #include <Eigen/Core>
 

@@ -37,11 +37,13 @@ SolverResult<P, Scalar> SolveNominal(const Prediction<P, Scalar>& prediction, co
   result.u = result.U.template head<kInputDim>();
   const StackedState<P, Scalar> b = phi_x + prediction.F * result.U;
   result.cost = prediction.gamma_bar * prediction.QwNormSquared(b) +
-                (Scalar(1) - prediction.gamma_bar) * prediction.QwNormSquared(phi_x) + result.U.dot(prediction.Q * result.U);
+                (Scalar(1) - prediction.gamma_bar) * prediction.QwNormSquared(phi_x) +
+                result.U.dot(prediction.Q * result.U);
   result.iterations = 1;
-  result.status = internal::AllFinite(result.U) && std::isfinite(result.cost)
-                      ? (x.isZero(Scalar(0)) && result.U.isZero(Scalar(0)) ? SolverStatus::kZeroState : SolverStatus::kOk)
-                      : SolverStatus::kNonFinite;
+  result.status =
+      internal::AllFinite(result.U) && std::isfinite(result.cost)
+          ? (x.isZero(Scalar(0)) && result.U.isZero(Scalar(0)) ? SolverStatus::kZeroState : SolverStatus::kOk)
+          : SolverStatus::kNonFinite;
   return result;
 }
 

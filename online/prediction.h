@@ -36,13 +36,13 @@ using InputWeight = Eigen::Matrix<Scalar, kInputDim, kInputDim>;
 /// Everything besides A_k and B_k that the min-max problem (27) depends on.
 template <typename Scalar>
 struct PredictionWeights {
-  StateMatrix<Scalar> Q1 = StateMatrix<Scalar>::Identity() * Scalar(2);   ///< stage state weight (3×3).
+  StateMatrix<Scalar> Q1 = StateMatrix<Scalar>::Identity() * Scalar(2);     ///< stage state weight (3×3).
   InputWeight<Scalar> Q2 = InputWeight<Scalar>::Identity() * Scalar(0.05);  ///< stage input weight (2×2).
   StateMatrix<Scalar> W = StateMatrix<Scalar>::Identity();  ///< terminal weight W = W̄⁻¹ of (19) (3×3).
-  Scalar gamma_bar{0.9};        ///< γ̄ = E{γ(k)}, probability of a successful measurement.
-  Scalar error_bound{1};        ///< Δ_u, quantization error bound of (5).
-  Scalar range{10};             ///< M_u, quantization range of (5)–(6).
-  Scalar alpha_u{0.5};          ///< α_u of (15), 0 < α_u < 1.
+  Scalar gamma_bar{0.9};  ///< γ̄ = E{γ(k)}, probability of a successful measurement.
+  Scalar error_bound{1};  ///< Δ_u, quantization error bound of (5).
+  Scalar range{10};       ///< M_u, quantization range of (5)–(6).
+  Scalar alpha_u{0.5};    ///< α_u of (15), 0 < α_u < 1.
 };
 
 /// The data of the min-max problem (27) at one operating point, eq. (18):
@@ -143,7 +143,8 @@ typename Vector::Scalar SafeNorm(const Vector& v) {
 
 /// True if every input of (27) is finite and γ̄ ∈ (0, 1], α_u ∈ (0, 1), Δ_u ≥ 0, M_u > 0.
 template <typename Scalar>
-bool InputsUsable(const StateMatrix<Scalar>& A, const InputMatrix<Scalar>& B, const PredictionWeights<Scalar>& weights) {
+bool InputsUsable(const StateMatrix<Scalar>& A, const InputMatrix<Scalar>& B,
+                  const PredictionWeights<Scalar>& weights) {
   const bool scalars_ok = std::isfinite(weights.gamma_bar) && weights.gamma_bar > Scalar(0) &&
                           weights.gamma_bar <= Scalar(1) && std::isfinite(weights.alpha_u) &&
                           weights.alpha_u > Scalar(0) && weights.alpha_u < Scalar(1) &&

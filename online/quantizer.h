@@ -78,8 +78,8 @@ template <typename Scalar, int N>
 struct VectorQuantization {
   Eigen::Matrix<Scalar, N, 1> quantized = Eigen::Matrix<Scalar, N, 1>::Zero();  ///< q_u(u).
   Eigen::Matrix<Scalar, N, 1> error = Eigen::Matrix<Scalar, N, 1>::Zero();      ///< û = q_u(u) − u, (9).
-  Scalar mu{0};                                                                  ///< μ of (15).
-  bool saturated{false};                                                         ///< any component saturated.
+  Scalar mu{0};                                                                 ///< μ of (15).
+  bool saturated{false};                                                        ///< any component saturated.
 };
 
 /// Dynamic quantizer of the input, (7) and (15)–(16):
@@ -98,8 +98,10 @@ VectorQuantization<Scalar, N> QuantizeVector(const Eigen::Matrix<Scalar, N, 1>& 
   Scalar largest = 0;
   bool finite = true;
   for (int i = 0; i < N; ++i) {
-    if (!std::isfinite(u(i))) finite = false;
-    else if (std::abs(u(i)) > largest) largest = std::abs(u(i));
+    if (!std::isfinite(u(i)))
+      finite = false;
+    else if (std::abs(u(i)) > largest)
+      largest = std::abs(u(i));
   }
   if (!finite || !std::isfinite(alpha_u) || !(alpha_u > Scalar(0))) {
     out.saturated = true;

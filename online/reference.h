@@ -2,8 +2,8 @@
 // (Example 2), with speed, heading, curvature and steering angle computed analytically.
 #pragma once
 
-#include "online/constants.h"
 #include <cmath>
+#include "online/constants.h"
 
 #include "online/model.h"
 
@@ -15,10 +15,10 @@ struct ReferenceSample {
   Scalar time_s{0};
   Scalar x_m{0};
   Scalar y_m{0};
-  Scalar heading_rad{0};       ///< φ_d, unwrapped (continuous in time).
-  Scalar speed_mps{0};         ///< v_d = ‖ṗ‖.
-  Scalar curvature_per_m{0};   ///< κ = (ẋÿ − ẏẍ)/v_d³.
-  Scalar steer_rad{0};         ///< δ_d = atan(l κ).
+  Scalar heading_rad{0};         ///< φ_d, unwrapped (continuous in time).
+  Scalar speed_mps{0};           ///< v_d = ‖ṗ‖.
+  Scalar curvature_per_m{0};     ///< κ = (ẋÿ − ẏẍ)/v_d³.
+  Scalar steer_rad{0};           ///< δ_d = atan(l κ).
   Scalar heading_rate_radps{0};  ///< φ̇_d = κ v_d.
 
   OperatingPoint<Scalar> Operating() const { return {heading_rad, speed_mps, steer_rad}; }
@@ -47,8 +47,7 @@ struct Reference {
 
   /// The reference at time t ≥ 0 for a vehicle of wheelbase l.
   ReferenceSample<Scalar> Sample(Scalar time_s, Scalar wheelbase_m) const {
-    return kind == ReferenceKind::kCircle ? SampleCircle(time_s, wheelbase_m)
-                                          : SampleFigureEight(time_s, wheelbase_m);
+    return kind == ReferenceKind::kCircle ? SampleCircle(time_s, wheelbase_m) : SampleFigureEight(time_s, wheelbase_m);
   }
 
  private:

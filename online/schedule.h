@@ -15,8 +15,8 @@ namespace almmpc {
 template <typename Scalar>
 struct ScheduleEntry {
   StateMatrix<Scalar> W = StateMatrix<Scalar>::Identity();  ///< terminal weight W = W̄⁻¹ (3×3).
-  Scalar alpha_u{0};                                         ///< quantizer parameter, 0 < α_u < 1.
-  GainMatrix<Scalar> K = GainMatrix<Scalar>::Zero();         ///< certified gain K = S̄ W̄⁻¹ (2×3).
+  Scalar alpha_u{0};                                        ///< quantizer parameter, 0 < α_u < 1.
+  GainMatrix<Scalar> K = GainMatrix<Scalar>::Zero();        ///< certified gain K = S̄ W̄⁻¹ (2×3).
   Scalar max_eig{0};  ///< certificate: largest eigenvalue of LMI (19) at the entry (< 0).
 };
 

@@ -50,7 +50,8 @@ SolverResult<P, Scalar> SolveStructured(const Prediction<P, Scalar>& prediction,
   const Stack phi_x = prediction.Phi * unit;
   const Scalar g2 = prediction.g * prediction.g;
   const Scalar qw_phi_x = prediction.QwNormSquared(phi_x);
-  const Eigen::Matrix<Scalar, Prediction<P, Scalar>::kNx, kNu> weighted_f = prediction.gamma_bar * (prediction.Qw * prediction.F);
+  const Eigen::Matrix<Scalar, Prediction<P, Scalar>::kNx, kNu> weighted_f =
+      prediction.gamma_bar * (prediction.Qw * prediction.F);
   const System h_matrix = prediction.F.transpose() * weighted_f;
   const Eigen::SelfAdjointEigenSolver<System> h_eigen(Scalar(0.5) * (h_matrix + h_matrix.transpose()));
   const System vectors = h_eigen.eigenvectors();
@@ -91,8 +92,8 @@ SolverResult<P, Scalar> SolveStructured(const Prediction<P, Scalar>& prediction,
       const Eigen::LLT<System> m_llt(Scalar(0.5) * (m + m.transpose()));
       if (m_llt.info() != Eigen::Success) return point;
       u = -m_llt.solve(Inputs(vectors * (lambda * inverse_shift.cwiseProduct(r))));
-      const QpResult<kNu, Scalar> qp =
-          RefineWithConstraints<kNu, Scalar>(*rows, [&](Inputs& v) { m_llt.solveInPlace(v); }, &u);
+      const QpResult<kNu, Scalar> qp = RefineWithConstraints<kNu, Scalar>(
+          *rows, [&](Inputs& v) { m_llt.solveInPlace(v); }, &u);
       if (!QpSolved(qp.status)) return point;
       u_rot = vectors.transpose() * u;
       hat_u = inverse_shift.cwiseProduct(r + values.cwiseProduct(u_rot));
@@ -100,8 +101,8 @@ SolverResult<P, Scalar> SolveStructured(const Prediction<P, Scalar>& prediction,
     const Stack b = phi_x + prediction.F * u;
     const Inputs z = r + values.cwiseProduct(u_rot);  // γ̄FᵀQ_w b, rotated
     const Scalar u2 = u_rot.squaredNorm();
-    point.value = prediction.gamma_bar * prediction.QwNormSquared(b) + hat_u.dot(z) + lambda * g2 * u2 +
-                  u_rot.dot(q_rot * u_rot);
+    point.value =
+        prediction.gamma_bar * prediction.QwNormSquared(b) + hat_u.dot(z) + lambda * g2 * u2 + u_rot.dot(q_rot * u_rot);
     point.slope = g2 * u2 - hat_u.squaredNorm();
     if (!std::isfinite(point.value) || !std::isfinite(point.slope)) {
       point.value = point.slope = std::numeric_limits<Scalar>::infinity();

@@ -165,8 +165,7 @@ struct InterpolatedValues {
 template <typename Scalar>
 InterpolatedValues<Scalar> InterpolateTable(const Scalar* values, const std::uint8_t* feasible, int n_phi,
                                             const TableAxis<Scalar>& speed, const TableAxis<Scalar>& steer,
-                                            Scalar phi_rad, Scalar speed_mps, Scalar steer_rad,
-                                            Interpolation scheme) {
+                                            Scalar phi_rad, Scalar speed_mps, Scalar steer_rad, Interpolation scheme) {
   InterpolatedValues<Scalar> out;
   const AxisStencil<Scalar> sp = PeriodicStencil(phi_rad, n_phi, scheme);
   const AxisStencil<Scalar> sv = ClampedStencil(speed_mps, speed, scheme);
@@ -264,13 +263,13 @@ int TableCellIndex(const TableView<Scalar>& t, Scalar phi_rad, Scalar speed_mps,
 /// What the controller reads at one operating point.
 template <typename Scalar>
 struct TableLookupResult {
-  Scalar W[9];        ///< W = W̄⁻¹, row-major 3×3 (terminal weight of (10)).
-  Scalar alpha_u;     ///< quantiser parameter, 0 < α_u < 1.
-  Scalar K[6];        ///< K = S̄W̄⁻¹, row-major 2×3 (certified gain).
-  Scalar max_eig;     ///< the certificate's bound on λ_max of LMI (19) over the cell (< 0).
+  Scalar W[9];             ///< W = W̄⁻¹, row-major 3×3 (terminal weight of (10)).
+  Scalar alpha_u;          ///< quantiser parameter, 0 < α_u < 1.
+  Scalar K[6];             ///< K = S̄W̄⁻¹, row-major 2×3 (certified gain).
+  Scalar max_eig;          ///< the certificate's bound on λ_max of LMI (19) over the cell (< 0).
   Scalar x[kTableValues];  ///< the interpolated (and, in reduced form, rotated) W̄, S̄, ν′, m.
-  bool clamped;       ///< (v_d, δ_d) outside the table: the nearest edge was used.
-  bool valid;         ///< false: no certified entry here (do not use W, K, α_u).
+  bool clamped;            ///< (v_d, δ_d) outside the table: the nearest edge was used.
+  bool valid;              ///< false: no certified entry here (do not use W, K, α_u).
 };
 
 /// Interpolated decision values at (φ, v, δ), rotated from heading 0 for a reduced table.
@@ -290,8 +289,7 @@ InterpolatedValues<Scalar> InterpolateTableView(const TableView<Scalar>& t, Scal
 /// W, K, α_u and the cell's certificate at (φ_d, v_d, δ_d). Never allocates; non-finite input
 /// or a W̄ that is not positive definite gives valid = false.
 template <typename Scalar>
-TableLookupResult<Scalar> LookupTable(const TableView<Scalar>& t, Scalar phi_rad, Scalar speed_mps,
-                                      Scalar steer_rad) {
+TableLookupResult<Scalar> LookupTable(const TableView<Scalar>& t, Scalar phi_rad, Scalar speed_mps, Scalar steer_rad) {
   using std::isfinite;
   TableLookupResult<Scalar> r{};
   if (!(isfinite(phi_rad) && isfinite(speed_mps) && isfinite(steer_rad))) return r;
@@ -307,7 +305,8 @@ TableLookupResult<Scalar> LookupTable(const TableView<Scalar>& t, Scalar phi_rad
     return r;
   }
   const Scalar c11 = a00 * a22 - a02 * a02, c12 = a01 * a02 - a00 * a12, c22 = a00 * a11 - a01 * a01;
-  const Scalar inv[9] = {c00 / det, c01 / det, c02 / det, c01 / det, c11 / det, c12 / det, c02 / det, c12 / det, c22 / det};
+  const Scalar inv[9] = {c00 / det, c01 / det, c02 / det, c01 / det, c11 / det,
+                         c12 / det, c02 / det, c12 / det, c22 / det};
   for (int k = 0; k < 9; ++k) r.W[k] = inv[k];
   for (int i = 0; i < 2; ++i) {
     const Scalar* s = x + kValueSbar + 3 * i;

@@ -6,7 +6,7 @@ packages=(
   libeigen3-dev coinor-libipopt-dev libsuitesparse-dev nlohmann-json3-dev
   catch2 libcli11-dev libbenchmark-dev libsdp-dev
   gnuplot-nox gcc-arm-none-eabi libnewlib-arm-none-eabi
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev clang-format
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -62,8 +62,8 @@ DareSolution SolveDare(const StateMatrix<double>& a, const InputMatrix<double>& 
   const StateMatrix<double> identity = StateMatrix<double>::Identity();
   for (int k = 0; k < options.max_iterations; ++k) {
     const Eigen::PartialPivLU<StateMatrix<double>> lu(identity + g * h);
-    const StateMatrix<double> s_a = lu.solve(ak);          // (I + G H)⁻¹ A_k
-    const StateMatrix<double> s_g = lu.solve(g);           // (I + G H)⁻¹ G
+    const StateMatrix<double> s_a = lu.solve(ak);  // (I + G H)⁻¹ A_k
+    const StateMatrix<double> s_g = lu.solve(g);   // (I + G H)⁻¹ G
     const StateMatrix<double> h_next = h + ak.transpose() * h * s_a;
     const StateMatrix<double> g_next = g + ak * s_g * ak.transpose();
     const StateMatrix<double> a_next = ak * s_a;
@@ -101,7 +101,8 @@ void SetBaselineGain(const std::string& assignment, BaselineGains* gains) {
   for (const auto& [key, field] : table)
     if (name == key) target = field;
   if (eq == std::string::npos || target == nullptr) {
-    throw InputError("--gain: \"" + assignment + "\" is not NAME=VALUE with NAME one of pure-pursuit.lookahead_ratio_s, "
+    throw InputError("--gain: \"" + assignment +
+                     "\" is not NAME=VALUE with NAME one of pure-pursuit.lookahead_ratio_s, "
                      "pure-pursuit.lookahead_min_m, pure-pursuit.lookahead_max_m, stanley.gain_per_s, "
                      "stanley.softening_speed_mps, lqr.position_weight_scale, lqr.input_weight_scale");
   }

@@ -34,8 +34,8 @@ struct StanleyGains {
 
 /// The DARE solver of the LQR baseline (structure-preserving doubling, then a residual check).
 struct LqrOptions {
-  int max_iterations = 64;     ///< doubling steps (each squares the convergence factor)
-  double tolerance = 1e-13;    ///< relative change of P at which the doubling stops
+  int max_iterations = 64;   ///< doubling steps (each squares the convergence factor)
+  double tolerance = 1e-13;  ///< relative change of P at which the doubling stops
 };
 
 /// The LQR's weights relative to the scenario's (10): Q = diag(Q1) with its x, y entries times

@@ -84,9 +84,12 @@ SolverKind ParseSolverKind(const std::string& text) {
 nlohmann::json StepReport(const Scenario& s, Schedule<double>& schedule, SolverKind solver, double phi_rad,
                           const std::array<double, 3>& error) {
   switch (s.horizon) {
-    case 1: return StepReportP<1>(s, schedule, solver, phi_rad, error);
-    case 2: return StepReportP<2>(s, schedule, solver, phi_rad, error);
-    default: throw InputError("horizon: " + std::to_string(s.horizon) + " is not supported by step (1, 2)");
+    case 1:
+      return StepReportP<1>(s, schedule, solver, phi_rad, error);
+    case 2:
+      return StepReportP<2>(s, schedule, solver, phi_rad, error);
+    default:
+      throw InputError("horizon: " + std::to_string(s.horizon) + " is not supported by step (1, 2)");
   }
 }
 
@@ -153,9 +156,11 @@ std::string PlotTracking(const SimulationResult& result, const std::string& dir,
          << " fs empty border rgb 'orange' lw 2\n";
     }
   }
-  gp << "set title '(a) trajectory" << (summary.contains("gates") ? " and gates" : "") << "'\n"
+  gp << "set title '(a) trajectory" << (summary.contains("gates") ? " and gates" : "")
+     << "'\n"
      // A lane change is 150 m long and 5 m wide: equal axes would hide the gates.
-     << "set xlabel 'x (m)'\nset ylabel 'y (m)'\n" << (summary.contains("gates") ? "" : "set size ratio -1\n")
+     << "set xlabel 'x (m)'\nset ylabel 'y (m)'\n"
+     << (summary.contains("gates") ? "" : "set size ratio -1\n")
      << "plot 'trace.csv' using 2:3 with lines lw 2 lc rgb 'black' title 'reference', "
         "'' using 5:6 with lines dt 2 lw 2 lc rgb 'red' title 'vehicle (rear axle)'\n"
      << "unset object\nset size noratio\nset title '(b) lateral error to the track'\n"
@@ -220,8 +225,8 @@ std::vector<std::string> PlotComparison(const Comparison& c, const std::string& 
     const TraceRow& b = c.online.trace[k];
     double num = 0, den = 0;
     for (std::size_t i = 0; i < 9; ++i) num += (a.W[i] - b.W[i]) * (a.W[i] - b.W[i]), den += b.W[i] * b.W[i];
-    data << a.t_s << ',' << (den > 0 ? std::sqrt(num / den) : 0.0) << ',' << a.u[0] - b.u[0] << ','
-         << a.u[1] - b.u[1] << ',' << a.step_time_s * 1e6 << ',' << b.step_time_s * 1e6 << '\n';
+    data << a.t_s << ',' << (den > 0 ? std::sqrt(num / den) : 0.0) << ',' << a.u[0] - b.u[0] << ',' << a.u[1] - b.u[1]
+         << ',' << a.step_time_s * 1e6 << ',' << b.step_time_s * 1e6 << '\n';
   }
   WriteFileAtomically((std::filesystem::path(dir) / "comparison.csv").string(), data.str());
   std::ostringstream gp;

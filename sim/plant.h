@@ -65,9 +65,9 @@ class Plant {
 
   double x_m() const { return state_[kX]; }
   double y_m() const { return state_[kY]; }
-  double heading_rad() const { return state_[kHeading]; }  ///< continuous (unwrapped)
-  double speed_mps() const { return speed_mps_; }          ///< v_x now applied (after the delay)
-  double steer_rad() const { return steer_rad_; }          ///< actual (lagged) wheel angle δ
+  double heading_rad() const { return state_[kHeading]; }           ///< continuous (unwrapped)
+  double speed_mps() const { return speed_mps_; }                   ///< v_x now applied (after the delay)
+  double steer_rad() const { return steer_rad_; }                   ///< actual (lagged) wheel angle δ
   double lateral_velocity_mps() const { return state_[kLateral]; }  ///< v_y at the CG (body frame)
   double yaw_rate_radps() const { return state_[kYawRate]; }
   /// The delay as used: a whole number of sub-steps.

@@ -12,11 +12,11 @@ namespace almmpc {
 
 /// Where the vehicle is relative to the track at one sample.
 struct TrackPosition {
-  double s_m = 0;               ///< arc length of the closest point.
-  double lateral_m = 0;         ///< signed distance from the track, > 0 to the left of its direction.
-  double heading_error_rad = 0; ///< vehicle heading − track heading there, wrapped to (−π, π].
-  double progress_m = 0;        ///< arc length travelled since the start (grows over laps).
-  bool beyond_end = false;      ///< open track: past its end point.
+  double s_m = 0;                ///< arc length of the closest point.
+  double lateral_m = 0;          ///< signed distance from the track, > 0 to the left of its direction.
+  double heading_error_rad = 0;  ///< vehicle heading − track heading there, wrapped to (−π, π].
+  double progress_m = 0;         ///< arc length travelled since the start (grows over laps).
+  bool beyond_end = false;       ///< open track: past its end point.
 };
 
 /// The track of a scenario: its path for `path` and `double-lane-change`; for the analytic

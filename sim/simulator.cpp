@@ -20,7 +20,6 @@
 namespace almmpc {
 namespace {
 
-
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -29,7 +28,8 @@ double Percentile(std::vector<double> v, double q) {
 }
 
 nlohmann::json Distribution(const std::vector<double>& v) {
-  return {{"median", Percentile(v, 0.5)}, {"p99", Percentile(v, 0.99)},
+  return {{"median", Percentile(v, 0.5)},
+          {"p99", Percentile(v, 0.99)},
           {"max", v.empty() ? 0.0 : *std::max_element(v.begin(), v.end())}};
 }
 
@@ -85,7 +85,9 @@ nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<do
   }
   j["settling_time_s"] = settle ? nlohmann::json(*settle) : nlohmann::json(nullptr);
   j["settling_tolerance"] = {{"position_m", o.settle_position_m}, {"heading_rad", o.settle_heading_rad}};
-  j["rms_error"] = {{"x_m", std::sqrt(sx / n)}, {"y_m", std::sqrt(sy / n)}, {"heading_rad", std::sqrt(sh / n)},
+  j["rms_error"] = {{"x_m", std::sqrt(sx / n)},
+                    {"y_m", std::sqrt(sy / n)},
+                    {"heading_rad", std::sqrt(sh / n)},
                     {"position_m", std::sqrt((sx + sy) / n)}};
   j["final_error"] = final_error;
   j["iterations"] = Distribution(iterations);
@@ -294,8 +296,12 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     for (const Gate& g : s.path->gates()) {
       const double intrusion = GateIntrusion(g, result.trace, s.vehicle.wheelbase_m, s.path->vehicle_width_m());
       hit += intrusion > 0;
-      gates.push_back({{"section", g.section}, {"x_start_m", g.x_start_m}, {"x_end_m", g.x_end_m},
-                       {"y_center_m", g.y_center_m}, {"width_m", g.width_m}, {"intrusion_m", intrusion}});
+      gates.push_back({{"section", g.section},
+                       {"x_start_m", g.x_start_m},
+                       {"x_end_m", g.x_end_m},
+                       {"y_center_m", g.y_center_m},
+                       {"width_m", g.width_m},
+                       {"intrusion_m", intrusion}});
     }
     j["gates"] = gates;
     j["gates_hit"] = hit;
@@ -309,7 +315,8 @@ SimulationResult SimulateFixed(const Scenario& s, Schedule<double>& schedule, co
   Controller<P, double> controller(config, schedule);
   StepResult<P, double> last;
   return SimulateWith(
-      s, o, [&](const ReferenceSample<double>& ref, const StateVector<double>& x, bool ok, double previous_steer_rad) {
+      s, o,
+      [&](const ReferenceSample<double>& ref, const StateVector<double>& x, bool ok, double previous_steer_rad) {
         last = controller.Step(ref, x, ok, previous_steer_rad);
         return last;
       },
@@ -373,17 +380,21 @@ double GateIntrusion(const Gate& gate, const std::vector<TraceRow>& trace, doubl
 
 const char* ControllerName(ControllerKind kind) {
   switch (kind) {
-    case ControllerKind::kMpc: return "mpc";
-    case ControllerKind::kPurePursuit: return "pure-pursuit";
-    case ControllerKind::kStanley: return "stanley";
-    case ControllerKind::kLqr: return "lqr";
+    case ControllerKind::kMpc:
+      return "mpc";
+    case ControllerKind::kPurePursuit:
+      return "pure-pursuit";
+    case ControllerKind::kStanley:
+      return "stanley";
+    case ControllerKind::kLqr:
+      return "lqr";
   }
   return "?";
 }
 
 ControllerKind ParseControllerKind(const std::string& text, const std::string& option) {
-  for (ControllerKind k : {ControllerKind::kMpc, ControllerKind::kPurePursuit, ControllerKind::kStanley,
-                           ControllerKind::kLqr})
+  for (ControllerKind k :
+       {ControllerKind::kMpc, ControllerKind::kPurePursuit, ControllerKind::kStanley, ControllerKind::kLqr})
     if (text == ControllerName(k)) return k;
   throw InputError(option + ": \"" + text + "\" is not one of mpc, pure-pursuit, stanley, lqr");
 }
@@ -452,11 +463,11 @@ std::string TraceCsv(const std::vector<TraceRow>& trace) {
   for (const TraceRow& r : trace) {
     o << r.t_s << ',' << r.reference[0] << ',' << r.reference[1] << ',' << r.reference[2] << ',' << r.vehicle[0] << ','
       << r.vehicle[1] << ',' << r.vehicle[2] << ',' << r.error[0] << ',' << r.error[1] << ',' << r.error[2] << ','
-      << r.u[0] << ',' << r.u[1] << ',' << r.reference_speed_mps << ',' << r.reference_steer_rad << ',' << r.speed_mps << ',' << r.steer_rad << ',' << r.gamma << ',' << r.mu << ','
-      << r.lambda << ',' << r.iterations << ',' << r.cost << ',' << r.status << ',' << r.step_time_s << ','
-      << r.alpha_u << ',' << r.track_s_m << ',' << r.lateral_error_m << ',' << r.track_heading_error_rad << ','
-      << r.schedule_status << ',' << r.limits_active << ',' << r.projected << ',' << r.track_progress_m << ','
-      << r.steer_rate_radps << '\n';
+      << r.u[0] << ',' << r.u[1] << ',' << r.reference_speed_mps << ',' << r.reference_steer_rad << ',' << r.speed_mps
+      << ',' << r.steer_rad << ',' << r.gamma << ',' << r.mu << ',' << r.lambda << ',' << r.iterations << ',' << r.cost
+      << ',' << r.status << ',' << r.step_time_s << ',' << r.alpha_u << ',' << r.track_s_m << ',' << r.lateral_error_m
+      << ',' << r.track_heading_error_rad << ',' << r.schedule_status << ',' << r.limits_active << ',' << r.projected
+      << ',' << r.track_progress_m << ',' << r.steer_rate_radps << '\n';
   }
   return o.str();
 }

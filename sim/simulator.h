@@ -68,19 +68,19 @@ struct TraceRow {
   double mu = 0;
   double lambda = 0;
   int iterations = 0;
-  double cost = 0;                    ///< J of (18) for the controller's sequence (γ = 1, Û = 0)
+  double cost = 0;  ///< J of (18) for the controller's sequence (γ = 1, Û = 0)
   std::string status;
   double step_time_s = 0;
-  std::array<double, 9> W{};          ///< schedule's W (row-major)
+  std::array<double, 9> W{};  ///< schedule's W (row-major)
   double alpha_u = 0;
-  double track_s_m = 0;               ///< arc length of the closest track point (reference_track.h)
-  double lateral_error_m = 0;         ///< signed distance to the track, > 0 left
-  double track_heading_error_rad = 0; ///< vehicle heading − track heading at the closest point
-  int schedule_status = 0;            ///< ScheduleStatus of the lookup (1: clamped)
-  int limits_active = 0;              ///< LimitFlag bits of the step
-  int projected = 0;                  ///< the transmitted input was moved into the limits' box
-  double track_progress_m = 0;        ///< arc length travelled along the track (over laps)
-  double steer_rate_radps = 0;        ///< (δ_e − δ_e of the previous sample)/T of the applied steering
+  double track_s_m = 0;                ///< arc length of the closest track point (reference_track.h)
+  double lateral_error_m = 0;          ///< signed distance to the track, > 0 left
+  double track_heading_error_rad = 0;  ///< vehicle heading − track heading at the closest point
+  int schedule_status = 0;             ///< ScheduleStatus of the lookup (1: clamped)
+  int limits_active = 0;               ///< LimitFlag bits of the step
+  int projected = 0;                   ///< the transmitted input was moved into the limits' box
+  double track_progress_m = 0;         ///< arc length travelled along the track (over laps)
+  double steer_rate_radps = 0;         ///< (δ_e − δ_e of the previous sample)/T of the applied steering
 };
 
 struct SimulationResult {

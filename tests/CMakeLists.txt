@@ -41,3 +41,8 @@ add_test(NAME package/install_and_find_package
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
                  ${CMAKE_CURRENT_BINARY_DIR}/consumer-work)
 set_tests_properties(package/install_and_find_package PROPERTIES TIMEOUT 900)
+
+# --- house style: every tracked source matches .clang-format (needs a git checkout) ---
+if(EXISTS ${PROJECT_SOURCE_DIR}/.git)
+  add_test(NAME style/clang_format COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/format.sh --check)
+endif()

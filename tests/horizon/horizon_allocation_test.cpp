@@ -45,7 +45,10 @@ namespace {
 TEST_CASE("HorizonController::Step does not allocate on the dense or the sparse path", "[horizon][allocation]") {
   // The counter works: a dynamic Eigen vector allocates through malloc.
   const long before_probe = malloc_calls.load();
-  { Eigen::VectorXd probe(100); probe.setZero(); }
+  {
+    Eigen::VectorXd probe(100);
+    probe.setZero();
+  }
   REQUIRE(malloc_calls.load() > before_probe);
 
   GeneratedSchedule<Example1CircleTable> schedule;

@@ -6,8 +6,8 @@
 #include <random>
 #include <string>
 
-#include <catch2/catch.hpp>
 #include <Eigen/Dense>
+#include <catch2/catch.hpp>
 
 #include "Example1CircleTable.hpp"
 #include "horizon/horizon_controller.h"
@@ -76,8 +76,10 @@ TEST_CASE("Lanczos gives ||F||_2 of the formed F, and F^T by the adjoint recursi
       worst_adjoint = std::max(worst_adjoint, (v - f.transpose() * z).norm() / (f.norm() * z.norm()));
     }
   }
-  std::printf("||F||_2: Lanczos against SVD, worst relative error %.3g over p = 1..128 (at most %d steps); "
-              "F^T z recursion error %.3g\n", worst, most_steps, worst_adjoint);
+  std::printf(
+      "||F||_2: Lanczos against SVD, worst relative error %.3g over p = 1..128 (at most %d steps); "
+      "F^T z recursion error %.3g\n",
+      worst, most_steps, worst_adjoint);
   CHECK(worst < 1e-12);
   CHECK(worst_adjoint < 1e-14);
 }
@@ -112,8 +114,10 @@ TEST_CASE("the dense runtime-horizon path equals the fixed-size condensed path",
   CompareFixedAndDense<2>(rng, &worst, &mismatches);
   CompareFixedAndDense<4>(rng, &worst, &mismatches);
   CompareFixedAndDense<8>(rng, &worst, &mismatches);
-  std::printf("dense runtime vs fixed-size SolveAlm, P = 1, 2, 4, 8 (40 cases): worst relative |dU| %.3g, "
-              "%d iteration-count mismatches\n", worst, mismatches);
+  std::printf(
+      "dense runtime vs fixed-size SolveAlm, P = 1, 2, 4, 8 (40 cases): worst relative |dU| %.3g, "
+      "%d iteration-count mismatches\n",
+      worst, mismatches);
   CHECK(worst < 1e-9);
   CHECK(mismatches == 0);
 }
@@ -141,8 +145,10 @@ TEST_CASE("the sparse KKT path gives the dense path's U to 1e-9", "[horizon][spa
       worst = std::max(worst, (sparse.U() - dense.U()).norm() / std::max(1e-12, dense.U().norm()));
       clamped += d.clamped ? 1 : 0;
     }
-    std::printf("p = %3d: sparse vs dense worst relative |dU| %.3g over %d states (%d with a safeguard), "
-                "L nonzeros %d\n", p, worst, trials, clamped, sparse.FactorNonzeros());
+    std::printf(
+        "p = %3d: sparse vs dense worst relative |dU| %.3g over %d states (%d with a safeguard), "
+        "L nonzeros %d\n",
+        p, worst, trials, clamped, sparse.FactorNonzeros());
     CHECK(worst < 1e-9);
   }
 }

@@ -110,8 +110,7 @@ TEST_CASE("pure pursuit on a circle with the vehicle on it steers atan(l/R)", "[
   std::cout << "pure pursuit on car-circle: worst |delta - atan(l/R)| = " << worst << " rad\n";
 }
 
-TEST_CASE("Stanley with zero heading error and a lateral offset steers back by atan2(k d, v_soft + v)",
-          "[baselines]") {
+TEST_CASE("Stanley with zero heading error and a lateral offset steers back by atan2(k d, v_soft + v)", "[baselines]") {
   const Scenario s = StraightScenario();
   FixedSchedule schedule;
   const StanleyGains gains;
@@ -169,7 +168,8 @@ TEST_CASE("during a dropout a baseline holds its previous command", "[baselines]
     const double applied_steer = ref.steer_rad + first.u_quantized(1);
     const double applied_speed = ref.speed_mps + first.u_quantized(0);
     const ReferenceSample<double> next = s.Sample(5.05);
-    const StepResult<2, double> held = controller.Step(next, StateVector<double>(0.1, 0.3, -0.02), false, applied_steer);
+    const StepResult<2, double> held =
+        controller.Step(next, StateVector<double>(0.1, 0.3, -0.02), false, applied_steer);
     CHECK(held.status == StepStatus::kMeasurementDropout);
     CHECK(next.steer_rad + held.u_quantized(1) == applied_steer);
     CHECK(next.speed_mps + held.u_quantized(0) == Approx(applied_speed).margin(1e-14));
@@ -184,8 +184,8 @@ TEST_CASE("every baseline completes car-circle on the kinematic plant within the
   fs::create_directories(dir);
   const std::string config = test::SourcePath("configs/car-circle.json");
   const fs::path table = dir / "table.json";
-  const std::string grid = std::string(ALMMPC_CLI) + " grid --config " + config + " --out " + table.string() +
-                           " >" + (dir / "grid.log").string() + " 2>&1";
+  const std::string grid = std::string(ALMMPC_CLI) + " grid --config " + config + " --out " + table.string() + " >" +
+                           (dir / "grid.log").string() + " 2>&1";
   REQUIRE(std::system(grid.c_str()) == 0);
   const Scenario s = LoadScenario(config);
   TableSchedule schedule(LoadTable(table.string()));
@@ -233,8 +233,8 @@ TEST_CASE("every baseline completes car-circle on the kinematic plant within the
   CHECK(no_dropouts["channel_success_probability"] == 1.0);
   CHECK(no_dropouts["design_success_probability"] == 0.9);
   for (const char* bad : {" --success-probability 1.5", " --success-probability -0.1", " --success-probability nan",
-                          " --controller stanley --gain stanley.k=1", " --controller stanley --gain stanley.gain_per_s=0",
-                          " --gain stanley.gain_per_s=1"}) {
+                          " --controller stanley --gain stanley.k=1",
+                          " --controller stanley --gain stanley.gain_per_s=0", " --gain stanley.gain_per_s=1"}) {
     INFO(bad);
     const int status = std::system((base + bad + quiet).c_str());
     CHECK(WIFEXITED(status));
@@ -244,8 +244,8 @@ TEST_CASE("every baseline completes car-circle on the kinematic plant within the
 }
 
 TEST_CASE("controller names parse and an unknown one is refused listing the names", "[baselines]") {
-  for (ControllerKind k : {ControllerKind::kMpc, ControllerKind::kPurePursuit, ControllerKind::kStanley,
-                           ControllerKind::kLqr})
+  for (ControllerKind k :
+       {ControllerKind::kMpc, ControllerKind::kPurePursuit, ControllerKind::kStanley, ControllerKind::kLqr})
     CHECK(ParseControllerKind(ControllerName(k)) == k);
   CHECK_THROWS_WITH(ParseControllerKind("mppi"), Catch::Contains("mpc, pure-pursuit, stanley, lqr"));
 }
@@ -271,9 +271,9 @@ TEST_CASE("baseline gains are set by name and checked", "[baselines]") {
   value = 0.25;
   for (const auto& [name, field] : fields) CHECK(field(g) == (value *= 2));
   CHECK_NOTHROW(CheckBaselineGains(g));
-  for (const char* bad : {"stanley.gain_per_s", "stanley.k=1", "=1", "stanley.gain_per_s=", "stanley.gain_per_s=0",
-                          "stanley.gain_per_s=-1", "stanley.gain_per_s=1x", "stanley.gain_per_s=inf",
-                          "stanley.gain_per_s=nan"}) {
+  for (const char* bad :
+       {"stanley.gain_per_s", "stanley.k=1", "=1", "stanley.gain_per_s=", "stanley.gain_per_s=0",
+        "stanley.gain_per_s=-1", "stanley.gain_per_s=1x", "stanley.gain_per_s=inf", "stanley.gain_per_s=nan"}) {
     INFO(bad);
     BaselineGains h;
     CHECK_THROWS_WITH(SetBaselineGain(bad, &h), Catch::Contains("--gain"));
@@ -340,8 +340,7 @@ TEST_CASE("the channel's success probability overrides the design's in the dropo
   CHECK_THROWS_WITH(Simulate(s, schedule, o), Catch::Contains("[0, 1]"));
 }
 
-TEST_CASE("bench/benchlib.py writes design copies the scenario parser accepts, with their own table",
-          "[baselines]") {
+TEST_CASE("bench/benchlib.py writes design copies the scenario parser accepts, with their own table", "[baselines]") {
   // The sweeps' and the tuning's designs (docs/benchmark.md): a copy of car-circle with γ̄, Δ_u
   // and the weights changed and the rate limit dropped, gridded by the program into `dir`.
   const fs::path dir = fs::temp_directory_path() / ("almmpc-benchlib-" + std::to_string(::getpid()));

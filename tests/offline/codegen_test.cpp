@@ -51,11 +51,13 @@ TEST_CASE("the generated lookup equals the certified interpolation (Example 1)",
   const double speed = Example1CircleTable::kSpeedMin, steer = Example1CircleTable::kSteerMin;
   double worst = 0;
   for (int i = 0; i < 1000 + Example1CircleTable::kPhiPoints; ++i) {
-    const double heading = i < Example1CircleTable::kPhiPoints ? 2 * M_PI * i / Example1CircleTable::kPhiPoints : phi(rng);
+    const double heading =
+        i < Example1CircleTable::kPhiPoints ? 2 * M_PI * i / Example1CircleTable::kPhiPoints : phi(rng);
     ScheduleEntry<double> a, b;
     REQUIRE(table.Lookup({heading, speed, steer}, &a) == ScheduleStatus::kOk);
     REQUIRE(generated.Lookup({heading, speed, steer}, &b) == ScheduleStatus::kOk);
-    worst = std::max({worst, RelativeError(b.W, a.W), RelativeError(b.K, a.K), std::abs(b.alpha_u - a.alpha_u) / a.alpha_u});
+    worst = std::max(
+        {worst, RelativeError(b.W, a.W), RelativeError(b.K, a.K), std::abs(b.alpha_u - a.alpha_u) / a.alpha_u});
     CHECK(b.max_eig == a.max_eig);
     CHECK(b.max_eig < 0);
   }
@@ -72,7 +74,8 @@ TEST_CASE("the generated lookup reproduces grid points exactly and wraps periodi
     const auto r = T::Lookup(phi, speed, steer);
     REQUIRE(r.valid);
     // α_u from the stored ν′, m at the node, exactly.
-    const double nu = T::kValues[static_cast<std::size_t>(i) * 14 + 12], m = T::kValues[static_cast<std::size_t>(i) * 14 + 13];
+    const double nu = T::kValues[static_cast<std::size_t>(i) * 14 + 12],
+                 m = T::kValues[static_cast<std::size_t>(i) * 14 + 13];
     CHECK(r.alpha_u == T::kErrorBound * T::kErrorBound * nu / (m * T::kRange * T::kRange));
     const auto wrapped = T::Lookup(phi + 2 * M_PI, speed, steer);
     const auto negative = T::Lookup(phi - 4 * M_PI, speed, steer);
@@ -103,7 +106,8 @@ TEST_CASE("outside the speed/steer grid the generated lookup clamps and raises t
     CHECK(r.valid);
     CHECK(r.clamped);
     // Clamping means the edge value, not an extrapolation.
-    const auto edge = T::Lookup(1.0, std::clamp(v, T::kSpeedMin, T::kSpeedMax), std::clamp(d, T::kSteerMin, T::kSteerMax));
+    const auto edge =
+        T::Lookup(1.0, std::clamp(v, T::kSpeedMin, T::kSpeedMax), std::clamp(d, T::kSteerMin, T::kSteerMax));
     for (int k = 0; k < 9; ++k) CHECK(r.W[k] == edge.W[k]);
   }
   // The circle's table has constant speed and steer axes: any other value is flagged.
@@ -113,7 +117,8 @@ TEST_CASE("outside the speed/steer grid the generated lookup clamps and raises t
   CHECK_FALSE(T::Lookup(1.0, INFINITY, d_mid).valid);
 }
 
-TEST_CASE("far outside the grid the generated lookup clamps its cell too (fuzzing regression)", "[codegen][validation]") {
+TEST_CASE("far outside the grid the generated lookup clamps its cell too (fuzzing regression)",
+          "[codegen][validation]") {
   // fuzz_step found CellOf converting u ≈ 7e300 to int before clamping (undefined; on x86 a
   // negative cell index and a read outside kCellMaxEig).
   using T = Example2FigureEightTable;
@@ -121,7 +126,8 @@ TEST_CASE("far outside the grid the generated lookup clamps its cell too (fuzzin
                       std::pair{DBL_MAX, DBL_MAX}}) {
     INFO("speed " << v << " steer " << d);
     const auto r = T::Lookup(1.0, v, d);
-    const auto edge = T::Lookup(1.0, std::clamp(v, T::kSpeedMin, T::kSpeedMax), std::clamp(d, T::kSteerMin, T::kSteerMax));
+    const auto edge =
+        T::Lookup(1.0, std::clamp(v, T::kSpeedMin, T::kSpeedMax), std::clamp(d, T::kSteerMin, T::kSteerMax));
     CHECK(r.valid);
     CHECK(r.clamped);
     CHECK(r.max_eig == edge.max_eig);
@@ -205,17 +211,19 @@ TEST_CASE("a generated cubic table, compiled now, equals the certified cubic int
   o.name = "CubicTable";
   o.interpolation = Interpolation::kCubic;
   o.table_hash = "test";
-  const std::string dir = (std::filesystem::temp_directory_path() / ("almmpc-cubic-" + std::to_string(::getpid()))).string();
+  const std::string dir =
+      (std::filesystem::temp_directory_path() / ("almmpc-cubic-" + std::to_string(::getpid()))).string();
   std::filesystem::create_directories(dir);
   {
     std::ofstream(dir + "/CubicTable.hpp") << GenerateTableHeader(t, o);
-    std::ofstream(dir + "/main.cpp") << "#include <cstdio>\n#include \"CubicTable.hpp\"\nint main() {\n"
-                                        "  for (int i = 0; i < 500; ++i) {\n"
-                                        "    const auto r = CubicTable::Lookup(0.0137 * i - 1.0, CubicTable::kSpeedMin, CubicTable::kSteerMin);\n"
-                                        "    std::printf(\"%d %.17g %.17g %.17g\\n\", r.valid, r.W[0], r.W[4], r.alpha_u);\n  }\n}\n";
+    std::ofstream(dir + "/main.cpp")
+        << "#include <cstdio>\n#include \"CubicTable.hpp\"\nint main() {\n"
+           "  for (int i = 0; i < 500; ++i) {\n"
+           "    const auto r = CubicTable::Lookup(0.0137 * i - 1.0, CubicTable::kSpeedMin, CubicTable::kSteerMin);\n"
+           "    std::printf(\"%d %.17g %.17g %.17g\\n\", r.valid, r.W[0], r.W[4], r.alpha_u);\n  }\n}\n";
   }
-  const std::string command = "g++ -std=c++17 -O2 -Wall -Wextra -Werror -fno-exceptions -fno-rtti -I" + dir + " " + dir +
-                              "/main.cpp -o " + dir + "/lookup && " + dir + "/lookup > " + dir + "/out.txt";
+  const std::string command = "g++ -std=c++17 -O2 -Wall -Wextra -Werror -fno-exceptions -fno-rtti -I" + dir + " " +
+                              dir + "/main.cpp -o " + dir + "/lookup && " + dir + "/lookup > " + dir + "/out.txt";
   REQUIRE(std::system(command.c_str()) == 0);
   TableSchedule library(t, Interpolation::kCubic);
   std::ifstream in(dir + "/out.txt");
@@ -227,8 +235,8 @@ TEST_CASE("a generated cubic table, compiled now, equals the certified cubic int
     ScheduleEntry<double> e;
     REQUIRE(library.Lookup({0.0137 * i - 1.0, t.speed.min, t.steer.min}, &e) == ScheduleStatus::kOk);
     CHECK(valid == 1);
-    worst = std::max({worst, std::abs(w00 - e.W(0, 0)) / std::abs(e.W(0, 0)), std::abs(w11 - e.W(1, 1)) / std::abs(e.W(1, 1)),
-                      std::abs(alpha - e.alpha_u) / e.alpha_u});
+    worst = std::max({worst, std::abs(w00 - e.W(0, 0)) / std::abs(e.W(0, 0)),
+                      std::abs(w11 - e.W(1, 1)) / std::abs(e.W(1, 1)), std::abs(alpha - e.alpha_u) / e.alpha_u});
   }
   std::cout << "generated cubic vs library cubic (500 headings): worst relative difference " << worst << "\n";
   CHECK(worst < 1e-13);

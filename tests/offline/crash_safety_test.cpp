@@ -36,8 +36,8 @@ bool RunAndKill(const std::string& config, const std::string& out, std::chrono::
   if (pid == 0) {
     ::setpgid(0, 0);
     const std::string cli = ALMMPC_CLI;
-    ::execl(cli.c_str(), cli.c_str(), "grid", "--config", config.c_str(), "--heading", "gridded", "--out", out.c_str(), "--threads", "2",
-            static_cast<char*>(nullptr));
+    ::execl(cli.c_str(), cli.c_str(), "grid", "--config", config.c_str(), "--heading", "gridded", "--out", out.c_str(),
+            "--threads", "2", static_cast<char*>(nullptr));
     ::_exit(127);
   }
   ::setpgid(pid, pid);

@@ -57,8 +57,8 @@ std::vector<Case> Cases() {
       cases.push_back({"ex1 " + ToString(mult) + " phi=" + std::to_string(phi), p, s1.DefaultOperatingPoint(phi)});
   }
   // Example 2: operating points inside its grid (v ∈ [0.06, 0.23], δ ∈ [−1.05, 1.05]).
-  const std::vector<OperatingPoint<double>> ops{
-      {0.3, 0.20, 0.10}, {1.2, 0.10, 0.60}, {2.5, 0.15, -0.90}, {4.0, 0.07, 1.00}, {5.5, 0.22, -0.30}, {3.3, 0.12, -1.04}};
+  const std::vector<OperatingPoint<double>> ops{{0.3, 0.20, 0.10}, {1.2, 0.10, 0.60},  {2.5, 0.15, -0.90},
+                                                {4.0, 0.07, 1.00}, {5.5, 0.22, -0.30}, {3.3, 0.12, -1.04}};
   for (const Multiplier mult : {Multiplier::kScalar, Multiplier::kIdentity}) {
     LmiParameters p = LmiParameters::FromScenario(s2);
     p.multiplier = mult;
@@ -116,7 +116,8 @@ TEST_CASE("CSDP and Ipopt agree on the max-margin and min-alpha optima of LMI (1
               << ToString(ipopt_a.status) << ", " << ipopt_a.detail << ")  csdp alpha=" << csdp_a.value << " in ["
               << csdp_a.lower_bound << ", " << csdp_a.value << "] m=" << (csdp_a.x.size() > 13 ? csdp_a.x[13] : 1.0)
               << " max_eig=" << csdp_a.max_eig << " ret=" << csdp_a.return_code << " solves=" << csdp_a.sdp_solves
-              << (csdp_a.detail.empty() ? "" : " (" + csdp_a.detail + ")") << "  rel.diff=" << RelDiff(ipopt_a.alpha_u, csdp_a.value) << "\n";
+              << (csdp_a.detail.empty() ? "" : " (" + csdp_a.detail + ")")
+              << "  rel.diff=" << RelDiff(ipopt_a.alpha_u, csdp_a.value) << "\n";
     REQUIRE(csdp_a.ok);
     CHECK(csdp_a.max_eig <= -kMargin);
     CHECK(RelDiff(ipopt_a.alpha_u, csdp_a.value) <= kMinAlphaRelTol);
@@ -125,9 +126,9 @@ TEST_CASE("CSDP and Ipopt agree on the max-margin and min-alpha optima of LMI (1
     if (c.params.multiplier == Multiplier::kScalar) ++scalar_min_alpha_checked;
   }
   std::cout << "checked: max-margin " << max_margin_checked << ", min-alpha " << min_alpha_checked << " (scalar "
-            << scalar_min_alpha_checked << "), infeasible " << infeasible_checked << "; worst relative difference: max-margin "
-            << worst_max_margin << " (tolerance " << kMaxMarginRelTol << "), min-alpha " << worst_min_alpha
-            << " (tolerance " << kMinAlphaRelTol << ")\n";
+            << scalar_min_alpha_checked << "), infeasible " << infeasible_checked
+            << "; worst relative difference: max-margin " << worst_max_margin << " (tolerance " << kMaxMarginRelTol
+            << "), min-alpha " << worst_min_alpha << " (tolerance " << kMinAlphaRelTol << ")\n";
   CHECK(max_margin_checked >= 10);
   CHECK(min_alpha_checked >= 10);
   CHECK(scalar_min_alpha_checked >= 5);

@@ -24,8 +24,8 @@ TEST_CASE("generated/ is byte-identical to a fresh regeneration from configs/", 
   const fs::path build = fs::path(ALMMPC_CLI).parent_path().parent_path();
   const fs::path out = fs::temp_directory_path() / ("almmpc-drift-" + std::to_string(::getpid()));
   fs::create_directories(out);
-  const std::string command = "bash " + almmpc::test::SourcePath("scripts/regenerate.sh") + " " + build.string() +
-                              " " + out.string();
+  const std::string command =
+      "bash " + almmpc::test::SourcePath("scripts/regenerate.sh") + " " + build.string() + " " + out.string();
   REQUIRE(std::system(command.c_str()) == 0);
   int compared = 0;
   for (const auto& entry : fs::directory_iterator(almmpc::test::SourcePath("generated"))) {

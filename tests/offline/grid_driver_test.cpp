@@ -39,7 +39,7 @@ TEST_CASE("grid driver: shards 0/2 and 1/2 merged serialise to the unsharded tab
   const Scenario s = LoadScenario(test::Example1());
   GridOptions o;
   o.heading = HeadingChoice::kGridded;  // the φ chunks are what is sharded here
-  o.phi_points = 20;  // chunks of 8, 8 and 4 headings: shard 0 gets two, shard 1 one
+  o.phi_points = 20;                    // chunks of 8, 8 and 4 headings: shard 0 gets two, shard 1 one
   const Table whole = SolveGrid(s, o);
   REQUIRE(whole.points.size() == 20u);
   o.threads = 2;  // the number of workers does not matter either

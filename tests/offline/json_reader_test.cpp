@@ -81,7 +81,8 @@ TEST_CASE("json reader: a missing key names the file and the key path", "[json_r
   CHECK(Refusal([&] { r.Object("colour"); }) == "s.json: colour: missing required key");
   CHECK(Refusal([&] { r.Raw("colour"); }) == "s.json: colour: missing required key");
   JsonReader v = r.Object("vehicle");
-  CHECK(Refusal([&] { v.Number("track_m", Positive, "must be > 0"); }) == "s.json: vehicle.track_m: missing required key");
+  CHECK(Refusal([&] { v.Number("track_m", Positive, "must be > 0"); }) ==
+        "s.json: vehicle.track_m: missing required key");
 }
 
 TEST_CASE("json reader: a value of the wrong type is refused with what was found", "[json_reader]") {
@@ -109,14 +110,16 @@ TEST_CASE("json reader: a value of the wrong type is refused with what was found
   CHECK(Refusal([&] { d.Number("long", Positive, "must be > 0"); }) ==
         "d.json: weights.long: expected a number, got \"" + std::string(36, 'a') + "...");
   // The top level itself must be an object.
-  CHECK(Refusal([] { JsonReader(json::array({1, 2}), "t.json", ""); }) ==
-        "t.json: top level: expected a JSON object, got [1,2]");
+  CHECK(Refusal([] {
+          JsonReader(json::array({1, 2}), "t.json", "");
+        }) == "t.json: top level: expected a JSON object, got [1,2]");
 }
 
 TEST_CASE("json reader: values outside their rule or range are refused with the rule", "[json_reader]") {
   const json doc = {{"n", -1.5}, {"i", 11}, {"neg", -3}, {"big", UINT64_MAX}, {"e", "cubic"}, {"w", {1.0, -2.0}}};
   JsonReader r(doc, "s.json", "grid");
-  CHECK(Refusal([&] { r.Number("n", Positive, "must be > 0"); }) == "s.json: grid.n: -1.5 violates the rule: must be > 0");
+  CHECK(Refusal([&] { r.Number("n", Positive, "must be > 0"); }) ==
+        "s.json: grid.n: -1.5 violates the rule: must be > 0");
   CHECK(Refusal([&] { r.Number("n", Positive, "must be > 0", 1.0); }) ==
         "s.json: grid.n: -1.5 violates the rule: must be > 0");
   CHECK(Refusal([&] { r.OptionalNumber("n", Positive, "must be > 0"); }) ==
@@ -124,9 +127,11 @@ TEST_CASE("json reader: values outside their rule or range are refused with the 
   CHECK(Refusal([&] { r.Integer("i", 0, 10); }) == "s.json: grid.i: 11 is out of range [0, 10]");
   CHECK(Refusal([&] { r.Integer("neg", 0, 10, 5); }) == "s.json: grid.neg: -3 is out of range [0, 10]");
   // An unsigned value beyond int64 is not wrapped into range.
-  CHECK(Refusal([&] { r.Integer("big", 1, 4096); }) == "s.json: grid.big: 18446744073709551615 is out of range [1, 4096]");
-  CHECK(Refusal([&] { r.Enum("e", {"linear", "none"}); }) ==
-        "s.json: grid.e: \"cubic\" is not one of \"linear\", \"none\"");
+  CHECK(Refusal([&] { r.Integer("big", 1, 4096); }) ==
+        "s.json: grid.big: 18446744073709551615 is out of range [1, 4096]");
+  CHECK(Refusal([&] {
+          r.Enum("e", {"linear", "none"});
+        }) == "s.json: grid.e: \"cubic\" is not one of \"linear\", \"none\"");
   CHECK(Refusal([&] { r.Numbers("w", 2, Positive, "must be > 0"); }) ==
         "s.json: grid.w[1]: -2.0 violates the rule: must be > 0");
 }
@@ -171,10 +176,10 @@ TEST_CASE("json reader: files and JSON text", "[json_reader]") {
         (dir / "absent.json").string() + ": cannot open scenario file (No such file or directory)");
   CHECK(Refusal([&] { ReadInputFile(dir.string(), "table"); }) == dir.string() + ": is a directory, not a table file");
   CHECK(ParseJsonText("{\"a\": 1}", "s.json")["a"] == 1);
-  CHECK_THAT(Refusal([] { ParseJsonText("{\"a\": 1", "s.json"); }), Catch::StartsWith("s.json: not valid JSON (") &&
-                                                                       Catch::Contains("parse error"));
-  CHECK_THAT(Refusal([] { ParseJsonText("[1e400]", "s.json"); }), Catch::StartsWith("s.json: not valid JSON (") &&
-                                                                      Catch::Contains("number overflow"));
+  CHECK_THAT(Refusal([] { ParseJsonText("{\"a\": 1", "s.json"); }),
+             Catch::StartsWith("s.json: not valid JSON (") && Catch::Contains("parse error"));
+  CHECK_THAT(Refusal([] { ParseJsonText("[1e400]", "s.json"); }),
+             Catch::StartsWith("s.json: not valid JSON (") && Catch::Contains("number overflow"));
   fs::remove_all(dir);
   CHECK(EditDistance("range", "rnage") == 2);
   CHECK(EditDistance("", "abc") == 3);

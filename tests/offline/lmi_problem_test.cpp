@@ -39,7 +39,8 @@ TEST_CASE("LMI (19) blocks match the formula of Theorem 1 with the multiplier ex
     LmiParameters p = LmiParameters::FromScenario(scenario);
     p.multiplier = multiplier;
     for (int trial = 0; trial < 20; ++trial) {
-      const OperatingPoint<double> op{angle(rng), 0.1 + 0.3 * (angle(rng) + M_PI) / (2 * M_PI), 0.5 * angle(rng) / M_PI};
+      const OperatingPoint<double> op{angle(rng), 0.1 + 0.3 * (angle(rng) + M_PI) / (2 * M_PI),
+                                      0.5 * angle(rng) / M_PI};
       const LmiVariables v = RandomVariables(rng, multiplier == Multiplier::kScalar);
       const Eigen::MatrixXd m = LmiMatrix(p, op, v);
       // Independent construction of the blocks, written out from (19).
@@ -63,9 +64,9 @@ TEST_CASE("LMI (19) blocks match the formula of Theorem 1 with the multiplier ex
       CHECK((m.block(9, 9, 2, 2) + Eigen::Vector2d(1 / p.q2[0], 1 / p.q2[1]).asDiagonal().toDenseMatrix()).norm() <
             kAssemblyTolerance);
       CHECK((m.block(11, 0, 3, 3) - v.Wbar).norm() < kAssemblyTolerance);
-      CHECK((m.block(11, 11, 3, 3) +
-             Eigen::Vector3d(1 / p.q1[0], 1 / p.q1[1], 1 / p.q1[2]).asDiagonal().toDenseMatrix())
-                .norm() < kAssemblyTolerance);
+      CHECK(
+          (m.block(11, 11, 3, 3) + Eigen::Vector3d(1 / p.q1[0], 1 / p.q1[1], 1 / p.q1[2]).asDiagonal().toDenseMatrix())
+              .norm() < kAssemblyTolerance);
       CHECK((m.block(14, 0, 2, 3) - v.Sbar).norm() < kAssemblyTolerance);
       CHECK((m.block(14, 14, 2, 2) + v.nu * Eigen::Matrix2d::Identity()).norm() < kAssemblyTolerance);
       // Structural zeros.

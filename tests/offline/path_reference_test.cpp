@@ -88,7 +88,8 @@ TEST_CASE("a circle given as waypoints has curvature 1/r, length 2πr and turns 
   for (const auto& [count, tolerance] : {std::pair{64, 1e-3}, std::pair{256, 1e-4}}) {
     const PathReference path(CircleWaypoints(count, radius), Options(true, 5.0));
     double worst_curvature = 0;
-    for (const auto& s : path.samples()) worst_curvature = std::max(worst_curvature, std::abs(s.curvature_per_m * radius - 1));
+    for (const auto& s : path.samples())
+      worst_curvature = std::max(worst_curvature, std::abs(s.curvature_per_m * radius - 1));
     const double length_error = std::abs(path.length_m() / (kTwoPi * radius) - 1);
     std::cout << "path: circle r = 20 m from " << count << " waypoints: max |κ r − 1| = " << worst_curvature
               << ", |L/(2πr) − 1| = " << length_error << ", samples " << path.samples().size() << "\n";
@@ -166,7 +167,8 @@ TEST_CASE("the lateral-acceleration cap holds: v² |κ| ≤ a", "[path]") {
   PathOptions o = Options(true, 15.0);
   o.max_lateral_accel_mps2 = 2.0;
   const PathReference path(CircleWaypoints(40, 30), o);
-  for (const auto& s : path.samples()) CHECK(s.speed_mps * s.speed_mps * std::abs(s.curvature_per_m) <= 2.0 * (1 + 1e-12));
+  for (const auto& s : path.samples())
+    CHECK(s.speed_mps * s.speed_mps * std::abs(s.curvature_per_m) <= 2.0 * (1 + 1e-12));
   CHECK(path.speed_range_mps().second == Approx(std::sqrt(2.0 * 30)).epsilon(1e-3));
   for (double t = 0; t < path.duration_s(); t += 0.37) {
     const auto r = path.Sample(t, 2.5);
@@ -193,14 +195,15 @@ TEST_CASE("Project: signed lateral distance ±d along the normal, and the arc le
         }
       }
     }
-    std::cout << "path: projection (" << (path->closed() ? "circle" : "open") << "): max |lateral − d| = "
-              << worst_lateral << " m, max |s − s_true| = " << worst_s << " m\n";
+    std::cout << "path: projection (" << (path->closed() ? "circle" : "open")
+              << "): max |lateral − d| = " << worst_lateral << " m, max |s − s_true| = " << worst_s << " m\n";
     CHECK(worst_lateral < 1e-3);
     CHECK(worst_s < 1e-3);
   }
   // Between samples: the foot of a point offset from Sample(t).
   const auto r = open.Sample(2.345, 2.5);
-  const PathProjection q = open.Project(r.x_m - 0.5 * std::sin(r.heading_rad), r.y_m + 0.5 * std::cos(r.heading_rad), 0);
+  const PathProjection q =
+      open.Project(r.x_m - 0.5 * std::sin(r.heading_rad), r.y_m + 0.5 * std::cos(r.heading_rad), 0);
   CHECK(q.lateral_m == Approx(0.5).margin(1e-3));
   CHECK(q.x_m == Approx(r.x_m).margin(1e-3));
   // A closed path wraps s: a point just before the start projects to s ≈ L.
@@ -288,7 +291,8 @@ TEST_CASE("bad path files are refused with file, line and rule", "[path][validat
       {"NaN", "x_m,y_m\n0,0\nnan,1\n", false, 1.0, ":3: x_m: \"nan\" is not a finite number"},
       {"inf", "x_m,y_m\n0,0\n1,inf\n", false, 1.0, ":3: y_m: \"inf\" is not a finite number"},
       {"overflow", "x_m,y_m\n0,0\n1e400,1\n", false, 1.0, ":3: x_m: \"1e400\" is not a finite number"},
-      {"three points", "x_m,y_m\n0,0\n1,0\n2,0\n", false, 1.0, ":4: only 3 distinct waypoints, a path needs at least 4"},
+      {"three points", "x_m,y_m\n0,0\n1,0\n2,0\n", false, 1.0,
+       ":4: only 3 distinct waypoints, a path needs at least 4"},
       {"duplicate", "x_m,y_m\n0,0\n1,0\n2,0\n3,0\n4,0\n5,1\n5,1\n6,2\n", false, 1.0,
        ":8: duplicate consecutive point (same as line 7)"},
       {"zero-length segment", "x_m,y_m\n0,0\n1,0\n1.0000000001,0\n2,0\n3,0\n", false, 1.0,
@@ -299,7 +303,8 @@ TEST_CASE("bad path files are refused with file, line and rule", "[path][validat
        ":4: speed_mps -2 must be > 0"},
       {"absurd speed", "x_m,y_m,speed_mps\n0,0,1\n1,0,1\n2,0,1\n3,0,1000\n", false, std::nullopt,
        ":5: speed_mps 1000 must be > 0 and <= 100"},
-      {"no speed", "x_m,y_m\n0,0\n1,0\n2,0\n3,0\n", false, std::nullopt, ":1: no speed_mps column and no speed_mps given"},
+      {"no speed", "x_m,y_m\n0,0\n1,0\n2,0\n3,0\n", false, std::nullopt,
+       ":1: no speed_mps column and no speed_mps given"},
       {"speed twice", "x_m,y_m,speed_mps\n0,0,1\n1,0,1\n2,0,1\n3,0,1\n", false, 2.0,
        ":1: has a speed_mps column and speed_mps is also given"},
       {"curvature beyond the steering limit", square, true, 1.0, "needs steering atan(l κ) = "},
@@ -323,12 +328,15 @@ TEST_CASE("bad path files are refused with file, line and rule", "[path][validat
   CHECK((line >= '2' && line <= '5'));
   // A missing file names the file.
   const std::string missing = (dir.path / "absent.csv").string();
-  CHECK(ErrorOf([&] { PathReference::FromCsv(missing, false, 1.0, std::nullopt, 2.5); })
-            .rfind(missing + ": cannot open path file", 0) == 0);
+  CHECK(ErrorOf([&] {
+          PathReference::FromCsv(missing, false, 1.0, std::nullopt, 2.5);
+        }).rfind(missing + ": cannot open path file", 0) == 0);
   // The constructor names waypoints by index.
   std::vector<Waypoint> w = CircleWaypoints(8, 5);
   w[3].speed_mps = 2.0;
-  CHECK(ErrorOf([&] { PathReference(w, Options(true, std::nullopt)); }).find("waypoints[3]: every waypoint has a speed or none has") == 0);
+  CHECK(ErrorOf([&] {
+          PathReference(w, Options(true, std::nullopt));
+        }).find("waypoints[3]: every waypoint has a speed or none has") == 0);
 }
 
 TEST_CASE("CSV paths: spaces, blank lines and a closing repeat of the first point are accepted", "[path]") {
@@ -337,7 +345,8 @@ TEST_CASE("CSV paths: spaces, blank lines and a closing repeat of the first poin
   std::string repeated = "x_m,y_m\n";
   for (int i = 0; i < 16; ++i) {
     const double theta = kTwoPi * i / 16;
-    const std::string row = std::to_string(10 * std::cos(theta)) + " , " + std::to_string(10 * std::sin(theta)) + "\r\n";
+    const std::string row =
+        std::to_string(10 * std::cos(theta)) + " , " + std::to_string(10 * std::sin(theta)) + "\r\n";
     loop += row;
     repeated += row;
   }
@@ -397,12 +406,16 @@ TEST_CASE("scenario kinds path and double-lane-change", "[path][scenario]") {
   }
   SECTION("an open path ends; max_lateral_accel_mps2 caps the speed") {
     nlohmann::json doc = base;
-    doc["reference"] = {{"kind", "path"}, {"file", "sub/open.csv"}, {"closed", false}, {"speed_mps", 1.0},
+    doc["reference"] = {{"kind", "path"},
+                        {"file", "sub/open.csv"},
+                        {"closed", false},
+                        {"speed_mps", 1.0},
                         {"max_lateral_accel_mps2", 0.01}};
     const Scenario s = ParseScenario(doc, (dir.path / "s.json").string());
     REQUIRE(s.EndTime_s());
     CHECK(*s.EndTime_s() == s.path->duration_s());
-    for (const auto& sample : s.path->samples()) CHECK(sample.speed_mps * sample.speed_mps * std::abs(sample.curvature_per_m) <= 0.01 + 1e-12);
+    for (const auto& sample : s.path->samples())
+      CHECK(sample.speed_mps * sample.speed_mps * std::abs(sample.curvature_per_m) <= 0.01 + 1e-12);
   }
   SECTION("double lane change") {
     nlohmann::json doc = base;
@@ -431,7 +444,8 @@ TEST_CASE("scenario kinds path and double-lane-change", "[path][scenario]") {
     };
     const std::vector<Case> cases = {
         {{{"kind", "path"}, {"file", "dup.csv"}, {"closed", false}, {"speed_mps", 1.0}},
-         "s.json: reference.file: " + (dir.path / "dup.csv").string() + ":4: duplicate consecutive point (same as line 3)"},
+         "s.json: reference.file: " + (dir.path / "dup.csv").string() +
+             ":4: duplicate consecutive point (same as line 3)"},
         {{{"kind", "path"}, {"file", "absent.csv"}, {"closed", false}, {"speed_mps", 1.0}},
          "reference.file: " + (dir.path / "absent.csv").string() + ": cannot open path file"},
         {{{"kind", "path"}, {"file", "loop.csv"}, {"closed", "yes"}}, "reference.closed: expected true or false"},
@@ -443,7 +457,8 @@ TEST_CASE("scenario kinds path and double-lane-change", "[path][scenario]") {
         {{{"kind", "path"}, {"file", "loop.csv"}, {"closed", true}, {"speeed_mps", 1.0}},
          "reference.speeed_mps: unknown key (did you mean \"speed_mps\"?)"},
         {{{"kind", "double-lane-change"}, {"speed_mps", 10.0}}, "reference.vehicle_width_m: missing required key"},
-        {{{"kind", "double-lane-change"}, {"speed_mps", 0.0}, {"vehicle_width_m", 1.8}}, "reference.speed_mps: 0.0 violates"},
+        {{{"kind", "double-lane-change"}, {"speed_mps", 0.0}, {"vehicle_width_m", 1.8}},
+         "reference.speed_mps: 0.0 violates"},
         {{{"kind", "double-lane-change"}, {"speed_mps", 10.0}, {"vehicle_width_m", 1.8}, {"run_in_m", 0.0}},
          "reference.run_in_m: 0.0 violates the rule: must be in [1, 1000]"},
     };

@@ -74,11 +74,11 @@ TEST_CASE("RK4 at 10 sub-steps agrees with RK4 at 1000 sub-steps", "[plant]") {
       a.Advance(v, delta);
       b.Advance(v, delta);
       worst_m = std::max(worst_m, std::hypot(a.x_m() - b.x_m(), a.y_m() - b.y_m()));
-      worst_rad = std::max({worst_rad, std::abs(a.heading_rad() - b.heading_rad()),
-                            std::abs(a.yaw_rate_radps() - b.yaw_rate_radps())});
+      worst_rad = std::max(
+          {worst_rad, std::abs(a.heading_rad() - b.heading_rad()), std::abs(a.yaw_rate_radps() - b.yaw_rate_radps())});
     }
-    std::cout << "RK4 10 vs 1000 sub-steps, " << ToString(kind) << ", 8 s slalom at 15-20 m/s: max position "
-              << worst_m << " m, max heading/yaw-rate " << worst_rad << "\n";
+    std::cout << "RK4 10 vs 1000 sub-steps, " << ToString(kind) << ", 8 s slalom at 15-20 m/s: max position " << worst_m
+              << " m, max heading/yaw-rate " << worst_rad << "\n";
     // Measured: 2.9e-8 m, 1.2e-9 rad (kinematic); 2.5e-8 m, 1.0e-8 rad/s (dynamic).
     CHECK(worst_m < 1e-7);
     CHECK(worst_rad < 1e-7);
@@ -100,8 +100,9 @@ TEST_CASE("dynamic plant: steady-state yaw rate r = v δ / (l + K_us v²) of the
     INFO("v = " << v << ", K_us = " << k_us << ", a_y = " << lateral_acceleration);
     std::cout << "dynamic steady state v = " << v << " m/s, δ = " << delta << ": r = " << plant.yaw_rate_radps()
               << " rad/s, formula " << expected << ", relative error "
-              << std::abs(plant.yaw_rate_radps() / expected - 1) << " (kinematic " << v * std::tan(delta) / vehicle.wheelbase_m
-              << ", a_y " << lateral_acceleration << " m/s², K_us " << k_us << ")\n";
+              << std::abs(plant.yaw_rate_radps() / expected - 1) << " (kinematic "
+              << v * std::tan(delta) / vehicle.wheelbase_m << ", a_y " << lateral_acceleration << " m/s², K_us " << k_us
+              << ")\n";
     // cos δ in the front force changes K_us by a factor 1/cos δ on its l_r/C_f part: ~5e-5 here.
     CHECK(plant.yaw_rate_radps() / expected == Approx(1).epsilon(2e-4));
     // With that factor kept, the steady state is exact: v δ = r (l + m v² (l_r/(C_f cos δ) − l_f/C_r)/l).
@@ -118,8 +119,7 @@ TEST_CASE("dynamic plant: steady-state yaw rate r = v δ / (l + K_us v²) of the
     plant.Advance(v, delta);
     const Pose p2 = PoseOf(plant);
     const double rear_lateral = plant.lateral_velocity_mps() - plant.rear_axle_m() * plant.yaw_rate_radps();
-    CHECK(Circumradius(p0, p1, p2) ==
-          Approx(std::hypot(v, rear_lateral) / plant.yaw_rate_radps()).epsilon(1e-6));
+    CHECK(Circumradius(p0, p1, p2) == Approx(std::hypot(v, rear_lateral) / plant.yaw_rate_radps()).epsilon(1e-6));
   }
 }
 

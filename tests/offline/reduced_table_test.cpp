@@ -5,6 +5,7 @@
 // - a coarse table is refuted by a counterexample that a direct eigenvalue evaluation confirms,
 //   and a fine one is proven;
 // - anisotropic Q1 keeps the φ grid and says why; `almmpc.table/1` files still read.
+#include <sys/wait.h>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -12,7 +13,6 @@
 #include <iostream>
 #include <random>
 #include <sstream>
-#include <sys/wait.h>
 
 #include <Eigen/Eigenvalues>
 #include <catch2/catch.hpp>
@@ -97,10 +97,11 @@ TEST_CASE("the reduced lookup's rotation agrees with LMI (19) solved directly at
     worst_rotation = std::max({worst_rotation, Rel(e.W, p * v0.W() * p.transpose()), Rel(e.K, v0.K() * p.transpose())});
     const LmiSolution direct = SolveLmiAt(s, op, solver);
     REQUIRE(direct.status == LmiStatus::kFeasible);
-    worst_direct = std::max({worst_direct, Rel(e.W, direct.W), Rel(e.K, direct.K),
-                             std::abs(e.alpha_u - direct.alpha_u) / direct.alpha_u});
+    worst_direct = std::max(
+        {worst_direct, Rel(e.W, direct.W), Rel(e.K, direct.K), std::abs(e.alpha_u - direct.alpha_u) / direct.alpha_u});
   }
-  std::cout << "reduced lookup: rotation error " << worst_rotation << ", against direct solves " << worst_direct << "\n";
+  std::cout << "reduced lookup: rotation error " << worst_rotation << ", against direct solves " << worst_direct
+            << "\n";
   CHECK(worst_rotation < 1e-13);  // the rotation itself: rounding only
   CHECK(worst_direct < 1e-6);     // what remains is the two solves' tolerance
 }
@@ -110,7 +111,8 @@ TEST_CASE("the prover's expansion of LMI (19) is LMI (19), and the model enclosu
   std::uniform_real_distribution<double> u(-1, 1);
   for (const char* discretization : {"euler", "zoh"}) {
     Scenario s = LoadScenario(test::Example2());
-    s.vehicle.discretization = std::string(discretization) == "zoh" ? Discretization::kZeroOrderHold : Discretization::kEuler;
+    s.vehicle.discretization =
+        std::string(discretization) == "zoh" ? Discretization::kZeroOrderHold : Discretization::kEuler;
     const LmiParameters p = LmiParameters::FromScenario(s);
     const LmiExpansion expansion = LmiExpansion::Build(p);
     for (int i = 0; i < 200; ++i) {
@@ -150,7 +152,8 @@ TEST_CASE("the proven bound is never below the true lambda_max (10,000 random op
     cell.d1 = t.steer.min + (t.steer.max - t.steer.min) * (c_d + 1) / 3;
     for (int corner = 0; corner < 4; ++corner) {
       const int point = TablePointIndex(0, c_v + (corner & 1), c_d + (corner >> 1), 1, t.steer.points);
-      for (int k = 0; k < kTableValues; ++k) cell.node[corner][k] = values[static_cast<std::size_t>(point * kTableValues + k)];
+      for (int k = 0; k < kTableValues; ++k)
+        cell.node[corner][k] = values[static_cast<std::size_t>(point * kTableValues + k)];
     }
     // A random sub-box, from the whole cell down to 1/256 of it along each axis.
     const double width = std::pow(0.5, static_cast<int>(u(rng) * 9));
@@ -167,8 +170,8 @@ TEST_CASE("the proven bound is never below the true lambda_max (10,000 random op
       tightest = std::min(tightest, (b.bound - truth) / std::abs(truth));
     }
   }
-  std::cout << "bound vs true lambda_max: " << points << " points in " << boxes << " bounded boxes, tightest relative gap "
-            << tightest << "\n";
+  std::cout << "bound vs true lambda_max: " << points << " points in " << boxes
+            << " bounded boxes, tightest relative gap " << tightest << "\n";
 }
 
 TEST_CASE("a coarse reduced table is refuted by a verified counterexample; a fine one is proven", "[reduced][proof]") {
@@ -190,7 +193,8 @@ TEST_CASE("a coarse reduced table is refuted by a verified counterexample; a fin
   // The same heading-rotated point fails as well: the symmetry carries counterexamples too.
   OperatingPoint<double> rotated = *c.counterexample;
   rotated.heading_rad = 2.0;
-  CHECK(LmiMaxEigenvalue(coarse.lmi, rotated, InterpolateVariables(coarse, values, feasible, rotated, Interpolation::kLinear)) ==
+  CHECK(LmiMaxEigenvalue(coarse.lmi, rotated,
+                         InterpolateVariables(coarse, values, feasible, rotated, Interpolation::kLinear)) ==
         Approx(direct).epsilon(1e-6));
 
   const Table fine = Solve(SmallExample2({0.15, 0.17, 2}, {0.2, 0.25, 2}));
@@ -243,7 +247,8 @@ TEST_CASE("almmpc lookup prints what the generated header's Lookup returns", "[r
   std::filesystem::create_directories(dir);
   const std::string table = dir + "/table.json";
   REQUIRE(std::system((std::string(ALMMPC_CLI) + " grid --config " + test::Example1() + " --out " + table +
-                       " --threads 1 >/dev/null 2>&1").c_str()) == 0);
+                       " --threads 1 >/dev/null 2>&1")
+                          .c_str()) == 0);
   for (double phi : {0.0, 0.7, -2.5, 9.1}) {
     const std::string out = dir + "/lookup.json";
     std::ostringstream command;
@@ -267,12 +272,14 @@ TEST_CASE("almmpc lookup prints what the generated header's Lookup returns", "[r
     CHECK_FALSE(j["clamped"].get<bool>());
   }
   // Bad input: one line, exit 2.
-  const int status = std::system((std::string(ALMMPC_CLI) + " lookup --table " + dir + "/missing.json >/dev/null 2>&1").c_str());
+  const int status =
+      std::system((std::string(ALMMPC_CLI) + " lookup --table " + dir + "/missing.json >/dev/null 2>&1").c_str());
   CHECK(WEXITSTATUS(status) == 2);
   std::filesystem::remove_all(dir);
 }
 
-TEST_CASE("generated headers carry the library's lookup verbatim, and the reduced ones are small", "[reduced][codegen]") {
+TEST_CASE("generated headers carry the library's lookup verbatim, and the reduced ones are small",
+          "[reduced][codegen]") {
   std::ifstream in(test::SourcePath("online/table_interpolation.h"));
   std::stringstream source;
   source << in.rdbuf();
@@ -288,7 +295,8 @@ TEST_CASE("generated headers carry the library's lookup verbatim, and the reduce
     const std::string header = GenerateTableHeader(t, o);
     CHECK(header.find(source.str()) != std::string::npos);  // the same text: the two cannot diverge
     std::cout << "Example 1 " << ToString(t.heading) << " (" << t.NumPoints() << " points): float data "
-              << t.NumPoints() * (kTableValues * 4 + 1) + t.NumCells() * 4 << " bytes, header " << header.size() << " bytes\n";
+              << t.NumPoints() * (kTableValues * 4 + 1) + t.NumCells() * 4 << " bytes, header " << header.size()
+              << " bytes\n";
   }
 }
 

@@ -84,7 +84,8 @@ TEST_CASE("invalid scenarios are refused naming the key", "[scenario][validation
       {"/simulation/input_delay_s", 2.5, "simulation.input_delay_s: 2.5 violates the rule: must be in [0, 2]"},
       {"/vehicle/mass_kg", 0.0, "vehicle.mass_kg"},
       {"/vehicle/yaw_inertia_kgm2", -1.0, "vehicle.yaw_inertia_kgm2"},
-      {"/vehicle/front_axle_m", 0.2, "vehicle.front_axle_m: 0.2 violates the rule: must be > 0 and < vehicle.wheelbase_m"},
+      {"/vehicle/front_axle_m", 0.2,
+       "vehicle.front_axle_m: 0.2 violates the rule: must be > 0 and < vehicle.wheelbase_m"},
       {"/vehicle/front_axle_m", 0.0, "vehicle.front_axle_m"},
       {"/vehicle/cornering_stiffness_front_npr", 1e9, "vehicle.cornering_stiffness_front_npr"},
       {"/vehicle/cornering_stiffness_rear_npr", "stiff", "vehicle.cornering_stiffness_rear_npr: expected a number"},
@@ -128,8 +129,12 @@ TEST_CASE("plant keys: dynamic plant, lag, delay and the dynamic bicycle's data,
   doc["simulation"]["plant"] = "dynamic";
   doc["simulation"]["steer_time_constant_s"] = 0.15;
   doc["simulation"]["input_delay_s"] = 0.05;
-  doc["vehicle"] = {{"wheelbase_m", 2.7}, {"mass_kg", 1500}, {"yaw_inertia_kgm2", 2400}, {"front_axle_m", 1.2},
-                    {"cornering_stiffness_front_npr", 90000}, {"cornering_stiffness_rear_npr", 95000}};
+  doc["vehicle"] = {{"wheelbase_m", 2.7},
+                    {"mass_kg", 1500},
+                    {"yaw_inertia_kgm2", 2400},
+                    {"front_axle_m", 1.2},
+                    {"cornering_stiffness_front_npr", 90000},
+                    {"cornering_stiffness_rear_npr", 95000}};
   doc["reference"]["radius_m"] = 30;
   const Scenario s = ParseScenario(doc, "s.json");
   CHECK(s.simulation.plant == PlantKind::kDynamic);

@@ -87,7 +87,8 @@ TEST_CASE("the kinematic plant agrees with the linear error model to second orde
       const std::array<double, 2> v{h * du[0], h * du[1]};
       const auto kin = KinematicErrorStep(x, v, op, s.vehicle);
       const StateVector<double> lin = a * StateVector<double>(x[0], x[1], x[2]) + b * InputVector<double>(v[0], v[1]);
-      difference[k] = std::sqrt(std::pow(kin[0] - lin[0], 2) + std::pow(kin[1] - lin[1], 2) + std::pow(kin[2] - lin[2], 2));
+      difference[k] =
+          std::sqrt(std::pow(kin[0] - lin[0], 2) + std::pow(kin[1] - lin[1], 2) + std::pow(kin[2] - lin[2], 2));
     }
     // Halving the error divides a second-order difference by 4 (3 to 5 allows the third-order term).
     const double ratio = difference[0] / difference[1];
@@ -102,7 +103,8 @@ TEST_CASE("step report keys; the generated table against the online LMI within i
   const Scenario s = LoadScenario(test::Example1());
   GeneratedSchedule<Example1CircleTable> a;
   const nlohmann::json step = StepReport(s, a, SolverKind::kAlm, 0.0, {-0.1, -0.2, 0.2});
-  for (const char* key : {"solver", "W", "alpha_u", "f", "U", "u", "lambda", "lambda_lower", "cost", "iterations", "status"}) {
+  for (const char* key :
+       {"solver", "W", "alpha_u", "f", "U", "u", "lambda", "lambda_lower", "cost", "iterations", "status"}) {
     CHECK(step.contains(key));
   }
   // The step applies the solver's input; it names the iteration limit when alm stopped on H.
@@ -182,7 +184,8 @@ TEST_CASE("horizons other than 1 and 2 simulate with HorizonController, alm only
 
 namespace almmpc {
 
-TEST_CASE("physical plants in the closed loop: Example 1 on the RK4 kinematic and the dynamic bicycle", "[sim][plant]") {
+TEST_CASE("physical plants in the closed loop: Example 1 on the RK4 kinematic and the dynamic bicycle",
+          "[sim][plant]") {
   // From a quarter of the paper's x(0). From the paper's x(0) itself the commanded steering
   // passes ±90° and the loop on a nonlinear plant amplifies differences of 1e-10 (the gridded
   // and the reduced table, or LMI (19) solved online) into different outcomes within 15 s

@@ -25,9 +25,10 @@ TEST_CASE("table schedule lookups far outside the grid are clamped", "[table][va
   table.certification = certificate;
   TableSchedule schedule(table);
   const double huge = 1e300;
-  for (const OperatingPoint<double>& op : {OperatingPoint<double>{0.5, huge, 0.0}, OperatingPoint<double>{0.5, -huge, huge},
-                                           OperatingPoint<double>{-huge, 0.15, -huge},
-                                           OperatingPoint<double>{0.5, std::numeric_limits<double>::max(), 0.0}}) {
+  for (const OperatingPoint<double>& op :
+       {OperatingPoint<double>{0.5, huge, 0.0}, OperatingPoint<double>{0.5, -huge, huge},
+        OperatingPoint<double>{-huge, 0.15, -huge},
+        OperatingPoint<double>{0.5, std::numeric_limits<double>::max(), 0.0}}) {
     INFO("phi " << op.heading_rad << " speed " << op.speed_mps << " steer " << op.steer_rad);
     ScheduleEntry<double> entry;
     const ScheduleStatus status = schedule.Lookup(op, &entry);

@@ -65,12 +65,14 @@ TEST_CASE("a table serialises deterministically and round-trips exactly", "[tabl
 TEST_CASE("shards merge into exactly the bytes of the unsharded run", "[table][cli]") {
   const std::string dir = TempDir("merge");
   const std::string cfg = test::Example1();
-  REQUIRE(Run("grid --config " + cfg + " --heading gridded --phi-points 40 --threads 2 --out " + dir + "/full.json") == 0);
-  REQUIRE(Run("grid --config " + cfg + " --heading gridded --phi-points 40 --threads 1 --out " + dir + "/full1.json") == 0);
+  REQUIRE(Run("grid --config " + cfg + " --heading gridded --phi-points 40 --threads 2 --out " + dir + "/full.json") ==
+          0);
+  REQUIRE(Run("grid --config " + cfg + " --heading gridded --phi-points 40 --threads 1 --out " + dir + "/full1.json") ==
+          0);
   CHECK(ReadFile(dir + "/full.json") == ReadFile(dir + "/full1.json"));  // independent of the worker count
   for (int i = 0; i < 3; ++i) {
-    REQUIRE(Run("grid --config " + cfg + " --heading gridded --phi-points 40 --shard " + std::to_string(i) + "/3 --out " + dir +
-                "/s" + std::to_string(i) + ".json") == 0);
+    REQUIRE(Run("grid --config " + cfg + " --heading gridded --phi-points 40 --shard " + std::to_string(i) +
+                "/3 --out " + dir + "/s" + std::to_string(i) + ".json") == 0);
   }
   REQUIRE(Run("merge " + dir + "/s2.json " + dir + "/s0.json " + dir + "/s1.json --out " + dir + "/merged.json") == 0);
   CHECK(ReadFile(dir + "/merged.json") == ReadFile(dir + "/full.json"));
@@ -97,7 +99,8 @@ TEST_CASE("certification fails on a coarse table and passes on a fine one", "[ta
   CHECK(fine.checked_points == 48 * 5);
   // Every grid point is a sub-point: the cell worst is at least as bad as its corners.
   const Table t = SmallTable(48);
-  for (int c = 0; c < 48; ++c) CHECK(fine.cell_max_eig[static_cast<std::size_t>(c)] >= t.points[static_cast<std::size_t>(c)].max_eig - 1e-15);
+  for (int c = 0; c < 48; ++c)
+    CHECK(fine.cell_max_eig[static_cast<std::size_t>(c)] >= t.points[static_cast<std::size_t>(c)].max_eig - 1e-15);
 }
 
 TEST_CASE("interpolation reproduces the grid points exactly", "[table][certify]") {

@@ -15,12 +15,12 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include "Example1CircleTable.hpp"
 #include "offline/scenario.h"
 #include "offline/table.h"
 #include "offline/table_schedule.h"
-#include "sim/simulator.h"
-#include "Example1CircleTable.hpp"
 #include "online/generated_schedule.h"
+#include "sim/simulator.h"
 #include "test_paths.h"
 
 namespace almmpc {
@@ -76,8 +76,7 @@ struct Work {
   ~Work() { fs::remove_all(dir); }
 };
 
-TEST_CASE("car configurations: grid, certify, codegen, simulate on both plants within the limits",
-          "[tracking][slow]") {
+TEST_CASE("car configurations: grid, certify, codegen, simulate on both plants within the limits", "[tracking][slow]") {
   Work work;
   for (const char* name : {"car-circle", "car-double-lane-change", "car-loop"}) {
     INFO(name);
@@ -94,8 +93,8 @@ TEST_CASE("car configurations: grid, certify, codegen, simulate on both plants w
     for (const char* plant : {"kinematic", "dynamic"}) {
       INFO(plant);
       const fs::path out = work.dir / (std::string(name) + "-" + plant);
-      REQUIRE(Run("simulate --config " + config + " --table " + table.string() + " --plant " + plant +
-                      " --out-dir " + out.string() + " --no-plot",
+      REQUIRE(Run("simulate --config " + config + " --table " + table.string() + " --plant " + plant + " --out-dir " +
+                      out.string() + " --no-plot",
                   work.dir / "simulate.log") == 0);
       const nlohmann::json summary = ReadJson(out / "summary.json");
       CHECK(summary["completed"] == true);
@@ -140,8 +139,7 @@ TEST_CASE("car-circle on the kinematic plant converges and settles", "[tracking]
   CHECK(summary["settling_time_s"].get<double>() < 30.0);
 }
 
-TEST_CASE("the steady offset on car-circle comes from a forward-Euler plant, not from the controller",
-          "[tracking]") {
+TEST_CASE("the steady offset on car-circle comes from a forward-Euler plant, not from the controller", "[tracking]") {
   // The same controller and table on two plants, no dropouts: one forward-Euler step of (1) per
   // sample (chord steps, which leave any circle outwards), and the RK4 plant of simulate.
   Work work;
@@ -242,7 +240,8 @@ TEST_CASE("simulate: a table outside the reference is refused, or run and counte
   // Example 1 at 2 m/s: its table holds v_d = 0.4 m/s only.
   nlohmann::json scenario = ReadJson(test::Example1());
   const fs::path table = work.dir / "table.json";
-  REQUIRE(Run("grid --config " + test::Example1() + " --phi-points 24 --out " + table.string(), work.dir / "g.log") == 0);
+  REQUIRE(Run("grid --config " + test::Example1() + " --phi-points 24 --out " + table.string(), work.dir / "g.log") ==
+          0);
   scenario["reference"]["speed_mps"] = 2.0;  // beyond the default speed margin of 0.5 m/s
   const fs::path config = work.dir / "fast.json";
   std::ofstream(config) << scenario.dump(1);

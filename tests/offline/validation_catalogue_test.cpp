@@ -422,7 +422,8 @@ TEST_CASE("the validation catalogue: every malformed input is refused clearly an
   base.scenario = json::parse(ReadFile(test::Example1()));
   {
     const std::string make = std::string(ALMMPC_CLI) + " grid --config " + test::Example1() +
-                             " --heading gridded --phi-points 48 --threads 2 --out " + (root / "base.json").string() + " >/dev/null 2>&1";
+                             " --heading gridded --phi-points 48 --threads 2 --out " + (root / "base.json").string() +
+                             " >/dev/null 2>&1";
     REQUIRE(std::system(make.c_str()) == 0);
     base.table = json::parse(ReadFile(root / "base.json"));
     REQUIRE(base.table["certification"]["certified"] == true);

@@ -163,12 +163,13 @@ Agreement Compare(const char* label, const Prediction<P, double>& p, const State
     StateVector<double> x;
     for (int i = 0; i < 3; ++i) x(i) = scale(i) * normal(rng);
     const SolverResult<P, double> lib = SolveAlm(p, x, options);
-    const ReferenceRun ref = ReferenceAlgorithm1(Mat(p.Phi), Mat(p.F), Mat(p.Qw), Mat(p.Q), p.f, p.gamma_bar, Vec(x), options);
+    const ReferenceRun ref =
+        ReferenceAlgorithm1(Mat(p.Phi), Mat(p.F), Mat(p.Qw), Mat(p.Q), p.f, p.gamma_bar, Vec(x), options);
     // The library's cost adds the (1 − γ̄)‖Φx‖²_{Q_w} rest, which does not depend on U.
     const Vec phi_x = Mat(p.Phi) * Vec(x);
     const double ref_cost = ref.cost + (1 - p.gamma_bar) * phi_x.dot(Mat(p.Qw) * phi_x);
     INFO(label << ", trial " << trial << ", x = [" << x.transpose() << "], sigma0 = " << options.sigma0
-                << ", rho = " << options.rho);
+               << ", rho = " << options.rho);
     REQUIRE(IsUsable(lib.status));
     CHECK(lib.iterations == ref.iterations);
     CHECK((lib.status == SolverStatus::kOk) == ref.stopped_on_eta);
@@ -191,11 +192,12 @@ Agreement Compare(const char* label, const Prediction<P, double>& p, const State
     a.min_iterations = std::min(a.min_iterations, ref.iterations);
     a.max_iterations = std::max(a.max_iterations, ref.iterations);
   }
-  std::printf("%-34s sigma0 %.2g rho %.2g: %3d states, iterations %d..%d, eta stops %3d, clamped %3d "
-              "(projections %d, zero regularisers %d), c<0 steps %d; worst rel |dU| %.2e, |dlambda| %.2e, "
-              "|dL| %.2e\n",
-              label, options.sigma0, options.rho, a.states, a.min_iterations, a.max_iterations, a.eta_stops, a.clamped,
-              a.projections, a.zero_regularisers, a.negative_constraints, a.worst_u, a.worst_lambda, a.worst_cost);
+  std::printf(
+      "%-34s sigma0 %.2g rho %.2g: %3d states, iterations %d..%d, eta stops %3d, clamped %3d "
+      "(projections %d, zero regularisers %d), c<0 steps %d; worst rel |dU| %.2e, |dlambda| %.2e, "
+      "|dL| %.2e\n",
+      label, options.sigma0, options.rho, a.states, a.min_iterations, a.max_iterations, a.eta_stops, a.clamped,
+      a.projections, a.zero_regularisers, a.negative_constraints, a.worst_u, a.worst_lambda, a.worst_cost);
   return a;
 }
 
@@ -223,7 +225,8 @@ TEST_CASE("alm matches the dense Algorithm 1 with sigma0 = 0.5, rho = 1.5 (the -
   options.sigma0 = 0.5;
   options.rho = 1.5;
   std::printf("\nSolveAlm vs the dense Algorithm 1 with a growing sigma\n");
-  const Agreement e = Compare<2>("Example 1, P = 2, phi_d = pi/2", ExampleOne<2>(M_PI / 2), kExampleScale, options, 201, 30);
+  const Agreement e =
+      Compare<2>("Example 1, P = 2, phi_d = pi/2", ExampleOne<2>(M_PI / 2), kExampleScale, options, 201, 30);
   const Agreement c = Compare<5>("car scale, P = 5, phi_d = 0.3", CarScale<5>(0.3), kCarScale, options, 202, 30);
   // The cases must really take λ steps with c ≠ 0 after the first iteration (otherwise σ and
   // the −σc term never enter): more than one iteration on some state.

@@ -66,7 +66,8 @@ TEST_CASE("alm vs exact on Example 1 states: the gap is measured and printed", "
   const StateVector<double> states[] = {StateVector<double>(-0.1, -0.2, 0.2), StateVector<double>(0.05, -0.05, 0.1),
                                         StateVector<double>(0.3, 0.1, -0.4), StateVector<double>(0.0, 0.0, 0.5),
                                         StateVector<double>(-0.02, 0.01, 0.0)};
-  std::printf("\nALM vs exact, Example 1 (P = 2, W Riccati, alpha_u = 0.5, H = 100, sigma0 = 1, rho = 1, eta = 0.01)\n");
+  std::printf(
+      "\nALM vs exact, Example 1 (P = 2, W Riccati, alpha_u = 0.5, H = 100, sigma0 = 1, rho = 1, eta = 0.01)\n");
   std::printf("%7s %26s %4s %5s %10s %10s %10s %10s %10s %10s %10s %8s\n", "phi_d", "x", "it", "stop", "lambda_alm",
               "lambda_ex", "|u_alm|", "|u_ex|", "|du|", "J_alm_wc", "J_exact", "gap%");
   double worst_gap = 0, worst_du = 0;
@@ -90,11 +91,11 @@ TEST_CASE("alm vs exact on Example 1 states: the gap is measured and printed", "
       worst_du = std::max(worst_du, du);
       char state[64];
       std::snprintf(state, sizeof state, "[%.2f,%.2f,%.2f]", x(0), x(1), x(2));
-      std::printf("%7.4f %26s %4d %5s %10.4g %10.4g %10.4g %10.4g %10.4g %10.5g %10.5g %8.3f%s\n", heading, state,
-                  alm.iterations, alm.status == SolverStatus::kOk ? "eta" : "H", alm.lambda,
-                  exact.status == SolverStatus::kLambdaAtInfinity ? std::numeric_limits<double>::infinity()
-                                                                   : exact.lambda,
-                  alm.u.norm(), exact.u.norm(), du, alm_worst, exact.cost, 100 * gap, alm.clamped ? " clamped" : "");
+      std::printf(
+          "%7.4f %26s %4d %5s %10.4g %10.4g %10.4g %10.4g %10.4g %10.5g %10.5g %8.3f%s\n", heading, state,
+          alm.iterations, alm.status == SolverStatus::kOk ? "eta" : "H", alm.lambda,
+          exact.status == SolverStatus::kLambdaAtInfinity ? std::numeric_limits<double>::infinity() : exact.lambda,
+          alm.u.norm(), exact.u.norm(), du, alm_worst, exact.cost, 100 * gap, alm.clamped ? " clamped" : "");
     }
   }
   std::printf("worst relative cost gap %.4g %%, worst |u_alm - u_exact| %.4g\n", 100 * worst_gap, worst_du);

@@ -56,8 +56,9 @@ TEST_CASE("controller step equals the configured solver on Example 1", "[control
     PredictionWeights<double> w;
     w.W = example.entry.W;
     w.alpha_u = 0.5;
-    const Prediction<2, double> p = MakePrediction<2, double>(ErrorModelA(example.ref.Operating(), example.config.vehicle),
-                                                              ErrorModelB(example.ref.Operating(), example.config.vehicle), w);
+    const Prediction<2, double> p =
+        MakePrediction<2, double>(ErrorModelA(example.ref.Operating(), example.config.vehicle),
+                                  ErrorModelB(example.ref.Operating(), example.config.vehicle), w);
     const SolverResult<2, double> direct = SolveMinMax(kind, p, x, MinMaxOptions<double>{});
     CHECK(step.u == direct.u);
     CHECK(step.solver.lambda_lower == Approx(p.lambda_low).epsilon(1e-15));
@@ -75,8 +76,9 @@ TEST_CASE("alm stopped at H applies its last iterate and reports iteration-limit
   PredictionWeights<double> w;
   w.W = example.entry.W;
   w.alpha_u = 0.5;
-  const Prediction<2, double> p = MakePrediction<2, double>(ErrorModelA(example.ref.Operating(), example.config.vehicle),
-                                                            ErrorModelB(example.ref.Operating(), example.config.vehicle), w);
+  const Prediction<2, double> p =
+      MakePrediction<2, double>(ErrorModelA(example.ref.Operating(), example.config.vehicle),
+                                ErrorModelB(example.ref.Operating(), example.config.vehicle), w);
   // H = 1 never stops on η (L₀ = ∞); the default H = 100 does on this state.
   for (int h : {1, 100}) {
     INFO("H = " << h);
@@ -123,9 +125,9 @@ TEST_CASE("measurement dropout (γ = 0) gives the zero correction", "[controller
 TEST_CASE("no NaN or Inf out for NaN, Inf and 1e300 errors", "[controller]") {
   const double inf = std::numeric_limits<double>::infinity();
   const StateVector<double> bad_inputs[] = {
-      StateVector<double>(std::nan(""), 0, 0), StateVector<double>(0, inf, 0), StateVector<double>(-inf, inf, 1),
+      StateVector<double>(std::nan(""), 0, 0),   StateVector<double>(0, inf, 0),   StateVector<double>(-inf, inf, 1),
       StateVector<double>(1e300, -1e300, 1e300), StateVector<double>(1e300, 0, 0), StateVector<double>(0, 0, -1e300),
-      StateVector<double>(1e-300, 0, 0), StateVector<double>(0, 0, 0)};
+      StateVector<double>(1e-300, 0, 0),         StateVector<double>(0, 0, 0)};
   ExampleOne example;
   test::StubSchedule schedule(example.entry);
   for (SolverKind kind : kAllSolvers) {
@@ -194,8 +196,7 @@ TEST_CASE("unavailable schedule, bad entries and invalid configuration are safe"
   CHECK(AllFinite(step));
 }
 
-TEST_CASE("closed loop on Example 1 with the synthetic quantization error stays finite and converges",
-          "[controller]") {
+TEST_CASE("closed loop on Example 1 with the synthetic quantization error stays finite and converges", "[controller]") {
   // x(k+1) = A_k x + γ(k) B_k (u + û), û = Δ_u cos(k) u/(√α_u M_u) (Section 4), γ Bernoulli(0.9).
   for (SolverKind kind : kAllSolvers) {
     ExampleOne example;
@@ -213,7 +214,8 @@ TEST_CASE("closed loop on Example 1 with the synthetic quantization error stays 
       REQUIRE(AllFinite(step));
       const InputVector<double> applied = step.u + SyntheticQuantizationError(k, step.u, 0.5, 1.0, 10.0);
       const OperatingPoint<double> op = at.ref.Operating();
-      x = ErrorModelA(op, example.config.vehicle) * x + (ok ? 1.0 : 0.0) * ErrorModelB(op, example.config.vehicle) * applied;
+      x = ErrorModelA(op, example.config.vehicle) * x +
+          (ok ? 1.0 : 0.0) * ErrorModelB(op, example.config.vehicle) * applied;
     }
     INFO(SolverName(kind) << " final |x| " << x.norm());
     // The exact solver may keep U = 0 (the unstructured Y cancels any action, docs/design.md §6): only

@@ -35,9 +35,12 @@ void CheckAgainstBruteForce(unsigned seed) {
     const SolverResult<P, double> exact = SolveExact(prediction, instance.x);
     INFO("status " << int(exact.status) << " trial " << trial);
     REQUIRE(IsUsable(exact.status));
-    if (exact.status == SolverStatus::kLambdaAtInfinity) ++at_infinity;
-    else if (exact.status == SolverStatus::kLambdaAtLowerBound) ++at_lower;
-    else ++interior;
+    if (exact.status == SolverStatus::kLambdaAtInfinity)
+      ++at_infinity;
+    else if (exact.status == SolverStatus::kLambdaAtLowerBound)
+      ++at_lower;
+    else
+      ++interior;
     const test::ReferenceProblem reference = test::MakeReferenceProblem(prediction, instance.x);
     const SolverResult<P, double> nominal = SolveNominal(prediction, instance.x);
     const test::WorstCase objective(reference);
@@ -47,8 +50,9 @@ void CheckAgainstBruteForce(unsigned seed) {
     // The reference is an upper bound of the true minimum: the solver may only be better by rounding.
     const double cost_error = std::abs(exact.cost - cost_ref) / cost_ref;
     const double input_error = (Vec(exact.U) - u_ref).norm() / std::max(u_ref.norm(), nominal.U.norm());
-    INFO("trial " << trial << " status " << int(exact.status) << " cost " << exact.cost << " ref " << cost_ref
-                  << " U " << exact.U.transpose() << " ref " << u_ref.transpose() << " V(U) - V(U_ref) " << objective(Vec(exact.U)) - cost_ref);
+    INFO("trial " << trial << " status " << int(exact.status) << " cost " << exact.cost << " ref " << cost_ref << " U "
+                  << exact.U.transpose() << " ref " << u_ref.transpose() << " V(U) - V(U_ref) "
+                  << objective(Vec(exact.U)) - cost_ref);
     CHECK(cost_error <= kCostRelativeTolerance);
     // V is strongly convex, V(U) ≥ V* + λ_min(Q)‖U − U*‖² (V − ‖U‖²_Q is convex), so a reference
     // known by its values only resolves U to √((V(U_ref) − V(U_solver) + noise)/λ_min(Q)); where
@@ -63,8 +67,9 @@ void CheckAgainstBruteForce(unsigned seed) {
     worst_cost = std::max(worst_cost, cost_error);
     worst_input = std::max(worst_input, input_error);
   }
-  std::cout << "exact vs brute force, P = " << P << ": " << interior << " interior, " << at_lower << " at λ_low, " << at_infinity
-            << " at λ → ∞; worst relative error cost " << worst_cost << ", U " << worst_input << "; U within 1e-7 directly in " << direct << "/" << kRandomStates
+  std::cout << "exact vs brute force, P = " << P << ": " << interior << " interior, " << at_lower << " at λ_low, "
+            << at_infinity << " at λ → ∞; worst relative error cost " << worst_cost << ", U " << worst_input
+            << "; U within 1e-7 directly in " << direct << "/" << kRandomStates
             << ", the rest within the strong-convexity resolution\n";
 }
 

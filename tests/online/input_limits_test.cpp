@@ -112,8 +112,8 @@ TEST_CASE("active-set QP equals the enumeration of active sets and meets KKT", "
     for (int i = 0; i < kN; ++i) a(i) = 3 * normal(rng);
     const Eigen::LLT<Eigen::Matrix4d> llt{Eigen::Matrix4d(g)};
     Eigen::Vector4d u = -llt.solve(Eigen::Vector4d(a));
-    const QpResult<kN, double> qp =
-        RefineWithConstraints<kN, double>(rows, [&](Eigen::Vector4d& v) { llt.solveInPlace(v); }, &u);
+    const QpResult<kN, double> qp = RefineWithConstraints<kN, double>(
+        rows, [&](Eigen::Vector4d& v) { llt.solveInPlace(v); }, &u);
     REQUIRE(QpSolved(qp.status));
     constrained += qp.status == QpStatus::kSolved;
     Mat c;
@@ -330,8 +330,8 @@ TEST_CASE("controller: no limit broken over 1000 random states and seeds, every 
       CHECK(std::abs(delta - r.previous_steer_rad) <= r.limits.steer_rate_max_radps * 0.05 + kLimitSlack);
     if (step.status == StepStatus::kOk) {
       // The solver's own sequence meets every limit over the horizon (no clipping of its output).
-      const InputConstraints<2, double> rows = MakeInputConstraints<2, double>(
-          r.limits, op.speed_mps, op.steer_rad, 0.05, r.previous_steer_rad);
+      const InputConstraints<2, double> rows =
+          MakeInputConstraints<2, double>(r.limits, op.speed_mps, op.steer_rad, 0.05, r.previous_steer_rad);
       CHECK(rows.MaxViolation(step.U) <= kLimitSlack);
     }
     active += step.limits_active != kLimitNone;
@@ -356,9 +356,9 @@ TEST_CASE("Algorithm 1 with an active steering limit: the first λ step (docs/tr
   const SolverResult<2, double> alm = SolveAlm(p, x, AlmOptions<double>{}, &rows);
   const SolverResult<2, double> exact = SolveExact(p, x, ExactOptions<double>{}, &rows);
   const SolverResult<2, double> free_alm = SolveAlm(p, x, AlmOptions<double>{});
-  std::cout << "active steering limit: alm lambda " << alm.lambda << " (" << alm.iterations << " iterations), exact lambda "
-            << exact.lambda << ", unconstrained alm lambda " << free_alm.lambda << "; |U| alm " << alm.U.norm()
-            << ", exact " << exact.U.norm() << "\n";
+  std::cout << "active steering limit: alm lambda " << alm.lambda << " (" << alm.iterations
+            << " iterations), exact lambda " << exact.lambda << ", unconstrained alm lambda " << free_alm.lambda
+            << "; |U| alm " << alm.U.norm() << ", exact " << exact.U.norm() << "\n";
   REQUIRE(IsUsable(alm.status));
   REQUIRE(IsUsable(exact.status));
   CHECK(rows.MaxViolation(alm.U) <= kLimitSlack);

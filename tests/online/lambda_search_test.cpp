@@ -54,9 +54,10 @@ TEST_CASE("lambda search: interior minimum of a/(lambda - lambda_low) + b lambda
     worst = std::max(worst, error);
     worst_evaluations = std::max(worst_evaluations, r.evaluations);
   }
-  std::printf("lambda search, interior minimum over 200 random scales: worst relative lambda error %.2e, at most %d "
-              "evaluations\n",
-              worst, worst_evaluations);
+  std::printf(
+      "lambda search, interior minimum over 200 random scales: worst relative lambda error %.2e, at most %d "
+      "evaluations\n",
+      worst, worst_evaluations);
 }
 
 TEST_CASE("lambda search: L increasing everywhere gives the lower end", "[lambda_search]") {

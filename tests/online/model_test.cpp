@@ -44,8 +44,8 @@ TEST_CASE("zero-order hold: (A, B) is the exponential of the continuous linearis
     // Euler differs from it by (T²/2) A_c B_c exactly, never zero for v ≠ 0, δ ≠ 0.
     vehicle.discretization = Discretization::kEuler;
     const InputMatrix<double> euler = ErrorModelB(op, vehicle);
-    const Eigen::Matrix<double, 3, 2> correction = 0.5 * vehicle.sample_time_s * vehicle.sample_time_s *
-                                                   m.topLeftCorner<3, 3>() * m.topRightCorner<3, 2>();
+    const Eigen::Matrix<double, 3, 2> correction =
+        0.5 * vehicle.sample_time_s * vehicle.sample_time_s * m.topLeftCorner<3, 3>() * m.topRightCorner<3, 2>();
     CHECK((b - euler - correction).norm() <= 1e-13 * e.norm());
     CHECK(ErrorModelA(op, vehicle) == a);
   }

@@ -49,8 +49,7 @@ TEST_CASE("dynamic scalar quantizer satisfies (8)", "[quantizer]") {
       CHECK(out.saturated);
       // (8), second line, holds once |x| is beyond the saturation level by more than Δ: right above
       // μM no quantizer can meet it together with (6) (docs/controller.md).
-      if (std::abs(x) > mu * (q.SaturationLevel() + q.error_bound))
-        CHECK(std::abs(out.value - x) > mu * q.error_bound);
+      if (std::abs(x) > mu * (q.SaturationLevel() + q.error_bound)) CHECK(std::abs(out.value - x) > mu * q.error_bound);
     }
   }
 }
@@ -65,7 +64,7 @@ TEST_CASE("input quantizer q_u satisfies (16) in the Euclidean norm", "[quantize
     const InputVector<double> u(scale * normal(rng), scale * normal(rng));
     const VectorQuantization<double, 2> out = QuantizeInput(u, alpha, delta, range);
     const double bound = delta * u.norm() / (std::sqrt(alpha) * range);  // (16)
-    CHECK_FALSE(out.saturated);  // |u_i/μ| ≤ √α_u M_u < M_u
+    CHECK_FALSE(out.saturated);                                          // |u_i/μ| ≤ √α_u M_u < M_u
     CHECK(out.mu == Approx(u.norm() / (std::sqrt(alpha) * range)).epsilon(1e-14));
     CHECK(out.error.norm() <= bound * (1 + kRoundoff));
     CHECK((out.quantized - u - out.error).norm() == 0);

@@ -97,11 +97,17 @@ namespace {
 // a dynamic Eigen vector through malloc.
 void CheckCountersWork() {
   const long before_new = allocation_count.load();
-  { std::vector<int> probe(10); (void)probe; }
+  {
+    std::vector<int> probe(10);
+    (void)probe;
+  }
   REQUIRE(allocation_count.load() > before_new);
 #if ALMMPC_COUNT_MALLOC
   const long before_malloc = malloc_count.load();
-  { Eigen::VectorXd probe(100); probe.setZero(); }
+  {
+    Eigen::VectorXd probe(100);
+    probe.setZero();
+  }
   REQUIRE(malloc_count.load() > before_malloc);
 #endif
 }
@@ -114,8 +120,8 @@ TEST_CASE("Controller::Step does not allocate", "[controller][allocation]") {
   const ReferenceSample<double> ref = circle.Sample(0.0, config.vehicle.wheelbase_m);
   const OperatingPoint<double> op = ref.Operating();
   const test::RiccatiSolution riccati =
-      test::SolveRiccati(ErrorModelA(op, config.vehicle), ErrorModelB(op, config.vehicle),
-                         config.q1_diag.asDiagonal(), config.q2_diag.asDiagonal());
+      test::SolveRiccati(ErrorModelA(op, config.vehicle), ErrorModelB(op, config.vehicle), config.q1_diag.asDiagonal(),
+                         config.q2_diag.asDiagonal());
   ScheduleEntry<double> entry;
   entry.W = riccati.W;
   entry.K = riccati.K;
@@ -149,7 +155,8 @@ TEST_CASE("Controller::Step does not allocate", "[controller][allocation]") {
   }
 }
 
-TEST_CASE("Controller::Step with active input limits does not allocate, every solver", "[controller][allocation][limits]") {
+TEST_CASE("Controller::Step with active input limits does not allocate, every solver",
+          "[controller][allocation][limits]") {
   CheckCountersWork();
   // Car scale (l = 2.7 m, T = 0.05 s, v_d = 10 m/s) with |δ_e| ≤ 0.1 rad, |δ̇_e| ≤ 0.5 rad/s,
   // 8 ≤ v_e ≤ 12 m/s. δ_d = 0.11 lies beyond the steering limit, so U = 0 is infeasible and every
@@ -169,8 +176,8 @@ TEST_CASE("Controller::Step with active input limits does not allocate, every so
   ref.steer_rad = 0.11;
   const OperatingPoint<double> op = ref.Operating();
   const test::RiccatiSolution riccati =
-      test::SolveRiccati(ErrorModelA(op, config.vehicle), ErrorModelB(op, config.vehicle),
-                         config.q1_diag.asDiagonal(), config.q2_diag.asDiagonal());
+      test::SolveRiccati(ErrorModelA(op, config.vehicle), ErrorModelB(op, config.vehicle), config.q1_diag.asDiagonal(),
+                         config.q2_diag.asDiagonal());
   ScheduleEntry<double> entry;
   entry.W = riccati.W;
   entry.K = riccati.K;

@@ -33,9 +33,12 @@ void CheckAgainstBruteForce(unsigned seed) {
     const SolverResult<P, double> structured = SolveStructured(prediction, instance.x);
     INFO("trial " << trial << " status " << int(structured.status));
     REQUIRE(IsUsable(structured.status));
-    if (structured.status == SolverStatus::kLambdaAtInfinity) ++at_infinity;
-    else if (structured.status == SolverStatus::kLambdaAtLowerBound) ++at_lower;
-    else ++interior;
+    if (structured.status == SolverStatus::kLambdaAtInfinity)
+      ++at_infinity;
+    else if (structured.status == SolverStatus::kLambdaAtLowerBound)
+      ++at_lower;
+    else
+      ++interior;
     const test::ReferenceProblem reference = test::MakeReferenceProblem(prediction, instance.x);
     const SolverResult<P, double> nominal = SolveNominal(prediction, instance.x);
     const test::StructuredWorstCase objective(reference);
@@ -61,9 +64,9 @@ void CheckAgainstBruteForce(unsigned seed) {
     worst_cost = std::max(worst_cost, cost_error);
     worst_input = std::max(worst_input, input_error);
   }
-  std::cout << "structured vs brute force, P = " << P << ": " << interior << " interior, " << at_lower
-            << " at λ_low, " << at_infinity << " at λ → ∞; worst relative error cost " << worst_cost << ", U "
-            << worst_input << "; U within 1e-7 directly in " << direct << "/" << kRandomStates
+  std::cout << "structured vs brute force, P = " << P << ": " << interior << " interior, " << at_lower << " at λ_low, "
+            << at_infinity << " at λ → ∞; worst relative error cost " << worst_cost << ", U " << worst_input
+            << "; U within 1e-7 directly in " << direct << "/" << kRandomStates
             << ", the rest within the strong-convexity resolution\n";
 }
 

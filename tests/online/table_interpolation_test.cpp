@@ -23,7 +23,8 @@ std::vector<double> Fill(int n_phi, const TableAxis<double>& v, const TableAxis<
         const double speed = v.points == 1 ? v.min : v.min + (v.max - v.min) * a / (v.points - 1);
         const double steer = d.points == 1 ? d.min : d.min + (d.max - d.min) * b / (d.points - 1);
         for (int k = 0; k < kTableValues; ++k)
-          values[static_cast<std::size_t>(TablePointIndex(c, a, b, n_phi, d.points) * kTableValues + k)] = f(k, phi, speed, steer);
+          values[static_cast<std::size_t>(TablePointIndex(c, a, b, n_phi, d.points) * kTableValues + k)] =
+              f(k, phi, speed, steer);
       }
   return values;
 }
@@ -34,14 +35,17 @@ constexpr double kRounding = 1e-12;  // sums of a few dozen O(1) products
 
 TEST_CASE("linear interpolation reproduces affine data in speed and steer exactly", "[interpolation]") {
   const TableAxis<double> v{0.05, 0.25, 5}, d{-1.0, 1.0, 7};
-  auto f = [](int k, double, double speed, double steer) { return 1.0 + k + 3.0 * speed - 2.0 * steer + 0.5 * speed * k; };
+  auto f = [](int k, double, double speed, double steer) {
+    return 1.0 + k + 3.0 * speed - 2.0 * steer + 0.5 * speed * k;
+  };
   const auto values = Fill(12, v, d, f);
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> us(0.05, 0.25), ud(-1, 1);
   for (int trial = 0; trial < 500; ++trial) {
     const double speed = us(rng), steer = ud(rng);
     // At a φ node the φ stencil is exact, so only the v, δ directions are tested here.
-    const auto r = InterpolateTable(values.data(), nullptr, 12, v, d, 2 * M_PI * 3 / 12, speed, steer, Interpolation::kLinear);
+    const auto r =
+        InterpolateTable(values.data(), nullptr, 12, v, d, 2 * M_PI * 3 / 12, speed, steer, Interpolation::kLinear);
     CHECK_FALSE(r.clamped);
     for (int k = 0; k < kTableValues; ++k) CHECK(r.values[k] == Approx(f(k, 0, speed, steer)).margin(kRounding));
   }
@@ -65,10 +69,14 @@ TEST_CASE("cubic (Catmull-Rom) reproduces quadratics in the interior and affine 
   // function that is a quadratic of φ on the stencil of the cell [φ₄, φ₅] of 16 nodes.
   const int n = 16;
   const TableAxis<double> one{0.3, 0.3, 1};
-  auto g = [&](int, double phi, double, double) { const double u = phi / (2 * M_PI) * n; return 1 + u - 0.25 * u * u; };
+  auto g = [&](int, double phi, double, double) {
+    const double u = phi / (2 * M_PI) * n;
+    return 1 + u - 0.25 * u * u;
+  };
   const auto values = Fill(n, one, one, g);
   for (double u = 4.0; u <= 5.0; u += 0.125) {
-    const auto r = InterpolateTable(values.data(), nullptr, n, one, one, 2 * M_PI * u / n, 0.3, 0.3, Interpolation::kCubic);
+    const auto r =
+        InterpolateTable(values.data(), nullptr, n, one, one, 2 * M_PI * u / n, 0.3, 0.3, Interpolation::kCubic);
     CHECK(r.values[0] == Approx(1 + u - 0.25 * u * u).margin(kRounding));
   }
 }
@@ -91,16 +99,19 @@ TEST_CASE("interpolation is exact at nodes, periodic in phi, and clamps with a f
     const auto outside = InterpolateTable(values.data(), nullptr, 10, v, d, 1.0, 0.35, -0.9, scheme);
     CHECK_FALSE(inside.clamped);
     CHECK(outside.clamped);
-    for (int k = 0; k < kTableValues; ++k) CHECK(outside.values[k] == inside.values[k]);  // the edge, not an extrapolation
+    for (int k = 0; k < kTableValues; ++k)
+      CHECK(outside.values[k] == inside.values[k]);  // the edge, not an extrapolation
     CHECK(InterpolateTable(values.data(), nullptr, 10, v, d, 1.0, std::nan(""), 0.0, scheme).clamped);
   }
   // An uncertified node with nonzero weight is reported.
   std::vector<std::uint8_t> feasible(90, 1);
   feasible[static_cast<std::size_t>(TablePointIndex(3, 1, 1, 10, 3))] = 0;
-  CHECK(InterpolateTable(values.data(), feasible.data(), 10, v, d, 2 * M_PI * 3.5 / 10, 0.15, 0.0,
-                         Interpolation::kLinear).uses_uncertified_point);
-  CHECK_FALSE(InterpolateTable(values.data(), feasible.data(), 10, v, d, 2 * M_PI * 5.5 / 10, 0.15, 0.0,
-                               Interpolation::kLinear).uses_uncertified_point);
+  CHECK(
+      InterpolateTable(values.data(), feasible.data(), 10, v, d, 2 * M_PI * 3.5 / 10, 0.15, 0.0, Interpolation::kLinear)
+          .uses_uncertified_point);
+  CHECK_FALSE(
+      InterpolateTable(values.data(), feasible.data(), 10, v, d, 2 * M_PI * 5.5 / 10, 0.15, 0.0, Interpolation::kLinear)
+          .uses_uncertified_point);
 }
 
 }  // namespace almmpc

@@ -118,8 +118,10 @@ class TrustRegionMax {
     while (z_norm2(std::exp(lo)) < r2 && lo > -700) lo -= 5.0;
     for (int i = 0; i < 120 && hi - lo > 1e-15; ++i) {
       const double mid = 0.5 * (lo + hi);
-      if (z_norm2(std::exp(mid)) > r2) lo = mid;
-      else hi = mid;
+      if (z_norm2(std::exp(mid)) > r2)
+        lo = mid;
+      else
+        hi = mid;
     }
     const double offset = std::exp(0.5 * (lo + hi));
     Vec z(n);
@@ -233,8 +235,8 @@ Vec NelderMead(const Function& function, Vec start, double initial_step, int res
         values[n] = fr;
       } else {
         const bool outside = fr < values[n];
-        const Vec contracted = outside ? Vec(centroid + 0.5 * (reflected - centroid))
-                                       : Vec(centroid + 0.5 * (simplex[n] - centroid));
+        const Vec contracted =
+            outside ? Vec(centroid + 0.5 * (reflected - centroid)) : Vec(centroid + 0.5 * (simplex[n] - centroid));
         const double fc = function(contracted);
         if (fc < std::min(fr, values[n])) {
           simplex[n] = contracted;
