@@ -24,13 +24,16 @@
 #include "offline/json_output.h"
 #include "offline/json_reader.h"
 #include "offline/lmi_solver.h"
+#include "offline/online_lmi_schedule.h"
 #include "offline/scenario.h"
 #include "offline/table.h"
 #include "offline/table_schedule.h"
 #include "online/generated_schedule.h"
 #include "online/minmax.h"
 #include "sim/compare.h"
+#include "sim/plot.h"
 #include "sim/simulator.h"
+#include "sim/step_report.h"
 
 namespace almmpc::cli {
 namespace {
@@ -111,7 +114,6 @@ void RegisterLmi(CLI::App& app) {
 
 // ---- almmpc grid / merge / certify ----------------------------------------------------------
 
-inline constexpr int kExitNotCertified = 4;
 // --refine doubles the φ grid at most this many times (72 → 4608 points at most).
 constexpr int kMaxRefinements = 6;
 
@@ -161,12 +163,23 @@ nlohmann::json CertificationJson(const TableCertification& c) {
   return j;
 }
 
-// --method / --max-depth of grid, merge and certify.
-void AddCertifyOptions(CLI::App* sub, std::string* method, int* max_depth) {
-  sub->add_option("--method", *method,
+// The certification options of grid, merge and certify.
+struct CertifyFlags {
+  int subdivisions = 4;
+  std::string interp = "linear";
+  std::string method = "auto";
+  int max_depth = 12;
+};
+
+// --subdivisions and --interp (with each command's help) and --method / --max-depth.
+void AddCertifyOptions(CLI::App* sub, CertifyFlags* flags, const std::string& subdivisions_help,
+                       const std::string& interp_help) {
+  sub->add_option("--subdivisions", flags->subdivisions, subdivisions_help);
+  sub->add_option("--interp", flags->interp, interp_help);
+  sub->add_option("--method", flags->method,
                   "certification: auto (proven for a reduced table with linear interpolation, else sampled) | proven | "
                   "sampled (default auto)");
-  sub->add_option("--max-depth", *max_depth, "proven: bisection levels per cell axis (default 12)");
+  sub->add_option("--max-depth", flags->max_depth, "proven: bisection levels per cell axis (default 12)");
 }
 
 std::optional<CertificationMethod> ParseCertificationMethod(const std::string& text) {
@@ -175,6 +188,18 @@ std::optional<CertificationMethod> ParseCertificationMethod(const std::string& t
   if (text == "sampled") return CertificationMethod::kSampled;
   throw InputError("--method: \"" + text + "\" is not one of \"auto\", \"proven\", \"sampled\"");
 }
+
+CertifyOptions ParseCertifyFlags(const CertifyFlags& flags, int threads) {
+  CertifyOptions options;
+  options.subdivisions = flags.subdivisions;
+  options.interpolation = ParseInterpolation(flags.interp);
+  options.threads = threads;
+  options.method = ParseCertificationMethod(flags.method);
+  options.max_depth = flags.max_depth;
+  return options;
+}
+
+int AllCores() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
 
 // Lists infeasible points on stderr; returns how many there are.
 int ReportInfeasible(const Table& table) {
@@ -197,16 +222,92 @@ struct GridCommand {
   std::optional<std::string> shard;
   bool allow_infeasible = false;
   bool refine = false;
-  int subdivisions = 4;
-  std::string interp = "linear";
   std::optional<std::string> heading;
-  std::string method = "auto";
-  int max_depth = 12;
+  CertifyFlags certify;
 };
+
+// One --refine step after a table did not certify: doubles the φ grid (gridded) or halves every
+// cell of the gridded axes (reduced; the old nodes stay nodes).
+void Refine(const Table& table, const TableCertification& c, GridOptions* options, Scenario* refined) {
+  if (table.heading == HeadingForm::kGridded) {
+    std::cerr << "almmpc: " << options->phi_points << " phi points do not certify (worst max_eig " << c.worst_max_eig
+              << " at phi_rad=" << c.worst_at.heading_rad << "); doubling\n";
+    options->phi_points *= 2;
+    return;
+  }
+  std::cerr << "almmpc: " << table.speed.points << "x" << table.steer.points
+            << " (speed x steer) points do not certify (worst max_eig " << c.worst_max_eig
+            << " at speed_mps=" << c.worst_at.speed_mps << " steer_rad=" << c.worst_at.steer_rad
+            << "); halving the cells\n";
+  for (std::optional<Axis>* axis : {&refined->grid.speed_mps, &refined->grid.steer_rad}) {
+    if (*axis && (*axis)->points > 1) (*axis)->points = 2 * (*axis)->points - 1;
+  }
+}
+
+// Writes a certified (or not) full table and prints its summary; returns the exit code.
+int WriteGridTable(const Table& table, int infeasible, const std::string& out) {
+  const TableCertification& c = *table.certification;
+  SaveTable(table, out);
+  nlohmann::json summary = CertificationJson(c);
+  summary["table"] = out;
+  summary["heading"] = ToString(table.heading);
+  summary["heading_reason"] = table.heading_reason;
+  summary["phi_points"] = table.phi_points;
+  summary["speed_points"] = table.speed.points;
+  summary["steer_points"] = table.steer.points;
+  summary["points"] = table.points.size();
+  summary["infeasible_points"] = infeasible;
+  std::cout << summary.dump(2) << "\n";
+  if (!c.certified) {
+    std::cerr << "almmpc: table written but NOT certified between grid points: worst max_eig " << c.worst_max_eig
+              << " at phi_rad=" << c.worst_at.heading_rad << " speed_mps=" << c.worst_at.speed_mps
+              << " steer_rad=" << c.worst_at.steer_rad << " (use --refine, or a finer grid)\n";
+    return kExitNotCertified;
+  }
+  return infeasible > 0 ? kExitInfeasible : kExitOk;
+}
+
+int RunGrid(const GridCommand& cmd) {
+  const Scenario scenario = LoadScenario(cmd.config);
+  CheckOutputFile(cmd.out);
+  GridOptions options;
+  options.phi_points = cmd.phi_points.value_or(scenario.grid.phi_points);
+  options.heading = cmd.heading ? ParseHeadingChoice(*cmd.heading) : scenario.grid.heading;
+  options.threads = cmd.threads;
+  Scenario refined = scenario;
+  if (cmd.shard) options.shard = ParseShard(*cmd.shard);
+  if (cmd.shard && cmd.refine) throw InputError("--refine: cannot be combined with --shard (refine the merged grid)");
+  options.show_progress = ::isatty(STDERR_FILENO) != 0;
+  const CertifyOptions certify = ParseCertifyFlags(cmd.certify, cmd.threads);
+  if (certify.subdivisions < 1 || certify.subdivisions > kMaxSubdivisions)
+    throw InputError("--subdivisions: must be in [1, " + std::to_string(kMaxSubdivisions) + "]");
+  for (int round = 0;; ++round) {
+    Table table = SolveGrid(refined, options);
+    const int infeasible = ReportInfeasible(table);
+    if (infeasible > 0 && !cmd.allow_infeasible) {
+      std::cerr << "almmpc: " << infeasible << " of " << table.points.size()
+                << " grid points are not feasible; nothing written (use --allow-infeasible to record them)\n";
+      return kExitInfeasible;
+    }
+    if (table.shard) {
+      SaveTable(table, cmd.out);
+      std::cerr << "almmpc: wrote shard " << table.shard->first << "/" << table.shard->second << " ("
+                << table.points.size() << " points) to " << cmd.out << "\n";
+      return infeasible > 0 ? kExitInfeasible : kExitOk;
+    }
+    table.certification = CertifyTable(table, certify);
+    const bool can_refine = table.heading == HeadingForm::kGridded || table.speed.points > 1 || table.steer.points > 1;
+    if (!table.certification->certified && cmd.refine && round < kMaxRefinements && can_refine) {
+      Refine(table, *table.certification, &options, &refined);
+      continue;
+    }
+    return WriteGridTable(table, infeasible, cmd.out);
+  }
+}
 
 void RegisterGrid(CLI::App& app) {
   auto cmd = std::make_shared<GridCommand>();
-  cmd->threads = std::max(1u, std::thread::hardware_concurrency());
+  cmd->threads = AllCores();
   CLI::App* sub =
       app.add_subcommand("grid", "Solve LMI (19) on the scenario's grid, certify it, and write a table file");
   sub->add_option("--config", cmd->config, "scenario file (JSON)")->required();
@@ -220,96 +321,18 @@ void RegisterGrid(CLI::App& app) {
   sub->add_flag("--refine", cmd->refine,
                 "refine until the table certifies (at most 6 times): double the φ grid (gridded) or halve the cells "
                 "of the speed and steering axes (reduced)");
-  sub->add_option("--subdivisions", cmd->subdivisions,
-                  "sampled certification: sub-points per cell and axis (default 4)");
-  sub->add_option("--interp", cmd->interp, "interpolation certified: linear | cubic (default linear)");
   sub->add_option("--heading", cmd->heading,
                   "auto (reduced when Q1 commutes with the heading rotation) | reduced | gridded (default: the "
                   "scenario's grid.heading, auto)");
-  AddCertifyOptions(sub, &cmd->method, &cmd->max_depth);
-  Runners()["grid"] = [cmd]() {
-    const Scenario scenario = LoadScenario(cmd->config);
-    CheckOutputFile(cmd->out);
-    GridOptions options;
-    options.phi_points = cmd->phi_points.value_or(scenario.grid.phi_points);
-    options.heading = cmd->heading ? ParseHeadingChoice(*cmd->heading) : scenario.grid.heading;
-    options.threads = cmd->threads;
-    Scenario refined = scenario;
-    if (cmd->shard) options.shard = ParseShard(*cmd->shard);
-    if (cmd->shard && cmd->refine)
-      throw InputError("--refine: cannot be combined with --shard (refine the merged grid)");
-    options.show_progress = ::isatty(STDERR_FILENO) != 0;
-    CertifyOptions certify;
-    certify.subdivisions = cmd->subdivisions;
-    certify.interpolation = ParseInterpolation(cmd->interp);
-    certify.threads = cmd->threads;
-    certify.method = ParseCertificationMethod(cmd->method);
-    certify.max_depth = cmd->max_depth;
-    if (certify.subdivisions < 1 || certify.subdivisions > 1000)
-      throw InputError("--subdivisions: must be in [1, 1000]");
-    for (int round = 0;; ++round) {
-      Table table = SolveGrid(refined, options);
-      const int infeasible = ReportInfeasible(table);
-      if (infeasible > 0 && !cmd->allow_infeasible) {
-        std::cerr << "almmpc: " << infeasible << " of " << table.points.size()
-                  << " grid points are not feasible; nothing written (use --allow-infeasible to record them)\n";
-        return kExitInfeasible;
-      }
-      if (table.shard) {
-        SaveTable(table, cmd->out);
-        std::cerr << "almmpc: wrote shard " << table.shard->first << "/" << table.shard->second << " ("
-                  << table.points.size() << " points) to " << cmd->out << "\n";
-        return infeasible > 0 ? kExitInfeasible : kExitOk;
-      }
-      table.certification = CertifyTable(table, certify);
-      const TableCertification& c = *table.certification;
-      const bool can_refine =
-          table.heading == HeadingForm::kGridded || table.speed.points > 1 || table.steer.points > 1;
-      if (!c.certified && cmd->refine && round < kMaxRefinements && can_refine) {
-        if (table.heading == HeadingForm::kGridded) {
-          std::cerr << "almmpc: " << options.phi_points << " phi points do not certify (worst max_eig "
-                    << c.worst_max_eig << " at phi_rad=" << c.worst_at.heading_rad << "); doubling\n";
-          options.phi_points *= 2;
-        } else {  // reduced: halve every cell of the gridded axes (the old nodes stay nodes)
-          std::cerr << "almmpc: " << table.speed.points << "x" << table.steer.points
-                    << " (speed x steer) points do not certify (worst max_eig " << c.worst_max_eig
-                    << " at speed_mps=" << c.worst_at.speed_mps << " steer_rad=" << c.worst_at.steer_rad
-                    << "); halving the cells\n";
-          for (std::optional<Axis>* axis : {&refined.grid.speed_mps, &refined.grid.steer_rad}) {
-            if (*axis && (*axis)->points > 1) (*axis)->points = 2 * (*axis)->points - 1;
-          }
-        }
-        continue;
-      }
-      SaveTable(table, cmd->out);
-      nlohmann::json summary = CertificationJson(c);
-      summary["table"] = cmd->out;
-      summary["heading"] = ToString(table.heading);
-      summary["heading_reason"] = table.heading_reason;
-      summary["phi_points"] = table.phi_points;
-      summary["speed_points"] = table.speed.points;
-      summary["steer_points"] = table.steer.points;
-      summary["points"] = table.points.size();
-      summary["infeasible_points"] = infeasible;
-      std::cout << summary.dump(2) << "\n";
-      if (!c.certified) {
-        std::cerr << "almmpc: table written but NOT certified between grid points: worst max_eig " << c.worst_max_eig
-                  << " at phi_rad=" << c.worst_at.heading_rad << " speed_mps=" << c.worst_at.speed_mps
-                  << " steer_rad=" << c.worst_at.steer_rad << " (use --refine, or a finer grid)\n";
-        return kExitNotCertified;
-      }
-      return infeasible > 0 ? kExitInfeasible : kExitOk;
-    }
-  };
+  AddCertifyOptions(sub, &cmd->certify, "sampled certification: sub-points per cell and axis (default 4)",
+                    "interpolation certified: linear | cubic (default linear)");
+  Runners()["grid"] = [cmd]() { return RunGrid(*cmd); };
 }
 
 struct MergeCommand {
   std::vector<std::string> shards;
   std::string out;
-  int subdivisions = 4;
-  std::string interp = "linear";
-  std::string method = "auto";
-  int max_depth = 12;
+  CertifyFlags certify;
 };
 
 void RegisterMerge(CLI::App& app) {
@@ -318,21 +341,14 @@ void RegisterMerge(CLI::App& app) {
       app.add_subcommand("merge", "Combine shard tables into the full table (the bytes of the unsharded run)");
   sub->add_option("shards", cmd->shards, "shard table files")->required();
   sub->add_option("--out", cmd->out, "merged table file")->required();
-  sub->add_option("--subdivisions", cmd->subdivisions, "certification sub-points (as given to grid; default 4)");
-  sub->add_option("--interp", cmd->interp, "interpolation certified (as given to grid; default linear)");
-  AddCertifyOptions(sub, &cmd->method, &cmd->max_depth);
+  AddCertifyOptions(sub, &cmd->certify, "certification sub-points (as given to grid; default 4)",
+                    "interpolation certified (as given to grid; default linear)");
   Runners()["merge"] = [cmd]() {
     CheckOutputFile(cmd->out);
     std::vector<Table> tables;
     for (const auto& path : cmd->shards) tables.push_back(LoadTable(path));
     Table merged = MergeTables(tables, cmd->shards);
-    CertifyOptions certify;
-    certify.subdivisions = cmd->subdivisions;
-    certify.interpolation = ParseInterpolation(cmd->interp);
-    certify.threads = std::max(1u, std::thread::hardware_concurrency());
-    certify.method = ParseCertificationMethod(cmd->method);
-    certify.max_depth = cmd->max_depth;
-    merged.certification = CertifyTable(merged, certify);
+    merged.certification = CertifyTable(merged, ParseCertifyFlags(cmd->certify, AllCores()));
     SaveTable(merged, cmd->out);
     nlohmann::json summary = CertificationJson(*merged.certification);
     summary["table"] = cmd->out;
@@ -345,10 +361,7 @@ void RegisterMerge(CLI::App& app) {
 struct CertifyCommand {
   std::string config;
   std::string table;
-  int subdivisions = 4;
-  std::string interp = "linear";
-  std::string method = "auto";
-  int max_depth = 12;
+  CertifyFlags certify;
 };
 
 void RegisterCertify(CLI::App& app) {
@@ -357,20 +370,12 @@ void RegisterCertify(CLI::App& app) {
       app.add_subcommand("certify", "Check LMI (19) between grid points with interpolated decision variables");
   sub->add_option("--config", cmd->config, "scenario file (JSON) the table must match")->required();
   sub->add_option("--table", cmd->table, "table file")->required();
-  sub->add_option("--subdivisions", cmd->subdivisions, "sub-points per cell and axis (default 4)");
-  sub->add_option("--interp", cmd->interp, "linear | cubic (default linear)");
-  AddCertifyOptions(sub, &cmd->method, &cmd->max_depth);
+  AddCertifyOptions(sub, &cmd->certify, "sub-points per cell and axis (default 4)", "linear | cubic (default linear)");
   Runners()["certify"] = [cmd]() {
     const Scenario scenario = LoadScenario(cmd->config);
     const Table table = LoadTable(cmd->table);
     CheckTableMatchesScenario(table, scenario, cmd->table);
-    CertifyOptions options;
-    options.subdivisions = cmd->subdivisions;
-    options.interpolation = ParseInterpolation(cmd->interp);
-    options.threads = std::max(1u, std::thread::hardware_concurrency());
-    options.method = ParseCertificationMethod(cmd->method);
-    options.max_depth = cmd->max_depth;
-    const TableCertification c = CertifyTable(table, options);
+    const TableCertification c = CertifyTable(table, ParseCertifyFlags(cmd->certify, AllCores()));
     std::cout << CertificationJson(c).dump(2) << "\n";
     return c.certified ? kExitOk : kExitNotCertified;
   };
@@ -399,9 +404,7 @@ void RegisterCodegen(CLI::App& app) {
     const Table table = ParseTable(ParseJsonText(bytes, cmd->table), cmd->table);
     CodegenOptions options;
     options.name = cmd->name;
-    options.interpolation = cmd->interp
-                                ? ParseInterpolation(*cmd->interp)
-                                : (table.certification ? table.certification->interpolation : Interpolation::kLinear);
+    options.interpolation = cmd->interp ? ParseInterpolation(*cmd->interp) : table.CertifiedInterpolation();
     if (cmd->scalar != "double" && cmd->scalar != "float") {
       throw InputError("--scalar: \"" + cmd->scalar + "\" is not one of \"double\", \"float\"");
     }
@@ -427,14 +430,10 @@ struct LookupCommand {
   std::optional<std::string> interp;
 };
 
-nlohmann::json RowMajor(const double* v, int rows, int cols) {
-  nlohmann::json m = nlohmann::json::array();
-  for (int i = 0; i < rows; ++i) {
-    nlohmann::json row = nlohmann::json::array();
-    for (int j = 0; j < cols; ++j) row.push_back(v[i * cols + j]);
-    m.push_back(row);
-  }
-  return m;
+// A row-major array of rows x cols doubles as JSON rows (MatrixToJson over a map).
+template <int Rows, int Cols>
+nlohmann::json RowMajor(const double* v) {
+  return MatrixToJson(Eigen::Map<const Eigen::Matrix<double, Rows, Cols, Eigen::RowMajor>>(v));
 }
 
 void RegisterLookup(CLI::App& app) {
@@ -449,11 +448,8 @@ void RegisterLookup(CLI::App& app) {
   Runners()["lookup"] = [cmd]() {
     const Table table = LoadTable(cmd->table);
     if (table.shard) throw InputError(cmd->table + ": is one shard of a grid; merge the shards first");
-    const Interpolation interpolation =
-        cmd->interp ? ParseInterpolation(*cmd->interp)
-                    : (table.certification ? table.certification->interpolation : Interpolation::kLinear);
-    const bool certified =
-        table.certification && table.certification->certified && table.certification->interpolation == interpolation;
+    const Interpolation interpolation = cmd->interp ? ParseInterpolation(*cmd->interp) : table.CertifiedInterpolation();
+    const bool certified = table.CertifiedFor(interpolation);
     const std::vector<double> values = table.InterpolationValues();
     const std::vector<std::uint8_t> feasible = table.FeasibleFlags();
     const std::vector<double>* cells = certified ? &table.certification->cell_max_eig : nullptr;
@@ -471,13 +467,13 @@ void RegisterLookup(CLI::App& app) {
     out["certified"] = certified;
     out["at"] = {{"phi_rad", cmd->phi_rad}, {"speed_mps", speed}, {"steer_rad", steer}};
     const double wbar[9] = {r.x[0], r.x[1], r.x[2], r.x[1], r.x[3], r.x[4], r.x[2], r.x[4], r.x[5]};
-    out["Wbar"] = RowMajor(wbar, 3, 3);
-    out["Sbar"] = RowMajor(r.x + kValueSbar, 2, 3);
+    out["Wbar"] = RowMajor<3, 3>(wbar);
+    out["Sbar"] = RowMajor<2, 3>(r.x + kValueSbar);
     out["nu"] = r.x[kValueNu];
     out["multiplier_m"] = r.x[kValueM];
     if (r.valid) {
-      out["W"] = RowMajor(r.W, 3, 3);
-      out["K"] = RowMajor(r.K, 2, 3);
+      out["W"] = RowMajor<3, 3>(r.W);
+      out["K"] = RowMajor<2, 3>(r.K);
       out["alpha_u"] = r.alpha_u;
       out["max_eig"] = r.max_eig;
     }
@@ -531,14 +527,19 @@ void CheckTableCoversReference(const Table& table, const Scenario& scenario, dou
   throw InputError(text);
 }
 
-// `coverage_span_s`: a table must cover the reference over [0, span] (CheckTableCoversReference).
+// Whether a table must cover the reference over [0, span_s] (CheckTableCoversReference). Plain
+// fields, both always set: no optional for the compiler to think uninitialised.
+struct CoverageCheck {
+  bool check = false;
+  double span_s = 0;
+};
+
 std::unique_ptr<Schedule<double>> MakeSchedule(const Scenario& scenario, const ScheduleChoice& choice,
-                                               std::string* name,
-                                               std::optional<double> coverage_span_s = std::nullopt) {
+                                               std::string* name, CoverageCheck coverage = {}) {
   if (choice.table) {
     Table table = LoadTable(*choice.table);
     CheckTableMatchesScenario(table, scenario, *choice.table);
-    if (coverage_span_s) CheckTableCoversReference(table, scenario, *coverage_span_s, *choice.table);
+    if (coverage.check) CheckTableCoversReference(table, scenario, coverage.span_s, *choice.table);
     *name = "table";
     return std::make_unique<TableSchedule>(std::move(table));
   }
@@ -609,7 +610,7 @@ void RegisterStep(CLI::App& app) {
     nlohmann::json j = StepReport(scenario, *schedule, solver, cmd->phi_rad, error);
     j["schedule"] = name;
     std::cout << j.dump(2) << "\n";
-    return j["status"] == "ok" ? kExitOk : 1;
+    return j["status"] == "ok" ? kExitOk : kExitStepNotOk;
   };
 }
 
@@ -691,9 +692,8 @@ void RegisterSimulate(CLI::App& app) {
       return o;
     }();
     std::string name;
-    const std::optional<double> coverage_span_s =
-        cmd->allow_outside_table ? std::nullopt : std::optional<double>(options.duration_s);
-    auto schedule = MakeSchedule(scenario, cmd->schedule, &name, coverage_span_s);
+    const CoverageCheck coverage{!cmd->allow_outside_table, options.duration_s};
+    auto schedule = MakeSchedule(scenario, cmd->schedule, &name, coverage);
     MakeOutDir(cmd->out_dir);
     const SimulationResult r = Simulate(scenario, *schedule, options);
     nlohmann::json summary = r.summary;

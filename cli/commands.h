@@ -4,11 +4,9 @@
 
 #include <CLI/CLI.hpp>
 
-namespace almmpc::cli {
+#include "cli/exit_codes.h"
 
-inline constexpr int kExitOk = 0;
-inline constexpr int kExitBadInput = 2;
-inline constexpr int kExitInfeasible = 3;
+namespace almmpc::cli {
 
 void RegisterCommands(CLI::App& app);
 /// Runs the subcommand that was parsed; returns the exit code. Throws InputError on bad input.

@@ -36,6 +36,6 @@ int main(int argc, char** argv) {
     return almmpc::cli::kExitBadInput;
   } catch (const std::exception& e) {
     std::cerr << "almmpc: internal error: " << e.what() << "\n";
-    return 1;
+    return almmpc::cli::kExitInternalError;
   }
 }

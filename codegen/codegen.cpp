@@ -1,9 +1,11 @@
 #include "codegen/codegen.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <vector>
 
 #include "codegen/lookup_source.h"
 #include "offline/input_error.h"
@@ -25,6 +27,15 @@ std::string Number(double v, GeneratedScalar scalar) {
   const std::string digits = is_float ? s.substr(0, s.size() - 1) : s;
   if (digits.find_first_of(".eEn") == std::string::npos) s = digits + ".0" + (is_float ? "f" : "");
   return s;
+}
+
+// The body of a constexpr array initialiser: `numbers`, seven to a line.
+void WriteNumbers(const std::vector<double>& numbers, GeneratedScalar scalar, std::ostringstream* o) {
+  for (std::size_t i = 0; i < numbers.size(); i += 7) {
+    *o << "     ";
+    for (std::size_t j = i; j < std::min(numbers.size(), i + 7); ++j) *o << " " << Number(numbers[j], scalar) << ",";
+    *o << "\n";
+  }
 }
 
 void CheckIdentifier(const std::string& name) {
@@ -95,11 +106,7 @@ std::string GenerateTableHeader(const Table& table, const CodegenOptions& option
     << "  /// Per grid point (φ fastest, then δ, then v): W̄ upper triangle (00 01 02 11 12 22),\n"
     << "  /// S̄ row-major, ν′, m — the decision variables of LMI (19).\n"
     << "  static constexpr std::array<Scalar, " << values.size() << "> kValues = {{\n";
-  for (std::size_t i = 0; i < values.size(); i += 7) {
-    o << "     ";
-    for (std::size_t j = i; j < std::min(values.size(), i + 7); ++j) o << " " << Number(values[j], sc) << ",";
-    o << "\n";
-  }
+  WriteNumbers(values, sc, &o);
   o << "  }};\n"
     << "  static constexpr std::array<std::uint8_t, " << table.NumPoints() << "> kFeasible = {{";
   for (int i = 0; i < table.NumPoints(); ++i) o << (i % 40 == 0 ? "\n     " : "") << " 1,";
@@ -107,11 +114,7 @@ std::string GenerateTableHeader(const Table& table, const CodegenOptions& option
   const auto& cells = table.certification->cell_max_eig;
   o << "  /// The certificate's bound on λ_max of LMI (19) over each cell.\n"
     << "  static constexpr std::array<Scalar, " << cells.size() << "> kCellMaxEig = {{\n";
-  for (std::size_t i = 0; i < cells.size(); i += 7) {
-    o << "     ";
-    for (std::size_t j = i; j < std::min(cells.size(), i + 7); ++j) o << " " << Number(cells[j], sc) << ",";
-    o << "\n";
-  }
+  WriteNumbers(cells, sc, &o);
   o << "  }};\n\n"
     << "  /// W, α_u, K and the cell's certificate at (φ_d, v_d, δ_d); never allocates or throws.\n"
     << "  static Result Lookup(Scalar phi_rad, Scalar speed_mps, Scalar steer_rad) noexcept {\n"

@@ -38,14 +38,11 @@ class StubSchedule final : public almmpc::Schedule<double> {
 bool Finite(double v) { return std::isfinite(v); }
 
 void CheckResult(const almmpc::StepResult<2, double>& r) {
-  Require(static_cast<int>(r.status) <= static_cast<int>(almmpc::StepStatus::kSolverFallback),
-          "step status out of range");
-  Require(static_cast<int>(r.fallback) <= static_cast<int>(almmpc::FallbackInput::kZeroCorrection),
-          "fallback out of range");
-  Require(static_cast<int>(r.schedule_status) <= static_cast<int>(almmpc::ScheduleStatus::kUnavailable),
-          "schedule status out of range");
-  Require(static_cast<int>(r.solver.status) <= static_cast<int>(almmpc::SolverStatus::kNonFinite),
-          "solver status out of range");
+  // Every enum against its names table (online/enum_names.h), so that a new enumerator is known here.
+  Require(almmpc::NamesValue(r.status, almmpc::kStepStatusNames), "step status out of range");
+  Require(almmpc::NamesValue(r.fallback, almmpc::kFallbackInputNames), "fallback out of range");
+  Require(almmpc::NamesValue(r.schedule_status, almmpc::kScheduleStatusNames), "schedule status out of range");
+  Require(almmpc::NamesValue(r.solver.status, almmpc::kSolverStatusNames), "solver status out of range");
   Require(r.U.allFinite() && r.u.allFinite() && r.u_quantized.allFinite(), "non-finite input");
   Require(Finite(r.mu) && Finite(r.solver.lambda) && Finite(r.solver.lambda_lower) && Finite(r.solver.f) &&
               Finite(r.solver.cost),

@@ -1,5 +1,5 @@
 # almmpc::horizon — the controller with a horizon chosen at run time: the dense condensed path
-# (online/horizon_dense.h) for short horizons and the sparse KKT path (SuiteSparse LDL + AMD) for
+# (horizon/horizon_dense.h) for short horizons and the sparse KKT path (SuiteSparse LDL + AMD) for
 # long ones. Depends on almmpc::online and SuiteSparse.
 find_path(ALMMPC_LDL_INCLUDE_DIR ldl.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(ALMMPC_LDL_LIBRARY NAMES ldl REQUIRED)

@@ -1,5 +1,5 @@
 // almmpc — the online controller with a horizon chosen at run time. Short horizons take the
-// dense condensed path (online/horizon_dense.h), long ones the sparse KKT path (sparse_kkt.h);
+// dense condensed path (horizon/horizon_dense.h), long ones the sparse KKT path (sparse_kkt.h);
 // both run the same Algorithm 1 iteration and give the same U to rounding.
 #pragma once
 
@@ -7,9 +7,9 @@
 #include <cstdint>
 #include <memory>
 
+#include "horizon/horizon_dense.h"
 #include "horizon/sparse_kkt.h"
 #include "online/controller.h"
-#include "online/horizon_dense.h"
 
 namespace almmpc {
 

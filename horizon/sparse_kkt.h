@@ -5,7 +5,7 @@
 
 #include <vector>
 
-#include "online/horizon_dense.h"
+#include "horizon/horizon_dense.h"
 
 namespace almmpc {
 

@@ -12,15 +12,7 @@ namespace {
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 
 LmiVariables VariablesOf(const std::array<double, kTableValues>& x) {
-  LmiVariables v;
-  int k = 0;
-  for (int i = 0; i < 3; ++i)
-    for (int j = i; j < 3; ++j) v.Wbar(i, j) = v.Wbar(j, i) = x[static_cast<std::size_t>(k++)];
-  for (int i = 0; i < 2; ++i)
-    for (int j = 0; j < 3; ++j) v.Sbar(i, j) = x[static_cast<std::size_t>(k++)];
-  v.nu = x[kValueNu];
-  v.m = x[kValueM];
-  return v;
+  return UnpackLmiVariables(Eigen::Map<const Eigen::VectorXd>(x.data(), kTableValues), Multiplier::kScalar);
 }
 
 void AddTerm(LmiExpansion* e, const Eigen::MatrixXd& h, int x, int a, int b1, int b2) {

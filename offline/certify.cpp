@@ -17,6 +17,20 @@ double NodeValue(const TableAxis<double>& axis, double cell_position) {
   return axis.points == 1 ? axis.min : axis.min + (axis.max - axis.min) * cell_position / (axis.points - 1);
 }
 
+// Runs fn(cell) for every cell in [0, num_cells) on min(threads, num_cells) threads, cell c on
+// thread c mod threads; returns when every cell is done.
+template <typename Fn>
+void ForEachCell(int num_cells, int threads, const Fn& fn) {
+  const int n = std::max(1, std::min(threads, num_cells));
+  std::vector<std::thread> pool;
+  for (int t = 0; t < n; ++t) {
+    pool.emplace_back([&, t] {
+      for (int cell = t; cell < num_cells; cell += n) fn(cell);
+    });
+  }
+  for (auto& th : pool) th.join();
+}
+
 }  // namespace
 
 LmiVariables InterpolateVariables(const Table& table, const std::vector<double>& values,
@@ -26,9 +40,7 @@ LmiVariables InterpolateVariables(const Table& table, const std::vector<double>&
                                                              op.heading_rad, op.speed_mps, op.steer_rad);
   if (uses_uncertified) *uses_uncertified = iv.uses_uncertified_point;
   if (clamped) *clamped = iv.clamped;
-  Eigen::VectorXd x(kTableValues);
-  for (int k = 0; k < kTableValues; ++k) x[k] = iv.values[k];
-  return UnpackLmiVariables(x, Multiplier::kScalar);
+  return UnpackLmiVariables(Eigen::Map<const Eigen::VectorXd>(iv.values, kTableValues), Multiplier::kScalar);
 }
 
 namespace {
@@ -89,55 +101,45 @@ CellOutcome ProveCell(const LmiExpansion& expansion, const Table& table, const C
   return out;
 }
 
-TableCertification ProveTable(const Table& table, const CertifyOptions& options) {
-  const LmiExpansion expansion = LmiExpansion::Build(table.lmi);
-  const std::vector<double> values = table.InterpolationValues();
-  const std::vector<std::uint8_t> feasible = table.FeasibleFlags();
-  const int cells_v = Cells(table.speed), cells_d = Cells(table.steer);
-  const int num_cells = cells_v * cells_d;
-  std::vector<CellOutcome> outcome(static_cast<std::size_t>(num_cells));
-  auto prove = [&](int cell) {
-    const int c_d = cell % cells_d, c_v = cell / cells_d;
-    CellData data;
-    data.v0 = NodeValue(table.speed, c_v), data.v1 = NodeValue(table.speed, table.speed.points == 1 ? c_v : c_v + 1);
-    data.d0 = NodeValue(table.steer, c_d), data.d1 = NodeValue(table.steer, table.steer.points == 1 ? c_d : c_d + 1);
-    CellOutcome& out = outcome[static_cast<std::size_t>(cell)];
-    for (int corner = 0; corner < 4; ++corner) {
-      const int i_v = std::min(c_v + (corner & 1), table.speed.points - 1);
-      const int i_d = std::min(c_d + (corner >> 1), table.steer.points - 1);
-      const int point = TablePointIndex(0, i_v, i_d, 1, table.steer.points);
-      std::array<double, kTableValues>& x = data.node[static_cast<std::size_t>(corner)];
-      for (int k = 0; k < kTableValues; ++k)
-        x[static_cast<std::size_t>(k)] = values[static_cast<std::size_t>(point) * kTableValues + k];
-      // The α_u bounds and m > 0 are affine in x, so on a bilinear cell they hold iff they hold
-      // at the nodes; an infeasible node is refuted where it stands.
-      const LmiVariables v =
-          UnpackLmiVariables(Eigen::Map<const Eigen::VectorXd>(x.data(), kTableValues), Multiplier::kScalar);
-      const OperatingPoint<double> op = table.GridPoint(point);
-      if (!feasible[static_cast<std::size_t>(point)] || !(ScalarBoundSlack(table.lmi, v) > 0)) {
-        out.refuted = true;
-        out.at = op;
-        out.counterexample_max_eig = std::max(LmiMaxEigenvalue(table.lmi, op, v), std::nextafter(-table.margin, 0.0));
-        return;
-      }
+// One cell of a reduced table: refuted at an infeasible node, or one whose α_u bounds or m > 0
+// fail (they are affine in x, so on a bilinear cell they hold iff they hold at the nodes);
+// otherwise proven by bisection.
+CellOutcome ProveReducedCell(const LmiExpansion& expansion, const Table& table, const std::vector<double>& values,
+                             const std::vector<std::uint8_t>& feasible, int cell, const CertifyOptions& options) {
+  const int cells_d = Cells(table.steer);
+  const int c_d = cell % cells_d, c_v = cell / cells_d;
+  CellData data;
+  data.v0 = NodeValue(table.speed, c_v), data.v1 = NodeValue(table.speed, table.speed.points == 1 ? c_v : c_v + 1);
+  data.d0 = NodeValue(table.steer, c_d), data.d1 = NodeValue(table.steer, table.steer.points == 1 ? c_d : c_d + 1);
+  for (int corner = 0; corner < 4; ++corner) {
+    const int i_v = std::min(c_v + (corner & 1), table.speed.points - 1);
+    const int i_d = std::min(c_d + (corner >> 1), table.steer.points - 1);
+    const int point = TablePointIndex(0, i_v, i_d, 1, table.steer.points);
+    std::array<double, kTableValues>& x = data.node[static_cast<std::size_t>(corner)];
+    for (int k = 0; k < kTableValues; ++k)
+      x[static_cast<std::size_t>(k)] = values[static_cast<std::size_t>(point) * kTableValues + k];
+    const LmiVariables v =
+        UnpackLmiVariables(Eigen::Map<const Eigen::VectorXd>(x.data(), kTableValues), Multiplier::kScalar);
+    const OperatingPoint<double> op = table.GridPoint(point);
+    if (!feasible[static_cast<std::size_t>(point)] || !(ScalarBoundSlack(table.lmi, v) > 0)) {
+      CellOutcome out;
+      out.refuted = true;
+      out.at = op;
+      out.counterexample_max_eig = std::max(LmiMaxEigenvalue(table.lmi, op, v), std::nextafter(-table.margin, 0.0));
+      return out;
     }
-    out = ProveCell(expansion, table, data, options);
-  };
-  const int threads = std::max(1, std::min(options.threads, num_cells));
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) {
-    pool.emplace_back([&, t] {
-      for (int cell = t; cell < num_cells; cell += threads) prove(cell);
-    });
   }
-  for (auto& th : pool) th.join();
+  return ProveCell(expansion, table, data, options);
+}
 
+// The table's certificate from its cells' outcomes.
+TableCertification SummariseProof(const Table& table, const std::vector<CellOutcome>& outcome) {
   TableCertification cert;
   cert.method = CertificationMethod::kProven;
   cert.interpolation = Interpolation::kLinear;
   cert.worst_max_eig = -std::numeric_limits<double>::infinity();
-  for (int cell = 0; cell < num_cells; ++cell) {
-    const CellOutcome& o = outcome[static_cast<std::size_t>(cell)];
+  for (std::size_t cell = 0; cell < outcome.size(); ++cell) {
+    const CellOutcome& o = outcome[cell];
     const double entry = o.refuted ? o.counterexample_max_eig : o.bound;
     cert.cell_max_eig.push_back(entry);
     cert.subdivisions += o.boxes;
@@ -146,9 +148,113 @@ TableCertification ProveTable(const Table& table, const CertifyOptions& options)
     if (o.undecided && !o.refuted) ++cert.undecided_cells;
     if (o.refuted && !cert.counterexample)
       cert.counterexample = o.at, cert.counterexample_max_eig = o.counterexample_max_eig;
-    if (entry > cert.worst_max_eig) cert.worst_max_eig = entry, cert.worst_at = o.at, cert.worst_cell = cell;
+    if (entry > cert.worst_max_eig)
+      cert.worst_max_eig = entry, cert.worst_at = o.at, cert.worst_cell = static_cast<int>(cell);
   }
   cert.certified = cert.worst_max_eig <= -table.margin;
+  return cert;
+}
+
+TableCertification ProveTable(const Table& table, const CertifyOptions& options) {
+  const LmiExpansion expansion = LmiExpansion::Build(table.lmi);
+  const std::vector<double> values = table.InterpolationValues();
+  const std::vector<std::uint8_t> feasible = table.FeasibleFlags();
+  const int num_cells = Cells(table.speed) * Cells(table.steer);
+  std::vector<CellOutcome> outcome(static_cast<std::size_t>(num_cells));
+  ForEachCell(num_cells, options.threads, [&](int cell) {
+    outcome[static_cast<std::size_t>(cell)] = ProveReducedCell(expansion, table, values, feasible, cell, options);
+  });
+  return SummariseProof(table, outcome);
+}
+
+// Sub-point fractions along one axis of a cell: j/K, j = 0..K (a constant axis has one).
+std::vector<double> Fractions(int k, bool constant_axis) {
+  if (constant_axis) return {0.0};
+  std::vector<double> f;
+  for (int j = 0; j <= k; ++j) f.push_back(static_cast<double>(j) / k);
+  return f;
+}
+
+// The worst λ_max over one cell's sub-points, where it is, and how many were checked.
+struct SampledCell {
+  double worst = -std::numeric_limits<double>::infinity();
+  OperatingPoint<double> worst_at;
+  long checked = 0;
+};
+
+// The sampled certification of one table: every cell checked on a K-per-axis sub-grid.
+class CellSampler {
+ public:
+  CellSampler(const Table& table, const CertifyOptions& options)
+      : table_(table),
+        options_(options),
+        values_(table.InterpolationValues()),
+        feasible_(table.FeasibleFlags()),
+        fv_(Fractions(options.subdivisions, table.speed.points == 1)),
+        fd_(Fractions(options.subdivisions, table.steer.points == 1)),
+        fphi_(Fractions(options.subdivisions, false)) {}
+
+  SampledCell Sample(int cell) const {
+    const int cells_phi = table_.phi_points, cells_d = Cells(table_.steer);
+    const int c_phi = cell % cells_phi;
+    const int rest = cell / cells_phi;
+    const int c_d = rest % cells_d, c_v = rest / cells_d;
+    SampledCell out;
+    for (double a : fv_) {
+      for (double b : fd_) {
+        for (double c : fphi_) {
+          OperatingPoint<double> op;
+          op.heading_rad = 2 * M_PI * (c_phi + c) / table_.phi_points;
+          op.speed_mps = NodeValue(table_.speed, c_v + a);
+          op.steer_rad = NodeValue(table_.steer, c_d + b);
+          const double e = SubPointMaxEig(op);
+          ++out.checked;
+          if (e > out.worst) out.worst = e, out.worst_at = op;
+        }
+      }
+    }
+    return out;
+  }
+
+ private:
+  // λ_max of the interpolated LMI at op; +∞ where the sub-point leans on an uncertified node,
+  // breaks 0 < α_u < 1, or is not finite.
+  double SubPointMaxEig(const OperatingPoint<double>& op) const {
+    bool uncertified = false;
+    const LmiVariables v = InterpolateVariables(table_, values_, feasible_, op, options_.interpolation, &uncertified);
+    const double e = LmiMaxEigenvalue(table_.lmi, op, v);
+    if (uncertified || !(ScalarBoundSlack(table_.lmi, v) > 0) || !std::isfinite(e))
+      return std::numeric_limits<double>::infinity();
+    return e;
+  }
+
+  const Table& table_;
+  const CertifyOptions& options_;
+  const std::vector<double> values_;
+  const std::vector<std::uint8_t> feasible_;
+  const std::vector<double> fv_, fd_, fphi_;
+};
+
+TableCertification SampleTable(const Table& table, const CertifyOptions& options) {
+  const int num_cells = table.phi_points * Cells(table.speed) * Cells(table.steer);
+  const CellSampler sampler(table, options);
+  std::vector<SampledCell> cells(static_cast<std::size_t>(num_cells));
+  ForEachCell(num_cells, options.threads,
+              [&](int cell) { cells[static_cast<std::size_t>(cell)] = sampler.Sample(cell); });
+  TableCertification cert;
+  cert.subdivisions = options.subdivisions;
+  cert.interpolation = options.interpolation;
+  cert.worst_max_eig = -std::numeric_limits<double>::infinity();
+  for (const SampledCell& c : cells) {
+    cert.cell_max_eig.push_back(c.worst);
+    cert.checked_points += c.checked;
+    if (c.worst > cert.worst_max_eig) cert.worst_max_eig = c.worst, cert.worst_at = c.worst_at;
+  }
+  cert.certified = cert.worst_max_eig <= -table.margin;
+  // JSON has no infinity: an uncertifiable cell is recorded as a large positive number.
+  for (double& e : cert.cell_max_eig)
+    if (!std::isfinite(e)) e = std::numeric_limits<double>::max();
+  if (!std::isfinite(cert.worst_max_eig)) cert.worst_max_eig = std::numeric_limits<double>::max();
   return cert;
 }
 
@@ -170,90 +276,17 @@ TableCertification CertifyTable(const Table& table, const CertifyOptions& option
     if (options.interpolation != Interpolation::kLinear) {
       throw InputError("method: \"proven\" needs linear interpolation (cubic is certified by sampling)");
     }
-    if (options.max_depth < 0 || options.max_depth > 30) {
-      throw InputError("max-depth: " + std::to_string(options.max_depth) + " is out of range [0, 30]");
+    if (options.max_depth < 0 || options.max_depth > kMaxProofDepth) {
+      throw InputError("max-depth: " + std::to_string(options.max_depth) + " is out of range [0, " +
+                       std::to_string(kMaxProofDepth) + "]");
     }
     return ProveTable(table, options);
   }
-  if (options.subdivisions < 1 || options.subdivisions > 1000) {
-    throw InputError("subdivisions: " + std::to_string(options.subdivisions) + " is out of range [1, 1000]");
+  if (options.subdivisions < 1 || options.subdivisions > kMaxSubdivisions) {
+    throw InputError("subdivisions: " + std::to_string(options.subdivisions) + " is out of range [1, " +
+                     std::to_string(kMaxSubdivisions) + "]");
   }
-  const std::vector<double> values = table.InterpolationValues();
-  const std::vector<std::uint8_t> feasible = table.FeasibleFlags();
-  const int k = options.subdivisions;
-  const int cells_phi = table.phi_points, cells_v = Cells(table.speed), cells_d = Cells(table.steer);
-  const int num_cells = cells_phi * cells_v * cells_d;
-  // Sub-point fractions along one axis of a cell: j/K, j = 0..K (a constant axis has one).
-  auto fractions = [&](const TableAxis<double>& axis) {
-    std::vector<double> f;
-    if (axis.points == 1) return std::vector<double>{0.0};
-    for (int j = 0; j <= k; ++j) f.push_back(static_cast<double>(j) / k);
-    return f;
-  };
-  const std::vector<double> fv = fractions(table.speed), fd = fractions(table.steer);
-  std::vector<double> fphi;
-  for (int j = 0; j <= k; ++j) fphi.push_back(static_cast<double>(j) / k);
-
-  TableCertification cert;
-  cert.subdivisions = k;
-  cert.interpolation = options.interpolation;
-  cert.cell_max_eig.assign(static_cast<std::size_t>(num_cells), -std::numeric_limits<double>::infinity());
-  std::vector<OperatingPoint<double>> cell_worst_at(static_cast<std::size_t>(num_cells));
-  std::vector<long> cell_checked(static_cast<std::size_t>(num_cells), 0);
-
-  auto check_cell = [&](int cell) {
-    const int c_phi = cell % cells_phi;
-    const int rest = cell / cells_phi;
-    const int c_d = rest % cells_d, c_v = rest / cells_d;
-    double worst = -std::numeric_limits<double>::infinity();
-    OperatingPoint<double> worst_at;
-    long checked = 0;
-    for (double a : fv) {
-      for (double b : fd) {
-        for (double c : fphi) {
-          OperatingPoint<double> op;
-          op.heading_rad = 2 * M_PI * (c_phi + c) / table.phi_points;
-          op.speed_mps = NodeValue(table.speed, c_v + a);
-          op.steer_rad = NodeValue(table.steer, c_d + b);
-          bool uncertified = false;
-          const LmiVariables v = InterpolateVariables(table, values, feasible, op, options.interpolation, &uncertified);
-          double e = LmiMaxEigenvalue(table.lmi, op, v);
-          // A sub-point that leans on an uncertified node, or breaks 0 < α_u < 1, fails.
-          if (uncertified || !(ScalarBoundSlack(table.lmi, v) > 0) || !std::isfinite(e)) {
-            e = std::numeric_limits<double>::infinity();
-          }
-          ++checked;
-          if (e > worst) worst = e, worst_at = op;
-        }
-      }
-    }
-    cert.cell_max_eig[static_cast<std::size_t>(cell)] = worst;
-    cell_worst_at[static_cast<std::size_t>(cell)] = worst_at;
-    cell_checked[static_cast<std::size_t>(cell)] = checked;
-  };
-  const int threads = std::max(1, std::min(options.threads, num_cells));
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) {
-    pool.emplace_back([&, t] {
-      for (int cell = t; cell < num_cells; cell += threads) check_cell(cell);
-    });
-  }
-  for (auto& th : pool) th.join();
-
-  cert.worst_max_eig = -std::numeric_limits<double>::infinity();
-  for (int cell = 0; cell < num_cells; ++cell) {
-    cert.checked_points += cell_checked[static_cast<std::size_t>(cell)];
-    if (cert.cell_max_eig[static_cast<std::size_t>(cell)] > cert.worst_max_eig) {
-      cert.worst_max_eig = cert.cell_max_eig[static_cast<std::size_t>(cell)];
-      cert.worst_at = cell_worst_at[static_cast<std::size_t>(cell)];
-    }
-  }
-  cert.certified = cert.worst_max_eig <= -table.margin;
-  // JSON has no infinity: an uncertifiable cell is recorded as a large positive number.
-  for (double& e : cert.cell_max_eig)
-    if (!std::isfinite(e)) e = std::numeric_limits<double>::max();
-  if (!std::isfinite(cert.worst_max_eig)) cert.worst_max_eig = std::numeric_limits<double>::max();
-  return cert;
+  return SampleTable(table, options);
 }
 
 }  // namespace almmpc

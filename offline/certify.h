@@ -17,6 +17,12 @@
 
 namespace almmpc {
 
+/// Sampled: the most sub-points per cell and axis (--subdivisions; a table file's
+/// certification.subdivisions).
+inline constexpr int kMaxSubdivisions = 1000;
+/// Proven: the most bisection levels per cell axis (--max-depth).
+inline constexpr int kMaxProofDepth = 30;
+
 struct CertifyOptions {
   /// Default: proven for a reduced table with linear interpolation, sampled otherwise.
   std::optional<CertificationMethod> method;

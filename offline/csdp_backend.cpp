@@ -345,9 +345,6 @@ double Seconds(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-constexpr int kNuIndex = 12;  // ν′ in the decision vector (lmi_problem.h layout)
-constexpr int kMIndex = 13;   // m (scalar multiplier only)
-
 }  // namespace
 
 CsdpResult SolveMaxMarginCsdp(const LmiProblem& problem, const CsdpOptions& options) {
@@ -371,114 +368,139 @@ CsdpResult SolveMaxMarginCsdp(const LmiProblem& problem, const CsdpOptions& opti
   return r;
 }
 
-CsdpResult SolveMinAlphaCsdp(const LmiProblem& problem, double margin, const CsdpOptions& options) {
-  const auto start = std::chrono::steady_clock::now();
-  CsdpResult r;
-  const int n = problem.NumVariables();
+namespace {
+
+// Identity multiplier: min ν s.t. M(x) + margin I ⪯ 0, bounds: one SDP. ν is of order 1–100, so
+// CSDP's relative gap test is already relative to the objective.
+CsdpResult MinAlphaIdentity(const LmiProblem& problem, double margin, const CsdpOptions& options) {
   const double per_nu = problem.params.error_bound * problem.params.error_bound /
                         (problem.params.range * problem.params.range);  // α_u = per_nu · ν (m = 1)
-
-  if (problem.multiplier == Multiplier::kIdentity) {
-    // min ν s.t. M(x) + margin I ⪯ 0, bounds: one SDP. ν is of order 1–100, so CSDP's
-    // relative gap test is already relative to the objective.
-    DualSdp s = LmiDualSdp(problem, margin, false, {});
-    s.objective[kNuIndex] = 1.0;
-    const SdpOutput o = SolveDualSdp(s, options);
-    r.return_code = o.return_code;
-    r.sdp_solves = 1;
-    r.ok = Usable(o.return_code);
-    if (r.ok) {
-      r.x = o.y;
-      r.max_eig = MaxEig(problem.lmi.Evaluate(r.x));
-      r.value = AlphaOf(problem, r.x);
-      r.primal_objective = per_nu * o.pobj;
-      r.dual_objective = per_nu * o.dobj;
-      r.lower_bound = r.primal_objective;
-    } else {
-      r.detail = "CSDP returned " + std::to_string(o.return_code);
-    }
-    r.solve_time_s = Seconds(start);
-    return r;
+  CsdpResult r;
+  DualSdp s = LmiDualSdp(problem, margin, false, {});
+  s.objective[kValueNu] = 1.0;
+  const SdpOutput o = SolveDualSdp(s, options);
+  r.return_code = o.return_code;
+  r.sdp_solves = 1;
+  r.ok = Usable(o.return_code);
+  if (r.ok) {
+    r.x = o.y;
+    r.max_eig = MaxEig(problem.lmi.Evaluate(r.x));
+    r.value = AlphaOf(problem, r.x);
+    r.primal_objective = per_nu * o.pobj;
+    r.dual_objective = per_nu * o.dobj;
+    r.lower_bound = r.primal_objective;
+  } else {
+    r.detail = "CSDP returned " + std::to_string(o.return_code);
   }
+  return r;
+}
 
-  // Scalar multiplier: bisection on α with max-margin feasibility subproblems.
-  const double nu_per_m = problem.params.NuBoundPerM();  // ν′ ≤ α m M²/Δ² ⇔ α_u ≤ α
-  auto trial = [&](double alpha) {
-    Eigen::VectorXd c = Eigen::VectorXd::Zero(n);
-    c[kNuIndex] = -1;
-    c[kMIndex] = alpha * nu_per_m;
-    // Near the infimum t*(α) → 0 with a small slope (the optimal m is small, ~1e-4): the
-    // objective is rescaled (as for max-margin) to decide the sign of t* accurately; CSDP
-    // then often reports reduced accuracy (return code 3), which is still usable.
-    return MinMaxEig(problem, margin, {{0.0, c}}, options, true);
-  };
-  r.return_code = 0;
+// The scalar multiplier's bisection on α: α* ∈ (lo, hi]; proven_lo is the largest lo proven
+// infeasible by CSDP's primal objective; `undecided` counts the steps taken as infeasible on
+// CSDP's best guess.
+struct AlphaBracket {
   double lo = 0, hi = 1;  // α_u ∈ (0, 1) by the problem's own bounds
-  {
-    const MarginOutcome m = trial(hi);
-    r.sdp_solves += m.solves;
-    r.return_code = std::max(r.return_code, m.sdp.return_code);
-    if (!Usable(m.sdp.return_code)) {
-      r.detail = "CSDP returned " + std::to_string(m.sdp.return_code) + " at alpha = 1";
-      r.solve_time_s = Seconds(start);
-      return r;
-    }
-    if (m.max_eig > -margin) {
-      r.detail = "infeasible: no point with max_eig <= -margin and alpha_u <= 1";
-      r.x = m.x;
-      r.max_eig = m.max_eig;
-      r.lower_bound = 1;
-      r.value = 1;
-      r.solve_time_s = Seconds(start);
-      return r;
-    }
-    r.x = m.x;
-    r.max_eig = m.max_eig;
-    hi = std::min(hi, AlphaOf(problem, m.x));
-  }
-  int steps = 0, undecided = 0;
   double proven_lo = 0;
-  while (hi - lo > options.bisection_relative_tol * hi && steps < options.max_bisection_steps) {
+  int undecided = 0;
+};
+
+// The max-margin feasibility subproblem at α: ν′ ≤ α m M²/Δ² ⇔ α_u ≤ α. Near the infimum
+// t*(α) → 0 with a small slope (the optimal m is small, ~1e-4): the objective is rescaled (as for
+// max-margin) to decide the sign of t* accurately; CSDP then often reports reduced accuracy
+// (return code 3), which is still usable.
+MarginOutcome AlphaTrial(const LmiProblem& problem, double margin, const CsdpOptions& options, double alpha) {
+  Eigen::VectorXd c = Eigen::VectorXd::Zero(problem.NumVariables());
+  c[kValueNu] = -1;
+  c[kValueM] = alpha * problem.params.NuBoundPerM();
+  return MinMaxEig(problem, margin, {{0.0, c}}, options, true);
+}
+
+// Counts a trial's solves and return code into r; whether CSDP's answer is usable.
+bool CountTrial(const MarginOutcome& m, CsdpResult* r) {
+  r->sdp_solves += m.solves;
+  r->return_code = std::max(r->return_code, m.sdp.return_code);
+  return Usable(m.sdp.return_code);
+}
+
+// The trial at α = 1. False when r is final: CSDP failed, or no point meets the margin.
+bool StartAtAlphaOne(const LmiProblem& problem, double margin, const CsdpOptions& options, CsdpResult* r,
+                     AlphaBracket* bracket) {
+  const MarginOutcome m = AlphaTrial(problem, margin, options, bracket->hi);
+  if (!CountTrial(m, r)) {
+    r->detail = "CSDP returned " + std::to_string(m.sdp.return_code) + " at alpha = 1";
+    return false;
+  }
+  r->x = m.x;
+  r->max_eig = m.max_eig;
+  if (m.max_eig > -margin) {
+    r->detail = "infeasible: no point with max_eig <= -margin and alpha_u <= 1";
+    r->lower_bound = 1;
+    r->value = 1;
+    return false;
+  }
+  bracket->hi = std::min(bracket->hi, AlphaOf(problem, m.x));
+  return true;
+}
+
+// Halves the bracket until it is relatively narrower than the tolerance, or the step limit.
+void BisectAlpha(const LmiProblem& problem, double margin, const CsdpOptions& options, CsdpResult* r, AlphaBracket* b) {
+  for (int steps = 0; b->hi - b->lo > options.bisection_relative_tol * b->hi && steps < options.max_bisection_steps;) {
     ++steps;
-    const double mid = 0.5 * (lo + hi);
-    const MarginOutcome m = trial(mid);
-    r.sdp_solves += m.solves;
-    r.return_code = std::max(r.return_code, m.sdp.return_code);
-    if (!Usable(m.sdp.return_code)) {
-      r.detail = "CSDP returned " + std::to_string(m.sdp.return_code) + " during bisection";
-      break;
+    const double mid = 0.5 * (b->lo + b->hi);
+    const MarginOutcome m = AlphaTrial(problem, margin, options, mid);
+    if (!CountTrial(m, r)) {
+      r->detail = "CSDP returned " + std::to_string(m.sdp.return_code) + " during bisection";
+      return;
     }
     // Feasible: certified with Eigen on the point itself (λ_max(M(x)) ≤ −margin), whose own
     // α_u (≤ mid up to CSDP's infeasibility tolerance) is the new upper end. Infeasible:
     // CSDP's primal objective, a lower bound of the shifted optimum t*, is > 0.
     if (m.max_eig <= -margin) {
       const double own = AlphaOf(problem, m.x);
-      if (own >= hi) {  // no progress (cannot happen beyond CSDP's tolerance): stop
-        r.detail = "bisection stalled at CSDP's accuracy";
-        break;
+      if (own >= b->hi) {  // no progress (cannot happen beyond CSDP's tolerance): stop
+        r->detail = "bisection stalled at CSDP's accuracy";
+        return;
       }
-      hi = own;
-      r.x = m.x;
-      r.max_eig = m.max_eig;
+      b->hi = own;
+      r->x = m.x;
+      r->max_eig = m.max_eig;
     } else {
       // Not certified feasible: α is taken as infeasible. It is proved so when CSDP's primal
       // objective (a lower bound of t*) is > 0; otherwise CSDP's bracket [pobj, λ_max + margin]
       // straddles 0 and the decision is only CSDP's best guess (counted, not a proof).
-      lo = mid;
+      b->lo = mid;
       if (m.pobj > 0)
-        proven_lo = mid;
+        b->proven_lo = mid;
       else
-        ++undecided;
+        ++b->undecided;
     }
   }
-  r.ok = Usable(r.return_code) && r.x.size() == n && r.max_eig <= -margin;
-  if (r.ok && r.detail.empty() && hi - lo > options.bisection_relative_tol * hi)
+}
+
+// Scalar multiplier: bisection on α with max-margin feasibility subproblems.
+CsdpResult MinAlphaScalar(const LmiProblem& problem, double margin, const CsdpOptions& options) {
+  CsdpResult r;
+  r.return_code = 0;
+  AlphaBracket b;
+  if (!StartAtAlphaOne(problem, margin, options, &r, &b)) return r;
+  BisectAlpha(problem, margin, options, &r, &b);
+  r.ok = Usable(r.return_code) && r.x.size() == problem.NumVariables() && r.max_eig <= -margin;
+  if (r.ok && r.detail.empty() && b.hi - b.lo > options.bisection_relative_tol * b.hi)
     r.detail = "bisection step limit reached";
-  if (undecided > 0)
-    r.detail += (r.detail.empty() ? "" : "; ") + std::to_string(undecided) +
+  if (b.undecided > 0)
+    r.detail += (r.detail.empty() ? "" : "; ") + std::to_string(b.undecided) +
                 " bisection steps undecided at CSDP's accuracy (taken as infeasible)";
   r.value = AlphaOf(problem, r.x);
-  r.lower_bound = proven_lo;
+  r.lower_bound = b.proven_lo;
+  return r;
+}
+
+}  // namespace
+
+CsdpResult SolveMinAlphaCsdp(const LmiProblem& problem, double margin, const CsdpOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  CsdpResult r = problem.multiplier == Multiplier::kIdentity ? MinAlphaIdentity(problem, margin, options)
+                                                             : MinAlphaScalar(problem, margin, options);
   r.solve_time_s = Seconds(start);
   return r;
 }

@@ -30,17 +30,51 @@ struct alignas(PointRecord) SharedBlock {
 };
 static_assert(sizeof(SharedBlock) % alignof(PointRecord) == 0, "PointRecord after SharedBlock would be misaligned");
 
-void SolveChunk(const Table& table, const LmiOptions& options, int chunk, BarrierSolver& solver, PointRecord* records,
-                const std::vector<int>& slot_of_index, SharedBlock* shared) {
+// What every chunk of one grid run shares: the table, the LMI options and where each point's
+// record goes.
+struct GridJob {
+  const Table& table;
+  LmiOptions lmi;
+  std::vector<int> chunks;         ///< the shard's chunks
+  std::vector<int> indices;        ///< the shard's point indices, ascending
+  std::vector<int> slot_of_index;  ///< point index → record slot (−1: not in the shard)
+};
+
+// The shared memory of a grid run (a SharedBlock, then one PointRecord per slot), zeroed, and
+// unmapped on every path out, an exception included.
+class SharedRecords {
+ public:
+  explicit SharedRecords(std::size_t count)
+      : bytes_(sizeof(SharedBlock) + sizeof(PointRecord) * std::max<std::size_t>(count, 1)) {
+    memory_ = ::mmap(nullptr, bytes_, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
+    if (memory_ == MAP_FAILED) throw std::runtime_error("grid: cannot map shared memory");
+    std::memset(memory_, 0, bytes_);
+    block_ = new (memory_) SharedBlock{};
+    records_ = reinterpret_cast<PointRecord*>(static_cast<char*>(memory_) + sizeof(SharedBlock));
+  }
+  ~SharedRecords() { ::munmap(memory_, bytes_); }
+  SharedRecords(const SharedRecords&) = delete;
+  SharedRecords& operator=(const SharedRecords&) = delete;
+  SharedBlock* block() const { return block_; }
+  PointRecord* records() const { return records_; }
+
+ private:
+  std::size_t bytes_;
+  void* memory_ = nullptr;
+  SharedBlock* block_ = nullptr;
+  PointRecord* records_ = nullptr;
+};
+
+void SolveChunk(const GridJob& job, int chunk, BarrierSolver& solver, const SharedRecords& memory) {
   std::optional<LmiVariables> previous;
   double previous_phi = 0;
-  for (int index : ChunkPoints(table, chunk)) {
-    const OperatingPoint<double> op = table.GridPoint(index);
-    const LmiProblem problem = AssembleLmi(table.lmi, op);
+  for (int index : ChunkPoints(job.table, chunk)) {
+    const OperatingPoint<double> op = job.table.GridPoint(index);
+    const LmiProblem problem = AssembleLmi(job.table.lmi, op);
     std::optional<LmiVariables> warm;
     if (previous) warm = RotateLmiVariables(*previous, op.heading_rad - previous_phi);
-    const LmiSolution s = SolveLmi(problem, options, solver, warm ? &*warm : nullptr);
-    PointRecord& r = records[slot_of_index[static_cast<std::size_t>(index)]];
+    const LmiSolution s = SolveLmi(problem, job.lmi, solver, warm ? &*warm : nullptr);
+    PointRecord& r = memory.records()[job.slot_of_index[static_cast<std::size_t>(index)]];
     r.status = static_cast<std::int32_t>(s.status);
     r.iterations = s.iterations;
     const Eigen::VectorXd x = PackLmiVariables(s.variables, Multiplier::kScalar);
@@ -51,7 +85,7 @@ void SolveChunk(const Table& table, const LmiOptions& options, int chunk, Barrie
       previous = s.variables;
       previous_phi = op.heading_rad;
     }
-    shared->points_done.fetch_add(1);
+    memory.block()->points_done.fetch_add(1);
   }
 }
 
@@ -61,6 +95,108 @@ void ShowProgress(int done, int total) {
   std::fprintf(stderr, "\r[%.*s%*s] %d/%d points", filled, "########################################", width - filled,
                "", done, total);
   std::fflush(stderr);
+}
+
+void CheckGridOptions(const GridOptions& options) {
+  if (options.heading != HeadingChoice::kReduced && (options.phi_points < 2 || options.phi_points > kMaxGridPoints)) {
+    throw InputError("phi-points: " + std::to_string(options.phi_points) + " is out of range [2, " +
+                     std::to_string(kMaxGridPoints) + "]");
+  }
+  if (options.threads < 1 || options.threads > kMaxGridThreads) {
+    throw InputError("threads: " + std::to_string(options.threads) + " is out of range [1, " +
+                     std::to_string(kMaxGridThreads) + "]");
+  }
+}
+
+// The shard's chunks and points (all of them without a shard); sets table->shard.
+GridJob PlanShard(Table* table, const Scenario& scenario, const GridOptions& options) {
+  int shard_index = 0, shard_count = 1;
+  if (options.shard) {
+    shard_index = options.shard->first;
+    shard_count = options.shard->second;
+    if (shard_count < 1 || shard_index < 0 || shard_index >= shard_count) {
+      throw InputError("shard: " + std::to_string(shard_index) + "/" + std::to_string(shard_count) +
+                       " is out of range (need 0 <= i < n)");
+    }
+    table->shard = options.shard;
+  }
+  GridJob job{*table, LmiOptions{}, {}, {}, {}};
+  job.lmi.objective = scenario.lmi.objective;
+  job.lmi.margin = scenario.lmi.margin;
+  for (int c = 0; c < table->NumChunks(); ++c)
+    if (c % shard_count == shard_index) job.chunks.push_back(c);
+  for (int c : job.chunks)
+    for (int i : ChunkPoints(*table, c)) job.indices.push_back(i);
+  std::sort(job.indices.begin(), job.indices.end());
+  job.slot_of_index.assign(static_cast<std::size_t>(table->NumPoints()), -1);
+  for (std::size_t s = 0; s < job.indices.size(); ++s)
+    job.slot_of_index[static_cast<std::size_t>(job.indices[s])] = static_cast<int>(s);
+  return job;
+}
+
+// Waits for every worker, drawing the progress bar meanwhile when asked; returns a failure or "".
+std::string WaitForWorkers(int running, const SharedRecords& memory, int total, bool show_progress) {
+  std::string failure;
+  while (running > 0) {
+    int status = 0;
+    const pid_t pid = ::waitpid(-1, &status, show_progress ? WNOHANG : 0);
+    if (pid > 0) {
+      --running;
+      if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) failure = "grid: a worker process failed";
+    } else if (pid == 0) {
+      ShowProgress(memory.block()->points_done.load(), total);
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    } else if (errno != EINTR) {
+      break;
+    }
+  }
+  return failure;
+}
+
+// Solves the job's chunks in `workers` forked processes (chunk k goes to worker k mod workers);
+// returns a failure or "".
+std::string SolveInWorkers(const GridJob& job, int workers, const SharedRecords& memory, bool show_progress) {
+  std::fflush(nullptr);
+  std::string failure;
+  int children = 0;
+  for (int w = 0; w < workers; ++w) {
+    const pid_t pid = ::fork();
+    if (pid < 0) {
+      failure = "grid: fork failed";
+      break;
+    }
+    if (pid == 0) {
+      int code = 0;
+      try {
+        BarrierSolver solver;
+        for (std::size_t k = static_cast<std::size_t>(w); k < job.chunks.size(); k += static_cast<std::size_t>(workers))
+          SolveChunk(job, job.chunks[k], solver, memory);
+      } catch (...) {
+        code = 1;
+      }
+      ::_exit(code);
+    }
+    ++children;
+  }
+  const std::string waited = WaitForWorkers(children, memory, static_cast<int>(job.indices.size()), show_progress);
+  return failure.empty() ? waited : failure;
+}
+
+// Appends the solved records to the table's points, in index order; returns a failure or "".
+std::string CollectPoints(const GridJob& job, const SharedRecords& memory, Table* table) {
+  for (std::size_t s = 0; s < job.indices.size(); ++s) {
+    const PointRecord& r = memory.records()[s];
+    if (!r.done) return "grid: point " + std::to_string(job.indices[s]) + " was not solved";
+    TablePoint p;
+    p.index = job.indices[s];
+    p.op = table->GridPoint(p.index);
+    p.status = static_cast<LmiStatus>(r.status);
+    p.variables = UnpackLmiVariables(Eigen::Map<const Eigen::VectorXd>(r.x, kTableValues), Multiplier::kScalar);
+    p.max_eig = r.max_eig;
+    p.iterations = r.iterations;
+    table->points.push_back(p);
+  }
+  return "";
 }
 
 }  // namespace
@@ -76,114 +212,27 @@ std::vector<int> ChunkPoints(const Table& table, int chunk) {
 }
 
 Table SolveGrid(const Scenario& scenario, const GridOptions& options) {
-  if (options.heading != HeadingChoice::kReduced && (options.phi_points < 2 || options.phi_points > 100000)) {
-    throw InputError("phi-points: " + std::to_string(options.phi_points) + " is out of range [2, 100000]");
-  }
-  if (options.threads < 1 || options.threads > 256) {
-    throw InputError("threads: " + std::to_string(options.threads) + " is out of range [1, 256]");
-  }
+  CheckGridOptions(options);
   Table table = MakeTableSkeleton(scenario, options.phi_points, options.heading);
-  int shard_index = 0, shard_count = 1;
-  if (options.shard) {
-    shard_index = options.shard->first;
-    shard_count = options.shard->second;
-    if (shard_count < 1 || shard_index < 0 || shard_index >= shard_count) {
-      throw InputError("shard: " + std::to_string(shard_index) + "/" + std::to_string(shard_count) +
-                       " is out of range (need 0 <= i < n)");
-    }
-    table.shard = options.shard;
-  }
-  std::vector<int> chunks;
-  for (int c = 0; c < table.NumChunks(); ++c)
-    if (c % shard_count == shard_index) chunks.push_back(c);
-  std::vector<int> indices;
-  for (int c : chunks)
-    for (int i : ChunkPoints(table, c)) indices.push_back(i);
-  std::sort(indices.begin(), indices.end());
-  std::vector<int> slot_of_index(static_cast<std::size_t>(table.NumPoints()), -1);
-  for (std::size_t s = 0; s < indices.size(); ++s)
-    slot_of_index[static_cast<std::size_t>(indices[s])] = static_cast<int>(s);
-
-  LmiOptions lmi_options;
-  lmi_options.objective = scenario.lmi.objective;
-  lmi_options.margin = scenario.lmi.margin;
-
-  const std::size_t bytes = sizeof(SharedBlock) + sizeof(PointRecord) * std::max<std::size_t>(indices.size(), 1);
-  void* memory = ::mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
-  if (memory == MAP_FAILED) throw std::runtime_error("grid: cannot map shared memory");
-  std::memset(memory, 0, bytes);
-  auto* shared = new (memory) SharedBlock{};
-  auto* records = reinterpret_cast<PointRecord*>(static_cast<char*>(memory) + sizeof(SharedBlock));
-  const int total = static_cast<int>(indices.size());
-  const int workers = std::min<int>(options.threads, std::max<int>(1, static_cast<int>(chunks.size())));
-
+  const GridJob job = PlanShard(&table, scenario, options);
+  const SharedRecords memory(job.indices.size());
+  const int total = static_cast<int>(job.indices.size());
+  const int workers = std::min<int>(options.threads, std::max<int>(1, static_cast<int>(job.chunks.size())));
   std::string failure;
   if (workers == 1) {
     BarrierSolver solver;
-    for (int c : chunks) {
-      SolveChunk(table, lmi_options, c, solver, records, slot_of_index, shared);
-      if (options.show_progress) ShowProgress(shared->points_done.load(), total);
+    for (int c : job.chunks) {
+      SolveChunk(job, c, solver, memory);
+      if (options.show_progress) ShowProgress(memory.block()->points_done.load(), total);
     }
   } else {
-    std::fflush(nullptr);
-    std::vector<pid_t> children;
-    for (int w = 0; w < workers; ++w) {
-      const pid_t pid = ::fork();
-      if (pid < 0) {
-        failure = "grid: fork failed";
-        break;
-      }
-      if (pid == 0) {
-        int code = 0;
-        try {
-          BarrierSolver solver;
-          for (std::size_t k = static_cast<std::size_t>(w); k < chunks.size(); k += static_cast<std::size_t>(workers)) {
-            SolveChunk(table, lmi_options, chunks[k], solver, records, slot_of_index, shared);
-          }
-        } catch (...) {
-          code = 1;
-        }
-        ::_exit(code);
-      }
-      children.push_back(pid);
-    }
-    int running = static_cast<int>(children.size());
-    while (running > 0) {
-      int status = 0;
-      const pid_t pid = ::waitpid(-1, &status, options.show_progress ? WNOHANG : 0);
-      if (pid > 0) {
-        --running;
-        if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) failure = "grid: a worker process failed";
-      } else if (pid == 0) {
-        ShowProgress(shared->points_done.load(), total);
-        std::this_thread::sleep_for(std::chrono::milliseconds(100));
-      } else if (errno != EINTR) {
-        break;
-      }
-    }
+    failure = SolveInWorkers(job, workers, memory, options.show_progress);
   }
   if (options.show_progress) {
-    ShowProgress(shared->points_done.load(), total);
+    ShowProgress(memory.block()->points_done.load(), total);
     std::fprintf(stderr, "\n");
   }
-  for (int s = 0; s < total && failure.empty(); ++s) {
-    const PointRecord& r = records[s];
-    if (!r.done) {
-      failure = "grid: point " + std::to_string(indices[static_cast<std::size_t>(s)]) + " was not solved";
-      break;
-    }
-    TablePoint p;
-    p.index = indices[static_cast<std::size_t>(s)];
-    p.op = table.GridPoint(p.index);
-    p.status = static_cast<LmiStatus>(r.status);
-    Eigen::VectorXd x(kTableValues);
-    for (int k = 0; k < kTableValues; ++k) x[k] = r.x[k];
-    p.variables = UnpackLmiVariables(x, Multiplier::kScalar);
-    p.max_eig = r.max_eig;
-    p.iterations = r.iterations;
-    table.points.push_back(p);
-  }
-  ::munmap(memory, bytes);
+  if (failure.empty()) failure = CollectPoints(job, memory, &table);
   if (!failure.empty()) throw std::runtime_error(failure);
   return table;
 }

@@ -10,11 +10,14 @@
 
 namespace almmpc {
 
+/// Worker processes of one grid run at most (--threads).
+inline constexpr int kMaxGridThreads = 256;
+
 struct GridOptions {
   /// kAuto: the reduced form (heading 0 only) when Q1 commutes with the heading rotation,
   /// else gridded; kGridded keeps the φ grid on request (to compare the forms).
   HeadingChoice heading = HeadingChoice::kAuto;
-  int phi_points = 72;  ///< gridded form only
+  int phi_points = 72;  ///< gridded form only, in [2, kMaxGridPoints] (offline/scenario.h)
   /// Worker processes. Ipopt with MUMPS is not thread-safe, so parallelism uses fork():
   /// each worker owns its own Ipopt instance and writes into shared memory.
   int threads = 1;

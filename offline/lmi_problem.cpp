@@ -40,7 +40,7 @@ Eigen::VectorXd PackLmiVariables(const LmiVariables& v, Multiplier multiplier) {
   return x;
 }
 
-LmiVariables UnpackLmiVariables(const Eigen::VectorXd& x, Multiplier multiplier) {
+LmiVariables UnpackLmiVariables(const Eigen::Ref<const Eigen::VectorXd>& x, Multiplier multiplier) {
   LmiVariables v;
   int k = 0;
   for (int i = 0; i < 3; ++i)

@@ -55,7 +55,7 @@ struct LmiVariables {
 int NumLmiVariables(Multiplier multiplier);
 /// Decision vector layout: W̄ upper triangle (00, 01, 02, 11, 12, 22), S̄ row-major, ν′, [m].
 Eigen::VectorXd PackLmiVariables(const LmiVariables& v, Multiplier multiplier);
-LmiVariables UnpackLmiVariables(const Eigen::VectorXd& x, Multiplier multiplier);
+LmiVariables UnpackLmiVariables(const Eigen::Ref<const Eigen::VectorXd>& x, Multiplier multiplier);
 
 /// The 16×16 matrix of (19), with the multiplier extension, evaluated by the formula:
 ///   [ −W̄                                                  ]

@@ -1,5 +1,6 @@
 #include "offline/scenario.h"
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -10,13 +11,13 @@
 #include "offline/input_error.h"
 #include "offline/json_reader.h"
 #include "online/controller.h"
+#include "online/enum_names.h"
 
 namespace almmpc {
 namespace {
 
 bool Any(double) { return true; }
 
-constexpr int kMaxGridPoints = 100000;
 // |δ_d| must stay below π/2 with room: cos² δ_d divides B_k(3,2).
 constexpr double kMaxSteerRad = 1.5;
 // Limits of the physical quantities: beyond them a value is a unit or exponent mistake (a
@@ -102,58 +103,247 @@ std::shared_ptr<const PathReference> ReadPathReference(JsonReader& ref, const st
 
 }  // namespace
 
+namespace {
+
+constexpr std::array<const char*, 3> kHeadingChoiceNames{"auto", "reduced", "gridded"};
+static_assert(NamesEveryValue(kHeadingChoiceNames, HeadingChoice::kGridded));
+constexpr std::array<const char*, 2> kMultiplierNames{"identity", "scalar"};
+static_assert(NamesEveryValue(kMultiplierNames, Multiplier::kScalar));
+constexpr std::array<const char*, 3> kLmiObjectiveNames{"analytic-center", "max-margin", "min-alpha"};
+static_assert(NamesEveryValue(kLmiObjectiveNames, LmiObjective::kMinAlpha));
+constexpr std::array<const char*, 3> kPlantKindNames{"linear", "kinematic", "dynamic"};
+static_assert(NamesEveryValue(kPlantKindNames, PlantKind::kDynamic));
+
+// The enumerator `text` names; throws InputError `what: "text" is not one of "a", "b", …`.
+template <typename Enum, std::size_t N>
+Enum ParseNamed(const std::string& text, const std::array<const char*, N>& names, const std::string& what) {
+  Enum value{};
+  if (EnumFromName(text, names, &value)) return value;
+  std::string list;
+  for (std::size_t i = 0; i < N; ++i) list += std::string(i > 0 ? ", " : "") + "\"" + names[i] + "\"";
+  throw InputError(what + ": \"" + text + "\" is not one of " + list);
+}
+
+}  // namespace
+
 HeadingChoice ParseHeadingChoice(const std::string& text) {
-  if (text == "auto") return HeadingChoice::kAuto;
-  if (text == "reduced") return HeadingChoice::kReduced;
-  if (text == "gridded") return HeadingChoice::kGridded;
-  throw InputError("heading: \"" + text + "\" is not one of \"auto\", \"reduced\", \"gridded\"");
+  return ParseNamed<HeadingChoice>(text, kHeadingChoiceNames, "heading");
 }
 
-std::string ToString(Multiplier multiplier) { return multiplier == Multiplier::kIdentity ? "identity" : "scalar"; }
+std::string ToString(Multiplier multiplier) { return EnumName(multiplier, kMultiplierNames); }
+std::string ToString(LmiObjective objective) { return EnumName(objective, kLmiObjectiveNames); }
+std::string ToString(PlantKind plant) { return EnumName(plant, kPlantKindNames); }
 
-std::string ToString(LmiObjective objective) {
-  switch (objective) {
-    case LmiObjective::kAnalyticCenter:
-      return "analytic-center";
-    case LmiObjective::kMaxMargin:
-      return "max-margin";
-    case LmiObjective::kMinAlpha:
-      return "min-alpha";
-  }
-  return "?";
-}
-
-std::string ToString(PlantKind plant) {
-  switch (plant) {
-    case PlantKind::kLinear:
-      return "linear";
-    case PlantKind::kKinematic:
-      return "kinematic";
-    case PlantKind::kDynamic:
-      return "dynamic";
-  }
-  return "?";
-}
-
-PlantKind ParsePlantKind(const std::string& text) {
-  if (text == "linear") return PlantKind::kLinear;
-  if (text == "kinematic") return PlantKind::kKinematic;
-  if (text == "dynamic") return PlantKind::kDynamic;
-  throw InputError("plant: \"" + text + "\" is not one of \"linear\", \"kinematic\", \"dynamic\"");
-}
-
+PlantKind ParsePlantKind(const std::string& text) { return ParseNamed<PlantKind>(text, kPlantKindNames, "plant"); }
 Multiplier ParseMultiplier(const std::string& text) {
-  if (text == "identity") return Multiplier::kIdentity;
-  if (text == "scalar") return Multiplier::kScalar;
-  throw InputError("multiplier: \"" + text + "\" is not one of \"identity\", \"scalar\"");
+  return ParseNamed<Multiplier>(text, kMultiplierNames, "multiplier");
+}
+LmiObjective ParseLmiObjective(const std::string& text) {
+  return ParseNamed<LmiObjective>(text, kLmiObjectiveNames, "objective");
 }
 
-LmiObjective ParseLmiObjective(const std::string& text) {
-  if (text == "analytic-center") return LmiObjective::kAnalyticCenter;
-  if (text == "max-margin") return LmiObjective::kMaxMargin;
-  if (text == "min-alpha") return LmiObjective::kMinAlpha;
-  throw InputError("objective: \"" + text + "\" is not one of \"analytic-center\", \"max-margin\", \"min-alpha\"");
+namespace {
+
+// vehicle: the wheelbase, and the dynamic bicycle's parameters (their defaults otherwise).
+void ReadVehicle(JsonReader vehicle, Scenario* s) {
+  s->vehicle.wheelbase_m = vehicle.Number("wheelbase_m", Between(kMinWheelbaseM, kMaxWheelbaseM),
+                                          BetweenText(kMinWheelbaseM, kMaxWheelbaseM));
+  VehicleDynamics& d = s->dynamics;
+  d.mass_kg =
+      vehicle.Number("mass_kg", Between(kMinMassKg, kMaxMassKg), BetweenText(kMinMassKg, kMaxMassKg), d.mass_kg);
+  d.yaw_inertia_kgm2 = vehicle.Number("yaw_inertia_kgm2", Between(kMinYawInertiaKgm2, kMaxYawInertiaKgm2),
+                                      BetweenText(kMinYawInertiaKgm2, kMaxYawInertiaKgm2), d.yaw_inertia_kgm2);
+  const double l = s->vehicle.wheelbase_m;
+  d.front_axle_m = vehicle.Number(
+      "front_axle_m", [l](double v) { return v > 0 && v < l; },
+      "must be > 0 and < vehicle.wheelbase_m (l_r = l - l_f > 0)", d.FrontAxle(l));
+  d.cornering_stiffness_front_npr =
+      vehicle.Number("cornering_stiffness_front_npr", Between(kMinStiffnessNpr, kMaxStiffnessNpr),
+                     BetweenText(kMinStiffnessNpr, kMaxStiffnessNpr), d.cornering_stiffness_front_npr);
+  d.cornering_stiffness_rear_npr =
+      vehicle.Number("cornering_stiffness_rear_npr", Between(kMinStiffnessNpr, kMaxStiffnessNpr),
+                     BetweenText(kMinStiffnessNpr, kMaxStiffnessNpr), d.cornering_stiffness_rear_npr);
+  vehicle.RejectUnknownKeys();
 }
+
+// reference: a circle, a figure-eight, a path of waypoints or a double lane change.
+void ReadReference(JsonReader ref, const std::string& source, Scenario* s) {
+  const std::string kind = ref.Enum("kind", {"circle", "figure-eight", "path", "double-lane-change"});
+  if (kind == "circle") {
+    s->reference.kind = ReferenceKind::kCircle;
+    s->reference.radius_m = ref.Number("radius_m", PositiveUpTo(kMaxLengthM), PositiveUpToText(kMaxLengthM));
+    s->reference.speed_mps =
+        ref.Number("speed_mps", PositiveUpTo(kMaxSpeedMps),
+                   PositiveUpToText(kMaxSpeedMps) + " (v_d = 0 makes the error model uncontrollable)");
+    const auto center = ref.Numbers("center_m", 2, Any, "finite");
+    s->reference.center_x_m = center[0];
+    s->reference.center_y_m = center[1];
+    s->reference.phase_rad = ref.Number("phase_rad", Any, "finite", 0.0);
+    if (std::atan(s->vehicle.wheelbase_m / s->reference.radius_m) > kMaxSteerRad) {
+      ref.Fail("radius_m", "too small for the wheelbase: steering atan(l/r) exceeds 1.5 rad");
+    }
+  } else if (kind == "path") {
+    s->path = ReadPathReference(ref, source, s->vehicle.wheelbase_m);
+  } else if (kind == "double-lane-change") {
+    const double speed = ref.Number("speed_mps", PositiveUpTo(kMaxSpeedMps),
+                                    PositiveUpToText(kMaxSpeedMps) + " (v_d = 0 makes the error model uncontrollable)");
+    const double width =
+        ref.Number("vehicle_width_m", PositiveUpTo(kMaxVehicleWidthM), PositiveUpToText(kMaxVehicleWidthM));
+    const double run_in = ref.Number("run_in_m", Between(kMinRunM, kMaxRunM), BetweenText(kMinRunM, kMaxRunM), 20.0);
+    const double run_out = ref.Number("run_out_m", Between(kMinRunM, kMaxRunM), BetweenText(kMinRunM, kMaxRunM), 20.0);
+    try {
+      s->path = std::make_shared<const PathReference>(
+          PathReference::DoubleLaneChange(speed, width, s->vehicle.wheelbase_m, run_in, run_out));
+    } catch (const InputError& e) {
+      ref.Fail("kind", e.what());
+    }
+  } else {
+    s->reference.kind = ReferenceKind::kFigureEight;
+    const auto amplitude = ref.Numbers("amplitude_m", 2, PositiveUpTo(kMaxLengthM), PositiveUpToText(kMaxLengthM));
+    const auto frequency =
+        ref.Numbers("frequency_radps", 2, PositiveUpTo(kMaxFrequencyRadps), PositiveUpToText(kMaxFrequencyRadps));
+    s->reference.amplitude_x_m = amplitude[0];
+    s->reference.amplitude_y_m = amplitude[1];
+    s->reference.frequency_x_radps = frequency[0];
+    s->reference.frequency_y_radps = frequency[1];
+  }
+  ref.RejectUnknownKeys();
+}
+
+// weights: the diagonals of Q1 and Q2.
+void ReadWeights(JsonReader weights, Scenario* s) {
+  const auto q1 =
+      weights.Numbers("Q1", 3, Between(kMinWeight, kMaxWeight), "weights " + BetweenText(kMinWeight, kMaxWeight));
+  const auto q2 =
+      weights.Numbers("Q2", 2, Between(kMinWeight, kMaxWeight), "weights " + BetweenText(kMinWeight, kMaxWeight));
+  for (int i = 0; i < 3; ++i) s->q1[i] = q1[i];
+  for (int i = 0; i < 2; ++i) s->q2[i] = q2[i];
+  weights.RejectUnknownKeys();
+}
+
+// quantizer: Δ_u and M_u (0 < Δ_u < M_u).
+void ReadQuantizer(JsonReader quantizer, Scenario* s) {
+  s->error_bound =
+      quantizer.Number("error_bound", Between(kMinQuantizer, kMaxQuantizer), BetweenText(kMinQuantizer, kMaxQuantizer));
+  s->range = quantizer.Number(
+      "range", [&](double v) { return v > s->error_bound && v <= kMaxQuantizer; },
+      "must be > quantizer.error_bound (0 < Δ_u < M_u) and <= 1e+06");
+  quantizer.RejectUnknownKeys();
+}
+
+// dropout: γ̄ in the open interval (0, 1).
+void ReadDropout(JsonReader dropout, Scenario* s) {
+  s->success_probability = dropout.Number(
+      "success_probability", [](double v) { return v > 0 && v < 1; }, "must be in the open interval (0, 1)");
+  dropout.RejectUnknownKeys();
+}
+
+// lmi (optional): objective, multiplier and margin of LMI (19).
+void ReadLmi(JsonReader lmi, Scenario* s) {
+  s->lmi.objective =
+      ParseLmiObjective(lmi.Enum("objective", {"analytic-center", "max-margin", "min-alpha"}, "analytic-center"));
+  s->lmi.multiplier = ParseMultiplier(lmi.Enum("multiplier", {"identity", "scalar"}, "identity"));
+  s->lmi.margin = lmi.Number(
+      "margin", [](double v) { return v >= 0 && v < 1; }, "must be in [0, 1)", s->lmi.margin);
+  lmi.RejectUnknownKeys();
+}
+
+// alm (optional): Algorithm 1's parameters.
+void ReadAlm(JsonReader alm, Scenario* s) {
+  s->alm.max_iterations = static_cast<int>(alm.Integer("max_iterations", 1, 100000, s->alm.max_iterations));
+  s->alm.sigma0 =
+      alm.Number("sigma0", PositiveUpTo(kMaxAlmParameter), PositiveUpToText(kMaxAlmParameter), s->alm.sigma0);
+  s->alm.rho = alm.Number("rho", PositiveUpTo(kMaxAlmParameter), PositiveUpToText(kMaxAlmParameter), s->alm.rho);
+  s->alm.eta = alm.Number("eta", PositiveUpTo(kMaxAlmParameter), PositiveUpToText(kMaxAlmParameter), s->alm.eta);
+  s->alm.lambda_start_offset =
+      alm.Number("lambda_start_offset", Between(kMinLambdaStartOffset, kMaxAlmParameter),
+                 BetweenText(kMinLambdaStartOffset, kMaxAlmParameter), s->alm.lambda_start_offset);
+  alm.RejectUnknownKeys();
+}
+
+// grid (optional): the φ grid, the heading form and the speed and steering axes.
+void ReadGrid(JsonReader grid, Scenario* s) {
+  s->grid.phi_points = static_cast<int>(grid.Integer("phi_points", 2, kMaxGridPoints, s->grid.phi_points));
+  s->grid.heading = ParseHeadingChoice(grid.Enum("heading", {"auto", "reduced", "gridded"}, "auto"));
+  s->grid.axes_from_reference = grid.Enum("axes", {"explicit", "from-reference"}, "explicit") == "from-reference";
+  s->grid.speed_margin_mps =
+      grid.Number("speed_margin_mps", Between(0, kMaxSpeedMps), BetweenText(0, kMaxSpeedMps), s->grid.speed_margin_mps);
+  s->grid.steer_margin_rad =
+      grid.Number("steer_margin_rad", Between(0, 1), BetweenText(0, 1), s->grid.steer_margin_rad);
+  if (s->grid.axes_from_reference) {
+    // v_d and δ_d axes over the reference's range widened by the margins; an axis whose range is
+    // a single value (the circle's speed) is left out unless points are asked for.
+    if (grid.Has("speed_mps") || grid.Has("steer_rad"))
+      grid.Fail("axes",
+                "\"from-reference\" derives speed_mps and steer_rad: give speed_points and steer_points instead");
+    const ReferenceRange range = s->Range();
+    const int speed_points = static_cast<int>(grid.Integer("speed_points", 0, kMaxGridPoints, 0));
+    const int steer_points = static_cast<int>(grid.Integer("steer_points", 0, kMaxGridPoints, 0));
+    if (speed_points == 1 || steer_points == 1)
+      grid.Fail(speed_points == 1 ? "speed_points" : "steer_points", "must be 0 (no axis) or at least 2");
+    if (speed_points >= 2) {
+      s->grid.speed_mps = Axis{std::max(0.1, range.speed_min_mps - s->grid.speed_margin_mps),
+                               std::min(kMaxSpeedMps, range.speed_max_mps + s->grid.speed_margin_mps), speed_points};
+      if (!(s->grid.speed_mps->max > s->grid.speed_mps->min))
+        grid.Fail("speed_margin_mps", "gives an empty speed axis");
+    }
+    if (steer_points >= 2) {
+      s->grid.steer_rad = Axis{std::max(-kMaxSteerRad, range.steer_min_rad - s->grid.steer_margin_rad),
+                               std::min(kMaxSteerRad, range.steer_max_rad + s->grid.steer_margin_rad), steer_points};
+      if (!(s->grid.steer_rad->max > s->grid.steer_rad->min))
+        grid.Fail("steer_margin_rad", "gives an empty steering axis");
+    }
+  }
+  if (grid.Has("speed_mps")) s->grid.speed_mps = ReadAxis(grid.Object("speed_mps"), true);
+  if (grid.Has("steer_rad")) {
+    Axis steer = ReadAxis(grid.Object("steer_rad"), false);
+    if (std::abs(steer.min) > kMaxSteerRad || std::abs(steer.max) > kMaxSteerRad) {
+      grid.Fail("steer_rad", "|δ_d| must stay below 1.5 rad (cos² δ_d divides B_k(3,2))");
+    }
+    s->grid.steer_rad = steer;
+  }
+  grid.RejectUnknownKeys();
+}
+
+// limits (optional): steering, steering-rate and speed limits of the applied input.
+void ReadLimits(JsonReader limits, Scenario* s) {
+  if (limits.Has("steer_rad"))
+    s->limits.steer_max_rad = limits.Number("steer_rad", Between(kMinLimit, kMaxSteerRad),
+                                            BetweenText(kMinLimit, kMaxSteerRad) + " (|δ_e| <= steer_rad)");
+  if (limits.Has("steer_rate_radps"))
+    s->limits.steer_rate_max_radps = limits.Number("steer_rate_radps", Between(kMinLimit, kMaxSteerRateRadps),
+                                                   BetweenText(kMinLimit, kMaxSteerRateRadps));
+  if (limits.Has("speed_mps")) {
+    const auto speed = limits.Numbers("speed_mps", 2, Between(0, kMaxSpeedMps), BetweenText(0, kMaxSpeedMps));
+    if (!(speed[0] < speed[1])) limits.Fail("speed_mps", "must be [min, max] with min < max");
+    s->limits.speed_min_mps = speed[0];
+    s->limits.speed_max_mps = speed[1];
+  }
+  limits.RejectUnknownKeys();
+}
+
+// simulation (optional): duration, initial error, seed, plant and quantiser of the closed loop.
+void ReadSimulation(JsonReader sim, Scenario* s) {
+  s->simulation.duration_s = sim.Number("duration_s", DurationInRange, kDurationRule, s->simulation.duration_s);
+  if (sim.Has("initial_error")) {
+    const auto e = sim.Numbers(
+        "initial_error", 3, [](double v) { return std::abs(v) <= kMaxInitialError; }, "|x| must be <= 1000");
+    for (int i = 0; i < 3; ++i) s->simulation.initial_error[i] = e[i];
+  }
+  s->simulation.seed = static_cast<std::uint64_t>(sim.Integer("seed", 0, INT64_MAX, 1));
+  s->simulation.plant = ParsePlantKind(sim.Enum("plant", {"linear", "kinematic", "dynamic"}, "linear"));
+  s->simulation.steer_time_constant_s =
+      sim.Number("steer_time_constant_s", Between(0, kMaxSteerTimeConstantS), BetweenText(0, kMaxSteerTimeConstantS),
+                 s->simulation.steer_time_constant_s);
+  s->simulation.input_delay_s = sim.Number("input_delay_s", Between(0, kMaxInputDelayS),
+                                           BetweenText(0, kMaxInputDelayS), s->simulation.input_delay_s);
+  s->simulation.quantizer = sim.Enum("quantizer", {"synthetic", "uniform"}, "synthetic") == "synthetic"
+                                ? QuantizerKind::kSynthetic
+                                : QuantizerKind::kUniform;
+  sim.RejectUnknownKeys();
+}
+
+}  // namespace
 
 Scenario ParseScenario(const nlohmann::json& document, const std::string& source) {
   Scenario s;
@@ -161,207 +351,22 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
   const std::string schema = top.String("schema");
   if (schema != kScenarioSchema) top.Fail("schema", "\"" + schema + "\" is not \"" + kScenarioSchema + "\"");
   s.name = top.String("name", "");
-
-  {
-    JsonReader vehicle = top.Object("vehicle");
-    s.vehicle.wheelbase_m = vehicle.Number("wheelbase_m", Between(kMinWheelbaseM, kMaxWheelbaseM),
-                                           BetweenText(kMinWheelbaseM, kMaxWheelbaseM));
-    VehicleDynamics& d = s.dynamics;
-    d.mass_kg =
-        vehicle.Number("mass_kg", Between(kMinMassKg, kMaxMassKg), BetweenText(kMinMassKg, kMaxMassKg), d.mass_kg);
-    d.yaw_inertia_kgm2 = vehicle.Number("yaw_inertia_kgm2", Between(kMinYawInertiaKgm2, kMaxYawInertiaKgm2),
-                                        BetweenText(kMinYawInertiaKgm2, kMaxYawInertiaKgm2), d.yaw_inertia_kgm2);
-    const double l = s.vehicle.wheelbase_m;
-    d.front_axle_m = vehicle.Number(
-        "front_axle_m", [l](double v) { return v > 0 && v < l; },
-        "must be > 0 and < vehicle.wheelbase_m (l_r = l - l_f > 0)", d.FrontAxle(l));
-    d.cornering_stiffness_front_npr =
-        vehicle.Number("cornering_stiffness_front_npr", Between(kMinStiffnessNpr, kMaxStiffnessNpr),
-                       BetweenText(kMinStiffnessNpr, kMaxStiffnessNpr), d.cornering_stiffness_front_npr);
-    d.cornering_stiffness_rear_npr =
-        vehicle.Number("cornering_stiffness_rear_npr", Between(kMinStiffnessNpr, kMaxStiffnessNpr),
-                       BetweenText(kMinStiffnessNpr, kMaxStiffnessNpr), d.cornering_stiffness_rear_npr);
-    vehicle.RejectUnknownKeys();
-  }
+  ReadVehicle(top.Object("vehicle"), &s);
   s.vehicle.sample_time_s =
       top.Number("sample_time_s", PositiveUpTo(kMaxSampleTimeS), PositiveUpToText(kMaxSampleTimeS));
   s.vehicle.discretization = top.Enum("discretization", {"euler", "zoh"}, "euler") == "euler"
                                  ? Discretization::kEuler
                                  : Discretization::kZeroOrderHold;
-
-  {
-    JsonReader ref = top.Object("reference");
-    const std::string kind = ref.Enum("kind", {"circle", "figure-eight", "path", "double-lane-change"});
-    if (kind == "circle") {
-      s.reference.kind = ReferenceKind::kCircle;
-      s.reference.radius_m = ref.Number("radius_m", PositiveUpTo(kMaxLengthM), PositiveUpToText(kMaxLengthM));
-      s.reference.speed_mps =
-          ref.Number("speed_mps", PositiveUpTo(kMaxSpeedMps),
-                     PositiveUpToText(kMaxSpeedMps) + " (v_d = 0 makes the error model uncontrollable)");
-      const auto center = ref.Numbers("center_m", 2, Any, "finite");
-      s.reference.center_x_m = center[0];
-      s.reference.center_y_m = center[1];
-      s.reference.phase_rad = ref.Number("phase_rad", Any, "finite", 0.0);
-      if (std::atan(s.vehicle.wheelbase_m / s.reference.radius_m) > kMaxSteerRad) {
-        ref.Fail("radius_m", "too small for the wheelbase: steering atan(l/r) exceeds 1.5 rad");
-      }
-    } else if (kind == "path") {
-      s.path = ReadPathReference(ref, source, s.vehicle.wheelbase_m);
-    } else if (kind == "double-lane-change") {
-      const double speed =
-          ref.Number("speed_mps", PositiveUpTo(kMaxSpeedMps),
-                     PositiveUpToText(kMaxSpeedMps) + " (v_d = 0 makes the error model uncontrollable)");
-      const double width =
-          ref.Number("vehicle_width_m", PositiveUpTo(kMaxVehicleWidthM), PositiveUpToText(kMaxVehicleWidthM));
-      const double run_in = ref.Number("run_in_m", Between(kMinRunM, kMaxRunM), BetweenText(kMinRunM, kMaxRunM), 20.0);
-      const double run_out =
-          ref.Number("run_out_m", Between(kMinRunM, kMaxRunM), BetweenText(kMinRunM, kMaxRunM), 20.0);
-      try {
-        s.path = std::make_shared<const PathReference>(
-            PathReference::DoubleLaneChange(speed, width, s.vehicle.wheelbase_m, run_in, run_out));
-      } catch (const InputError& e) {
-        ref.Fail("kind", e.what());
-      }
-    } else {
-      s.reference.kind = ReferenceKind::kFigureEight;
-      const auto amplitude = ref.Numbers("amplitude_m", 2, PositiveUpTo(kMaxLengthM), PositiveUpToText(kMaxLengthM));
-      const auto frequency =
-          ref.Numbers("frequency_radps", 2, PositiveUpTo(kMaxFrequencyRadps), PositiveUpToText(kMaxFrequencyRadps));
-      s.reference.amplitude_x_m = amplitude[0];
-      s.reference.amplitude_y_m = amplitude[1];
-      s.reference.frequency_x_radps = frequency[0];
-      s.reference.frequency_y_radps = frequency[1];
-    }
-    ref.RejectUnknownKeys();
-  }
-
-  {
-    JsonReader weights = top.Object("weights");
-    const auto q1 =
-        weights.Numbers("Q1", 3, Between(kMinWeight, kMaxWeight), "weights " + BetweenText(kMinWeight, kMaxWeight));
-    const auto q2 =
-        weights.Numbers("Q2", 2, Between(kMinWeight, kMaxWeight), "weights " + BetweenText(kMinWeight, kMaxWeight));
-    for (int i = 0; i < 3; ++i) s.q1[i] = q1[i];
-    for (int i = 0; i < 2; ++i) s.q2[i] = q2[i];
-    weights.RejectUnknownKeys();
-  }
+  ReadReference(top.Object("reference"), source, &s);
+  ReadWeights(top.Object("weights"), &s);
   s.horizon = static_cast<int>(top.Integer("horizon", 1, kMaxHorizon));
-
-  {
-    JsonReader quantizer = top.Object("quantizer");
-    s.error_bound = quantizer.Number("error_bound", Between(kMinQuantizer, kMaxQuantizer),
-                                     BetweenText(kMinQuantizer, kMaxQuantizer));
-    s.range = quantizer.Number(
-        "range", [&](double v) { return v > s.error_bound && v <= kMaxQuantizer; },
-        "must be > quantizer.error_bound (0 < Δ_u < M_u) and <= 1e+06");
-    quantizer.RejectUnknownKeys();
-  }
-  {
-    JsonReader dropout = top.Object("dropout");
-    s.success_probability = dropout.Number(
-        "success_probability", [](double v) { return v > 0 && v < 1; }, "must be in the open interval (0, 1)");
-    dropout.RejectUnknownKeys();
-  }
-  if (top.Has("lmi")) {
-    JsonReader lmi = top.Object("lmi");
-    s.lmi.objective =
-        ParseLmiObjective(lmi.Enum("objective", {"analytic-center", "max-margin", "min-alpha"}, "analytic-center"));
-    s.lmi.multiplier = ParseMultiplier(lmi.Enum("multiplier", {"identity", "scalar"}, "identity"));
-    s.lmi.margin = lmi.Number(
-        "margin", [](double v) { return v >= 0 && v < 1; }, "must be in [0, 1)", s.lmi.margin);
-    lmi.RejectUnknownKeys();
-  }
-  if (top.Has("alm")) {
-    JsonReader alm = top.Object("alm");
-    s.alm.max_iterations = static_cast<int>(alm.Integer("max_iterations", 1, 100000, s.alm.max_iterations));
-    s.alm.sigma0 =
-        alm.Number("sigma0", PositiveUpTo(kMaxAlmParameter), PositiveUpToText(kMaxAlmParameter), s.alm.sigma0);
-    s.alm.rho = alm.Number("rho", PositiveUpTo(kMaxAlmParameter), PositiveUpToText(kMaxAlmParameter), s.alm.rho);
-    s.alm.eta = alm.Number("eta", PositiveUpTo(kMaxAlmParameter), PositiveUpToText(kMaxAlmParameter), s.alm.eta);
-    s.alm.lambda_start_offset =
-        alm.Number("lambda_start_offset", Between(kMinLambdaStartOffset, kMaxAlmParameter),
-                   BetweenText(kMinLambdaStartOffset, kMaxAlmParameter), s.alm.lambda_start_offset);
-    alm.RejectUnknownKeys();
-  }
-  if (top.Has("grid")) {
-    JsonReader grid = top.Object("grid");
-    s.grid.phi_points = static_cast<int>(grid.Integer("phi_points", 2, kMaxGridPoints, s.grid.phi_points));
-    s.grid.heading = ParseHeadingChoice(grid.Enum("heading", {"auto", "reduced", "gridded"}, "auto"));
-    s.grid.axes_from_reference = grid.Enum("axes", {"explicit", "from-reference"}, "explicit") == "from-reference";
-    s.grid.speed_margin_mps = grid.Number("speed_margin_mps", Between(0, kMaxSpeedMps), BetweenText(0, kMaxSpeedMps),
-                                          s.grid.speed_margin_mps);
-    s.grid.steer_margin_rad =
-        grid.Number("steer_margin_rad", Between(0, 1), BetweenText(0, 1), s.grid.steer_margin_rad);
-    if (s.grid.axes_from_reference) {
-      // v_d and δ_d axes over the reference's range widened by the margins; an axis whose range is
-      // a single value (the circle's speed) is left out unless points are asked for.
-      if (grid.Has("speed_mps") || grid.Has("steer_rad"))
-        grid.Fail("axes",
-                  "\"from-reference\" derives speed_mps and steer_rad: give speed_points and steer_points instead");
-      const ReferenceRange range = s.Range();
-      const int speed_points = static_cast<int>(grid.Integer("speed_points", 0, kMaxGridPoints, 0));
-      const int steer_points = static_cast<int>(grid.Integer("steer_points", 0, kMaxGridPoints, 0));
-      if (speed_points == 1 || steer_points == 1)
-        grid.Fail(speed_points == 1 ? "speed_points" : "steer_points", "must be 0 (no axis) or at least 2");
-      if (speed_points >= 2) {
-        s.grid.speed_mps = Axis{std::max(0.1, range.speed_min_mps - s.grid.speed_margin_mps),
-                                std::min(kMaxSpeedMps, range.speed_max_mps + s.grid.speed_margin_mps), speed_points};
-        if (!(s.grid.speed_mps->max > s.grid.speed_mps->min))
-          grid.Fail("speed_margin_mps", "gives an empty speed axis");
-      }
-      if (steer_points >= 2) {
-        s.grid.steer_rad = Axis{std::max(-kMaxSteerRad, range.steer_min_rad - s.grid.steer_margin_rad),
-                                std::min(kMaxSteerRad, range.steer_max_rad + s.grid.steer_margin_rad), steer_points};
-        if (!(s.grid.steer_rad->max > s.grid.steer_rad->min))
-          grid.Fail("steer_margin_rad", "gives an empty steering axis");
-      }
-    }
-    if (grid.Has("speed_mps")) s.grid.speed_mps = ReadAxis(grid.Object("speed_mps"), true);
-    if (grid.Has("steer_rad")) {
-      Axis steer = ReadAxis(grid.Object("steer_rad"), false);
-      if (std::abs(steer.min) > kMaxSteerRad || std::abs(steer.max) > kMaxSteerRad) {
-        grid.Fail("steer_rad", "|δ_d| must stay below 1.5 rad (cos² δ_d divides B_k(3,2))");
-      }
-      s.grid.steer_rad = steer;
-    }
-    grid.RejectUnknownKeys();
-  }
-  if (top.Has("limits")) {
-    JsonReader limits = top.Object("limits");
-    if (limits.Has("steer_rad"))
-      s.limits.steer_max_rad = limits.Number("steer_rad", Between(kMinLimit, kMaxSteerRad),
-                                             BetweenText(kMinLimit, kMaxSteerRad) + " (|δ_e| <= steer_rad)");
-    if (limits.Has("steer_rate_radps"))
-      s.limits.steer_rate_max_radps = limits.Number("steer_rate_radps", Between(kMinLimit, kMaxSteerRateRadps),
-                                                    BetweenText(kMinLimit, kMaxSteerRateRadps));
-    if (limits.Has("speed_mps")) {
-      const auto speed = limits.Numbers("speed_mps", 2, Between(0, kMaxSpeedMps), BetweenText(0, kMaxSpeedMps));
-      if (!(speed[0] < speed[1])) limits.Fail("speed_mps", "must be [min, max] with min < max");
-      s.limits.speed_min_mps = speed[0];
-      s.limits.speed_max_mps = speed[1];
-    }
-    limits.RejectUnknownKeys();
-  }
-  if (top.Has("simulation")) {
-    JsonReader sim = top.Object("simulation");
-    s.simulation.duration_s = sim.Number("duration_s", DurationInRange, kDurationRule, s.simulation.duration_s);
-    if (sim.Has("initial_error")) {
-      const auto e = sim.Numbers(
-          "initial_error", 3, [](double v) { return std::abs(v) <= kMaxInitialError; }, "|x| must be <= 1000");
-      for (int i = 0; i < 3; ++i) s.simulation.initial_error[i] = e[i];
-    }
-    s.simulation.seed = static_cast<std::uint64_t>(sim.Integer("seed", 0, INT64_MAX, 1));
-    s.simulation.plant = ParsePlantKind(sim.Enum("plant", {"linear", "kinematic", "dynamic"}, "linear"));
-    s.simulation.steer_time_constant_s =
-        sim.Number("steer_time_constant_s", Between(0, kMaxSteerTimeConstantS), BetweenText(0, kMaxSteerTimeConstantS),
-                   s.simulation.steer_time_constant_s);
-    s.simulation.input_delay_s = sim.Number("input_delay_s", Between(0, kMaxInputDelayS),
-                                            BetweenText(0, kMaxInputDelayS), s.simulation.input_delay_s);
-    s.simulation.quantizer = sim.Enum("quantizer", {"synthetic", "uniform"}, "synthetic") == "synthetic"
-                                 ? QuantizerKind::kSynthetic
-                                 : QuantizerKind::kUniform;
-    sim.RejectUnknownKeys();
-  }
+  ReadQuantizer(top.Object("quantizer"), &s);
+  ReadDropout(top.Object("dropout"), &s);
+  if (top.Has("lmi")) ReadLmi(top.Object("lmi"), &s);
+  if (top.Has("alm")) ReadAlm(top.Object("alm"), &s);
+  if (top.Has("grid")) ReadGrid(top.Object("grid"), &s);
+  if (top.Has("limits")) ReadLimits(top.Object("limits"), &s);
+  if (top.Has("simulation")) ReadSimulation(top.Object("simulation"), &s);
   top.RejectUnknownKeys();
   return s;
 }

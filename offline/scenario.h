@@ -98,6 +98,10 @@ struct VehicleDynamics {
   }
 };
 
+/// The most points on one grid axis (grid.phi_points, the gridded speed and steering axes,
+/// grid --phi-points).
+inline constexpr int kMaxGridPoints = 100000;
+
 /// The longest closed-loop simulation, s: the scenario's `simulation.duration_s`,
 /// `simulate --duration` and Simulate() all refuse a duration outside (0, kMaxDurationS].
 inline constexpr double kMaxDurationS = 1e6;

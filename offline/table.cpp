@@ -5,6 +5,7 @@
 
 #include <Eigen/Cholesky>
 
+#include "offline/certify.h"
 #include "offline/input_error.h"
 #include "offline/json_output.h"
 #include "offline/json_reader.h"
@@ -251,6 +252,204 @@ nlohmann::json TableToJson(const Table& t) {
 
 std::string SerializeTable(const Table& table) { return TableToJson(table).dump(1) + "\n"; }
 
+namespace {
+
+double Finite(JsonReader& r, const std::string& key) {
+  return r.Number(
+      key, [](double) { return true; }, "finite");
+}
+
+// scenario: the name, the hash and the LMI parameters the table was solved for.
+void ReadTableScenario(JsonReader sc, const std::string& source, Table* t) {
+  t->scenario_name = sc.String("name");
+  t->scenario_hash = sc.String("hash");
+  t->parameters = sc.Raw("parameters");
+  if (Fnv1a64Hex(t->parameters.dump()) != t->scenario_hash) {
+    sc.Fail("hash", "does not match scenario.parameters (the table was edited or corrupted)");
+  }
+  JsonReader pr(t->parameters, source, "scenario.parameters");
+  auto positive = [](double v) { return v > 0; };
+  t->lmi.vehicle.sample_time_s = pr.Number("sample_time_s", positive, "must be > 0");
+  t->lmi.vehicle.wheelbase_m = pr.Number("wheelbase_m", positive, "must be > 0");
+  t->lmi.vehicle.discretization = pr.Enum("discretization", {"euler", "zoh"}, "euler") == "euler"
+                                      ? Discretization::kEuler
+                                      : Discretization::kZeroOrderHold;
+  const auto q1 = pr.Numbers("Q1", 3, positive, "must be > 0");
+  const auto q2 = pr.Numbers("Q2", 2, positive, "must be > 0");
+  for (int i = 0; i < 3; ++i) t->lmi.q1[i] = q1[i];
+  for (int i = 0; i < 2; ++i) t->lmi.q2[i] = q2[i];
+  t->lmi.error_bound = pr.Number("error_bound", positive, "must be > 0");
+  t->lmi.range = pr.Number(
+      "range", [&](double v) { return v > t->lmi.error_bound; }, "must be > error_bound");
+  t->lmi.gamma_bar = pr.Number(
+      "success_probability", [](double v) { return v > 0 && v < 1; }, "must be in (0, 1)");
+  t->lmi.multiplier = ParseMultiplier(pr.Enum("multiplier", {"identity", "scalar"}));
+  t->objective = ParseLmiObjective(pr.Enum("objective", {"analytic-center", "max-margin", "min-alpha"}));
+  t->margin = pr.Number(
+      "margin", [](double v) { return v >= 0 && v < 1; }, "must be in [0, 1)");
+  pr.RejectUnknownKeys();
+  sc.RejectUnknownKeys();
+}
+
+// grid: the heading form (a v1 table is gridded) and the three axes.
+void ReadTableGrid(JsonReader g, bool v1, Table* t) {
+  if (!v1) {
+    t->heading = g.Enum("heading", {"reduced", "gridded"}) == "reduced" ? HeadingForm::kReduced : HeadingForm::kGridded;
+    t->heading_reason = g.String("heading_reason");
+    t->symmetry_residual = g.Number(
+        "symmetry_residual", [](double v) { return v >= 0; }, "must be >= 0");
+    if (t->heading == HeadingForm::kReduced && !(t->symmetry_residual <= kSymmetryTolerance)) {
+      g.Fail("symmetry_residual", "a reduced table needs the heading symmetry (residual <= 1e-12)");
+    }
+  } else {
+    t->heading_reason = "almmpc.table/1 (gridded)";
+  }
+  const bool reduced = t->heading == HeadingForm::kReduced;
+  t->phi_points = static_cast<int>(g.Integer("phi_points", reduced ? 1 : 2, reduced ? 1 : kMaxGridPoints));
+  t->speed = ReadTableAxis(g.Object("speed_mps"));
+  t->steer = ReadTableAxis(g.Object("steer_rad"));
+  const auto chunk = g.Integer("chunk_size", 1, 100000);
+  if (chunk != kTableChunkSize) g.Fail("chunk_size", "must be " + std::to_string(kTableChunkSize));
+  if (t->speed.points == 1 && !(t->speed.min > 0)) g.Fail("speed_mps", "v_d must be > 0");
+  if (std::abs(t->steer.min) >= 1.5 || std::abs(t->steer.max) >= 1.5)
+    g.Fail("steer_rad", "|δ_d| must be below 1.5 rad");
+  if (t->speed.min <= 0) g.Fail("speed_mps", "v_d must be > 0");
+  if (static_cast<long>(t->phi_points) * t->speed.points * t->steer.points > 10000000)
+    g.Fail("phi_points", "grid too large");
+  g.RejectUnknownKeys();
+}
+
+// A feasible point must be one: W̄ symmetric positive definite, 0 < α_u < 1, m = 1 for the
+// identity multiplier, and λ_max ≤ −margin.
+void CheckFeasiblePoint(JsonReader& q, const Table& t, const TablePoint& p) {
+  if ((p.variables.Wbar - p.variables.Wbar.transpose()).cwiseAbs().maxCoeff() != 0) q.Fail("Wbar", "not symmetric");
+  Eigen::LLT<Eigen::Matrix3d> llt(p.variables.Wbar);
+  if (llt.info() != Eigen::Success) q.Fail("Wbar", "not positive definite");
+  if (!(p.variables.m > 0) || !(p.variables.nu > 0) || !(p.variables.nu < p.variables.m * t.lmi.NuBoundPerM())) {
+    q.Fail("nu", "violates 0 < alpha_u < 1 (or m <= 0)");
+  }
+  if (t.lmi.multiplier == Multiplier::kIdentity && p.variables.m != 1.0)
+    q.Fail("multiplier_m", "must be 1 for the identity multiplier");
+  if (!(p.max_eig <= -t.margin)) q.Fail("max_eig", "a feasible point must have max_eig <= -margin");
+}
+
+// One point of points[]: after `previous` in index order, at its grid point's coordinates.
+TablePoint ReadTablePoint(JsonReader q, const Table& t, int previous) {
+  TablePoint p;
+  p.index = static_cast<int>(q.Integer("index", 0, t.NumPoints() - 1));
+  if (p.index <= previous) q.Fail("index", "points must be in increasing index order (duplicate or reordered point)");
+  p.op.heading_rad = Finite(q, "phi_rad");
+  p.op.speed_mps = q.Number(
+      "speed_mps", [](double v) { return v > 0; }, "must be > 0");
+  p.op.steer_rad = q.Number(
+      "steer_rad", [](double v) { return std::abs(v) < 1.5; }, "|δ_d| < 1.5");
+  const OperatingPoint<double> expected = t.GridPoint(p.index);
+  if (std::abs(p.op.heading_rad - expected.heading_rad) > 1e-12 ||
+      std::abs(p.op.speed_mps - expected.speed_mps) > 1e-12 || std::abs(p.op.steer_rad - expected.steer_rad) > 1e-12) {
+    q.Fail("index", "coordinates do not match grid point " + std::to_string(p.index));
+  }
+  p.status = ParseStatus(q, "status");
+  p.variables.Wbar = ReadMatrix(q, "Wbar", 3, 3);
+  p.variables.Sbar = ReadMatrix(q, "Sbar", 2, 3);
+  p.variables.nu = Finite(q, "nu");
+  p.variables.m = Finite(q, "multiplier_m");
+  p.max_eig = Finite(q, "max_eig");
+  p.iterations = static_cast<int>(q.Integer("iterations", 0, INT32_MAX));
+  if (q.Has("W")) ReadMatrix(q, "W", 3, 3);
+  if (q.Has("K")) ReadMatrix(q, "K", 2, 3);
+  if (q.Has("alpha_u"))
+    q.Number(
+        "alpha_u", [](double v) { return v > 0 && v < 1; }, "must be in (0, 1)");
+  q.RejectUnknownKeys();
+  if (p.status == LmiStatus::kFeasible) CheckFeasiblePoint(q, t, p);
+  return p;
+}
+
+void ReadTablePoints(JsonReader& top, const std::string& source, Table* t) {
+  const nlohmann::json& points = top.Raw("points");
+  if (!points.is_array()) top.Fail("points", "expected an array");
+  int previous = -1;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    t->points.push_back(
+        ReadTablePoint(JsonReader(points[i], source, "points[" + std::to_string(i) + "]"), *t, previous));
+    previous = t->points.back().index;
+  }
+  if (!t->shard && static_cast<int>(t->points.size()) != t->NumPoints()) {
+    top.Fail("points", "has " + std::to_string(t->points.size()) + " points, the grid needs " +
+                           std::to_string(t->NumPoints()) + " (truncated table?)");
+  }
+}
+
+// certification.cell_max_eig: one finite entry per cell, none above worst_max_eig. A certificate
+// that does not fit its table is damaged: codegen and the table schedule index cell_max_eig by
+// cell.
+void ReadCellBounds(JsonReader& c, const Table& t, TableCertification* cert) {
+  const nlohmann::json& cells = c.Raw("cell_max_eig");
+  if (!cells.is_array()) c.Fail("cell_max_eig", "expected an array");
+  for (const auto& v : cells) {
+    if (!v.is_number() || !std::isfinite(v.get<double>())) c.Fail("cell_max_eig", "entries must be finite numbers");
+    cert->cell_max_eig.push_back(v.get<double>());
+  }
+  if (static_cast<long>(cert->cell_max_eig.size()) != t.NumCells()) {
+    c.Fail("cell_max_eig", "has " + std::to_string(cert->cell_max_eig.size()) + " entries, the grid has " +
+                               std::to_string(t.NumCells()) + " cells");
+  }
+  for (std::size_t i = 0; i < cert->cell_max_eig.size(); ++i) {
+    if (cert->cell_max_eig[i] > cert->worst_max_eig) {
+      c.Fail("cell_max_eig", "entry " + std::to_string(i) + " exceeds worst_max_eig (damaged certificate)");
+    }
+  }
+}
+
+// The keys of a proven certificate: depth, undecided cells, the worst cell, a counterexample.
+void ReadProofFields(JsonReader& c, const Table& t, TableCertification* cert) {
+  cert->max_depth = static_cast<int>(c.Integer("max_depth", 0, 64));
+  cert->undecided_cells = c.Integer("undecided_cells", 0, t.NumCells());
+  cert->worst_cell = static_cast<int>(c.Integer("worst_cell", 0, t.NumCells() - 1));
+  if (!c.Has("counterexample")) return;
+  JsonReader ce = c.Object("counterexample");
+  OperatingPoint<double> op;
+  op.heading_rad = Finite(ce, "phi_rad");
+  op.speed_mps = ce.Number(
+      "speed_mps", [](double v) { return v > 0; }, "must be > 0");
+  op.steer_rad = ce.Number(
+      "steer_rad", [](double v) { return std::abs(v) < 1.5; }, "|δ_d| < 1.5");
+  cert->counterexample_max_eig = ce.Number(
+      "max_eig", [&](double v) { return v > -t.margin; }, "must be > -margin");
+  cert->counterexample = op;
+  ce.RejectUnknownKeys();
+  if (cert->certified) c.Fail("counterexample", "a certified table cannot have a counterexample");
+}
+
+// certification: `certified` must be what the cells say.
+TableCertification ReadCertification(JsonReader c, const Table& t) {
+  TableCertification cert;
+  cert.certified = c.Raw("certified").is_boolean() ? c.Raw("certified").get<bool>()
+                                                   : (c.Fail("certified", "expected a boolean"), false);
+  cert.method = c.Enum("method", {"sampled", "proven"}, "sampled") == "proven" ? CertificationMethod::kProven
+                                                                               : CertificationMethod::kSampled;
+  const bool proven = cert.method == CertificationMethod::kProven;
+  cert.subdivisions = c.Integer("subdivisions", proven ? 0 : 1, proven ? INT64_MAX : kMaxSubdivisions);
+  cert.interpolation = ParseInterpolation(c.Enum("interp", {"linear", "cubic"}));
+  cert.worst_max_eig = Finite(c, "worst_max_eig");
+  JsonReader at = c.Object("worst_at");
+  cert.worst_at.heading_rad = Finite(at, "phi_rad");
+  cert.worst_at.speed_mps = Finite(at, "speed_mps");
+  cert.worst_at.steer_rad = Finite(at, "steer_rad");
+  at.RejectUnknownKeys();
+  cert.checked_points = static_cast<long>(c.Integer("checked_points", 0, INT64_MAX));
+  ReadCellBounds(c, t, &cert);
+  if (cert.certified != (cert.worst_max_eig <= -t.margin)) {
+    c.Fail("certified", std::string(cert.certified ? "true" : "false") + " contradicts worst_max_eig " +
+                            std::to_string(cert.worst_max_eig) + " and margin " + std::to_string(t.margin));
+  }
+  if (proven) ReadProofFields(c, t, &cert);
+  c.RejectUnknownKeys();
+  return cert;
+}
+
+}  // namespace
+
 Table ParseTable(const nlohmann::json& document, const std::string& source) {
   Table t;
   JsonReader top(document, source, "");
@@ -258,66 +457,8 @@ Table ParseTable(const nlohmann::json& document, const std::string& source) {
   if (schema != kTableSchema && schema != kTableSchemaV1) {
     top.Fail("schema", "\"" + schema + "\" is not \"" + kTableSchema + "\" (or \"" + kTableSchemaV1 + "\")");
   }
-  const bool v1 = schema == kTableSchemaV1;
-  {
-    JsonReader sc = top.Object("scenario");
-    t.scenario_name = sc.String("name");
-    t.scenario_hash = sc.String("hash");
-    t.parameters = sc.Raw("parameters");
-    if (Fnv1a64Hex(t.parameters.dump()) != t.scenario_hash) {
-      sc.Fail("hash", "does not match scenario.parameters (the table was edited or corrupted)");
-    }
-    JsonReader pr(t.parameters, source, "scenario.parameters");
-    auto positive = [](double v) { return v > 0; };
-    t.lmi.vehicle.sample_time_s = pr.Number("sample_time_s", positive, "must be > 0");
-    t.lmi.vehicle.wheelbase_m = pr.Number("wheelbase_m", positive, "must be > 0");
-    t.lmi.vehicle.discretization = pr.Enum("discretization", {"euler", "zoh"}, "euler") == "euler"
-                                       ? Discretization::kEuler
-                                       : Discretization::kZeroOrderHold;
-    const auto q1 = pr.Numbers("Q1", 3, positive, "must be > 0");
-    const auto q2 = pr.Numbers("Q2", 2, positive, "must be > 0");
-    for (int i = 0; i < 3; ++i) t.lmi.q1[i] = q1[i];
-    for (int i = 0; i < 2; ++i) t.lmi.q2[i] = q2[i];
-    t.lmi.error_bound = pr.Number("error_bound", positive, "must be > 0");
-    t.lmi.range = pr.Number(
-        "range", [&](double v) { return v > t.lmi.error_bound; }, "must be > error_bound");
-    t.lmi.gamma_bar = pr.Number(
-        "success_probability", [](double v) { return v > 0 && v < 1; }, "must be in (0, 1)");
-    t.lmi.multiplier = ParseMultiplier(pr.Enum("multiplier", {"identity", "scalar"}));
-    t.objective = ParseLmiObjective(pr.Enum("objective", {"analytic-center", "max-margin", "min-alpha"}));
-    t.margin = pr.Number(
-        "margin", [](double v) { return v >= 0 && v < 1; }, "must be in [0, 1)");
-    pr.RejectUnknownKeys();
-    sc.RejectUnknownKeys();
-  }
-  {
-    JsonReader g = top.Object("grid");
-    if (!v1) {
-      t.heading =
-          g.Enum("heading", {"reduced", "gridded"}) == "reduced" ? HeadingForm::kReduced : HeadingForm::kGridded;
-      t.heading_reason = g.String("heading_reason");
-      t.symmetry_residual = g.Number(
-          "symmetry_residual", [](double v) { return v >= 0; }, "must be >= 0");
-      if (t.heading == HeadingForm::kReduced && !(t.symmetry_residual <= kSymmetryTolerance)) {
-        g.Fail("symmetry_residual", "a reduced table needs the heading symmetry (residual <= 1e-12)");
-      }
-    } else {
-      t.heading_reason = "almmpc.table/1 (gridded)";
-    }
-    const bool reduced = t.heading == HeadingForm::kReduced;
-    t.phi_points = static_cast<int>(g.Integer("phi_points", reduced ? 1 : 2, reduced ? 1 : 100000));
-    t.speed = ReadTableAxis(g.Object("speed_mps"));
-    t.steer = ReadTableAxis(g.Object("steer_rad"));
-    const auto chunk = g.Integer("chunk_size", 1, 100000);
-    if (chunk != kTableChunkSize) g.Fail("chunk_size", "must be " + std::to_string(kTableChunkSize));
-    if (t.speed.points == 1 && !(t.speed.min > 0)) g.Fail("speed_mps", "v_d must be > 0");
-    if (std::abs(t.steer.min) >= 1.5 || std::abs(t.steer.max) >= 1.5)
-      g.Fail("steer_rad", "|δ_d| must be below 1.5 rad");
-    if (t.speed.min <= 0) g.Fail("speed_mps", "v_d must be > 0");
-    if (static_cast<long>(t.phi_points) * t.speed.points * t.steer.points > 10000000)
-      g.Fail("phi_points", "grid too large");
-    g.RejectUnknownKeys();
-  }
+  ReadTableScenario(top.Object("scenario"), source, &t);
+  ReadTableGrid(top.Object("grid"), schema == kTableSchemaV1, &t);
   if (top.Has("shard")) {
     JsonReader sh = top.Object("shard");
     const int count = static_cast<int>(sh.Integer("count", 1, 100000));
@@ -325,126 +466,8 @@ Table ParseTable(const nlohmann::json& document, const std::string& source) {
     t.shard = std::make_pair(index, count);
     sh.RejectUnknownKeys();
   }
-  const nlohmann::json& points = top.Raw("points");
-  if (!points.is_array()) top.Fail("points", "expected an array");
-  int previous = -1;
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    const std::string path = "points[" + std::to_string(i) + "]";
-    JsonReader q(points[i], source, path);
-    TablePoint p;
-    p.index = static_cast<int>(q.Integer("index", 0, t.NumPoints() - 1));
-    if (p.index <= previous) q.Fail("index", "points must be in increasing index order (duplicate or reordered point)");
-    previous = p.index;
-    p.op.heading_rad = q.Number(
-        "phi_rad", [](double) { return true; }, "finite");
-    p.op.speed_mps = q.Number(
-        "speed_mps", [](double v) { return v > 0; }, "must be > 0");
-    p.op.steer_rad = q.Number(
-        "steer_rad", [](double v) { return std::abs(v) < 1.5; }, "|δ_d| < 1.5");
-    const OperatingPoint<double> expected = t.GridPoint(p.index);
-    if (std::abs(p.op.heading_rad - expected.heading_rad) > 1e-12 ||
-        std::abs(p.op.speed_mps - expected.speed_mps) > 1e-12 ||
-        std::abs(p.op.steer_rad - expected.steer_rad) > 1e-12) {
-      q.Fail("index", "coordinates do not match grid point " + std::to_string(p.index));
-    }
-    p.status = ParseStatus(q, "status");
-    p.variables.Wbar = ReadMatrix(q, "Wbar", 3, 3);
-    p.variables.Sbar = ReadMatrix(q, "Sbar", 2, 3);
-    p.variables.nu = q.Number(
-        "nu", [](double) { return true; }, "finite");
-    p.variables.m = q.Number(
-        "multiplier_m", [](double) { return true; }, "finite");
-    p.max_eig = q.Number(
-        "max_eig", [](double) { return true; }, "finite");
-    p.iterations = static_cast<int>(q.Integer("iterations", 0, INT32_MAX));
-    if (q.Has("W")) ReadMatrix(q, "W", 3, 3);
-    if (q.Has("K")) ReadMatrix(q, "K", 2, 3);
-    if (q.Has("alpha_u"))
-      q.Number(
-          "alpha_u", [](double v) { return v > 0 && v < 1; }, "must be in (0, 1)");
-    q.RejectUnknownKeys();
-    if (p.status == LmiStatus::kFeasible) {
-      if ((p.variables.Wbar - p.variables.Wbar.transpose()).cwiseAbs().maxCoeff() != 0) q.Fail("Wbar", "not symmetric");
-      Eigen::LLT<Eigen::Matrix3d> llt(p.variables.Wbar);
-      if (llt.info() != Eigen::Success) q.Fail("Wbar", "not positive definite");
-      if (!(p.variables.m > 0) || !(p.variables.nu > 0) || !(p.variables.nu < p.variables.m * t.lmi.NuBoundPerM())) {
-        q.Fail("nu", "violates 0 < alpha_u < 1 (or m <= 0)");
-      }
-      if (t.lmi.multiplier == Multiplier::kIdentity && p.variables.m != 1.0)
-        q.Fail("multiplier_m", "must be 1 for the identity multiplier");
-      if (!(p.max_eig <= -t.margin)) q.Fail("max_eig", "a feasible point must have max_eig <= -margin");
-    }
-    t.points.push_back(std::move(p));
-  }
-  if (!t.shard && static_cast<int>(t.points.size()) != t.NumPoints()) {
-    top.Fail("points", "has " + std::to_string(t.points.size()) + " points, the grid needs " +
-                           std::to_string(t.NumPoints()) + " (truncated table?)");
-  }
-  if (top.Has("certification")) {
-    JsonReader c = top.Object("certification");
-    TableCertification cert;
-    cert.certified = c.Raw("certified").is_boolean() ? c.Raw("certified").get<bool>()
-                                                     : (c.Fail("certified", "expected a boolean"), false);
-    cert.method = c.Enum("method", {"sampled", "proven"}, "sampled") == "proven" ? CertificationMethod::kProven
-                                                                                 : CertificationMethod::kSampled;
-    const bool proven = cert.method == CertificationMethod::kProven;
-    cert.subdivisions = c.Integer("subdivisions", proven ? 0 : 1, proven ? INT64_MAX : 1000);
-    cert.interpolation = ParseInterpolation(c.Enum("interp", {"linear", "cubic"}));
-    cert.worst_max_eig = c.Number(
-        "worst_max_eig", [](double) { return true; }, "finite");
-    JsonReader at = c.Object("worst_at");
-    cert.worst_at.heading_rad = at.Number(
-        "phi_rad", [](double) { return true; }, "finite");
-    cert.worst_at.speed_mps = at.Number(
-        "speed_mps", [](double) { return true; }, "finite");
-    cert.worst_at.steer_rad = at.Number(
-        "steer_rad", [](double) { return true; }, "finite");
-    at.RejectUnknownKeys();
-    cert.checked_points = static_cast<long>(c.Integer("checked_points", 0, INT64_MAX));
-    const nlohmann::json& cells = c.Raw("cell_max_eig");
-    if (!cells.is_array()) c.Fail("cell_max_eig", "expected an array");
-    for (const auto& v : cells) {
-      if (!v.is_number() || !std::isfinite(v.get<double>())) c.Fail("cell_max_eig", "entries must be finite numbers");
-      cert.cell_max_eig.push_back(v.get<double>());
-    }
-    // A certificate that does not fit its table is damaged: codegen and the table schedule index
-    // cell_max_eig by cell, and `certified` must be what the cells say.
-    if (static_cast<long>(cert.cell_max_eig.size()) != t.NumCells()) {
-      c.Fail("cell_max_eig", "has " + std::to_string(cert.cell_max_eig.size()) + " entries, the grid has " +
-                                 std::to_string(t.NumCells()) + " cells");
-    }
-    for (std::size_t i = 0; i < cert.cell_max_eig.size(); ++i) {
-      if (cert.cell_max_eig[i] > cert.worst_max_eig) {
-        c.Fail("cell_max_eig", "entry " + std::to_string(i) + " exceeds worst_max_eig (damaged certificate)");
-      }
-    }
-    if (cert.certified != (cert.worst_max_eig <= -t.margin)) {
-      c.Fail("certified", std::string(cert.certified ? "true" : "false") + " contradicts worst_max_eig " +
-                              std::to_string(cert.worst_max_eig) + " and margin " + std::to_string(t.margin));
-    }
-    if (proven) {
-      cert.max_depth = static_cast<int>(c.Integer("max_depth", 0, 64));
-      cert.undecided_cells = c.Integer("undecided_cells", 0, t.NumCells());
-      cert.worst_cell = static_cast<int>(c.Integer("worst_cell", 0, t.NumCells() - 1));
-      if (c.Has("counterexample")) {
-        JsonReader ce = c.Object("counterexample");
-        OperatingPoint<double> op;
-        op.heading_rad = ce.Number(
-            "phi_rad", [](double) { return true; }, "finite");
-        op.speed_mps = ce.Number(
-            "speed_mps", [](double v) { return v > 0; }, "must be > 0");
-        op.steer_rad = ce.Number(
-            "steer_rad", [](double v) { return std::abs(v) < 1.5; }, "|δ_d| < 1.5");
-        cert.counterexample_max_eig = ce.Number(
-            "max_eig", [&](double v) { return v > -t.margin; }, "must be > -margin");
-        cert.counterexample = op;
-        ce.RejectUnknownKeys();
-        if (cert.certified) c.Fail("counterexample", "a certified table cannot have a counterexample");
-      }
-    }
-    c.RejectUnknownKeys();
-    t.certification = cert;
-  }
+  ReadTablePoints(top, source, &t);
+  if (top.Has("certification")) t.certification = ReadCertification(top.Object("certification"), t);
   top.RejectUnknownKeys();
   return t;
 }

@@ -82,6 +82,15 @@ struct Table {
   std::optional<TableCertification> certification;
 
   int NumPoints() const { return phi_points * speed.points * steer.points; }
+  /// The interpolation the certificate is for; linear when the table has no certificate.
+  Interpolation CertifiedInterpolation() const {
+    return certification ? certification->interpolation : Interpolation::kLinear;
+  }
+  /// True when the table is certified between its grid points for `scheme` (the one rule that
+  /// TableSchedule and almmpc lookup apply).
+  bool CertifiedFor(Interpolation scheme) const {
+    return certification && certification->certified && certification->interpolation == scheme;
+  }
   int NumChunks() const;
   /// Certification cells: φ-cells × v-cells × δ-cells (a constant axis counts one cell).
   long NumCells() const;

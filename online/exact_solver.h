@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "online/lambda_search.h"
 #include "online/nominal_solver.h"
@@ -43,6 +44,185 @@ void FinishScaled(Scalar scale, SolverResult<P, Scalar>* result) {
     result->status = SolverStatus::kNonFinite;
 }
 
+/// The min-max problem in U/s for s = ‖x‖ (s = 1 at x = 0 with limits that exclude U = 0): the
+/// unit state and the input limits scaled to it. Not copyable: rows() points into it.
+template <int P, typename Scalar>
+struct UnitProblem {
+  StateVector<Scalar> unit;
+  Scalar s{1};
+  bool limited = false;
+  InputConstraints<P, Scalar> unit_rows;
+  UnitProblem() = default;
+  UnitProblem(const UnitProblem&) = delete;
+  UnitProblem& operator=(const UnitProblem&) = delete;
+  const InputConstraints<P, Scalar>* rows() const { return limited ? &unit_rows : nullptr; }
+};
+
+/// Checks the input and scales the problem to ‖x‖ = 1. False when `result` is already the answer:
+/// kInvalidProblem (invalid prediction, options or x) or kZeroState (x = 0, and U = 0 meets the limits).
+template <int P, typename Scalar>
+bool PrepareUnitProblem(const Prediction<P, Scalar>& prediction, const StateVector<Scalar>& x, bool options_valid,
+                        const InputConstraints<P, Scalar>* constraints, UnitProblem<P, Scalar>* problem,
+                        SolverResult<P, Scalar>* result) {
+  if (!prediction.valid || !AllFinite(x) || !options_valid) return false;
+  const Scalar scale = NormalizeState(x, &problem->unit);
+  problem->limited = constraints != nullptr && !constraints->Empty();
+  if (scale == Scalar(0) && (!problem->limited || constraints->AdmitsZero())) {
+    result->status = SolverStatus::kZeroState;
+    return false;
+  }
+  problem->s = scale > Scalar(0) ? scale : Scalar(1);
+  if (problem->limited) problem->unit_rows = constraints->Scaled(Scalar(1) / problem->s);
+  return true;
+}
+
+/// Without uncertainty (f = 0, or g = 0) the problem is the nominal one and λ* = ∞.
+template <int P, typename Scalar>
+SolverResult<P, Scalar> NominalAtInfinity(const Prediction<P, Scalar>& prediction,
+                                          const UnitProblem<P, Scalar>& problem) {
+  SolverResult<P, Scalar> result = SolveNominal(prediction, problem.unit, problem.rows());
+  if (result.status == SolverStatus::kOk) result.status = SolverStatus::kLambdaAtInfinity;
+  return result;
+}
+
+/// Minimises L(λ) = evaluate_with_u(λ − λ_low, &U).value over λ > λ_low (MinimizeOverLambda, upper end
+/// `asymptotic` · upper_margin) and returns the solution at the minimiser — U, λ, cost L + (1 − γ̄)‖Φx‖²_{Q_w},
+/// status, active limits — or the λ → ∞ limit (U = 0, cost ‖Φx‖²_{Q_w}; +∞ when U = 0 breaks the limits),
+/// scaled back by s. A minimiser where L is not finite is kSingular.
+template <int P, typename Scalar, typename EvaluateWithU>
+SolverResult<P, Scalar> SearchLambda(const EvaluateWithU& evaluate_with_u, const Prediction<P, Scalar>& prediction,
+                                     Scalar lambda_low, Scalar asymptotic, Scalar qw_phi_x,
+                                     const UnitProblem<P, Scalar>& problem,
+                                     const LambdaSearchOptions<Scalar>& options) {
+  const InputConstraints<P, Scalar>* rows = problem.rows();
+  auto evaluate = [&](Scalar offset) { return evaluate_with_u(offset, nullptr); };
+  const Scalar limit = (rows == nullptr || rows->AdmitsZero()) ? prediction.gamma_bar * qw_phi_x
+                                                               : std::numeric_limits<Scalar>::infinity();
+  const LambdaSearchResult<Scalar> search =
+      MinimizeOverLambda(evaluate, lambda_low, asymptotic * options.upper_margin, limit, options);
+  SolverResult<P, Scalar> result;
+  result.iterations = search.evaluations;
+  result.lambda = lambda_low + search.offset;
+  if (search.outcome == LambdaOutcome::kAtInfinity) {
+    result.U.setZero();
+    result.cost = qw_phi_x;
+    result.status = SolverStatus::kLambdaAtInfinity;
+  } else {
+    StackedInput<P, Scalar> u;
+    const LambdaPoint<Scalar> point = evaluate_with_u(search.offset, &u);
+    ++result.iterations;
+    if (!std::isfinite(point.value)) {
+      result = SolverResult<P, Scalar>{};
+      result.status = SolverStatus::kSingular;
+      return result;
+    }
+    result.U = u;
+    result.cost = point.value + (Scalar(1) - prediction.gamma_bar) * qw_phi_x;
+    result.status =
+        search.outcome == LambdaOutcome::kAtLowerBound ? SolverStatus::kLambdaAtLowerBound : SolverStatus::kOk;
+    if (rows != nullptr) result.limits_active = rows->ActiveFlags(result.U);
+  }
+  FinishScaled(problem.s, &result);
+  return result;
+}
+
+/// The QP min ½UᵀMU + cᵀU over the rows: U = −M⁻¹c refined by RefineWithConstraints. False when M
+/// is not positive definite or the QP fails.
+template <int P, typename Scalar>
+bool MinimizeOverRows(const StackedInputMatrix<P, Scalar>& m, const StackedInput<P, Scalar>& c,
+                      const InputConstraints<P, Scalar>& rows, StackedInput<P, Scalar>* u) {
+  constexpr int kNu = Prediction<P, Scalar>::kNu;
+  const Eigen::LLT<StackedInputMatrix<P, Scalar>> m_llt(m);
+  if (m_llt.info() != Eigen::Success) return false;
+  *u = -m_llt.solve(c);
+  const QpResult<kNu, Scalar> qp = RefineWithConstraints<kNu, Scalar>(
+      rows, [&](StackedInput<P, Scalar>& v) { m_llt.solveInPlace(v); }, u);
+  return QpSolved(qp.status);
+}
+
+/// L(λ), dL/dλ and U(λ) of SolveExact at λ = λ_low + t, in the eigenbasis of γ̄Q_w = VΛVᵀ (block by
+/// block): F̃ = VᵀF, φ̃ = VᵀΦx. From the saddle-point form of (36) without σc:
+///   [Q + λf²I + F̃ᵀΛF̃   F̃ᵀΛ] [U]   [−F̃ᵀΛφ̃]
+///   [ΛF̃               −S  ] [Ỹ] = [−Λφ̃  ],   S = λI − Λ = diag((λ_low − h) + t),
+/// with Ỹ = VᵀY of (33). U is eliminated (its block is positive definite), leaving
+/// (S + ΛF̃M₀⁻¹F̃ᵀΛ)Ỹ = Λφ̃ − ΛF̃M₀⁻¹F̃ᵀΛφ̃, positive definite and well conditioned as λ → λ_low⁺
+/// (no 1/(λ − λ_low) is formed), which resolves the trust-region hard case.
+template <int P, typename Scalar>
+class ExactLagrangian {
+ public:
+  static constexpr int kNx = Prediction<P, Scalar>::kNx;
+  static constexpr int kNu = Prediction<P, Scalar>::kNu;
+  using Stack = StackedState<P, Scalar>;
+  using Inputs = StackedInput<P, Scalar>;
+  using System = StackedInputMatrix<P, Scalar>;
+
+  ExactLagrangian(const Prediction<P, Scalar>& prediction, const Stack& phi_x, const InputConstraints<P, Scalar>* rows)
+      : prediction_(prediction), rows_(rows), f2_(prediction.f * prediction.f) {
+    for (int blk = 0; blk <= P; ++blk) {
+      f_rot_.template middleRows<kStateDim>(kStateDim * blk) =
+          prediction.block_vectors[blk].transpose() * prediction.F.template middleRows<kStateDim>(kStateDim * blk);
+      phi_rot_.template segment<kStateDim>(kStateDim * blk) =
+          prediction.block_vectors[blk].transpose() * phi_x.template segment<kStateDim>(kStateDim * blk);
+      h_values_.template segment<kStateDim>(kStateDim * blk) = prediction.block_values[blk];
+    }
+    lambda_f_ = h_values_.asDiagonal() * f_rot_;  // ΛF̃
+    ftf_ = f_rot_.transpose() * lambda_f_;        // F̃ᵀΛF̃
+  }
+
+  LambdaPoint<Scalar> operator()(Scalar offset, Inputs* u_out) const {
+    const Scalar lambda = prediction_.lambda_low + offset;
+    LambdaPoint<Scalar> point;
+    point.value = std::numeric_limits<Scalar>::infinity();
+    point.slope = std::numeric_limits<Scalar>::infinity();  // unusable point: towards larger λ
+    const Eigen::LLT<System> m0(prediction_.Q + lambda * f2_ * System::Identity() + ftf_);
+    if (m0.info() != Eigen::Success) return point;
+    const Eigen::Matrix<Scalar, kNu, kNx> x_matrix = m0.solve(lambda_f_.transpose());  // M₀⁻¹F̃ᵀΛ
+    StackedStateMatrix<P, Scalar> schur = lambda_f_ * x_matrix;
+    for (int i = 0; i < kNx; ++i) schur(i, i) += (prediction_.lambda_low - h_values_(i)) + offset;
+    const Eigen::LLT<StackedStateMatrix<P, Scalar>> schur_llt(schur);
+    if (schur_llt.info() != Eigen::Success) return point;
+    Stack y = schur_llt.solve(Stack(h_values_.cwiseProduct(phi_rot_) - lambda_f_ * (x_matrix * phi_rot_)));
+    Inputs u = -x_matrix * (phi_rot_ + y);
+    if (rows_ != nullptr && rows_->MaxViolation(u) > Scalar(0) && !Constrained(offset, &u, &y)) return point;
+    const Stack b = phi_rot_ + f_rot_ * u;
+    const Scalar u2 = u.squaredNorm();
+    point.value = b.dot(h_values_.cwiseProduct(b)) + y.dot(h_values_.cwiseProduct(b)) + lambda * f2_ * u2 +
+                  u.dot(prediction_.Q * u);
+    point.slope = f2_ * u2 - y.squaredNorm();
+    if (!std::isfinite(point.value) || !std::isfinite(point.slope)) {
+      point.value = point.slope = std::numeric_limits<Scalar>::infinity();
+    }
+    if (u_out != nullptr) *u_out = u;
+    return point;
+  }
+
+ private:
+  // U(λ) where the unconstrained one breaks the limits: the QP on M = Q + λf²I + F̃ᵀΩF̃,
+  // Ω = diag(λh/(λ − h)), linear term F̃ᵀΩφ̃; then Y of (33) at the constrained U,
+  // Ỹ = diag(h/(λ − h)) (φ̃ + F̃U). False when M is not positive definite or the QP fails.
+  bool Constrained(Scalar offset, Inputs* u, Stack* y) const {
+    const Scalar lambda = prediction_.lambda_low + offset;
+    Stack omega, ratio;
+    for (int i = 0; i < kNx; ++i) {
+      ratio(i) = h_values_(i) / ((prediction_.lambda_low - h_values_(i)) + offset);
+      omega(i) = lambda * ratio(i);
+    }
+    const System m =
+        prediction_.Q + lambda * f2_ * System::Identity() + f_rot_.transpose() * omega.asDiagonal() * f_rot_;
+    if (!MinimizeOverRows<P, Scalar>(m, Inputs(f_rot_.transpose() * omega.cwiseProduct(phi_rot_)), *rows_, u))
+      return false;
+    *y = ratio.cwiseProduct(phi_rot_ + f_rot_ * *u);
+    return true;
+  }
+
+  const Prediction<P, Scalar>& prediction_;
+  const InputConstraints<P, Scalar>* rows_;
+  Scalar f2_;
+  Eigen::Matrix<Scalar, kNx, kNu> f_rot_, lambda_f_;
+  Stack phi_rot_, h_values_;
+  System ftf_;
+};
+
 }  // namespace internal
 
 /// Exact solution of (30). For fixed λ > λ_low = γ̄‖Q_w‖ (36 without the σc term)
@@ -64,129 +244,26 @@ template <int P, typename Scalar>
 SolverResult<P, Scalar> SolveExact(const Prediction<P, Scalar>& prediction, const StateVector<Scalar>& x,
                                    const ExactOptions<Scalar>& options = {},
                                    const InputConstraints<P, Scalar>* constraints = nullptr) {
-  using Stack = StackedState<P, Scalar>;
-  using Inputs = StackedInput<P, Scalar>;
-  using System = StackedInputMatrix<P, Scalar>;
   SolverResult<P, Scalar> result;
-  if (!prediction.valid || !internal::AllFinite(x) || !options.IsValid()) return result;
-  result.lambda = prediction.lambda_low;
-  StateVector<Scalar> unit;
-  const Scalar scale = internal::NormalizeState(x, &unit);
-  const bool limited = constraints != nullptr && !constraints->Empty();
-  if (scale == Scalar(0) && (!limited || constraints->AdmitsZero())) {
-    result.status = SolverStatus::kZeroState;
+  internal::UnitProblem<P, Scalar> problem;
+  if (!internal::PrepareUnitProblem(prediction, x, options.IsValid(), constraints, &problem, &result)) {
+    if (result.status == SolverStatus::kZeroState) result.lambda = prediction.lambda_low;
     return result;
   }
-  // The problem in U/s for s = ‖x‖ (s = 1 at x = 0 with limits that exclude U = 0).
-  const Scalar s = scale > Scalar(0) ? scale : Scalar(1);
-  InputConstraints<P, Scalar> unit_rows;
-  if (limited) unit_rows = constraints->Scaled(Scalar(1) / s);
-  const InputConstraints<P, Scalar>* rows = limited ? &unit_rows : nullptr;
   if (!(prediction.f > Scalar(0))) {
-    result = SolveNominal(prediction, unit, rows);
-    if (result.status == SolverStatus::kOk) result.status = SolverStatus::kLambdaAtInfinity;
+    result = internal::NominalAtInfinity(prediction, problem);
     result.lambda = prediction.lambda_low;
-    internal::FinishScaled(s, &result);
+    internal::FinishScaled(problem.s, &result);
     return result;
   }
-  const Stack phi_x = prediction.Phi * unit;
+  const StackedState<P, Scalar> phi_x = prediction.Phi * problem.unit;
   const Scalar f2 = prediction.f * prediction.f;
-  const Scalar qw_phi_x = prediction.QwNormSquared(phi_x);
-  // Everything in the eigenbasis of γ̄Q_w = VΛVᵀ (block by block): F̃ = VᵀF, φ̃ = VᵀΦx.
-  constexpr int kNx = Prediction<P, Scalar>::kNx;
-  constexpr int kNu = Prediction<P, Scalar>::kNu;
-  Eigen::Matrix<Scalar, kNx, kNu> f_rot;
-  Stack phi_rot, h_values;
-  for (int blk = 0; blk <= P; ++blk) {
-    f_rot.template middleRows<kStateDim>(kStateDim * blk) =
-        prediction.block_vectors[blk].transpose() * prediction.F.template middleRows<kStateDim>(kStateDim * blk);
-    phi_rot.template segment<kStateDim>(kStateDim * blk) =
-        prediction.block_vectors[blk].transpose() * phi_x.template segment<kStateDim>(kStateDim * blk);
-    h_values.template segment<kStateDim>(kStateDim * blk) = prediction.block_values[blk];
-  }
-  const Eigen::Matrix<Scalar, kNx, kNu> lambda_f = h_values.asDiagonal() * f_rot;  // ΛF̃
-  const System ftf = f_rot.transpose() * lambda_f;                                 // F̃ᵀΛF̃
-  // L, dL/dλ and U at λ = λ_low + t, from the saddle-point form of (36) without σc:
-  //   [Q + λf²I + F̃ᵀΛF̃   F̃ᵀΛ] [U]   [−F̃ᵀΛφ̃]
-  //   [ΛF̃               −S  ] [Ỹ] = [−Λφ̃  ],   S = λI − Λ = diag((λ_low − h) + t),
-  // with Ỹ = VᵀY of (33). U is eliminated (its block is positive definite), leaving
-  // (S + ΛF̃M₀⁻¹F̃ᵀΛ)Ỹ = Λφ̃ − ΛF̃M₀⁻¹F̃ᵀΛφ̃, positive definite and well conditioned as λ → λ_low⁺
-  // (no 1/(λ − λ_low) is formed), which resolves the trust-region hard case.
-  auto evaluate_with_u = [&](Scalar offset, Inputs* u_out) {
-    const Scalar lambda = prediction.lambda_low + offset;
-    LambdaPoint<Scalar> point;
-    point.value = std::numeric_limits<Scalar>::infinity();
-    point.slope = std::numeric_limits<Scalar>::infinity();  // unusable point: towards larger λ
-    const Eigen::LLT<System> m0(prediction.Q + lambda * f2 * System::Identity() + ftf);
-    if (m0.info() != Eigen::Success) return point;
-    const Eigen::Matrix<Scalar, kNu, kNx> x_matrix = m0.solve(lambda_f.transpose());  // M₀⁻¹F̃ᵀΛ
-    StackedStateMatrix<P, Scalar> schur = lambda_f * x_matrix;
-    for (int i = 0; i < kNx; ++i) schur(i, i) += (prediction.lambda_low - h_values(i)) + offset;
-    const Eigen::LLT<StackedStateMatrix<P, Scalar>> schur_llt(schur);
-    if (schur_llt.info() != Eigen::Success) return point;
-    Stack y = schur_llt.solve(Stack(h_values.cwiseProduct(phi_rot) - lambda_f * (x_matrix * phi_rot)));
-    Inputs u = -x_matrix * (phi_rot + y);
-    if (rows != nullptr && rows->MaxViolation(u) > Scalar(0)) {
-      // The QP on M = Q + λf²I + F̃ᵀΩF̃, Ω = diag(λh/(λ − h)), linear term F̃ᵀΩφ̃; then Y of (33) at
-      // the constrained U, Ỹ = diag(h/(λ − h)) (φ̃ + F̃U).
-      Stack omega, ratio;
-      for (int i = 0; i < kNx; ++i) {
-        ratio(i) = h_values(i) / ((prediction.lambda_low - h_values(i)) + offset);
-        omega(i) = lambda * ratio(i);
-      }
-      const System m = prediction.Q + lambda * f2 * System::Identity() + f_rot.transpose() * omega.asDiagonal() * f_rot;
-      const Eigen::LLT<System> m_llt(m);
-      if (m_llt.info() != Eigen::Success) return point;
-      u = -m_llt.solve(Inputs(f_rot.transpose() * omega.cwiseProduct(phi_rot)));
-      const QpResult<kNu, Scalar> qp = RefineWithConstraints<kNu, Scalar>(
-          *rows, [&](Inputs& v) { m_llt.solveInPlace(v); }, &u);
-      if (!QpSolved(qp.status)) return point;
-      y = ratio.cwiseProduct(phi_rot + f_rot * u);
-    }
-    const Stack b = phi_rot + f_rot * u;
-    const Scalar u2 = u.squaredNorm();
-    point.value =
-        b.dot(h_values.cwiseProduct(b)) + y.dot(h_values.cwiseProduct(b)) + lambda * f2 * u2 + u.dot(prediction.Q * u);
-    point.slope = f2 * u2 - y.squaredNorm();
-    if (!std::isfinite(point.value) || !std::isfinite(point.slope)) {
-      point.value = point.slope = std::numeric_limits<Scalar>::infinity();
-    }
-    if (u_out != nullptr) *u_out = u;
-    return point;
-  };
-  auto evaluate = [&](Scalar offset) { return evaluate_with_u(offset, nullptr); };
+  const internal::ExactLagrangian<P, Scalar> lagrangian(prediction, phi_x, problem.rows());
   const Scalar lambda_low = prediction.lambda_low;
   const Scalar asymptotic = std::max(
       lambda_low, (internal::InputWeightScale(prediction) + lambda_low * prediction.norm_F * prediction.norm_F) / f2);
-  const Scalar limit = (rows == nullptr || rows->AdmitsZero()) ? prediction.gamma_bar * qw_phi_x
-                                                               : std::numeric_limits<Scalar>::infinity();
-  const LambdaSearchResult<Scalar> search =
-      MinimizeOverLambda(evaluate, lambda_low, asymptotic * options.search.upper_margin, limit, options.search);
-  result.iterations = search.evaluations;
-  const Scalar rest = (Scalar(1) - prediction.gamma_bar) * qw_phi_x;
-  if (search.outcome == LambdaOutcome::kAtInfinity) {
-    result.U.setZero();
-    result.lambda = lambda_low + search.offset;
-    result.cost = qw_phi_x;
-    result.status = SolverStatus::kLambdaAtInfinity;
-  } else {
-    Inputs u;
-    const LambdaPoint<Scalar> point = evaluate_with_u(search.offset, &u);
-    ++result.iterations;
-    if (!std::isfinite(point.value)) {
-      result = SolverResult<P, Scalar>{};
-      result.status = SolverStatus::kSingular;
-      return result;
-    }
-    result.U = u;
-    result.lambda = lambda_low + search.offset;
-    result.cost = point.value + rest;
-    result.status =
-        search.outcome == LambdaOutcome::kAtLowerBound ? SolverStatus::kLambdaAtLowerBound : SolverStatus::kOk;
-    if (rows != nullptr) result.limits_active = rows->ActiveFlags(result.U);
-  }
-  internal::FinishScaled(s, &result);
-  return result;
+  return internal::SearchLambda(lagrangian, prediction, lambda_low, asymptotic, prediction.QwNormSquared(phi_x),
+                                problem, options.search);
 }
 
 }  // namespace almmpc

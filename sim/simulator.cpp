@@ -378,25 +378,16 @@ double GateIntrusion(const Gate& gate, const std::vector<TraceRow>& trace, doubl
   return worst;
 }
 
-const char* ControllerName(ControllerKind kind) {
-  switch (kind) {
-    case ControllerKind::kMpc:
-      return "mpc";
-    case ControllerKind::kPurePursuit:
-      return "pure-pursuit";
-    case ControllerKind::kStanley:
-      return "stanley";
-    case ControllerKind::kLqr:
-      return "lqr";
-  }
-  return "?";
+ControllerKind ParseControllerKind(const std::string& text, const std::string& option) {
+  ControllerKind kind{};
+  if (EnumFromName(text, kControllerNames, &kind)) return kind;
+  throw InputError(option + ": \"" + text + "\" is not one of mpc, pure-pursuit, stanley, lqr");
 }
 
-ControllerKind ParseControllerKind(const std::string& text, const std::string& option) {
-  for (ControllerKind k :
-       {ControllerKind::kMpc, ControllerKind::kPurePursuit, ControllerKind::kStanley, ControllerKind::kLqr})
-    if (text == ControllerName(k)) return k;
-  throw InputError(option + ": \"" + text + "\" is not one of mpc, pure-pursuit, stanley, lqr");
+SolverKind ParseSolverKind(const std::string& text) {
+  SolverKind kind{};
+  if (EnumFromName(text, kSolverNames, &kind)) return kind;
+  throw InputError("--solver: \"" + text + "\" is not one of alm, exact, structured, nominal");
 }
 
 SimulationOptions SimulationOptions::FromScenario(const Scenario& s) {

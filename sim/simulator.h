@@ -24,10 +24,14 @@ namespace almmpc {
 /// sim/baselines.h (docs/benchmark.md).
 enum class ControllerKind { kMpc, kPurePursuit, kStanley, kLqr };
 
+inline constexpr std::array<const char*, 4> kControllerNames{"mpc", "pure-pursuit", "stanley", "lqr"};
+static_assert(NamesEveryValue(kControllerNames, ControllerKind::kLqr));
 /// "mpc", "pure-pursuit", "stanley", "lqr".
-const char* ControllerName(ControllerKind kind);
+inline const char* ControllerName(ControllerKind kind) { return EnumName(kind, kControllerNames); }
 /// The kind of a name; throws InputError naming `option` and listing the names.
 ControllerKind ParseControllerKind(const std::string& text, const std::string& option = "--controller");
+/// The solver of a name in kSolverNames (online/solver_result.h); throws InputError for --solver.
+SolverKind ParseSolverKind(const std::string& text);
 
 struct SimulationOptions {
   ControllerKind controller = ControllerKind::kMpc;

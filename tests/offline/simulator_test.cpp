@@ -11,10 +11,12 @@
 #include <Eigen/Eigenvalues>
 
 #include "Example1CircleTable.hpp"
+#include "offline/online_lmi_schedule.h"
 #include "offline/table_schedule.h"
 #include "online/generated_schedule.h"
 #include "online/minmax.h"
 #include "sim/compare.h"
+#include "sim/step_report.h"
 #include "test_paths.h"
 
 namespace almmpc {

@@ -1,6 +1,7 @@
 // almmpc — the min-max problem (27) with a horizon chosen at run time: the model data without
 // Φ and F, ‖F‖₂ by Lanczos from products with F and Fᵀ (F is never formed), and the dense
-// condensed ALM path on preallocated storage. The sparse KKT path is in horizon/.
+// condensed ALM path on preallocated storage (heap-allocated at construction, which is why it lives
+// in horizon/ and not in online/). The sparse KKT path is sparse_kkt.h.
 #pragma once
 
 #include <algorithm>
