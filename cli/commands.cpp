@@ -43,13 +43,24 @@ std::map<std::string, std::function<int()>>& Runners() {
   return runners;
 }
 
+// --phi, --speed and --steer of lmi and lookup: an operating point, speed and steering defaulted.
+struct PointFlags {
+  double phi_rad = 0;
+  std::optional<double> speed_mps;
+  std::optional<double> steer_rad;
+};
+
+void AddPointOptions(CLI::App* sub, PointFlags* flags, const std::string& defaults) {
+  sub->add_option("--phi", flags->phi_rad, "reference heading φ_d in rad (default 0)");
+  sub->add_option("--speed", flags->speed_mps, "reference speed v_d in m/s (default: " + defaults + ")");
+  sub->add_option("--steer", flags->steer_rad, "reference steering δ_d in rad (default: " + defaults + ")");
+}
+
 // ---- almmpc lmi ---------------------------------------------------------------------------
 
 struct LmiCommand {
   std::string config;
-  double phi_rad = 0;
-  std::optional<double> speed_mps;
-  std::optional<double> steer_rad;
+  PointFlags at;
   std::optional<std::string> objective;
   std::optional<std::string> multiplier;
 };
@@ -78,26 +89,24 @@ void RegisterLmi(CLI::App& app) {
   auto cmd = std::make_shared<LmiCommand>();
   CLI::App* sub = app.add_subcommand("lmi", "Solve LMI (19) at one operating point and print the solution as JSON");
   sub->add_option("--config", cmd->config, "scenario file (JSON)")->required();
-  sub->add_option("--phi", cmd->phi_rad, "reference heading φ_d in rad (default 0)");
-  sub->add_option("--speed", cmd->speed_mps, "reference speed v_d in m/s (default: the reference's at φ_d)");
-  sub->add_option("--steer", cmd->steer_rad, "reference steering δ_d in rad (default: the reference's at φ_d)");
+  AddPointOptions(sub, &cmd->at, "the reference's at φ_d");
   sub->add_option("--objective", cmd->objective, "analytic-center | max-margin | min-alpha (default: scenario's)");
   sub->add_option("--multiplier", cmd->multiplier, "identity | scalar (default: scenario's)");
   Runners()["lmi"] = [cmd]() {
     Scenario scenario = LoadScenario(cmd->config);
     if (cmd->objective) scenario.lmi.objective = ParseLmiObjective(*cmd->objective);
     if (cmd->multiplier) scenario.lmi.multiplier = ParseMultiplier(*cmd->multiplier);
-    if (!std::isfinite(cmd->phi_rad)) throw InputError("--phi: must be finite");
-    OperatingPoint<double> op = scenario.DefaultOperatingPoint(cmd->phi_rad);
-    if (cmd->speed_mps) {
-      if (!(std::isfinite(*cmd->speed_mps) && *cmd->speed_mps > 0)) throw InputError("--speed: must be > 0");
-      op.speed_mps = *cmd->speed_mps;
+    if (!std::isfinite(cmd->at.phi_rad)) throw InputError("--phi: must be finite");
+    OperatingPoint<double> op = scenario.DefaultOperatingPoint(cmd->at.phi_rad);
+    if (cmd->at.speed_mps) {
+      if (!(std::isfinite(*cmd->at.speed_mps) && *cmd->at.speed_mps > 0)) throw InputError("--speed: must be > 0");
+      op.speed_mps = *cmd->at.speed_mps;
     }
-    if (cmd->steer_rad) {
-      if (!(std::isfinite(*cmd->steer_rad) && std::abs(*cmd->steer_rad) < 1.5)) {
+    if (cmd->at.steer_rad) {
+      if (!(std::isfinite(*cmd->at.steer_rad) && std::abs(*cmd->at.steer_rad) < 1.5)) {
         throw InputError("--steer: |δ_d| must be below 1.5 rad");
       }
-      op.steer_rad = *cmd->steer_rad;
+      op.steer_rad = *cmd->at.steer_rad;
     }
     BarrierSolver solver;
     const LmiSolution s = SolveLmiAt(scenario, op, solver);
@@ -424,9 +433,7 @@ void RegisterCodegen(CLI::App& app) {
 
 struct LookupCommand {
   std::string table;
-  double phi_rad = 0;
-  std::optional<double> speed_mps;
-  std::optional<double> steer_rad;
+  PointFlags at;
   std::optional<std::string> interp;
 };
 
@@ -441,9 +448,7 @@ void RegisterLookup(CLI::App& app) {
   CLI::App* sub =
       app.add_subcommand("lookup", "Print, as JSON, what the controller reads from a table at one operating point");
   sub->add_option("--table", cmd->table, "table file")->required();
-  sub->add_option("--phi", cmd->phi_rad, "reference heading φ_d in rad (default 0)");
-  sub->add_option("--speed", cmd->speed_mps, "reference speed v_d in m/s (default: the table's lowest)");
-  sub->add_option("--steer", cmd->steer_rad, "reference steering δ_d in rad (default: the table's lowest)");
+  AddPointOptions(sub, &cmd->at, "the table's lowest");
   sub->add_option("--interp", cmd->interp, "linear | cubic (default: the table's certified interpolation)");
   Runners()["lookup"] = [cmd]() {
     const Table table = LoadTable(cmd->table);
@@ -453,19 +458,20 @@ void RegisterLookup(CLI::App& app) {
     const std::vector<double> values = table.InterpolationValues();
     const std::vector<std::uint8_t> feasible = table.FeasibleFlags();
     const std::vector<double>* cells = certified ? &table.certification->cell_max_eig : nullptr;
-    const double speed = cmd->speed_mps.value_or(table.speed.min), steer = cmd->steer_rad.value_or(table.steer.min);
+    const double speed = cmd->at.speed_mps.value_or(table.speed.min),
+                 steer = cmd->at.steer_rad.value_or(table.steer.min);
     for (const auto& [name, value] :
-         {std::pair<const char*, double>{"--phi", cmd->phi_rad}, {"--speed", speed}, {"--steer", steer}}) {
+         {std::pair<const char*, double>{"--phi", cmd->at.phi_rad}, {"--speed", speed}, {"--steer", steer}}) {
       if (!std::isfinite(value)) throw InputError(std::string(name) + ": must be a finite number");
     }
     const TableLookupResult<double> r =
-        LookupTable(table.View(values, feasible, cells, interpolation), cmd->phi_rad, speed, steer);
+        LookupTable(table.View(values, feasible, cells, interpolation), cmd->at.phi_rad, speed, steer);
     nlohmann::json out;
     out["table"] = cmd->table;
     out["heading"] = ToString(table.heading);
     out["interp"] = ToString(interpolation);
     out["certified"] = certified;
-    out["at"] = {{"phi_rad", cmd->phi_rad}, {"speed_mps", speed}, {"steer_rad", steer}};
+    out["at"] = {{"phi_rad", cmd->at.phi_rad}, {"speed_mps", speed}, {"steer_rad", steer}};
     const double wbar[9] = {r.x[0], r.x[1], r.x[2], r.x[1], r.x[3], r.x[4], r.x[2], r.x[4], r.x[5]};
     out["Wbar"] = RowMajor<3, 3>(wbar);
     out["Sbar"] = RowMajor<2, 3>(r.x + kValueSbar);

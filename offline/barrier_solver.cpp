@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include <Eigen/Cholesky>
 #include <coin/IpIpoptApplication.hpp>
@@ -147,28 +148,19 @@ class BarrierTnlp : public Ipopt::TNLP {
 };
 
 const char* StatusName(Ipopt::ApplicationReturnStatus s) {
-  switch (s) {
-    case Ipopt::Solve_Succeeded:
-      return "Solve_Succeeded";
-    case Ipopt::Solved_To_Acceptable_Level:
-      return "Solved_To_Acceptable_Level";
-    case Ipopt::Infeasible_Problem_Detected:
-      return "Infeasible_Problem_Detected";
-    case Ipopt::Search_Direction_Becomes_Too_Small:
-      return "Search_Direction_Becomes_Too_Small";
-    case Ipopt::Diverging_Iterates:
-      return "Diverging_Iterates";
-    case Ipopt::Maximum_Iterations_Exceeded:
-      return "Maximum_Iterations_Exceeded";
-    case Ipopt::Restoration_Failed:
-      return "Restoration_Failed";
-    case Ipopt::Error_In_Step_Computation:
-      return "Error_In_Step_Computation";
-    case Ipopt::Invalid_Number_Detected:
-      return "Invalid_Number_Detected";
-    default:
-      return "Ipopt_Error";
-  }
+  static constexpr std::pair<Ipopt::ApplicationReturnStatus, const char*> kNames[] = {
+      {Ipopt::Solve_Succeeded, "Solve_Succeeded"},
+      {Ipopt::Solved_To_Acceptable_Level, "Solved_To_Acceptable_Level"},
+      {Ipopt::Infeasible_Problem_Detected, "Infeasible_Problem_Detected"},
+      {Ipopt::Search_Direction_Becomes_Too_Small, "Search_Direction_Becomes_Too_Small"},
+      {Ipopt::Diverging_Iterates, "Diverging_Iterates"},
+      {Ipopt::Maximum_Iterations_Exceeded, "Maximum_Iterations_Exceeded"},
+      {Ipopt::Restoration_Failed, "Restoration_Failed"},
+      {Ipopt::Error_In_Step_Computation, "Error_In_Step_Computation"},
+      {Ipopt::Invalid_Number_Detected, "Invalid_Number_Detected"}};
+  for (const auto& [status, name] : kNames)
+    if (status == s) return name;
+  return "Ipopt_Error";
 }
 
 // Scaled Newton decrement δ below which an iterate counts as the barrier minimiser: the

@@ -8,15 +8,13 @@
 namespace almmpc {
 
 LmiParameters LmiParameters::FromScenario(const Scenario& s) {
-  LmiParameters p;
-  p.vehicle = s.vehicle;
-  p.q1 = s.q1;
-  p.q2 = s.q2;
-  p.gamma_bar = s.success_probability;
-  p.error_bound = s.error_bound;
-  p.range = s.range;
-  p.multiplier = s.lmi.multiplier;
-  return p;
+  return LmiParameters{.vehicle = s.vehicle,
+                       .q1 = s.q1,
+                       .q2 = s.q2,
+                       .gamma_bar = s.success_probability,
+                       .error_bound = s.error_bound,
+                       .range = s.range,
+                       .multiplier = s.lmi.multiplier};
 }
 
 Eigen::Matrix3d LmiVariables::W() const { return Wbar.inverse(); }

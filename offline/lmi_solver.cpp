@@ -1,11 +1,14 @@
 #include "offline/lmi_solver.h"
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+
+#include "online/enum_names.h"
 
 namespace almmpc {
 namespace {
@@ -175,15 +178,9 @@ bool LinearObjectivePath(const LmiProblem& p, const Eigen::VectorXd& c, const Ei
 }  // namespace
 
 std::string ToString(LmiStatus status) {
-  switch (status) {
-    case LmiStatus::kFeasible:
-      return "feasible";
-    case LmiStatus::kInfeasible:
-      return "infeasible";
-    case LmiStatus::kFailed:
-      return "failed";
-  }
-  return "?";
+  static constexpr std::array<const char*, 3> kNames{"feasible", "infeasible", "failed"};
+  static_assert(NamesEveryValue(kNames, LmiStatus::kFailed));
+  return EnumName(status, kNames);
 }
 
 LmiVariables RotateLmiVariables(const LmiVariables& v, double angle_rad) {

@@ -64,11 +64,14 @@ TEST_CASE("exit codes: step exits 0 when ok and kExitStepNotOk when it stopped o
   CHECK(ok.code == cli::kExitOk);
 
   // Example 1 with H = 1: Algorithm 1 stops on the iteration limit, not on η.
-  nlohmann::json scenario;
-  std::ifstream(test::Example1()) >> scenario;
+  std::ifstream example(test::Example1());
+  nlohmann::json scenario = nlohmann::json::parse(example);
   scenario["alm"]["max_iterations"] = 1;
   const std::filesystem::path limited = dir / "h1.json";
-  std::ofstream(limited) << scenario.dump(2);
+  {
+    std::ofstream out(limited);
+    out << scenario.dump(2);
+  }
   const Outcome stopped = Run("step --config " + limited.string() + step, dir);
   REQUIRE(stopped.output.is_object());
   CHECK(stopped.output["status"] == "iteration-limit");
