@@ -56,14 +56,15 @@ TEST_CASE("exit codes: one code per outcome", "[cli][exit]") {
 
 TEST_CASE("exit codes: step exits 0 when ok and kExitStepNotOk when it stopped on H", "[cli][exit]") {
   const std::filesystem::path dir = TempDir();
-  const std::string step = " --generated --phi 0 --error=-0.1,-0.2,0.2";
+  const std::string step = " --generated --phi 0.3 --error=-0.1,-0.2,0.2";
 
   const Outcome ok = Run("step --config " + test::Example1() + step, dir);
   REQUIRE(ok.output.is_object());
   CHECK(ok.output["status"] == "ok");
   CHECK(ok.code == cli::kExitOk);
 
-  // Example 1 with H = 1: Algorithm 1 stops on the iteration limit, not on η.
+  // Example 1 with H = 1: Algorithm 1 stops on the iteration limit, not on η (with H = 100 it meets
+  // η at this point; at φ = 0 it does not, and the step reports iteration-limit too).
   std::ifstream example(test::Example1());
   nlohmann::json scenario = nlohmann::json::parse(example);
   scenario["alm"]["max_iterations"] = 1;
