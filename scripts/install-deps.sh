@@ -7,6 +7,7 @@ packages=(
   catch2 libcli11-dev libbenchmark-dev libsdp-dev
   gnuplot-nox gcc-arm-none-eabi libnewlib-arm-none-eabi
   clang libclang-rt-14-dev clang-format
+  parallel time procps qemu-system-arm
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -46,3 +46,11 @@ set_tests_properties(package/install_and_find_package PROPERTIES TIMEOUT 900)
 if(EXISTS ${PROJECT_SOURCE_DIR}/.git)
   add_test(NAME style/clang_format COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/format.sh --check)
 endif()
+
+# --- batch: the sharded grid over GNU parallel and the Slurm script's modes, against the unsharded run ---
+if(TARGET almmpc)
+  add_test(NAME batch/grid_parallel_and_slurm
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/batch/run.sh $<TARGET_FILE:almmpc> ${PROJECT_SOURCE_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/batch-work)
+  set_tests_properties(batch/grid_parallel_and_slurm PROPERTIES TIMEOUT 900)
+endif()

@@ -1,27 +1,31 @@
 // almmpc on a Cortex-M4F under QEMU (mps2-an386): one Controller<2, float>::Step with a generated
-// float table, between two marker calls. bench/m4-step runs this image with QEMU's per-instruction
-// execution trace and counts the instructions between the markers; the image prints, region by
-// region, what it measured (label, ALM iterations, step status), in the same order.
-//
-//   ALMMPC_TABLE, ALMMPC_TABLE_HEADER  the generated float table (almmpc codegen --scalar float)
-//   ALMMPC_M4_FIGURE_EIGHT             Example 2's reference (default: Example 1's circle)
+// float table (m4_table.cpp), timed by SysTick on the processor clock. bench/m4-step runs the image
+// with -icount shift=0 (the virtual clock advances 1 ns per instruction executed), so a SysTick
+// interval is an instruction count: ticks x (instructions per tick, calibrated below on a loop of
+// known length). The image prints one line per region: label, ticks, ALM iterations, step status.
 #include <cstdint>
 
 #include "online/controller.h"
-#include "online/generated_schedule.h"
-#include ALMMPC_TABLE_HEADER
 
 extern "C" void m4_puts(const char* text);
-
-// The markers: distinct bodies, so that no pass folds them into one function.
-extern "C" __attribute__((noinline, used)) void m4_mark_begin() { __asm__ volatile("nop"); }
-extern "C" __attribute__((noinline, used)) void m4_mark_end() { __asm__ volatile("nop\n nop"); }
+almmpc::Schedule<float>& M4Schedule();
+int M4Example();
 
 namespace {
 
-using Table = ALMMPC_TABLE;
-using Scalar = Table::Scalar;
-static_assert(sizeof(Scalar) == 4, "bench/m4 measures the float table");
+using Scalar = float;
+
+volatile std::uint32_t* const kSystCsr = reinterpret_cast<volatile std::uint32_t*>(0xE000E010u);
+volatile std::uint32_t* const kSystRvr = reinterpret_cast<volatile std::uint32_t*>(0xE000E014u);
+volatile std::uint32_t* const kSystCvr = reinterpret_cast<volatile std::uint32_t*>(0xE000E018u);
+
+void StartSysTick() {
+  *kSystRvr = 0xFFFFFFu;  // 24-bit down-counter, free running
+  *kSystCvr = 0;
+  *kSystCsr = 0x5u;  // ENABLE, CLKSOURCE = processor clock, no interrupt
+}
+inline std::uint32_t Now() { return *kSystCvr; }
+inline std::uint32_t Ticks(std::uint32_t start, std::uint32_t end) { return (start - end) & 0xFFFFFFu; }
 
 volatile float sink;
 
@@ -39,13 +43,18 @@ void PutInt(long value) {
   m4_puts(p);
 }
 
-void Report(const char* label, int index, int iterations, int status) {
+// region LABEL[/INDEX] ticks T repeats R iterations I status S
+void Report(const char* label, int index, std::uint32_t ticks, int repeats, int iterations, int status) {
   m4_puts("region ");
   m4_puts(label);
   if (index >= 0) {
     m4_puts("/");
     PutInt(index);
   }
+  m4_puts(" ticks ");
+  PutInt(static_cast<long>(ticks));
+  m4_puts(" repeats ");
+  PutInt(repeats);
   m4_puts(" iterations ");
   PutInt(iterations);
   m4_puts(" status ");
@@ -55,15 +64,7 @@ void Report(const char* label, int index, int iterations, int status) {
 
 // The defaults are the paper's Examples 1 and 2 (l = 0.2 m, T = 0.1 s, Q1, Q2, γ̄ = 0.9, Δ_u = 1,
 // M_u = 10, the ALM solver), as in examples/embedded/controller_example.cpp.
-almmpc::ControllerConfig<Scalar> Config() { return almmpc::ControllerConfig<Scalar>{}; }
-
-almmpc::Reference<Scalar> MakeReference() {
-  almmpc::Reference<Scalar> r;
-#ifdef ALMMPC_M4_FIGURE_EIGHT
-  r.kind = almmpc::ReferenceKind::kFigureEight;
-#endif
-  return r;
-}
+const almmpc::ControllerConfig<Scalar> kConfig{};
 
 std::uint32_t rng_state = 11;
 Scalar Uniform(Scalar half_width) {  // xorshift32 in [-half_width, half_width]
@@ -73,66 +74,78 @@ Scalar Uniform(Scalar half_width) {  // xorshift32 in [-half_width, half_width]
   return half_width * (Scalar(2) * static_cast<Scalar>(rng_state >> 8) / Scalar(1 << 24) - Scalar(1));
 }
 
-almmpc::GeneratedSchedule<Table> schedule;
-almmpc::Controller<2, Scalar> controller(Config(), schedule);
-
-int Step(const char* label, int index, const almmpc::ReferenceSample<Scalar>& ref, const almmpc::StateVector<Scalar>& x,
-         almmpc::InputVector<Scalar>* u_quantized) {
-  m4_mark_begin();
-  const auto step = controller.Step(ref, x, true);
-  m4_mark_end();
-  *u_quantized = step.u_quantized;
-  Report(label, index, step.solver.iterations, static_cast<int>(step.status));
-  return static_cast<int>(step.status);
+// A loop of exactly 2 n + 1 instructions (movs, then subs/bne n times), for the calibration.
+__attribute__((noinline)) void KnownLoop(std::uint32_t n) {
+  __asm__ volatile(
+      "   movs r3, %0\n"
+      "1: subs r3, r3, #1\n"
+      "   bne 1b\n"
+      :
+      : "r"(n)
+      : "r3", "cc");
 }
 
 }  // namespace
 
 int main() {
-  const almmpc::ControllerConfig<Scalar> config = Config();
-  const almmpc::Reference<Scalar> reference = MakeReference();
-
-  // Calibration: the markers alone (subtracted from every region by bench/m4-step).
-  m4_mark_begin();
-  m4_mark_end();
-  Report("empty", -1, 0, 0);
-
-  // The table lookup alone, at a few headings on the reference.
-  for (int k = 0; k < 3; ++k) {
-    const auto op = reference.Sample(Scalar(2.0) * Scalar(k), config.vehicle.wheelbase_m).Operating();
-    m4_mark_begin();
-    const auto entry = Table::Lookup(op.heading_rad, op.speed_mps, op.steer_rad);
-    m4_mark_end();
-    sink = entry.W[0];
-    Report("lookup", k, 0, entry.valid ? 0 : 1);
-  }
-
-  // The closed loop on the linear error model from the scenario's initial error.
-#ifdef ALMMPC_M4_FIGURE_EIGHT
-  almmpc::StateVector<Scalar> x(Scalar(0), Scalar(-0.25), Scalar(2.2));
-#else
+  almmpc::Schedule<Scalar>& schedule = M4Schedule();
+  static almmpc::Controller<2, Scalar> controller(kConfig, schedule);
+  almmpc::Reference<Scalar> reference;  // Example 1's circle
   almmpc::StateVector<Scalar> x(Scalar(-0.1), Scalar(-0.2), Scalar(0.2));
-#endif
-  int failures = 0;
-  for (int k = 0; k < ALMMPC_M4_CLOSED_LOOP_STEPS; ++k) {
-    const auto ref = reference.Sample(Scalar(0.1) * Scalar(k), config.vehicle.wheelbase_m);
-    almmpc::InputVector<Scalar> u;
-    const int status = Step("closed_loop", k, ref, x, &u);
-    failures += status == static_cast<int>(almmpc::StepStatus::kOk) ||
-                        status == static_cast<int>(almmpc::StepStatus::kIterationLimit)
-                    ? 0
-                    : 1;
-    const auto op = ref.Operating();
-    x = almmpc::ErrorModelA(op, config.vehicle) * x + almmpc::ErrorModelB(op, config.vehicle) * u;
+  if (M4Example() == 2) {  // Example 2's figure-eight and its initial error
+    reference.kind = almmpc::ReferenceKind::kFigureEight;
+    x = almmpc::StateVector<Scalar>(Scalar(0), Scalar(-0.25), Scalar(2.2));
+  }
+  StartSysTick();
+
+  // Calibration: an empty interval, and a loop of known length.
+  std::uint32_t t0 = Now();
+  std::uint32_t t1 = Now();
+  Report("empty", -1, Ticks(t0, t1), 1, 0, 0);
+  constexpr std::uint32_t kLoop = 1000000;
+  t0 = Now();
+  KnownLoop(kLoop);
+  t1 = Now();
+  Report("loop_2000001", -1, Ticks(t0, t1), 1, 0, 0);
+
+  // The schedule lookup alone (what Step calls first), 100 times per interval.
+  for (int k = 0; k < 3; ++k) {
+    const auto op = reference.Sample(Scalar(2.0) * Scalar(k), kConfig.vehicle.wheelbase_m).Operating();
+    almmpc::ScheduleEntry<Scalar> entry;
+    almmpc::ScheduleStatus status{};
+    t0 = Now();
+    for (int r = 0; r < 100; ++r) {
+      status = schedule.Lookup(op, &entry);
+      __asm__ volatile("" ::: "memory");
+    }
+    t1 = Now();
+    sink = entry.alpha_u;
+    Report("lookup", k, Ticks(t0, t1), 100, 0, static_cast<int>(status));
   }
 
-  // Random errors in ±0.2 on the reference at t = 0.1 k (as the host benchmark's step_p2).
-  for (int k = 0; k < ALMMPC_M4_RANDOM_STEPS; ++k) {
-    const auto ref = reference.Sample(Scalar(0.1) * Scalar(k), config.vehicle.wheelbase_m);
-    const Scalar e0 = Uniform(Scalar(0.2)), e1 = Uniform(Scalar(0.2)), e2 = Uniform(Scalar(0.2));
-    almmpc::InputVector<Scalar> u;
-    Step("random", k, ref, almmpc::StateVector<Scalar>(e0, e1, e2), &u);
-    sink = u[0];
+  // One step: the closed loop on the linear error model from the scenario's initial error, then
+  // random errors in ±0.2 on the reference at t = 0.1 k (as the host benchmark's step_p2).
+  int failures = 0;
+  for (int k = 0; k < ALMMPC_M4_CLOSED_LOOP_STEPS + ALMMPC_M4_RANDOM_STEPS; ++k) {
+    const bool closed_loop = k < ALMMPC_M4_CLOSED_LOOP_STEPS;
+    const int j = closed_loop ? k : k - ALMMPC_M4_CLOSED_LOOP_STEPS;
+    const auto ref = reference.Sample(Scalar(0.1) * Scalar(j), kConfig.vehicle.wheelbase_m);
+    almmpc::StateVector<Scalar> e = x;
+    if (!closed_loop) e = almmpc::StateVector<Scalar>(Uniform(Scalar(0.2)), Uniform(Scalar(0.2)), Uniform(Scalar(0.2)));
+    t0 = Now();
+    const auto step = controller.Step(ref, e, true);
+    t1 = Now();
+    const int status = static_cast<int>(step.status);
+    Report(closed_loop ? "closed_loop" : "random", j, Ticks(t0, t1), 1, step.solver.iterations, status);
+    if (closed_loop) {
+      failures += status == static_cast<int>(almmpc::StepStatus::kOk) ||
+                          status == static_cast<int>(almmpc::StepStatus::kIterationLimit)
+                      ? 0
+                      : 1;
+      const auto op = ref.Operating();
+      x = almmpc::ErrorModelA(op, kConfig.vehicle) * x + almmpc::ErrorModelB(op, kConfig.vehicle) * step.u_quantized;
+    }
+    sink = step.u_quantized[0];
   }
   m4_puts(failures == 0 ? "done\n" : "closed loop: a step fell back (status other than 0 or 6)\n");
   return failures == 0 ? 0 : 1;

@@ -45,7 +45,3 @@ void Reset_Handler(void) {
   __libc_init_array();
   m4_exit(main());
 }
-
-// newlib's __libc_init_array calls _init; crti/crtn are not linked (-nostartfiles).
-void _init(void) {}
-void _fini(void) {}
