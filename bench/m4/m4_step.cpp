@@ -10,6 +10,8 @@
 extern "C" void m4_puts(const char* text);
 almmpc::Schedule<float>& M4Schedule();
 int M4Example();
+int M4ClosedLoopSteps();
+int M4RandomSteps();
 
 namespace {
 
@@ -126,9 +128,10 @@ int main() {
   // One step: the closed loop on the linear error model from the scenario's initial error, then
   // random errors in ±0.2 on the reference at t = 0.1 k (as the host benchmark's step_p2).
   int failures = 0;
-  for (int k = 0; k < ALMMPC_M4_CLOSED_LOOP_STEPS + ALMMPC_M4_RANDOM_STEPS; ++k) {
-    const bool closed_loop = k < ALMMPC_M4_CLOSED_LOOP_STEPS;
-    const int j = closed_loop ? k : k - ALMMPC_M4_CLOSED_LOOP_STEPS;
+  const int closed_loop_steps = M4ClosedLoopSteps();
+  for (int k = 0; k < closed_loop_steps + M4RandomSteps(); ++k) {
+    const bool closed_loop = k < closed_loop_steps;
+    const int j = closed_loop ? k : k - closed_loop_steps;
     const auto ref = reference.Sample(Scalar(0.1) * Scalar(j), kConfig.vehicle.wheelbase_m);
     almmpc::StateVector<Scalar> e = x;
     if (!closed_loop) e = almmpc::StateVector<Scalar>(Uniform(Scalar(0.2)), Uniform(Scalar(0.2)), Uniform(Scalar(0.2)));

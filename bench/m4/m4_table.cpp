@@ -3,6 +3,7 @@
 //
 //   ALMMPC_TABLE, ALMMPC_TABLE_HEADER  the generated float table (almmpc codegen --scalar float)
 //   ALMMPC_M4_EXAMPLE                  1 (Example 1's circle, default) or 2 (Example 2's figure-eight)
+//   ALMMPC_M4_CLOSED_LOOP_STEPS, ALMMPC_M4_RANDOM_STEPS  how many states of each kind
 #include "online/generated_schedule.h"
 #include ALMMPC_TABLE_HEADER
 
@@ -18,3 +19,7 @@ almmpc::Schedule<float>& M4Schedule() {
 }
 
 int M4Example() { return ALMMPC_M4_EXAMPLE; }
+
+// How many states to step (here, so that m4_step.cpp compiles once per level whatever the counts).
+int M4ClosedLoopSteps() { return ALMMPC_M4_CLOSED_LOOP_STEPS; }
+int M4RandomSteps() { return ALMMPC_M4_RANDOM_STEPS; }
