@@ -184,11 +184,23 @@ void Register() {
   }
 }
 
-// --- per-point LMI: Ipopt warm-started against CSDP on the same problems ---------------------
+// --- per-point LMI: Ipopt (cold and warm) against CSDP on the same problems ------------------
+// At each of `points` headings of Example 1, on the same LmiProblem:
+//   - cold: SolveLmi with no warm start. For the analytic center that is phase I (the max-margin
+//     path until a strictly feasible point) plus the centring: the whole solve from nothing;
+//   - warm: SolveLmi warm-started from the analytic center of the heading 1° away (what the grid
+//     driver has at hand, not rotated onto this heading);
+//   - CSDP: SolveMaxMarginCsdp, which always starts cold.
+// Times are the solvers' own wall times (LmiSolution/CsdpResult::solve_time_s); the figures are
+// medians over the points, and the ratios are of those medians.
 struct LmiFigures {
-  double ipopt_warm_ms = 0, ipopt_cold_ms = 0, csdp_ms = 0, center_warm_ms = 0;
-  int points = 0, warm_used = 0;
-  double worst_relative_difference = 0;
+  double center_cold_ms = 0, center_warm_ms = 0;          // analytic center
+  double max_margin_cold_ms = 0, max_margin_warm_ms = 0;  // max-margin
+  double csdp_ms = 0;                                     // CSDP max-margin
+  int center_cold_iterations = 0, center_warm_iterations = 0, max_margin_cold_iterations = 0,
+      max_margin_warm_iterations = 0;  // medians, Ipopt iterations of all stages
+  int points = 0, warm_used = 0, certified = 0;
+  double worst_relative_difference = 0;  // of the max-margin optima, Ipopt (cold and warm) against CSDP
 };
 
 double Median(std::vector<double> v) {
@@ -205,33 +217,47 @@ LmiFigures MeasureLmi(const Scenario& s, int points) {
   center.objective = LmiObjective::kAnalyticCenter;
   const LmiParameters params = LmiParameters::FromScenario(s);
   const double neighbour = 2 * kPi / 360;  // the warm start: the solution 1° away
-  std::vector<double> warm, cold, csdp, center_warm;
+  std::vector<double> center_cold, center_warm, mm_cold, mm_warm, csdp;
+  std::vector<double> it_center_cold, it_center_warm, it_mm_cold, it_mm_warm;
   LmiFigures f;
   for (int i = 0; i < points; ++i) {
     const double phi = 2 * kPi * i / points;
     const LmiProblem problem = AssembleLmi(params, s.DefaultOperatingPoint(phi));
     const LmiProblem previous = AssembleLmi(params, s.DefaultOperatingPoint(phi - neighbour));
-    // The warm start is the neighbour's analytic center (what the grid driver has at hand; a
-    // max-margin optimum sits on the boundary and is not strictly feasible 1° away).
+    // The warm start is the neighbour's analytic center (a max-margin optimum sits on the
+    // boundary and is not strictly feasible 1° away).
     const LmiSolution start_center = SolveLmi(previous, center, solver);
-    const LmiSolution w = SolveLmi(problem, max_margin, solver, &start_center.variables);
-    const LmiSolution c = SolveLmi(problem, max_margin, solver);
+    const LmiSolution cc = SolveLmi(problem, center, solver);
     const LmiSolution wc = SolveLmi(problem, center, solver, &start_center.variables);
+    const LmiSolution cm = SolveLmi(problem, max_margin, solver);
+    const LmiSolution wm = SolveLmi(problem, max_margin, solver, &start_center.variables);
     const CsdpResult d = SolveMaxMarginCsdp(problem);
-    warm.push_back(w.solve_time_s * 1e3);
-    cold.push_back(c.solve_time_s * 1e3);
+    center_cold.push_back(cc.solve_time_s * 1e3);
     center_warm.push_back(wc.solve_time_s * 1e3);
+    mm_cold.push_back(cm.solve_time_s * 1e3);
+    mm_warm.push_back(wm.solve_time_s * 1e3);
     csdp.push_back(d.solve_time_s * 1e3);
-    f.warm_used += w.warm_started ? 1 : 0;
-    f.worst_relative_difference =
-        std::max(f.worst_relative_difference,
-                 std::abs(w.objective_value - d.value) / std::max(std::abs(w.objective_value), std::abs(d.value)));
+    it_center_cold.push_back(cc.iterations);
+    it_center_warm.push_back(wc.iterations);
+    it_mm_cold.push_back(cm.iterations);
+    it_mm_warm.push_back(wm.iterations);
+    f.warm_used += (wc.warm_started ? 1 : 0) + (wm.warm_started ? 1 : 0);
+    for (const LmiSolution* x : {&cc, &wc, &cm, &wm}) f.certified += x->status == LmiStatus::kFeasible ? 1 : 0;
+    for (const LmiSolution* m : {&cm, &wm})
+      f.worst_relative_difference =
+          std::max(f.worst_relative_difference,
+                   std::abs(m->objective_value - d.value) / std::max(std::abs(m->objective_value), std::abs(d.value)));
   }
   f.points = points;
-  f.ipopt_warm_ms = Median(warm);
-  f.ipopt_cold_ms = Median(cold);
+  f.center_cold_ms = Median(center_cold);
   f.center_warm_ms = Median(center_warm);
+  f.max_margin_cold_ms = Median(mm_cold);
+  f.max_margin_warm_ms = Median(mm_warm);
   f.csdp_ms = Median(csdp);
+  f.center_cold_iterations = static_cast<int>(Median(it_center_cold));
+  f.center_warm_iterations = static_cast<int>(Median(it_center_warm));
+  f.max_margin_cold_iterations = static_cast<int>(Median(it_mm_cold));
+  f.max_margin_warm_iterations = static_cast<int>(Median(it_mm_warm));
   return f;
 }
 
@@ -304,13 +330,26 @@ void PrintReport(const LmiFigures& lmi, const GridFigures& grid) {
               lg.p99_ns / kLookupBatch);
   std::printf("%-44s %11.1f ns %11.1f ns\n", "lookup, table file", lt.median_ns / kLookupBatch,
               lt.p99_ns / kLookupBatch);
-  std::printf("%-44s %11.2f ms %14s   (%d points, warm start used at %d)\n", "LMI per point, Ipopt max-margin warm",
-              lmi.ipopt_warm_ms, "", lmi.points, lmi.warm_used);
-  std::printf("%-44s %11.2f ms\n", "LMI per point, Ipopt max-margin cold", lmi.ipopt_cold_ms);
-  std::printf("%-44s %11.2f ms\n", "LMI per point, Ipopt analytic center warm", lmi.center_warm_ms);
-  std::printf("%-44s %11.2f ms %14s   Ipopt warm <= CSDP: %s (ratio %.1f; optima agree to %.1e)\n",
-              "LMI per point, CSDP max-margin", lmi.csdp_ms, "", Verdict(lmi.ipopt_warm_ms <= lmi.csdp_ms),
-              lmi.ipopt_warm_ms / lmi.csdp_ms, lmi.worst_relative_difference);
+  // LMI (19) per point, Example 1 (MeasureLmi: cold = no warm start, phase I included).
+  std::printf("%-44s %11.2f ms %14s   (%d headings; Ipopt certified %d of %d solves, warm start used %d of %d)\n",
+              "LMI per point, CSDP max-margin (cold)", lmi.csdp_ms, "", lmi.points, lmi.certified, 4 * lmi.points,
+              lmi.warm_used, 2 * lmi.points);
+  auto lmi_row = [](const char* name, double ms, int iterations) {
+    std::printf("%-44s %11.2f ms %14s   %d Ipopt iterations\n", name, ms, "", iterations);
+  };
+  lmi_row("LMI per point, Ipopt analytic center cold", lmi.center_cold_ms, lmi.center_cold_iterations);
+  lmi_row("LMI per point, Ipopt analytic center warm", lmi.center_warm_ms, lmi.center_warm_iterations);
+  lmi_row("LMI per point, Ipopt max-margin cold", lmi.max_margin_cold_ms, lmi.max_margin_cold_iterations);
+  lmi_row("LMI per point, Ipopt max-margin warm", lmi.max_margin_warm_ms, lmi.max_margin_warm_iterations);
+  const double cold_ratio = lmi.center_cold_ms / lmi.csdp_ms;
+  const double mm_ratio = lmi.max_margin_cold_ms / lmi.csdp_ms, mm_warm_ratio = lmi.max_margin_warm_ms / lmi.csdp_ms;
+  std::printf("%-44s %13.2fx %14s   <= 2x: %s\n", "LMI cold (phase I + center) / CSDP", cold_ratio, "",
+              Verdict(cold_ratio <= 2.0));
+  std::printf("%-44s %11.2f ms %14s   <= 1 ms: %s\n", "LMI analytic center warm", lmi.center_warm_ms, "",
+              Verdict(lmi.center_warm_ms <= 1.0));
+  std::printf("%-44s %13.2fx %14s   <= 3x: %s (warm %.2fx: %s; optima agree to %.1e)\n", "LMI max-margin cold / CSDP",
+              mm_ratio, "", Verdict(mm_ratio <= 3.0), mm_warm_ratio, Verdict(mm_warm_ratio <= 3.0),
+              lmi.worst_relative_difference);
   std::printf("\nper step against the horizon (ALM, Example 1, HorizonController):\n");
   std::printf("%5s %14s %14s %14s %14s %10s\n", "p", "dense median", "dense p99", "sparse median", "sparse p99",
               "dense/sparse");

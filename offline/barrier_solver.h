@@ -21,6 +21,8 @@ struct BarrierProblem {
   Eigen::VectorXd linear;           ///< c (size n; zero for an analytic center).
   double mu = 1.0;                  ///< barrier weight μ > 0.
   std::vector<AffineMatrix> cones;  ///< Gₖ(z), each must be ≻ 0.
+  /// Ipopt is stopped once the scaled Newton decrement at its iterate is at most this.
+  double stop_decrement = 1e-9;
   int NumVariables() const { return static_cast<int>(linear.size()); }
 };
 

@@ -10,8 +10,15 @@
 namespace almmpc {
 namespace {
 
-// Barrier weight reduction per path-following stage.
-constexpr double kMuFactor = 0.1;
+// Barrier weight reduction per stage of the max-margin path (phase I included). Each stage
+// starts from the tangent prediction of the next centre (Predict), so a long step costs few
+// Ipopt iterations: 0.02 takes fewer iterations in all than 0.1 or 0.05 on Example 1.
+constexpr double kMuFactor = 0.02;
+// The min-alpha path keeps its step (its inner problems stall near their optimum).
+constexpr double kLinearPathMuFactor = 0.1;
+// Scaled Newton decrement at which a max-margin stage stops centring: below the acceptance
+// threshold 1e-3 of BarrierSolver, where the gap bound 2·degree·μ holds with room.
+constexpr double kPathStopDecrement = 5e-4;
 
 // The affine function −M(x) − margin·I (≻ 0 is the certified feasible set).
 AffineMatrix NegatedLmi(const LmiProblem& p, double margin) {
@@ -64,6 +71,28 @@ bool StrictlyFeasible(const LmiProblem& p, const Eigen::VectorXd& x, double marg
   return EvaluateBarrier(b, x, &value, nullptr, nullptr);
 }
 
+// Moves the centre z(μ) of `b` towards z(σμ) along the central path's tangent: with the
+// objective's gradient g and Hessian H at z (g = 0 at the exact centre), dz/dμ = −H⁻¹(g − c)/μ,
+// so the first-order prediction is z + (1 − σ) H⁻¹(g − c). The step is halved until the point
+// stays strictly inside the domain (z is kept if none does); Ipopt then centres from there.
+void Predict(const BarrierProblem& b, double sigma, Eigen::VectorXd* z) {
+  double value = 0;
+  Eigen::VectorXd g;
+  Eigen::MatrixXd h;
+  if (!EvaluateBarrier(b, *z, &value, &g, &h)) return;
+  const Eigen::LLT<Eigen::MatrixXd> llt(h);
+  if (llt.info() != Eigen::Success) return;
+  const Eigen::VectorXd step = (1 - sigma) * llt.solve(g - b.linear);
+  if (!step.allFinite()) return;
+  for (double alpha = 1; alpha > 1e-3; alpha *= 0.5) {
+    const Eigen::VectorXd trial = *z + alpha * step;
+    if (EvaluateBarrier(b, trial, &value, nullptr, nullptr)) {
+      *z = trial;
+      return;
+    }
+  }
+}
+
 struct PathResult {
   Eigen::VectorXd x;
   double t = 0;
@@ -92,8 +121,12 @@ PathResult MaxMarginPath(const LmiProblem& p, const Eigen::VectorXd& x0, const L
   Eigen::VectorXd z(n + 1);
   z.head(n) = x0;
   const double eig0 = MaxEig(p.lmi.Evaluate(x0));
-  z[n] = eig0 + std::max(1.0, std::abs(eig0));
-  b.mu = std::max(1.0, std::abs(eig0)) / degree;
+  // Start t a distance s₀ above λ_max(M(x₀)) with μ₀ = s₀/degree: a start that already
+  // satisfies the LMI (a warm start) begins at its own scale |λ_max|, not at 1.
+  const double s0 = eig0 < 0 ? std::max(std::abs(eig0), 1e-12) : std::max(1.0, std::abs(eig0));
+  z[n] = eig0 + s0;
+  b.mu = s0 / degree;
+  b.stop_decrement = kPathStopDecrement;
   PathResult out;
   double achieved_gap = std::numeric_limits<double>::infinity();  // of the last centred stage
   for (int stage = 0; stage < options.max_stages; ++stage) {
@@ -113,7 +146,8 @@ PathResult MaxMarginPath(const LmiProblem& p, const Eigen::VectorXd& x0, const L
     }
     const double gap = 2.0 * degree * b.mu;  // ≥ t(μ) − t* near the central path
     achieved_gap = gap;
-    if (phase_one && out.t < -options.margin && gap < 0.5 * std::abs(t + options.margin)) {
+    // Any strictly feasible point starts the analytic center: its solve is certified itself.
+    if (phase_one && out.t < -options.margin && StrictlyFeasible(p, out.x, options.margin)) {
       out.converged = true;
       return out;
     }
@@ -124,6 +158,7 @@ PathResult MaxMarginPath(const LmiProblem& p, const Eigen::VectorXd& x0, const L
       out.converged = true;
       return out;
     }
+    Predict(b, kMuFactor, &z);
     b.mu *= kMuFactor;
   }
   return out;
@@ -167,7 +202,7 @@ bool LinearObjectivePath(const LmiProblem& p, const Eigen::VectorXd& c, const Ei
     *x = r.z;
     if (!r.converged) return false;
     if (degree * b.mu <= relative_gap * scale(*x)) return true;
-    b.mu *= kMuFactor;
+    b.mu *= kLinearPathMuFactor;
   }
   return false;
 }
