@@ -314,9 +314,12 @@ struct BarrierSolver::Impl {
       options.SetStringValue("sb", "yes");
       options.SetStringValue("hessian_approximation", "exact");
       options.SetStringValue("nlp_scaling_method", "none");
-      options.SetNumericValue("tol", 1e-9);
-      options.SetNumericValue("acceptable_tol", 1e-6);
-      options.SetIntegerValue("acceptable_iter", 2);
+      // The intermediate callback stops Ipopt on the scale-free Newton decrement. Ipopt's own
+      // tests are absolute in the gradient, which at small μ is tiny long before the iterate is
+      // centred: its tolerance is set below any gradient met here, and its "acceptable"
+      // termination is off.
+      options.SetNumericValue("tol", 1e-14);
+      options.SetIntegerValue("acceptable_iter", 0);
       options.SetIntegerValue("max_iter", 100);
       options.SetStringValue("mu_strategy", "monotone");
       // One linear solve per iteration: Ipopt still refines when the residual is too large

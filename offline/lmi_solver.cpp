@@ -121,9 +121,11 @@ PathResult MaxMarginPath(const LmiProblem& p, const Eigen::VectorXd& x0, const L
   Eigen::VectorXd z(n + 1);
   z.head(n) = x0;
   const double eig0 = MaxEig(p.lmi.Evaluate(x0));
-  // Start t a distance s₀ above λ_max(M(x₀)) with μ₀ = s₀/degree: a start that already
-  // satisfies the LMI (a warm start) begins at its own scale |λ_max|, not at 1.
-  const double s0 = eig0 < 0 ? std::max(std::abs(eig0), 1e-12) : std::max(1.0, std::abs(eig0));
+  // Start t a distance s₀ above λ_max(M(x₀)) with μ₀ = s₀/degree. A start that already
+  // satisfies the LMI (a warm start) begins at its own scale |λ_max|, and so does phase I, which
+  // only has to reach λ_max < −margin; the full path from an infeasible start begins at
+  // max(1, λ_max), which takes fewer Ipopt iterations in all on Example 1.
+  const double s0 = eig0 < 0 ? std::max(std::abs(eig0), 1e-12) : phase_one ? std::max(eig0, 1e-2) : std::max(1.0, eig0);
   z[n] = eig0 + s0;
   b.mu = s0 / degree;
   b.stop_decrement = kPathStopDecrement;
