@@ -36,6 +36,7 @@
 #include "offline/csdp_backend.h"
 #include "offline/grid_driver.h"
 #include "offline/lmi_solver.h"
+#include "offline/online_lmi_schedule.h"
 #include "offline/table_schedule.h"
 #include "online/controller.h"
 #include "online/generated_schedule.h"
@@ -275,8 +276,8 @@ GridFigures MeasureGrid(const std::string& cli, const std::string& config, const
   if (pid == 0) {
     const int devnull = open("/dev/null", O_WRONLY);
     if (devnull >= 0) dup2(devnull, 1);
-    execl(cli.c_str(), cli.c_str(), "grid", "--config", config.c_str(), "--phi-points", "360", "--threads", "2",
-          "--out", out.c_str(), static_cast<char*>(nullptr));
+    execl(cli.c_str(), cli.c_str(), "grid", "--config", config.c_str(), "--heading", "gridded", "--phi-points", "360",
+          "--threads", "2", "--out", out.c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
   int status = 0;
@@ -392,7 +393,7 @@ int main(int argc, char** argv) {
   Fixture f;
   f.scenario = LoadScenario(config);
   GridOptions grid;
-  grid.phi_points = Example1CircleTable::kPhiPoints;
+  grid.phi_points = std::max(Example1CircleTable::kPhiPoints, 2);  // a reduced table has 1 heading point
   f.table = SolveGrid(f.scenario, grid);
   f.table.certification = CertifyTable(f.table, {});
   f.params = LmiParameters::FromScenario(f.scenario);

@@ -1,5 +1,5 @@
 // almmpc — the iteration of Algorithm 1 written once, for every linear-algebra path: the
-// fixed-size condensed path (alm_solver.h), the runtime-horizon dense path (horizon_dense.h) and
+// fixed-size condensed path (alm_solver.h), the runtime-horizon dense path (horizon/horizon_dense.h) and
 // the sparse KKT path (horizon/sparse_kkt.h). The paths differ only in how they solve (36) for U.
 #pragma once
 

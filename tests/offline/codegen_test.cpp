@@ -13,6 +13,8 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <limits>
+
 #include <catch2/catch.hpp>
 
 #include "Example1CircleTable.hpp"
@@ -89,8 +91,10 @@ TEST_CASE("the generated lookup reproduces grid points exactly and wraps periodi
   const auto far = T::Lookup(0.3 + 2 * M_PI * 1e5, speed, steer);
   REQUIRE(far.valid);
   for (int k = 0; k < 9; ++k) CHECK(far.W[k] == Approx(near.W[k]).epsilon(1e-8));
-  // The wrap point itself: 0 and 2π give the first node.
-  CHECK(T::Lookup(0.0, speed, steer).W[0] == T::Lookup(2 * M_PI, speed, steer).W[0]);
+  // The wrap point itself: 0 and 2π give the first node. Bit for bit on a gridded table; a
+  // reduced table rotates by the wrapped angle, 2π − fl(2π) ≠ 0, so a few ulp there.
+  CHECK(T::Lookup(0.0, speed, steer).W[0] ==
+        Approx(T::Lookup(2 * M_PI, speed, steer).W[0]).epsilon(8 * std::numeric_limits<double>::epsilon()));
 }
 
 TEST_CASE("outside the speed/steer grid the generated lookup clamps and raises the flag", "[codegen]") {

@@ -26,7 +26,7 @@ class LegacyCondensedAlmKernel {
   /// `constraints` (may be null): the input limits; (36) becomes a strictly convex QP in U, solved
   /// exactly by RefineWithConstraints on the same Cholesky factor.
   LegacyCondensedAlmKernel(const Prediction<P, Scalar>& prediction, const StackedState<P, Scalar>& phi_x,
-                     const InputConstraints<P, Scalar>* constraints = nullptr)
+                           const InputConstraints<P, Scalar>* constraints = nullptr)
       : q_(prediction.Q),
         lambda_low_(prediction.lambda_low),
         constraints_(constraints != nullptr && !constraints->Empty() ? constraints : nullptr) {
