@@ -41,6 +41,7 @@
 #include "online/controller.h"
 #include "online/generated_schedule.h"
 #include "sim/simulator.h"
+#include "tests/online/legacy_alm_kernel.h"
 
 namespace {
 
@@ -74,6 +75,9 @@ struct Fixture {
   LmiOptions lmi;
   std::vector<ReferenceSample<double>> refs;
   std::vector<StateVector<double>> errors;
+  // States met in the closed loop: Example 1 simulated with the generated table (its trace).
+  std::vector<ReferenceSample<double>> loop_refs;
+  std::vector<StateVector<double>> loop_errors;
 };
 Fixture* fixture = nullptr;
 
@@ -108,6 +112,93 @@ void StepP2(benchmark::State& state, const std::string& key, MakeSchedule make, 
     const StepResult<2, double> r = controller->Step(fixture->refs[i], fixture->errors[i], true);
     if (key == "step_p2/generated") alm_iterations.push_back(r.solver.iterations);
     return r.u_quantized(0);
+  });
+}
+
+std::vector<int> loop_iterations;  // per step of step_p2/closed_loop
+
+// The closed-loop distribution: the states of a simulated run, in order, through one controller.
+void BM_StepClosedLoop(benchmark::State& state, const std::string& key) {
+  const ControllerConfig<double> config = ControllerConfigFromScenario(fixture->scenario, SolverKind::kAlm);
+  GeneratedSchedule<Example1CircleTable> schedule;
+  Controller<2, double> controller(config, schedule);
+  const int n = static_cast<int>(fixture->loop_errors.size());
+  int k = 0;
+  TimedLoop(state, key, [&](int) {
+    const StepResult<2, double> r = controller.Step(fixture->loop_refs[k], fixture->loop_errors[k], true);
+    loop_iterations.push_back(r.solver.iterations);
+    k = (k + 1) % n;
+    return r.u_quantized(0);
+  });
+}
+
+// --- one ALM iteration, and the step forced to H iterations -----------------------------------
+// RunAlmLoop with η = −∞ runs exactly H iterations (Algorithm 1 with its stop test never met):
+// the time of one call over H is the time of one iteration, without the per-step work (lookup,
+// prediction, the kernel's per-step data). The kernels are built outside the timed region.
+constexpr int kForcedIterations = 100;
+constexpr int kIterationStates = 200;
+std::map<std::string, int> forced_short;  // calls that stopped before H (non-finite), by key
+
+template <typename Scalar>
+Prediction<2, Scalar> PredictionAt(int i) {
+  const ControllerConfig<double> config = ControllerConfigFromScenario(fixture->scenario, SolverKind::kAlm);
+  GeneratedSchedule<Example1CircleTable> schedule;
+  StepResult<2, double> result;
+  internal::StepFrame<double> frame;
+  internal::BeginStep(config, true, schedule, fixture->refs[i], fixture->errors[i], true, &result, &frame);
+  PredictionWeights<Scalar> w;
+  w.Q1 = frame.weights.Q1.cast<Scalar>();
+  w.Q2 = frame.weights.Q2.cast<Scalar>();
+  w.W = frame.weights.W.cast<Scalar>();
+  w.gamma_bar = Scalar(frame.weights.gamma_bar);
+  w.error_bound = Scalar(frame.weights.error_bound);
+  w.range = Scalar(frame.weights.range);
+  w.alpha_u = Scalar(frame.weights.alpha_u);
+  return MakePrediction<2, Scalar>(frame.A.cast<Scalar>(), frame.B.cast<Scalar>(), w);
+}
+
+template <typename Scalar, typename Kernel>
+void BM_AlmIteration(benchmark::State& state, const std::string& key) {
+  std::vector<Prediction<2, Scalar>> predictions;
+  std::vector<Kernel> kernels;
+  predictions.reserve(kIterationStates);
+  kernels.reserve(kIterationStates);
+  for (int i = 0; i < kIterationStates; ++i) {
+    predictions.push_back(PredictionAt<Scalar>(i));
+    const StackedState<2, Scalar> phi_x = predictions.back().Phi * fixture->errors[i].cast<Scalar>();
+    kernels.emplace_back(predictions.back(), phi_x);
+  }
+  AlmOptions<Scalar> options;
+  options.max_iterations = kForcedIterations;
+  options.eta = -std::numeric_limits<Scalar>::infinity();
+  int k = 0;
+  TimedLoop(state, key, [&](int) {
+    const AlmLoopResult<Scalar> r = RunAlmLoop(kernels[k], predictions[k].lambda_low, predictions[k].f, options);
+    if (r.iterations != kForcedIterations) ++forced_short[key];
+    k = (k + 1) % kIterationStates;
+    return r.cost;
+  });
+}
+
+// The worst step: the whole ALM step (checks, lookup, A_k, B_k, prediction, kernel) with H
+// iterations forced as above.
+void BM_StepForcedH(benchmark::State& state, const std::string& key) {
+  const ControllerConfig<double> config = ControllerConfigFromScenario(fixture->scenario, SolverKind::kAlm);
+  GeneratedSchedule<Example1CircleTable> schedule;
+  AlmOptions<double> options;
+  options.max_iterations = kForcedIterations;
+  options.eta = -std::numeric_limits<double>::infinity();
+  TimedLoop(state, key, [&](int i) {
+    StepResult<2, double> result;
+    internal::StepFrame<double> frame;
+    internal::BeginStep(config, true, schedule, fixture->refs[i], fixture->errors[i], true, &result, &frame);
+    const Prediction<2, double> prediction = MakePrediction<2, double>(frame.A, frame.B, frame.weights);
+    const StackedState<2, double> phi_x = prediction.Phi * fixture->errors[i];
+    CondensedAlmKernel<2, double> kernel(prediction, phi_x);
+    const AlmLoopResult<double> r = RunAlmLoop(kernel, prediction.lambda_low, prediction.f, options);
+    if (r.iterations != kForcedIterations) ++forced_short[key];
+    return kernel.U()(0);
   });
 }
 
@@ -171,6 +262,12 @@ benchmark::internal::Benchmark* Add(const std::string& name, Function fn, Args..
 void Register() {
   const int steps = quick ? 2000 : 20000;
   Add("step_p2/generated", BM_StepGenerated)->Iterations(steps);
+  Add("step_p2/closed_loop", BM_StepClosedLoop)->Iterations(steps);
+  Add("step_p2/forced_h", BM_StepForcedH)->Iterations(quick ? 500 : 3000);
+  Add("alm_iteration/double", BM_AlmIteration<double, CondensedAlmKernel<2, double>>)->Iterations(quick ? 500 : 3000);
+  Add("alm_iteration/float", BM_AlmIteration<float, CondensedAlmKernel<2, float>>)->Iterations(quick ? 500 : 3000);
+  Add("alm_iteration/legacy_double", BM_AlmIteration<double, test::LegacyCondensedAlmKernel<2, double>>)
+      ->Iterations(quick ? 500 : 3000);
   Add("step_p2/table_file", BM_StepTableFile)->Iterations(steps);
   Add("step_p2/online_lmi_warm", BM_StepOnlineLmiWarm)->Iterations(quick ? 50 : 300);
   Add("step_p2/online_lmi_cold", BM_StepOnlineLmiCold)->Iterations(quick ? 10 : 40);
@@ -306,8 +403,8 @@ void PrintReport(const LmiFigures& lmi, const GridFigures& grid) {
   row_us("step p=2, table file + ALM", tab, "");
   row_us("step p=2, online LMI (warm) + ALM", warm, "");
   row_us("step p=2, online LMI (cold) + ALM", cold, "");
-  if (!alm_iterations.empty()) {
-    std::vector<int> it = alm_iterations;
+  auto iteration_summary = [](const char* name, std::vector<int> it) {
+    if (it.empty()) return;
     std::sort(it.begin(), it.end());
     double mean = 0;
     long at_limit = 0;
@@ -316,11 +413,30 @@ void PrintReport(const LmiFigures& lmi, const GridFigures& grid) {
       at_limit += v >= fixture->scenario.alm.max_iterations ? 1 : 0;
     }
     mean /= static_cast<double>(it.size());
-    std::printf(
-        "%-44s %11d    %11d      mean %.1f, %.1f%% of steps stop on H = %d\n", "ALM iterations per step (generated)",
-        it[it.size() / 2], it[std::min(it.size() - 1, static_cast<std::size_t>(0.99 * it.size()))], mean,
-        100.0 * static_cast<double>(at_limit) / static_cast<double>(it.size()), fixture->scenario.alm.max_iterations);
-  }
+    std::printf("%-44s %11d    %11d      mean %.1f, %.1f%% of steps stop on H = %d\n", name, it[it.size() / 2],
+                it[std::min(it.size() - 1, static_cast<std::size_t>(0.99 * it.size()))], mean,
+                100.0 * static_cast<double>(at_limit) / static_cast<double>(it.size()),
+                fixture->scenario.alm.max_iterations);
+  };
+  iteration_summary("ALM iterations per step (generated)", alm_iterations);
+  const Percentiles loop = r("step_p2/closed_loop"), forced = r("step_p2/forced_h");
+  row_us("step p=2, closed-loop states (simulate trace)", loop, "");
+  iteration_summary("ALM iterations per step (closed loop)", loop_iterations);
+  row_us("step p=2, worst case: H = 100 iterations", forced, "the bound on the step");
+  const Percentiles it_new = r("alm_iteration/double"), it_float = r("alm_iteration/float"),
+                    it_old = r("alm_iteration/legacy_double");
+  auto row_it = [](const char* name, const Percentiles& p, const std::string& target) {
+    std::printf("%-44s %11.1f ns %11.1f ns   %s\n", name, p.median_ns / kForcedIterations, p.p99_ns / kForcedIterations,
+                target.c_str());
+  };
+  const double per_iteration = it_new.median_ns / kForcedIterations;
+  row_it("one ALM iteration, p=2, double", it_new,
+         std::string("<= 40 ns: ") + Verdict(per_iteration <= 40.0) + "; " +
+             std::to_string(it_old.median_ns / it_new.median_ns).substr(0, 4) + "x faster than the replaced kernel");
+  row_it("one ALM iteration, p=2, float", it_float, "");
+  row_it("one ALM iteration, p=2, replaced kernel", it_old, "(tests/online/legacy_alm_kernel.h)");
+  for (const auto& [key, count] : forced_short)
+    std::printf("  note: %d calls of %s stopped before H (non-finite)\n", count, key.c_str());
   const double ratio_warm = warm.median_ns / gen.median_ns, ratio_cold = cold.median_ns / gen.median_ns;
   std::printf("%-44s %13.0fx %14s   >= 1000x: %s\n", "online LMI warm / generated", ratio_warm, "",
               Verdict(ratio_warm >= 1000));
@@ -403,6 +519,20 @@ int main(int argc, char** argv) {
   for (int k = 0; k < kSamples; ++k) {
     f.refs.push_back(f.scenario.reference.Sample(0.1 * k, f.scenario.vehicle.wheelbase_m));
     f.errors.emplace_back(e(rng), e(rng), e(rng));
+  }
+  {  // the closed loop: Example 1 from the paper's x(0), 15 s, with the generated table
+    GeneratedSchedule<Example1CircleTable> schedule;
+    SimulationOptions options;
+    options.time_steps = false;
+    const SimulationResult run = Simulate(f.scenario, schedule, options);
+    for (const TraceRow& row : run.trace) {
+      f.loop_refs.push_back(f.scenario.reference.Sample(row.t_s, f.scenario.vehicle.wheelbase_m));
+      f.loop_errors.emplace_back(row.error[0], row.error[1], row.error[2]);
+    }
+    if (f.loop_errors.empty()) {
+      std::fprintf(stderr, "almmpc_bench: the Example 1 simulation produced no trace\n");
+      return 1;
+    }
   }
   fixture = &f;
   Register();

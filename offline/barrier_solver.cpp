@@ -316,7 +316,8 @@ struct BarrierSolver::Impl {
       // One linear solve per iteration: Ipopt still refines when the residual is too large
       // (max_refinement_steps, residual_ratio_max keep their defaults).
       options.SetIntegerValue("min_refinement_steps", 0);
-      slot.app->Initialize();
+      // No options file: an ipopt.opt in the working directory must not change the solves.
+      slot.app->Initialize(std::string());
       slot.tnlp = new BarrierTnlp(n);
     }
     return slot;
