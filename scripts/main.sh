@@ -11,7 +11,7 @@ mkdir -p "$out"
 almmpc="$root/build/bin/almmpc"
 cfg="$root/configs/example1-circle.json"
 
-echo "== 1. grid: LMI (19) at 72 headings (Ipopt), certified between grid points"
+echo "== 1. grid: LMI (19) per (v_d, delta_d) at heading 0 (reduced form, exact in heading by symmetry; Ipopt), certified"
 "$almmpc" grid --config "$cfg" --out "$out/table.json" --refine
 
 echo "== 2. certify again, denser: 16 sub-points per cell"
