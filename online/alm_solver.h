@@ -26,7 +26,7 @@ namespace almmpc {
 /// over six groups g (three directions of Q1, three of W), with d_g = λ r_g and r_g = h_g/(λ − h_g).
 ///
 /// Everything that does not depend on λ is formed once per solve, in the constructor. What an
-/// iteration computes, and why it is no more (docs/performance.md, "The ALM iteration"):
+/// iteration computes, and why it is no more (docs/performance.md, "The step"):
 ///   - six divisions r_g = h_g/((λ_low − h_g) + offset), shared by (36) and by the state costs (the
 ///     coordinates of a group share h_g, so the costs need no division of their own);
 ///   - the lower triangle of (36), P(2P+1) entries, as Q + diagonal·I + Σ_g d_g M_g summed
@@ -36,7 +36,7 @@ namespace almmpc {
 ///   - the block lower triangular F: block 0 is zero (x_0 = x), so its coordinates are s_j and their
 ///     squares are summed per group once; block b's rows touch u_0…u_{b−1} only, so the stage groups'
 ///     M_g, n_g live in the leading 2(P−1) inputs and β_j of block b costs 2b products;
-///   - ‖U‖², UᵀQU from the packed triangle of Q, and the group sums Σ_{j∈g} β_j².
+///   - ‖U‖², UᵀQU from the lower triangle of Q, and the group sums Σ_{j∈g} β_j².
 /// The arithmetic is Algorithm 1's; only its rounding differs from a plain Cholesky, and the
 /// tests bound that difference by the rounding error of the plain form itself.
 template <int P, typename Scalar>
