@@ -24,6 +24,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <random>
@@ -127,6 +128,40 @@ void BM_StepClosedLoop(benchmark::State& state, const std::string& key) {
   TimedLoop(state, key, [&](int) {
     const StepResult<2, double> r = controller.Step(fixture->loop_refs[k], fixture->loop_errors[k], true);
     loop_iterations.push_back(r.solver.iterations);
+    k = (k + 1) % n;
+    return r.u_quantized(0);
+  });
+}
+
+// --- car scale: configs/car-loop.json with its limits, the states of its own closed loop ------
+
+// The car-loop scenario, its table, and the states of a simulated run (kinematic plant, the
+// scenario's solver): reference, measured error and the previously applied steering, so that the
+// steering-rate rows are those the controller met.
+struct CarFixture {
+  Scenario scenario;
+  std::unique_ptr<TableSchedule> schedule;
+  std::vector<ReferenceSample<double>> refs;
+  std::vector<StateVector<double>> errors;
+  std::vector<double> previous_steer;
+};
+CarFixture* car = nullptr;
+std::map<std::string, std::vector<int>> car_evaluations;  // per benchmark: evaluations/iterations per step
+std::map<std::string, int> car_limited_steps;             // per benchmark: steps with a limit active
+
+void BM_CarStep(benchmark::State& state, const std::string& key, SolverKind solver, AlmSafeguard safeguard) {
+  Scenario s = car->scenario;
+  s.alm.safeguard = safeguard;
+  const ControllerConfig<double> config = ControllerConfigFromScenario(s, solver);
+  Controller<2, double> controller(config, *car->schedule);
+  const int n = static_cast<int>(car->errors.size());
+  std::vector<int>& evaluations = car_evaluations[key];
+  int& limited = car_limited_steps[key];
+  int k = 0;
+  TimedLoop(state, key, [&](int) {
+    const StepResult<2, double> r = controller.Step(car->refs[k], car->errors[k], true, car->previous_steer[k]);
+    evaluations.push_back(r.solver.iterations);
+    limited += r.limits_active != 0;
     k = (k + 1) % n;
     return r.u_quantized(0);
   });
@@ -263,6 +298,13 @@ void Register() {
   const int steps = quick ? 2000 : 20000;
   Add("step_p2/generated", BM_StepGenerated)->Iterations(steps);
   Add("step_p2/closed_loop", BM_StepClosedLoop)->Iterations(steps);
+  if (car != nullptr) {
+    const int car_steps = static_cast<int>(car->errors.size()) * (quick ? 1 : 4);
+    Add("car_step/newton", BM_CarStep, SolverKind::kNewton, AlmSafeguard::kNone)->Iterations(car_steps);
+    Add("car_step/alm", BM_CarStep, SolverKind::kAlm, AlmSafeguard::kNone)->Iterations(car_steps);
+    Add("car_step/alm_bracket", BM_CarStep, SolverKind::kAlm, AlmSafeguard::kBracket)->Iterations(car_steps);
+    Add("car_step/exact", BM_CarStep, SolverKind::kExact, AlmSafeguard::kNone)->Iterations(car_steps);
+  }
   Add("step_p2/forced_h", BM_StepForcedH)->Iterations(quick ? 500 : 3000);
   Add("alm_iteration/double", BM_AlmIteration<double, CondensedAlmKernel<2, double>>)->Iterations(quick ? 500 : 3000);
   Add("alm_iteration/float", BM_AlmIteration<float, CondensedAlmKernel<2, float>>)->Iterations(quick ? 500 : 3000);
@@ -389,6 +431,36 @@ GridFigures MeasureGrid(const std::string& cli, const std::string& config, const
 
 // --- the one table ----------------------------------------------------------------------------
 const char* Verdict(bool met) { return met ? "met" : "NOT met"; }
+
+void PrintCarReport() {
+  if (car == nullptr) return;
+  auto r = [](const std::string& name) { return results.count(name) ? results.at(name) : Percentiles{}; };
+  std::printf("\nstep p=2 with limits, car-loop closed-loop states (%zu states, kinematic plant, %s solver):\n",
+              car->errors.size(), SolverName(car->scenario.solver));
+  std::printf("%-30s %11s %11s %8s %8s %8s %8s   %s\n", "solver", "median", "p99", "eval med", "eval p99", "eval max",
+              "limited", "target");
+  const Percentiles newton = r("car_step/newton");
+  for (const char* name : {"newton", "alm", "alm_bracket", "exact"}) {
+    const std::string key = std::string("car_step/") + name;
+    const Percentiles p = r(key);
+    std::vector<int> e = car_evaluations[key];
+    std::sort(e.begin(), e.end());
+    if (e.empty()) continue;
+    const int med = e[e.size() / 2], p99 = e[std::min(e.size() - 1, static_cast<std::size_t>(0.99 * e.size()))];
+    std::string target;
+    if (key == "car_step/newton")
+      target = std::string("median <= 2 us: ") + Verdict(p.median_ns <= 2000) +
+               "; p99 <= 5 us: " + Verdict(p.p99_ns <= 5000);
+    else
+      target = std::to_string(p.median_ns / newton.median_ns).substr(0, 5) + "x newton's median";
+    std::printf("%-30s %8.2f us %8.2f us %8d %8d %8d %7.1f%%   %s\n", name, p.median_ns * 1e-3, p.p99_ns * 1e-3, med,
+                p99, e.back(), 100.0 * car_limited_steps[key] / static_cast<double>(e.size()), target.c_str());
+  }
+  std::printf(
+      "(eval: evaluations of L(lambda) per step for newton and exact, iterations for alm; newton's bound: "
+      "%d evaluations, past it the exact scan)\n",
+      NewtonOptions<double>{}.max_evaluations);
+}
 
 void PrintReport(const LmiFigures& lmi, const GridFigures& grid) {
   auto r = [](const std::string& name) { return results.count(name) ? results.at(name) : Percentiles{}; };
@@ -535,9 +607,33 @@ int main(int argc, char** argv) {
     }
   }
   fixture = &f;
+  CarFixture c;
+  {  // car scale: car-loop's table and the states of its closed loop (30 s, kinematic plant)
+    c.scenario = LoadScenario(std::string(ALMMPC_SOURCE_DIR) + "/configs/car-loop.json");
+    GridOptions car_grid;
+    car_grid.phi_points = c.scenario.grid.phi_points;
+    car_grid.heading = c.scenario.grid.heading;
+    Table table = SolveGrid(c.scenario, car_grid);
+    table.certification = CertifyTable(table, {});
+    c.schedule = std::make_unique<TableSchedule>(table);
+    SimulationOptions options = SimulationOptions::FromScenario(c.scenario);
+    options.time_steps = false;
+    options.plant = PlantKind::kKinematic;
+    options.duration_s = 30.0;
+    const SimulationResult run = Simulate(c.scenario, *c.schedule, options);
+    double previous = std::numeric_limits<double>::quiet_NaN();
+    for (const TraceRow& row : run.trace) {
+      c.refs.push_back(c.scenario.Sample(row.t_s));
+      c.errors.emplace_back(row.error[0], row.error[1], row.error[2]);
+      c.previous_steer.push_back(previous);
+      previous = row.steer_rad;
+    }
+    if (!c.errors.empty()) car = &c;
+  }
   Register();
   benchmark::RunSpecifiedBenchmarks();
   const LmiFigures lmi = MeasureLmi(f.scenario, quick ? 4 : 12);
   PrintReport(lmi, g);
+  PrintCarReport();
   return 0;
 }

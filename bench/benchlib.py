@@ -1,6 +1,7 @@
 """Shared helpers of bench/tracking and bench/tune (docs/benchmark.md): scenario variants written
 beside the run's output, their tables (almmpc grid, once per variant), closed-loop runs
 (almmpc simulate --no-plot) and their summaries."""
+import copy
 import json
 import os
 import statistics
@@ -19,21 +20,27 @@ def check_build():
         sys.exit('bench: build %s first (cmake --build build --target almmpc)' % ALMMPC)
 
 
-def load_config(name):
-    with open(os.path.join(ROOT, 'configs', name + '.json')) as f:
+def load_scenario(path):
+    """A scenario file as a dict, its reference file made absolute (the copies live elsewhere)."""
+    with open(path) as f:
         s = json.load(f)
     ref = s['reference']
     if 'file' in ref and not os.path.isabs(ref['file']):
-        ref['file'] = os.path.join(ROOT, 'configs', ref['file'])  # the copy lives elsewhere
+        ref['file'] = os.path.join(os.path.dirname(os.path.abspath(path)), ref['file'])
     return s
 
 
+def load_config(name):
+    return load_scenario(os.path.join(ROOT, 'configs', name + '.json'))
+
+
 def variant(name, out, tag, success_probability=None, error_bound=None, q1_position_scale=1.0, q2_scale=1.0,
-            steer_rate_limit=True):
-    """Writes a copy of configs/<name>.json with the design changed (γ̄, Δ_u, the MPC's weights)
+            steer_rate_limit=True, base=None):
+    """Writes a copy of configs/<name>.json (or of the scenario dict `base`, e.g. a route of
+    bench/routes.py) with the design changed (γ̄, Δ_u, the MPC's weights)
     to out/<name>/<tag>/scenario.json (steer_rate_limit=False: without the steering-rate limit, for
     a diagnosis only), grids its table there once, and returns (scenario, table) or None when LMI (19) is infeasible or the table does not certify."""
-    s = load_config(name)
+    s = copy.deepcopy(base) if base is not None else load_config(name)
     if success_probability is not None:
         s['dropout']['success_probability'] = success_probability
     if error_bound is not None:

@@ -587,6 +587,39 @@ std::array<double, 3> ParseError(const std::string& text) {
   return e;
 }
 
+// ---- the solver options of step, simulate and compare ---------------------------------------
+
+/// The solver choice on the command line: --solver and --alm-safeguard, each overriding the
+/// scenario's `solver` and `alm.safeguard` when given.
+struct SolverChoice {
+  std::optional<std::string> solver;
+  std::optional<std::string> alm_safeguard;
+};
+
+template <std::size_t N>
+std::string NamesText(const std::array<const char*, N>& names) {
+  std::string text;
+  for (const char* name : names) text += (text.empty() ? "" : " | ") + std::string(name);
+  return text;
+}
+
+void AddSolverOptions(CLI::App* sub, SolverChoice* choice) {
+  sub->add_option("--solver", choice->solver, NamesText(kSolverNames) + " (default: the scenario's solver, else alm)");
+  sub->add_option("--alm-safeguard", choice->alm_safeguard,
+                  NamesText(kAlmSafeguardNames) +
+                      ": Algorithm 1's multiplier safeguard (default: the scenario's "
+                      "alm.safeguard, else none, the paper's)");
+}
+
+/// The scenario of --config with --alm-safeguard applied.
+Scenario LoadScenarioWith(const std::string& config, const SolverChoice& choice) {
+  Scenario scenario = LoadScenario(config);
+  if (choice.alm_safeguard && !EnumFromName(*choice.alm_safeguard, kAlmSafeguardNames, &scenario.alm.safeguard))
+    throw InputError("--alm-safeguard: \"" + *choice.alm_safeguard + "\" is not one of " +
+                     NamesText(kAlmSafeguardNames));
+  return scenario;
+}
+
 // ---- almmpc step ----------------------------------------------------------------------------
 
 struct StepCommand {
@@ -594,7 +627,7 @@ struct StepCommand {
   ScheduleChoice schedule;
   double phi_rad = 0;
   std::string error;
-  std::string solver = "alm";
+  SolverChoice solver;
 };
 
 void RegisterStep(CLI::App& app) {
@@ -605,10 +638,10 @@ void RegisterStep(CLI::App& app) {
   sub->add_option("--phi", cmd->phi_rad, "reference heading φ_d (rad)")->required();
   sub->add_option("--error", cmd->error, "tracking error x,y,theta (use --error=-0.1,-0.2,0.2 for negatives)")
       ->required();
-  sub->add_option("--solver", cmd->solver, "alm | exact | structured | nominal (default alm)");
+  AddSolverOptions(sub, &cmd->solver);
   Runners()["step"] = [cmd]() {
-    const Scenario scenario = LoadScenario(cmd->config);
-    const SolverKind solver = ParseSolverKind(cmd->solver);
+    const Scenario scenario = LoadScenarioWith(cmd->config, cmd->solver);
+    const SolverKind solver = cmd->solver.solver ? ParseSolverKind(*cmd->solver.solver) : scenario.solver;
     const std::array<double, 3> error = ParseError(cmd->error);
     if (!std::isfinite(cmd->phi_rad)) throw InputError("--phi: must be finite");
     std::string name;
@@ -625,7 +658,7 @@ void RegisterStep(CLI::App& app) {
 struct SimulateCommand {
   std::string config;
   ScheduleChoice schedule;
-  std::optional<std::string> solver;
+  SolverChoice solver;
   std::optional<std::string> plant;
   std::string controller = "mpc";
   std::optional<std::uint64_t> seed;
@@ -666,7 +699,7 @@ void RegisterSimulate(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("simulate", "Closed-loop simulation; writes trace.csv, summary.json, figure.png");
   sub->add_option("--config", cmd->config, "scenario file (JSON)")->required();
   AddScheduleOptions(sub, &cmd->schedule, true);
-  sub->add_option("--solver", cmd->solver, "alm | exact | structured | nominal (default alm)");
+  AddSolverOptions(sub, &cmd->solver);
   sub->add_option("--plant", cmd->plant, "linear | kinematic | dynamic (default: scenario's)");
   sub->add_option("--controller", cmd->controller,
                   "mpc | pure-pursuit | stanley | lqr (default mpc; the baselines ignore --solver)");
@@ -683,9 +716,9 @@ void RegisterSimulate(CLI::App& app) {
                   "keep the scenario's design value");
   sub->add_option("--gain", cmd->gains, "a baseline gain NAME=VALUE (repeatable; docs/benchmark.md lists the names)");
   Runners()["simulate"] = [cmd]() {
-    const Scenario scenario = LoadScenario(cmd->config);
+    const Scenario scenario = LoadScenarioWith(cmd->config, cmd->solver);
     const SimulationOptions options = [&] {
-      SimulationOptions o = OptionsFor(scenario, cmd->solver, cmd->plant, cmd->seed, cmd->duration_s);
+      SimulationOptions o = OptionsFor(scenario, cmd->solver.solver, cmd->plant, cmd->seed, cmd->duration_s);
       o.controller = ParseControllerKind(cmd->controller);
       if (const auto& p = cmd->channel_success_probability) {
         if (!(std::isfinite(*p) && *p >= 0 && *p <= 1)) throw InputError("--success-probability: must be in [0, 1]");
@@ -724,7 +757,7 @@ void RegisterSimulate(CLI::App& app) {
 struct CompareCommand {
   std::string config;
   std::string table;
-  std::optional<std::string> solver;
+  SolverChoice solver;
   std::optional<std::uint64_t> seed;
   std::optional<double> duration_s;
   std::string out_dir;
@@ -736,14 +769,15 @@ void RegisterCompare(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("compare", "Closed loop with the table vs LMI (19) solved online, same dropouts");
   sub->add_option("--config", cmd->config, "scenario file (JSON)")->required();
   sub->add_option("--table", cmd->table, "certified table file")->required();
-  sub->add_option("--solver", cmd->solver, "alm | exact | structured | nominal (default alm)");
+  AddSolverOptions(sub, &cmd->solver);
   sub->add_option("--seed", cmd->seed, "dropout sequence seed (default: scenario's)");
   sub->add_option("--duration", cmd->duration_s, "simulated time in s (default: scenario's)");
   sub->add_option("--out-dir", cmd->out_dir, "output directory")->required();
   sub->add_flag("--no-plot", cmd->no_plot, "skip the figures (gnuplot)");
   Runners()["compare"] = [cmd]() {
-    const Scenario scenario = LoadScenario(cmd->config);
-    const SimulationOptions options = OptionsFor(scenario, cmd->solver, std::nullopt, cmd->seed, cmd->duration_s);
+    const Scenario scenario = LoadScenarioWith(cmd->config, cmd->solver);
+    const SimulationOptions options =
+        OptionsFor(scenario, cmd->solver.solver, std::nullopt, cmd->seed, cmd->duration_s);
     ScheduleChoice table_choice;
     table_choice.table = cmd->table;
     std::string name;

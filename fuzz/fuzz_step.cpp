@@ -64,10 +64,18 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   config.gamma_bar = bytes.Double(config.gamma_bar);
   config.quantizer_error_bound = bytes.Double(config.quantizer_error_bound);
   config.quantizer_range = bytes.Double(config.quantizer_range);
-  config.solver = static_cast<almmpc::SolverKind>(bytes.Byte() % 5);  // 4 is not a solver
+  // No byte is read for the newer settings (the newton solver, the safeguard, newton's bound): they
+  // come from the bits of the bytes already read, so that every committed corpus input and past
+  // finding decodes as it did when it was found.
+  const std::uint8_t solver_byte = bytes.Byte();
+  const int solver = solver_byte % 5;  // 0…3 as before; 4: newton or (odd quotient) not a solver
+  config.solver = static_cast<almmpc::SolverKind>(solver < 4 ? solver : 4 + (solver_byte / 5) % 2);
+  config.alm.safeguard = static_cast<almmpc::AlmSafeguard>((solver_byte / 10) % 3);  // 2 is not a safeguard
   // H below 1000: the loop is bounded by H by design, and a huge H would only measure the
   // fuzzer's patience.
-  config.alm.max_iterations = 1 + bytes.Byte(25) % 250 * 4;
+  const std::uint8_t iterations_byte = bytes.Byte(25);
+  config.alm.max_iterations = 1 + iterations_byte % 250 * 4;
+  config.newton.max_evaluations = 1 + iterations_byte % 64;  // 1 is invalid
   config.alm.sigma0 = bytes.Double(config.alm.sigma0);
   config.alm.rho = bytes.Double(config.alm.rho);
   config.alm.eta = bytes.Double(config.alm.eta);

@@ -258,6 +258,9 @@ void ReadAlm(JsonReader alm, Scenario* s) {
   s->alm.lambda_start_offset =
       alm.Number("lambda_start_offset", Between(kMinLambdaStartOffset, kMaxAlmParameter),
                  BetweenText(kMinLambdaStartOffset, kMaxAlmParameter), s->alm.lambda_start_offset);
+  const std::string safeguard =
+      alm.Enum("safeguard", {kAlmSafeguardNames.begin(), kAlmSafeguardNames.end()}, AlmSafeguardName(s->alm.safeguard));
+  EnumFromName(safeguard, kAlmSafeguardNames, &s->alm.safeguard);
   alm.RejectUnknownKeys();
 }
 
@@ -364,6 +367,8 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
   ReadDropout(top.Object("dropout"), &s);
   if (top.Has("lmi")) ReadLmi(top.Object("lmi"), &s);
   if (top.Has("alm")) ReadAlm(top.Object("alm"), &s);
+  EnumFromName(top.Enum("solver", {kSolverNames.begin(), kSolverNames.end()}, SolverName(s.solver)), kSolverNames,
+               &s.solver);
   if (top.Has("grid")) ReadGrid(top.Object("grid"), &s);
   if (top.Has("limits")) ReadLimits(top.Object("limits"), &s);
   if (top.Has("simulation")) ReadSimulation(top.Object("simulation"), &s);

@@ -138,6 +138,9 @@ struct Scenario {
   double success_probability = 0.9;      ///< γ̄ = E{γ(k)}.
   LmiSettings lmi;
   AlmOptions<double> alm;  ///< Algorithm 1's parameters (the `alm` block), as the controller takes them.
+  /// The MPC's min-max solver (`solver`, a name of kSolverNames; default alm, the paper's); the
+  /// command line's --solver overrides it.
+  SolverKind solver = SolverKind::kAlm;
   GridSettings grid;
   SimulationSettings simulation;
   /// The `limits` block: |δ_e| ≤ steer_rad, |δ̇_e| ≤ steer_rate_radps, speed_mps = [v_min, v_max];

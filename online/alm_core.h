@@ -3,12 +3,24 @@
 // the sparse KKT path (horizon/sparse_kkt.h). The paths differ only in how they solve (36) for U.
 #pragma once
 
+#include <array>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
+#include "online/enum_names.h"
 #include "online/solver_result.h"
 
 namespace almmpc {
+
+/// How Algorithm 1 guards its multiplier (the scenario's `alm.safeguard`).
+enum class AlmSafeguard : std::uint8_t {
+  kNone = 0,     ///< the paper's Algorithm 1 (faithful mode), bit for bit.
+  kBracket = 1,  ///< λ kept in the bracket of the slope's sign; an update that raises L is backtracked.
+};
+inline constexpr std::array<const char*, 2> kAlmSafeguardNames{"none", "bracket"};
+static_assert(NamesEveryValue(kAlmSafeguardNames, AlmSafeguard::kBracket));
+inline const char* AlmSafeguardName(AlmSafeguard s) { return EnumName(s, kAlmSafeguardNames, "unknown"); }
 
 /// Parameters of Algorithm 1 (the scenario's `alm` block).
 template <typename Scalar>
@@ -22,11 +34,12 @@ struct AlmOptions {
   /// λ₁ = γ̄‖Q_w‖ (1 + lambda_start_offset): strictly above the lower end, where λI − γ̄Q_w is
   /// singular and the result would depend on a pseudo-inverse threshold.
   Scalar lambda_start_offset{Scalar(1e-6)};
+  AlmSafeguard safeguard{AlmSafeguard::kNone};
 
   bool IsValid() const {
-    return max_iterations >= 1 && std::isfinite(sigma0) && sigma0 > Scalar(0) && std::isfinite(rho) &&
-           rho > Scalar(0) && std::isfinite(eta) && eta >= Scalar(0) && std::isfinite(lambda_start_offset) &&
-           lambda_start_offset > Scalar(0);
+    return (safeguard == AlmSafeguard::kNone || safeguard == AlmSafeguard::kBracket) && max_iterations >= 1 &&
+           std::isfinite(sigma0) && sigma0 > Scalar(0) && std::isfinite(rho) && rho > Scalar(0) && std::isfinite(eta) &&
+           eta >= Scalar(0) && std::isfinite(lambda_start_offset) && lambda_start_offset > Scalar(0);
   }
 };
 
@@ -78,8 +91,114 @@ void StateCosts(const HValues& h, const Coordinates& beta, int count, Scalar lam
 ///   Scalar InputSquaredNorm() const, Scalar InputWeightCost() const   // ‖U‖², UᵀQU
 ///   Scalar StateCost(Scalar offset, Scalar* worst_case_squared) const  // bᵀωb and ‖Y‖² (StateCosts)
 ///   bool Finite() const                            // U finite
+/// Algorithm 1 with AlmSafeguard::kBracket (RunAlmLoop dispatches here). Each iteration h:
+///   U_h = U(λ_h) from (36) without the σc term (the minimiser of ℓ(·, λ_h), so that L_h is L(λ_h)
+///   of (37) and c_h = ‖Y_h‖² − f²‖U_h‖² = −dL/dλ exactly);
+///   the bracket (lo, hi) of offsets λ − λ_low: c_h > 0 ⇒ λ* > λ_h (lo = λ_h), else hi = λ_h
+///   (L is unimodal on λ > λ_low: docs/controller.md, "The exact multiplier");
+///   an iterate whose L_h is above the best L so far is not accepted: the next λ backtracks to the
+///   geometric mean of the best λ and λ_h (inside the updated bracket);
+///   otherwise it is accepted, and the loop stops (kOk) when the accepted L fell by less than η;
+///   the next λ is Algorithm 1's λ_h + σ_h c_h, σ_{h+1} = ρσ_h, replaced by the bracket's geometric
+///   midpoint (or a factor 16 towards an open end) when it would leave the bracket.
+/// The result is the best accepted iterate: U, λ and L are re-evaluated there if the last iterate
+/// was rejected (counted in `iterations`); `clamped` reports that a step was replaced or rejected.
+template <typename Scalar, typename Kernel>
+AlmLoopResult<Scalar> RunBracketedAlmLoop(Kernel& kernel, Scalar lambda_low, Scalar f,
+                                          const AlmOptions<Scalar>& options) {
+  using std::sqrt;
+  AlmLoopResult<Scalar> result;
+  const Scalar f2 = f * f;
+  const Scalar inf = std::numeric_limits<Scalar>::infinity();
+  Scalar lo = 0, hi = inf;
+  Scalar offset = lambda_low * options.lambda_start_offset;
+  Scalar sigma = options.sigma0;
+  Scalar best_offset = offset, best_cost = inf;
+  bool evaluated_best = false;  // the kernel holds the best iterate
+  auto evaluate = [&](Scalar t, Scalar* cost, Scalar* constraint) {
+    const Scalar lambda = lambda_low + t;
+    if (!kernel.Factor(t, lambda * f2)) return SolverStatus::kSingular;
+    if (!kernel.Solve()) return SolverStatus::kLimitsFailed;
+    const Scalar u2 = kernel.InputSquaredNorm();
+    Scalar y2 = 0;
+    *cost = f2 * lambda * u2 + kernel.InputWeightCost() + kernel.StateCost(t, &y2);
+    *constraint = y2 - f2 * u2;
+    if (!kernel.Finite() || !std::isfinite(*cost) || !std::isfinite(*constraint)) return SolverStatus::kNonFinite;
+    return SolverStatus::kOk;
+  };
+  result.status = SolverStatus::kMaxIterations;
+  for (int h = 1; h <= options.max_iterations; ++h) {
+    Scalar cost = 0, constraint = 0;
+    const SolverStatus status = evaluate(offset, &cost, &constraint);
+    result.iterations = h;
+    if (status != SolverStatus::kOk) {
+      if (h == 1 || status == SolverStatus::kLimitsFailed) {
+        result.status = status;
+        result.lambda = lambda_low + offset;
+        return result;
+      }
+      hi = offset;  // too close to the pole for the arithmetic: λ* is further out
+      evaluated_best = false;
+      offset = std::isfinite(hi) ? sqrt((lo > 0 ? lo : best_offset) * hi) : best_offset;
+      result.clamped = true;
+      continue;
+    }
+    if (constraint > 0)
+      lo = offset;
+    else
+      hi = offset;
+    const bool accepted = cost <= best_cost;
+    if (accepted) {
+      const Scalar decrease = best_cost - cost;
+      best_cost = cost;
+      best_offset = offset;
+      evaluated_best = true;
+      if (decrease < options.eta) {
+        result.status = SolverStatus::kOk;
+        break;
+      }
+    } else {
+      evaluated_best = false;
+      result.clamped = true;
+    }
+    if (h == options.max_iterations) break;
+    Scalar next = accepted ? offset + sigma * constraint : sqrt(best_offset * offset);
+    if (!(next > lo && next < hi)) {
+      result.clamped = true;
+      if (lo > 0 && std::isfinite(hi))
+        next = sqrt(lo * hi);
+      else if (std::isfinite(hi))
+        next = hi / Scalar(16);
+      else
+        next = lo * Scalar(16);
+    }
+    if (!std::isfinite(next) || !(next > 0)) {
+      result.status = SolverStatus::kNonFinite;
+      return result;
+    }
+    offset = next;
+    if (accepted) sigma *= options.rho;
+  }
+  if (!std::isfinite(best_cost)) {
+    result.status = SolverStatus::kNonFinite;
+    return result;
+  }
+  if (!evaluated_best) {
+    Scalar cost = 0, constraint = 0;
+    if (evaluate(best_offset, &cost, &constraint) != SolverStatus::kOk) {
+      result.status = SolverStatus::kNonFinite;
+      return result;
+    }
+    ++result.iterations;
+  }
+  result.lambda = lambda_low + best_offset;
+  result.cost = best_cost;
+  return result;
+}
+
 template <typename Scalar, typename Kernel>
 AlmLoopResult<Scalar> RunAlmLoop(Kernel& kernel, Scalar lambda_low, Scalar f, const AlmOptions<Scalar>& options) {
+  if (options.safeguard == AlmSafeguard::kBracket) return RunBracketedAlmLoop(kernel, lambda_low, f, options);
   AlmLoopResult<Scalar> result;
   const Scalar offset_floor = lambda_low * options.lambda_start_offset;  // λ₁ − λ_low
   const Scalar f2 = f * f;

@@ -5,6 +5,7 @@
 #include <array>
 
 #include "online/alm_core.h"
+#include "online/cholesky.h"
 #include "online/solver_result.h"
 
 namespace almmpc {
@@ -147,6 +148,8 @@ class CondensedAlmKernel {
       const QpResult<kNu, Scalar> qp = RefineWithConstraints<kNu, Scalar>(
           *constraints_, [&](Inputs& v) { SolveInPlace(v); }, &u_);
       if (!QpSolved(qp.status)) return false;
+      active_count_ = qp.active_count;
+      for (int k = 0; k < qp.active_count; ++k) active_[k] = qp.active[k];
     }
     ALMMPC_UNROLL
     for (int g = 0; g < kGroups; ++g) squares_[g] = fixed_squares_[g];
@@ -187,6 +190,72 @@ class CondensedAlmKernel {
   }
   bool Finite() const { return internal::AllFinite(u_); }
   const Inputs& U() const { return u_; }
+
+  /// The second derivative of L(λ) (37) and the rate of ‖U‖², at the λ of the last
+  /// Factor(offset, λf²) and Solve() (the exact U(λ) of (36) without the σc term; newton_solver.h).
+  /// With ℓ(U, λ) = ‖U‖²_Q + λf²‖U‖² + Σ_j λr_jβ_j², r_j = h_j/(λ − h_j), L(λ) = min_U ℓ over the
+  /// rows, and by the envelope theorem (docs/controller.md, "The exact multiplier"):
+  ///   L'(λ) = f²‖U‖² − ‖Y‖²,  dU/dλ = −Z(ZᵀMZ)⁻¹Zᵀg,  g = f²U − Σ_j r_j²β_j R_jᵀ,
+  ///   L''(λ) = 2[Σ_j r_j²β_j²/(λ − h_j) − gᵀZ(ZᵀMZ)⁻¹Zᵀg],  d‖U‖²/dλ = 2Uᵀ dU/dλ (and dU/dλ itself),
+  /// M the matrix of (36) and Z a basis of the null space of the QP's active rows (held with
+  /// equality for λ near this one: the active set is locally constant). Z(ZᵀMZ)⁻¹Zᵀ is formed as
+  /// M⁻¹ − M⁻¹Cᵀ(CM⁻¹Cᵀ)⁻¹CM⁻¹ with C the active rows. False if that small system is singular.
+  bool Derivatives(Scalar f2, Scalar offset, Scalar* curvature, Scalar* input_norm_rate,
+                   Inputs* input_rate = nullptr) const {
+    Inputs g = f2 * u_;
+    Scalar pole_terms = 0;
+    ALMMPC_UNROLL
+    for (int gr = 0; gr < kGroups; ++gr) pole_terms += ratio_[gr] * ratio_[gr] * squares_[gr] / (h_gap_[gr] + offset);
+    ALMMPC_UNROLL
+    for (int j = 0; j < kRows; ++j) {
+      const int extent = kInputDim * (j / kStateDim + 1);
+      Scalar beta = s_[j];
+      for (int k = 0; k < extent; ++k) beta += r_[j][k] * u_(k);
+      const Scalar ratio = ratio_[group_of_[j]];
+      const Scalar weight = ratio * ratio * beta;
+      for (int k = 0; k < extent; ++k) g(k) -= weight * r_[j][k];
+    }
+    Inputs z = g;
+    SolveInPlace(z);
+    if (active_count_ > 0 && constraints_ != nullptr) {
+      Eigen::Matrix<Scalar, kNu, kNu> w;  // column k: M⁻¹c_k
+      Eigen::Matrix<Scalar, kNu, kNu> s;  // C M⁻¹ Cᵀ
+      Inputs r = Inputs::Zero();
+      const int q = active_count_;
+      for (int k = 0; k < q; ++k) {
+        Inputs c = Inputs::Zero();
+        constraints_->AddRow(active_[k], Scalar(1), c);
+        SolveInPlace(c);
+        w.col(k) = c;
+      }
+      for (int k = 0; k < q; ++k) {
+        for (int l = 0; l <= k; ++l) s(k, l) = constraints_->Apply(active_[k], w.col(l));
+        r(k) = constraints_->Apply(active_[k], z);
+      }
+      if (!internal::CholeskyInPlace(s, q)) return false;
+      internal::CholeskySolveInPlace(s, r, q);
+      for (int k = 0; k < q; ++k) z.noalias() -= r(k) * w.col(k);
+    }
+    *curvature = Scalar(2) * (pole_terms - g.dot(z));
+    *input_norm_rate = Scalar(-2) * u_.dot(z);
+    if (input_rate != nullptr) *input_rate = -z;
+    return std::isfinite(*curvature) && std::isfinite(*input_norm_rate);
+  }
+  /// bᵀΛ² b summed over every coordinate at U = 0 (‖γ̄Q_w Φx‖²) and ‖FᵀΛΦx‖² in the kernel's
+  /// coordinates: the two terms of the λ → ∞ slope λ²L'(λ) → ‖FᵀγQ_wΦx‖²/f² − ‖γ̄Q_wΦx‖²
+  /// (newton_solver.h).
+  void AsymptoticTerms(Scalar* state_term, Scalar* input_term) const {
+    Scalar state = 0;
+    for (int gr = 0; gr < kGroups; ++gr) state += group_h_[gr] * group_h_[gr] * fixed_squares_[gr];
+    Inputs n = Inputs::Zero();
+    for (int j = 0; j < kRows; ++j) {
+      const Scalar h = group_h_[group_of_[j]];
+      state += h * h * s_[j] * s_[j];
+      for (int k = 0; k < kNu; ++k) n(k) += r_[j][k] * h * s_[j];
+    }
+    *state_term = state;
+    *input_term = n.squaredNorm();
+  }
 
  private:
   /// a = L D Lᵀ (L unit lower, D > 0), left-looking; false if a pivot is not positive and finite
@@ -229,6 +298,8 @@ class CondensedAlmKernel {
   Scalar l_[kNu][kNu]{};  ///< strict lower triangle of L
   Scalar inverse_pivot_[kNu]{};
   Inputs rhs_ = Inputs::Zero(), u_ = Inputs::Zero();
+  int active_count_{0};  ///< the QP's active rows at the last Solve (with constraints)
+  int active_[kNu]{};
 };
 
 /// Algorithm 1 (RunAlmLoop, alm_core.h) on the condensed system (36) with horizon P.

@@ -29,7 +29,8 @@ struct ControllerConfig {
   Scalar quantizer_range{10};                                    ///< M_u (units of u).
   SolverKind solver{SolverKind::kAlm};
   AlmOptions<Scalar> alm{};
-  ExactOptions<Scalar> exact{};  ///< λ search of the exact and structured solvers.
+  ExactOptions<Scalar> exact{};    ///< λ search of the exact and structured solvers (and newton's fallback).
+  NewtonOptions<Scalar> newton{};  ///< the newton solver's bounds.
   /// Actuator limits on v_e, δ_e and δ̇_e, enforced inside every solver (input_limits.h); none by
   /// default (the paper's problem).
   InputLimits<Scalar> limits{};
@@ -40,11 +41,12 @@ struct ControllerConfig {
               vehicle.sample_time_s > Scalar(0) && isfinite(gamma_bar) && gamma_bar > Scalar(0) &&
               gamma_bar <= Scalar(1) && isfinite(quantizer_error_bound) && quantizer_error_bound >= Scalar(0) &&
               isfinite(quantizer_range) && quantizer_range > Scalar(0) && alm.IsValid() && exact.IsValid() &&
-              limits.IsValid();
+              newton.IsValid() && limits.IsValid();
     for (int i = 0; i < 3; ++i) ok = ok && isfinite(q1_diag(i)) && q1_diag(i) >= Scalar(0);
     for (int i = 0; i < 2; ++i) ok = ok && isfinite(q2_diag(i)) && q2_diag(i) > Scalar(0);
     const bool known_solver = solver == SolverKind::kAlm || solver == SolverKind::kExact ||
-                              solver == SolverKind::kStructured || solver == SolverKind::kNominal;
+                              solver == SolverKind::kStructured || solver == SolverKind::kNominal ||
+                              solver == SolverKind::kNewton;
     return ok && known_solver;
   }
 };
@@ -274,6 +276,7 @@ class Controller {
       : config_(config), schedule_(&schedule), config_valid_(config.IsValid()) {
     options_.alm = config.alm;
     options_.exact = config.exact;
+    options_.newton = config.newton;
   }
 
   const ControllerConfig<Scalar>& config() const { return config_; }
@@ -316,7 +319,7 @@ class Controller {
         rows = MakeInputConstraints<P, Scalar>(config_.limits, frame.op.speed_mps, frame.op.steer_rad,
                                                config_.vehicle.sample_time_s, previous_steer_rad);
       const SolverResult<P, Scalar> solve =
-          SolveMinMax(config_.solver, prediction, measured_error, options_, rows.Empty() ? nullptr : &rows);
+          SolveMinMax(config_.solver, prediction, measured_error, options_, rows.Empty() ? nullptr : &rows, &warm_);
       if (internal::AcceptSolve(config_, solve.status, solve.iterations, solve.clamped, internal::AllFinite(solve.U),
                                 solve.u, solve.lambda, solve.cost, &result)) {
         result.U = solve.U;
@@ -330,6 +333,7 @@ class Controller {
   ControllerConfig<Scalar> config_;
   Schedule<Scalar>* schedule_;
   MinMaxOptions<Scalar> options_{};
+  NewtonWarmStart<Scalar> warm_{};  ///< newton: the last step's λ*
   bool config_valid_;
 };
 

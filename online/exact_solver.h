@@ -85,6 +85,25 @@ SolverResult<P, Scalar> NominalAtInfinity(const Prediction<P, Scalar>& predictio
   return result;
 }
 
+/// The opening of the solvers over λ (exact, newton): PrepareUnitProblem, then x = 0 (kZeroState,
+/// λ = λ_low) and f = 0 (the nominal problem, λ* = ∞) answered here. False when `result` is the answer.
+template <int P, typename Scalar>
+bool BeginLambdaSolve(const Prediction<P, Scalar>& prediction, const StateVector<Scalar>& x, bool options_valid,
+                      const InputConstraints<P, Scalar>* constraints, UnitProblem<P, Scalar>* problem,
+                      SolverResult<P, Scalar>* result) {
+  if (!PrepareUnitProblem(prediction, x, options_valid, constraints, problem, result)) {
+    if (result->status == SolverStatus::kZeroState) result->lambda = prediction.lambda_low;
+    return false;
+  }
+  if (!(prediction.f > Scalar(0))) {
+    *result = NominalAtInfinity(prediction, *problem);
+    result->lambda = prediction.lambda_low;
+    FinishScaled(problem->s, result);
+    return false;
+  }
+  return true;
+}
+
 /// Minimises L(λ) = evaluate_with_u(λ − λ_low, &U).value over λ > λ_low (MinimizeOverLambda, upper end
 /// `asymptotic` · upper_margin) and returns the solution at the minimiser — U, λ, cost L + (1 − γ̄)‖Φx‖²_{Q_w},
 /// status, active limits — or the λ → ∞ limit (U = 0, cost ‖Φx‖²_{Q_w}; +∞ when U = 0 breaks the limits),
@@ -246,16 +265,7 @@ SolverResult<P, Scalar> SolveExact(const Prediction<P, Scalar>& prediction, cons
                                    const InputConstraints<P, Scalar>* constraints = nullptr) {
   SolverResult<P, Scalar> result;
   internal::UnitProblem<P, Scalar> problem;
-  if (!internal::PrepareUnitProblem(prediction, x, options.IsValid(), constraints, &problem, &result)) {
-    if (result.status == SolverStatus::kZeroState) result.lambda = prediction.lambda_low;
-    return result;
-  }
-  if (!(prediction.f > Scalar(0))) {
-    result = internal::NominalAtInfinity(prediction, problem);
-    result.lambda = prediction.lambda_low;
-    internal::FinishScaled(problem.s, &result);
-    return result;
-  }
+  if (!internal::BeginLambdaSolve(prediction, x, options.IsValid(), constraints, &problem, &result)) return result;
   const StackedState<P, Scalar> phi_x = prediction.Phi * problem.unit;
   const Scalar f2 = prediction.f * prediction.f;
   const internal::ExactLagrangian<P, Scalar> lagrangian(prediction, phi_x, problem.rows());

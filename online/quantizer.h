@@ -89,7 +89,7 @@ struct VectorQuantization {
 /// bound Δ_u/√N (step 2Δ_u/√N) and range M_u: then ‖û‖ ≤ √N · μΔ_u/√N = μΔ_u, (16) as stated, and
 /// (5)–(6) hold per component with the smaller bound. Since |u_i/μ| ≤ ‖u‖/μ = √α_u M_u < M_u, the
 /// quantizer never saturates for 0 < α_u < 1; saturation is still detected and reported. A
-/// non-finite u (or μ) gives q_u = 0, saturated.
+/// non-finite u (or μ), or a q_u(u) that would overflow, gives q_u = 0, saturated.
 template <typename Scalar, int N>
 VectorQuantization<Scalar, N> QuantizeVector(const Eigen::Matrix<Scalar, N, 1>& u, Scalar alpha_u, Scalar error_bound,
                                              Scalar range) {
@@ -120,6 +120,16 @@ VectorQuantization<Scalar, N> QuantizeVector(const Eigen::Matrix<Scalar, N, 1>& 
     const QuantizedScalar<Scalar> q = DynamicQuantize(u(i), out.mu, component);
     out.quantized(i) = q.value;
     out.saturated = out.saturated || q.saturated;
+  }
+  // μ q(u/μ) can exceed the largest Scalar for a u near it (the level q(u/μ) is up to Δ above
+  // u/μ): such an input is not representable, and gives q_u = 0, saturated, as a non-finite u does.
+  bool representable = true;
+  for (int i = 0; i < N; ++i) representable = representable && std::isfinite(out.quantized(i));
+  if (!representable) {
+    out.quantized.setZero();
+    out.mu = 0;
+    out.saturated = true;
+    return out;
   }
   out.error = out.quantized - u;
   return out;

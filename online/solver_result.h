@@ -18,11 +18,12 @@ enum class SolverKind : std::uint8_t {
   kExact = 1,       ///< min over λ of L(λ), (30)/(37), to ~1e-12 relative in λ.
   kStructured = 2,  ///< uncertainty Y = FÛ, ‖Û‖ ≤ g‖U‖, exact.
   kNominal = 3,     ///< expectation over γ only, no Y.
+  kNewton = 4,      ///< the exact λ* of kExact by a safeguarded Newton iteration (newton_solver.h).
 };
 
 /// The names used in configuration files and JSON output, by SolverKind.
-inline constexpr std::array<const char*, 4> kSolverNames{"alm", "exact", "structured", "nominal"};
-static_assert(NamesEveryValue(kSolverNames, SolverKind::kNominal));
+inline constexpr std::array<const char*, 5> kSolverNames{"alm", "exact", "structured", "nominal", "newton"};
+static_assert(NamesEveryValue(kSolverNames, SolverKind::kNewton));
 inline const char* SolverName(SolverKind kind) { return EnumName(kind, kSolverNames, "unknown"); }
 
 enum class SolverStatus : std::uint8_t {
@@ -64,7 +65,7 @@ struct SolverResult {
   /// alm: L_h of (37) + (1−γ̄)‖Φx‖²_{Q_w} (its own estimate, not the worst case at U);
   /// nominal: E{J} with Y = 0.
   Scalar cost{0};
-  int iterations{0};  ///< alm: h at the stop; exact/structured: evaluations of L(λ); nominal: 1.
+  int iterations{0};  ///< alm: h at the stop; exact/structured/newton: evaluations of L(λ); nominal: 1.
   SolverStatus status{SolverStatus::kInvalidProblem};
   bool clamped{false};            ///< alm: a safeguard changed λ or the (36) regulariser (see alm_solver.h).
   std::uint8_t limits_active{0};  ///< LimitFlag bits of the input limits U meets with equality.

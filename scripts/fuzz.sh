@@ -1,32 +1,28 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer targets of fuzz/ with clang++ into build-fuzz/ and runs each for a bounded
-# time, starting from its seed corpus (fuzz/corpus/<target>/, read only; new inputs go to
-# build-fuzz/corpus/<target>/). Prints the executions per target; exits non-zero on a finding,
-# whose input is kept in build-fuzz/findings/.
-# Usage: scripts/fuzz.sh [seconds-per-target]   (default 20; env ALMMPC_JOBS: build jobs)
+# The reproducible fuzz run of the test command: builds the libFuzzer targets of fuzz/ with
+# clang++ into build-fuzz/, replays every past finding (fuzz/regressions/<target>/, each input run
+# once; a regression must pass), then fuzzes each target from its committed seed corpus
+# (fuzz/corpus/<target>/, read only) with a fixed seed and a fixed number of executions, into a
+# work corpus that is emptied first. Two runs on the same commit try the same inputs.
+# Exits non-zero on a finding, whose input is kept in build-fuzz/findings/.
+# Usage: scripts/fuzz.sh   (env ALMMPC_FUZZ_SEED, default 1; ALMMPC_FUZZ_RUNS_SCALE, a factor on
+# the executions per target, default 1; ALMMPC_JOBS: build jobs). For a longer, randomised,
+# time-bounded run (before resolving an issue): scripts/fuzz-long.sh.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-seconds=${1:-20}
-build="$root/build-fuzz"
-jobs=${ALMMPC_JOBS:-$(nproc)}
-cmake -S "$root/fuzz" -B "$build" -DCMAKE_CXX_COMPILER=clang++ >/dev/null
-cmake --build "$build" -j"$jobs"
-export ASAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
-export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
+# shellcheck source=scripts/fuzz-common.sh
+source "$root/scripts/fuzz-common.sh"
+seed=${ALMMPC_FUZZ_SEED:-1}
+scale=${ALMMPC_FUZZ_RUNS_SCALE:-1}
+# Executions per target: about 20 s each on the reference machine (docs/reliability.md).
+declare -A runs=([fuzz_scenario]=200000 [fuzz_table]=60000 [fuzz_step]=20000)
+fuzz_build
 status=0
-for target in fuzz_scenario fuzz_table fuzz_step; do
-  mkdir -p "$build/corpus/$target" "$build/findings"
-  log="$build/$target.log"
-  if "$build/$target" -max_total_time="$seconds" -max_len=8192 -timeout=10 -rss_limit_mb=2048 \
-      -artifact_prefix="$build/findings/$target-" -print_final_stats=1 \
-      "$build/corpus/$target" "$root/fuzz/corpus/$target" >"$log" 2>&1; then
-    runs=$(sed -n 's/^Done \([0-9]*\) runs in \([0-9]*\) second.*/\1 executions in \2 s/p' "$log")
-    inputs=$(find "$build/corpus/$target" -type f | wc -l)
-    echo "fuzz: $target: ${runs:-? executions}, corpus $inputs inputs, no finding"
-  else
-    status=1
-    echo "fuzz: $target: FINDING (input in $build/findings/; log $log):" >&2
-    grep -E "ERROR|finding|SUMMARY|runtime error|Test unit written" "$log" | head -20 >&2
-  fi
+for target in "${FUZZ_TARGETS[@]}"; do
+  fuzz_replay_regressions "$target" || status=1
+done
+for target in "${FUZZ_TARGETS[@]}"; do
+  rm -rf "$FUZZ_BUILD/corpus/$target"
+  fuzz_run "$target" -seed="$seed" -runs=$((runs[$target] * scale)) || status=1
 done
 exit $status

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The whole test suite: installs dependencies, builds, runs every test with ctest; then the
 # suite again under AddressSanitizer and UndefinedBehaviorSanitizer (build-asan/), and each
-# libFuzzer target for a bounded time (build-fuzz/; ALMMPC_FUZZ_SECONDS per target, default 20).
+# libFuzzer target reproducibly: past findings replayed, then a fixed seed and a fixed number of
+# executions per target (build-fuzz/; scripts/fuzz.sh).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 bash "$root/scripts/install-deps.sh"
@@ -11,4 +12,4 @@ cd "$root/build"
 # ctest -V shows them; the summary below is ctest's.
 ctest --output-on-failure -j"$(nproc)" --timeout 900
 bash "$root/scripts/test-sanitizers.sh"
-bash "$root/scripts/fuzz.sh" "${ALMMPC_FUZZ_SECONDS:-20}"
+bash "$root/scripts/fuzz.sh"

@@ -58,6 +58,12 @@ nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<do
   std::vector<double> iterations, times;
   std::map<std::string, int> statuses;
   int dropouts = 0;
+  // λ's largest value, and the steps whose correction λ pinned near zero: a solve applied with
+  // λ above kPinnedLambdaRatio · λ_low without the λ → ∞ outcome (where U* = 0 is the exact answer).
+  // Algorithm 1's trap (docs/controller.md) shows here, never only in an RMS.
+  constexpr double kPinnedLambdaRatio = 1e6;
+  double lambda_max = 0;
+  int pinned = 0, at_infinity = 0;
   for (const TraceRow& r : trace) {
     sx += r.error[0] * r.error[0];
     sy += r.error[1] * r.error[1];
@@ -67,6 +73,9 @@ nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<do
     // Iterations of every step that applied a solve (ok, or stopped at H).
     if (r.status == StepStatusName(StepStatus::kOk) || r.status == StepStatusName(StepStatus::kIterationLimit)) {
       iterations.push_back(r.iterations);
+      lambda_max = std::max(lambda_max, r.lambda);
+      at_infinity += r.lambda_at_infinity;
+      pinned += !r.lambda_at_infinity && r.lambda > kPinnedLambdaRatio * std::max(r.lambda_lower, 1e-300);
     }
     times.push_back(r.step_time_s);
   }
@@ -98,6 +107,10 @@ nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<do
   j["steps"] = trace.size();
   j["controller"] = ControllerName(o.controller);
   j["solver"] = SolverName(o.solver);
+  j["alm_safeguard"] = AlmSafeguardName(o.alm_safeguard);
+  j["lambda_max"] = lambda_max;
+  j["pinned_steps"] = pinned;
+  j["lambda_at_infinity_steps"] = at_infinity;
   if (o.controller != ControllerKind::kMpc) j["solver_ignored"] = true;  // baselines solve no QP
   j["plant"] = ToString(o.plant);
   j["quantizer"] = o.quantizer == QuantizerKind::kSynthetic ? "synthetic" : "uniform";
@@ -213,6 +226,8 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     row.gamma = gamma;
     row.mu = step.mu;
     row.lambda = step.solver.lambda;
+    row.lambda_lower = step.solver.lambda_lower;
+    row.lambda_at_infinity = step.solver.status == SolverStatus::kLambdaAtInfinity;
     row.iterations = step.solver.iterations;
     row.status = StepStatusName(step.status);
     row.step_time_s = o.time_steps ? std::chrono::duration<double>(t1 - t0).count() : 0.0;
@@ -385,14 +400,18 @@ ControllerKind ParseControllerKind(const std::string& text, const std::string& o
 }
 
 SolverKind ParseSolverKind(const std::string& text) {
+  std::string names;
+  for (const char* name : kSolverNames) names += (names.empty() ? "" : ", ") + std::string(name);
   SolverKind kind{};
   if (EnumFromName(text, kSolverNames, &kind)) return kind;
-  throw InputError("--solver: \"" + text + "\" is not one of alm, exact, structured, nominal");
+  throw InputError("--solver: \"" + text + "\" is not one of " + names);
 }
 
 SimulationOptions SimulationOptions::FromScenario(const Scenario& s) {
   SimulationOptions o;
   o.plant = s.simulation.plant;
+  o.solver = s.solver;
+  o.alm_safeguard = s.alm.safeguard;
   o.quantizer = s.simulation.quantizer;
   o.seed = s.simulation.seed;
   o.duration_s = s.simulation.duration_s;

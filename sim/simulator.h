@@ -36,6 +36,8 @@ SolverKind ParseSolverKind(const std::string& text);
 struct SimulationOptions {
   ControllerKind controller = ControllerKind::kMpc;
   SolverKind solver = SolverKind::kAlm;  ///< the MPC's solver (ignored by the baselines)
+  /// The scenario's alm.safeguard, as reported in the summary (the controller reads the scenario's).
+  AlmSafeguard alm_safeguard = AlmSafeguard::kNone;
   PlantKind plant = PlantKind::kLinear;
   PlantParams plant_params;  ///< lag, delay, sub-steps, dynamic data (kinematic and dynamic plants)
   QuantizerKind quantizer = QuantizerKind::kSynthetic;
@@ -71,6 +73,8 @@ struct TraceRow {
   int gamma = 1;                      ///< γ(k)
   double mu = 0;
   double lambda = 0;
+  double lambda_lower = 0;          ///< λ_low = γ̄‖Q_w‖ of the step (not written to the trace)
+  bool lambda_at_infinity = false;  ///< the solver's outcome was λ* = ∞ (U* = 0; not written)
   int iterations = 0;
   double cost = 0;  ///< J of (18) for the controller's sequence (γ = 1, Û = 0)
   std::string status;

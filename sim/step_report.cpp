@@ -23,6 +23,7 @@ nlohmann::json StepReportP(const Scenario& s, Schedule<double>& schedule, Solver
   const StepResult<P, double> r = controller.Step(ref, StateVector<double>(error[0], error[1], error[2]), true);
   // An object's keys print sorted, whatever the order here.
   return nlohmann::json::object({{"solver", SolverName(solver)},
+                                 {"alm_safeguard", AlmSafeguardName(s.alm.safeguard)},
                                  {"phi_rad", op.heading_rad},
                                  {"speed_mps", op.speed_mps},
                                  {"steer_rad", op.steer_rad},

@@ -16,6 +16,8 @@
 #include <nlohmann/json.hpp>
 
 #include "Example1CircleTable.hpp"
+#include "offline/certify.h"
+#include "offline/grid_driver.h"
 #include "offline/scenario.h"
 #include "offline/table.h"
 #include "offline/table_schedule.h"
@@ -119,6 +121,46 @@ TEST_CASE("car configurations: grid, certify, codegen, simulate on both plants w
       CHECK(summary["steer_rad"]["max_abs"].get<double>() == Approx(steer_max).margin(1e-12));
       CHECK(summary["steer_rate_radps"]["max_abs"].get<double>() == Approx(rate_max).epsilon(1e-9));
     }
+  }
+}
+
+TEST_CASE(
+    "car-loop from a large initial error, the steering-rate limit active at once: the car default completes, "
+    "Algorithm 1 is trapped",
+    "[tracking][trap]") {
+  // The trap of docs/controller.md: with an active limit Algorithm 1's first λ step jumps to
+  // ~1e10 and the correction stays near zero. The car default (newton) must complete the lap on
+  // both plants with no pinned step; the paper's Algorithm 1 on the same run is shown trapped, so
+  // this test can see the trap.
+  Scenario s = LoadScenario(test::SourcePath("configs/car-loop.json"));
+  REQUIRE(s.solver == SolverKind::kNewton);
+  s.simulation.initial_error = {0.0, 1.5, 0.15};
+  GridOptions grid;
+  grid.phi_points = s.grid.phi_points;
+  grid.heading = s.grid.heading;
+  Table table = SolveGrid(s, grid);
+  table.certification = CertifyTable(table, {});
+  TableSchedule schedule(table);
+  for (PlantKind plant : {PlantKind::kKinematic, PlantKind::kDynamic}) {
+    INFO("plant " << ToString(plant));
+    SimulationOptions o = SimulationOptions::FromScenario(s);
+    o.plant = plant;
+    o.time_steps = false;
+    o.duration_s = 25.0;
+    const SimulationResult run = Simulate(s, schedule, o);
+    INFO(run.summary.dump());
+    CHECK(run.summary["aborted"].is_null());
+    CHECK(run.summary["pinned_steps"] == 0);
+    CHECK(run.summary["solver"] == "newton");
+    int rate_limited = 0;
+    for (std::size_t k = 0; k < 10 && k < run.trace.size(); ++k)
+      rate_limited += (run.trace[k].limits_active & kLimitSteerRate) != 0;
+    CHECK(rate_limited >= 3);                                  // the first steps meet the rate limit
+    CHECK(std::abs(run.trace.back().lateral_error_m) < 0.05);  // and has converged by the end
+    o.solver = SolverKind::kAlm;
+    const SimulationResult trapped = Simulate(s, schedule, o);
+    CHECK(trapped.summary["pinned_steps"].get<int>() > 0);
+    CHECK(trapped.summary["lambda_max"].get<double>() > 1e6 * trapped.trace.front().lambda_lower);
   }
 }
 

@@ -196,6 +196,26 @@ TEST_CASE("unavailable schedule, bad entries and invalid configuration are safe"
   CHECK(AllFinite(step));
 }
 
+TEST_CASE("a certified-gain fallback near the largest double transmits a finite input (fuzzing regression)",
+          "[controller]") {
+  // The finding fuzz/regressions/fuzz_step/nonfinite-input.bin: an indefinite W (no prediction), a
+  // gain K with K x = 1.797e308 and the alm solver. The step used to transmit u_quantized = inf.
+  ExampleOne example;
+  ScheduleEntry<double> entry = example.entry;
+  entry.W = -StateMatrix<double>::Identity();
+  entry.K.setZero();
+  entry.K(0, 0) = std::numeric_limits<double>::max();
+  entry.alpha_u = 0.4096;  // u/μ = 6.4 quantizes 10 % up: μ q(u/μ) overflows (quantizer_test.cpp)
+  test::StubSchedule schedule(entry);
+  Controller<2, double> controller(example.config, schedule);
+  const StepResult<2, double> step = controller.Step(example.ref, StateVector<double>(1.0, -1.0, -1.0), true);
+  CHECK(step.status == StepStatus::kSolverFallback);
+  CHECK(step.fallback == FallbackInput::kCertifiedGain);
+  CHECK(AllFinite(step));
+  CHECK(step.u_quantized.isZero(0));
+  CHECK(step.saturated);
+}
+
 TEST_CASE("closed loop on Example 1 with the synthetic quantization error stays finite and converges", "[controller]") {
   // x(k+1) = A_k x + γ(k) B_k (u + û), û = Δ_u cos(k) u/(√α_u M_u) (Section 4), γ Bernoulli(0.9).
   for (SolverKind kind : kAllSolvers) {

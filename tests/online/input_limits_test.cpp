@@ -17,7 +17,9 @@
 namespace almmpc {
 namespace {
 
+using test::DrawLimits;
 using test::Mat;
+using test::RandomLimits;
 using test::Vec;
 
 // Agreement required of a constrained solution with the enumeration (docs/tracking.md).
@@ -75,26 +77,6 @@ Vec EnumerateQp(const Mat& g, const Vec& a, const Mat& c, const Vec& b) {
   };
   visit(0);
   return best;
-}
-
-/// Random limits of car scale around a random operating point.
-struct RandomLimits {
-  InputLimits<double> limits;
-  double speed_mps, steer_rad, previous_steer_rad;
-};
-RandomLimits DrawLimits(std::mt19937_64& rng) {
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  RandomLimits r;
-  r.limits.steer_max_rad = 0.1 + 0.5 * unit(rng);
-  r.limits.steer_rate_max_radps = 0.2 + 1.0 * unit(rng);
-  r.speed_mps = 2 + 18 * unit(rng);
-  r.limits.speed_min_mps = r.speed_mps - 3 * unit(rng);
-  r.limits.speed_max_mps = r.speed_mps + 3 * unit(rng);
-  r.steer_rad = (2 * unit(rng) - 1) * 1.2 * r.limits.steer_max_rad;  // sometimes beyond the limit
-  r.previous_steer_rad = (2 * unit(rng) - 1) * r.limits.steer_max_rad;
-  if (unit(rng) < 0.2) r.limits.speed_min_mps = -std::numeric_limits<double>::infinity();
-  if (unit(rng) < 0.2) r.limits.steer_rate_max_radps = std::numeric_limits<double>::infinity();
-  return r;
 }
 
 TEST_CASE("active-set QP equals the enumeration of active sets and meets KKT", "[limits]") {

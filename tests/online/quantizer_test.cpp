@@ -2,6 +2,8 @@
 
 #include <catch2/catch.hpp>
 
+#include <cmath>
+#include <limits>
 #include <random>
 
 namespace almmpc {
@@ -111,6 +113,36 @@ TEST_CASE("error bounds at the ends of the double range quantize to finite value
     CHECK(std::isfinite(scalar.SaturationLevel()));
     CHECK(scalar.Quantize(20.0).saturated);
   }
+}
+
+TEST_CASE("an input near the largest double quantizes to zero, saturated, never to infinity (fuzzing regression)",
+          "[quantizer]") {
+  // fuzz_step (fuzz/regressions/fuzz_step/nonfinite-input.bin) found u_quantized = inf: a fallback
+  // u = K x of 1.797e308, whose level μ q(u/μ) lies up to Δ above u and overflows.
+  // With α_u = 0.4096, u/μ = √α_u M_u = 6.4 on the axis, whose level is 5 steps of √2 = 7.07:
+  // the level is 10 % above u/μ, so μ q(u/μ) overflows for u = DBL_MAX.
+  const double huge = std::numeric_limits<double>::max(), alpha = 0.4096;
+  const auto overflowing = QuantizeInput(InputVector<double>(huge, 0.0), alpha, 1.0, 10.0);
+  CHECK(overflowing.quantized.isZero(0));
+  CHECK(overflowing.saturated);
+  CHECK(overflowing.mu == 0);
+  for (const InputVector<double>& u : {InputVector<double>(huge, 0.0), InputVector<double>(-huge, huge),
+                                       InputVector<double>(0.9 * huge, 1.0), InputVector<double>(0.5 * huge, 1.0)}) {
+    INFO("u = " << u.transpose());
+    const auto q = QuantizeInput(u, alpha, 1.0, 10.0);
+    CHECK(q.quantized.allFinite());
+    CHECK(q.error.allFinite());
+    CHECK(std::isfinite(q.mu));
+    if (!q.quantized.isZero(0))
+      CHECK((q.quantized - u).stableNorm() <= q.mu * 1.0 * (1 + 1e-12));  // (16)
+    else
+      CHECK(q.saturated);
+  }
+  // Far from the largest double nothing changes: (16) holds and nothing saturates.
+  const auto ok = QuantizeInput(InputVector<double>(1e300, -1e300), alpha, 1.0, 10.0);
+  CHECK_FALSE(ok.saturated);
+  CHECK_FALSE(ok.quantized.isZero(0));
+  CHECK(ok.error.stableNorm() <= ok.mu * 1.0 * (1 + 1e-12));
 }
 
 TEST_CASE("synthetic quantization error of Section 4 meets (16)", "[quantizer]") {

@@ -6,11 +6,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <vector>
 
 #include <Eigen/Dense>
 
+#include "online/input_limits.h"
 #include "online/model.h"
 #include "online/prediction.h"
 #include "online/schedule.h"
@@ -301,6 +303,26 @@ inline RandomInstance MakeRandomInstance(std::mt19937& rng) {
 template <int P>
 Prediction<P, double> MakeInstancePrediction(const RandomInstance& r) {
   return MakePrediction<P, double>(ErrorModelA(r.op, r.vehicle), ErrorModelB(r.op, r.vehicle), r.weights);
+}
+
+/// Random limits of car scale around a random operating point.
+struct RandomLimits {
+  InputLimits<double> limits;
+  double speed_mps, steer_rad, previous_steer_rad;
+};
+inline RandomLimits DrawLimits(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  RandomLimits r;
+  r.limits.steer_max_rad = 0.1 + 0.5 * unit(rng);
+  r.limits.steer_rate_max_radps = 0.2 + 1.0 * unit(rng);
+  r.speed_mps = 2 + 18 * unit(rng);
+  r.limits.speed_min_mps = r.speed_mps - 3 * unit(rng);
+  r.limits.speed_max_mps = r.speed_mps + 3 * unit(rng);
+  r.steer_rad = (2 * unit(rng) - 1) * 1.2 * r.limits.steer_max_rad;  // sometimes beyond the limit
+  r.previous_steer_rad = (2 * unit(rng) - 1) * r.limits.steer_max_rad;
+  if (unit(rng) < 0.2) r.limits.speed_min_mps = -std::numeric_limits<double>::infinity();
+  if (unit(rng) < 0.2) r.limits.steer_rate_max_radps = std::numeric_limits<double>::infinity();
+  return r;
 }
 
 }  // namespace almmpc::test
