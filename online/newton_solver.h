@@ -113,7 +113,8 @@ template <int P, typename Scalar>
 SolverResult<P, Scalar> SolveNewton(const Prediction<P, Scalar>& prediction, const StateVector<Scalar>& x,
                                     const NewtonOptions<Scalar>& options = {},
                                     const InputConstraints<P, Scalar>* constraints = nullptr,
-                                    NewtonWarmStart<Scalar>* warm = nullptr, const ExactOptions<Scalar>& fallback = {}) {
+                                    NewtonWarmStart<Scalar>* warm = nullptr,
+                                    const ExactOptions<Scalar>& fallback = {}) {
   using std::abs;
   using std::sqrt;
   SolverResult<P, Scalar> result;
@@ -213,8 +214,8 @@ SolverResult<P, Scalar> SolveNewton(const Prediction<P, Scalar>& prediction, con
     // rtsafe's rule (Numerical Recipes §9.4): a Newton step that does not halve the step before the
     // last one is replaced too, so that a Newton iteration cycling between the ends (ψ has kinks
     // where the limits' active set changes) cannot stall the bracket.
-    const bool inside = next > lo && next < hi && next >= t_min && next <= t_max &&
-                        abs(next - t) <= Scalar(0.5) * step_before_last;
+    const bool inside =
+        next > lo && next < hi && next >= t_min && next <= t_max && abs(next - t) <= Scalar(0.5) * step_before_last;
     if (!inside) {
       if (lo > Scalar(0) && std::isfinite(hi)) {
         next = sqrt(lo * hi);

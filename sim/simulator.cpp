@@ -58,7 +58,7 @@ nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<do
   std::vector<double> iterations, times;
   std::map<std::string, int> statuses;
   int dropouts = 0;
-  // λ's largest value, and the steps whose correction λ pinned near zero: a solve applied with
+  // λ's largest finite value, and the steps whose correction λ pinned near zero: a solve applied with
   // λ above kPinnedLambdaRatio · λ_low without the λ → ∞ outcome (where U* = 0 is the exact answer).
   // Algorithm 1's trap (docs/controller.md) shows here, never only in an RMS.
   constexpr double kPinnedLambdaRatio = 1e6;
@@ -73,7 +73,7 @@ nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<do
     // Iterations of every step that applied a solve (ok, or stopped at H).
     if (r.status == StepStatusName(StepStatus::kOk) || r.status == StepStatusName(StepStatus::kIterationLimit)) {
       iterations.push_back(r.iterations);
-      lambda_max = std::max(lambda_max, r.lambda);
+      if (!r.lambda_at_infinity) lambda_max = std::max(lambda_max, r.lambda);  // λ* = ∞ is counted apart
       at_infinity += r.lambda_at_infinity;
       pinned += !r.lambda_at_infinity && r.lambda > kPinnedLambdaRatio * std::max(r.lambda_lower, 1e-300);
     }

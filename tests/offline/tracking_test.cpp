@@ -155,8 +155,10 @@ TEST_CASE(
     int rate_limited = 0;
     for (std::size_t k = 0; k < 10 && k < run.trace.size(); ++k)
       rate_limited += (run.trace[k].limits_active & kLimitSteerRate) != 0;
-    CHECK(rate_limited >= 3);                                  // the first steps meet the rate limit
-    CHECK(std::abs(run.trace.back().lateral_error_m) < 0.05);  // and has converged by the end
+    CHECK(rate_limited >= 3);  // the first steps meet the rate limit
+    // Converged by the end: to centimetres on the kinematic plant; the dynamic plant keeps the steady
+    // slip offset the kinematic error model has no state for (about 6 cm here).
+    CHECK(std::abs(run.trace.back().lateral_error_m) < (plant == PlantKind::kKinematic ? 0.05 : 0.15));
     o.solver = SolverKind::kAlm;
     const SimulationResult trapped = Simulate(s, schedule, o);
     CHECK(trapped.summary["pinned_steps"].get<int>() > 0);

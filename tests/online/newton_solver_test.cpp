@@ -71,7 +71,8 @@ struct DenseScan {
   double grid_argmin{0};
   int sign_changes{0};
 };
-DenseScan ScanLagrangian(const Instance& in, const StateVector<double>& unit_x, const InputConstraints<2, double>* rows) {
+DenseScan ScanLagrangian(const Instance& in, const StateVector<double>& unit_x,
+                         const InputConstraints<2, double>* rows) {
   const StackedState<2, double> phi_x = in.prediction.Phi * unit_x;
   const internal::ExactLagrangian<2, double> lagrangian(in.prediction, phi_x, rows);
   const double low = in.prediction.lambda_low;
@@ -149,7 +150,7 @@ TEST_CASE("newton equals the exact scan and an independent dense scan on 12,000 
       const double newton_l = newton.cost / s2 - rest;
       const double tol = 1e-9 * std::abs(scan.grid_min) + 1e-14;
       CHECK(newton_l <= scan.grid_min + tol);  // no grid point is better than newton's minimum
-      CHECK(scan.sign_changes <= 1);            // L is unimodal: the bracket from the slope's sign is valid
+      CHECK(scan.sign_changes <= 1);           // L is unimodal: the bracket from the slope's sign is valid
       ++scanned;
     }
   }
@@ -180,7 +181,8 @@ TEST_CASE("newton's analytic curvature equals central differences of the slope, 
     const StackedState<2, double> phi_x = in.prediction.Phi * in.x;
     CondensedAlmKernel<2, double> kernel(in.prediction, phi_x, rows);
     const double f2 = in.prediction.f * in.prediction.f;
-    const double t = in.prediction.lambda_low * std::pow(10.0, -2 + 4 * std::uniform_real_distribution<double>(0, 1)(rng));
+    const double t =
+        in.prediction.lambda_low * std::pow(10.0, -2 + 4 * std::uniform_real_distribution<double>(0, 1)(rng));
     const double h = 1e-6 * t;
     const auto slope_at = [&](double offset, std::uint8_t* flags) {
       const internal::NewtonPoint<double> p = internal::EvaluateNewton(kernel, in.prediction.lambda_low, f2, offset);
