@@ -15,7 +15,7 @@ source "$root/scripts/fuzz-common.sh"
 seed=${ALMMPC_FUZZ_SEED:-1}
 scale=${ALMMPC_FUZZ_RUNS_SCALE:-1}
 # Executions per target: about 20 s each on the reference machine (docs/reliability.md).
-declare -A runs=([fuzz_scenario]=200000 [fuzz_table]=60000 [fuzz_step]=20000)
+declare -A runs=([fuzz_scenario]=200000 [fuzz_table]=60000 [fuzz_step]=100000)
 fuzz_build
 status=0
 for target in "${FUZZ_TARGETS[@]}"; do
