@@ -93,19 +93,21 @@ struct NewtonWarmStart {
 
 /// Exact solution of (30), the same problem and answer as SolveExact (the outcomes interior, at
 /// infinity and at the lower bound included), by a safeguarded Newton iteration:
-///  - L(λ) is convex on λ > λ_low (docs/controller.md), so dL/dλ = f²‖U‖² − ‖Y‖² is increasing and
-///    its sign at any λ says on which side λ* lies: a bracket (lo, hi) of offsets t = λ − λ_low
-///    with L'(lo) < 0 < L'(hi) is kept from every evaluation (lo = 0, hi = ∞ at first);
+///  - L(λ) is unimodal on λ > λ_low, not convex (docs/controller.md §9), so the sign of
+///    dL/dλ = f²‖U‖² − ‖Y‖² at any λ says on which side λ* lies: a bracket (lo, hi) of offsets
+///    t = λ − λ_low with L'(lo) < 0 ≤ L'(hi) is kept from every evaluation (lo = 0, hi = ∞ at first);
 ///  - the iterate is Newton's on ψ(λ) = 1/‖Y‖ − 1/(f‖U‖), which has the sign of L' and is nearly
 ///    linear both near the pole (‖Y‖ ~ 1/(λ − λ_low)) and as λ → ∞ (‖Y‖, f‖U‖ ~ 1/λ): the
 ///    secular-equation form of Moré and Sorensen (1983). ψ' comes from the analytic L''
 ///    (CondensedAlmKernel::Derivatives), not from differences;
-///  - a step that leaves the bracket, or has no usable ψ', is replaced by a geometric bisection
-///    √(lo·hi), or by a factor 16 outwards while one end is open;
+///  - a step that leaves the bracket, has no usable ψ', or does not halve the step before the last,
+///    is replaced by the secant of ψ between the bracket's ends or a geometric bisection √(lo·hi),
+///    or by a factor 16 outwards while one end is open;
 ///  - as λ → ∞, λ²L'(λ) → ‖FᵀHΦx‖²/f² − ‖HΦx‖² (H = γ̄Q_w) when U = 0 is interior to the limits:
-///    when that is negative, L' < 0 for all λ (L' is increasing) and the answer is the limit, with
-///    no evaluation at all; when L' < 0 still at the largest offset the same;
-///  - L' > 0 at the smallest offset (lowest_offset_ratio · λ_low) is the lower-bound outcome;
+///    when that is negative, L' < 0 for all large λ, hence for all λ (unimodality), and the answer
+///    is the limit, with no evaluation at all; when L' < 0 still at the largest offset the same;
+///  - a bracket that closes below precise_offset_ratio · λ_low (a minimiser at the pole, or the
+///    lower-bound outcome) is handed to SolveExact;
 ///  - warm start: the first point is the previous step's λ*.
 /// At most options.max_evaluations evaluations; if the bracket has not closed by then, the answer is
 /// SolveExact's (its evaluations added). `iterations` is the number of evaluations.

@@ -400,10 +400,10 @@ ControllerKind ParseControllerKind(const std::string& text, const std::string& o
 }
 
 SolverKind ParseSolverKind(const std::string& text) {
-  std::string names;
-  for (const char* name : kSolverNames) names += (names.empty() ? "" : ", ") + std::string(name);
   SolverKind kind{};
   if (EnumFromName(text, kSolverNames, &kind)) return kind;
+  std::string names;  // for the message only
+  for (const char* name : kSolverNames) names += (names.empty() ? "" : ", ") + std::string(name);
   throw InputError("--solver: \"" + text + "\" is not one of " + names);
 }
 
