@@ -99,7 +99,13 @@ def completed(runs):
 
 
 def violations(runs):
-    return sum(r['limit_violations'] for r in runs)
+    """Steps whose transmitted input broke a limit, before the actuator's clamp."""
+    return sum(r['command_violations'] for r in runs)
+
+
+def clamps(runs):
+    """Steps where the actuator's clamp changed what arrived (dropouts, synthetic error)."""
+    return sum(r['actuator_clamps'] for r in runs)
 
 
 def machine_line():

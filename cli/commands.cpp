@@ -486,7 +486,7 @@ void RegisterLookup(CLI::App& app) {
     out["clamped"] = r.clamped;
     out["valid"] = r.valid && certified;
     std::cout << out.dump(2) << "\n";
-    return r.valid ? kExitOk : kExitNotCertified;
+    return r.valid && certified ? kExitOk : kExitNotCertified;
   };
 }
 
@@ -563,6 +563,22 @@ std::unique_ptr<Schedule<double>> MakeSchedule(const Scenario& scenario, const S
   options.objective = scenario.lmi.objective;
   options.margin = scenario.lmi.margin;
   return std::make_unique<OnlineLmiSchedule>(LmiParameters::FromScenario(scenario), options);
+}
+
+/// The online LMI's failed lookups, if `schedule` is one: `online_lmi` in the summary (lookups,
+/// failed_lookups, first_error), and one line on stderr when any failed. Each failed lookup was a
+/// step with status schedule-unavailable and a zero correction.
+void ReportOnlineLmi(const Schedule<double>& schedule, nlohmann::json* summary) {
+  const auto* online = dynamic_cast<const OnlineLmiSchedule*>(&schedule);
+  if (!online) return;
+  (*summary)["online_lmi"] = {{"lookups", online->lookups()},
+                              {"failed_lookups", online->failed_lookups()},
+                              {"first_error", online->first_error()}};
+  if (online->failed_lookups() > 0) {
+    std::cerr << "almmpc: online LMI: " << online->failed_lookups() << " of " << online->lookups()
+              << " lookups failed (each such step applied a zero correction, status schedule-unavailable); first: "
+              << online->first_error() << "\n";
+  }
 }
 
 std::array<double, 3> ParseError(const std::string& text) {
@@ -648,6 +664,7 @@ void RegisterStep(CLI::App& app) {
     auto schedule = MakeSchedule(scenario, cmd->schedule, &name);
     nlohmann::json j = StepReport(scenario, *schedule, solver, cmd->phi_rad, error);
     j["schedule"] = name;
+    ReportOnlineLmi(*schedule, &j);
     std::cout << j.dump(2) << "\n";
     return j["status"] == "ok" ? kExitOk : kExitStepNotOk;
   };
@@ -738,6 +755,7 @@ void RegisterSimulate(CLI::App& app) {
     nlohmann::json summary = r.summary;
     summary["schedule"] = name;
     summary["scenario"] = scenario.name;
+    ReportOnlineLmi(*schedule, &summary);
     WriteFileAtomically((std::filesystem::path(cmd->out_dir) / "trace.csv").string(), TraceCsv(r.trace));
     if (!cmd->no_plot) {
       summary["figures"] = PlotSimulation(
@@ -786,6 +804,7 @@ void RegisterCompare(CLI::App& app) {
     MakeOutDir(cmd->out_dir);
     const Comparison c = CompareSchedules(scenario, *table, *online, options);
     nlohmann::json summary = c.summary;
+    ReportOnlineLmi(*online, &summary);
     if (!cmd->no_plot) {
       summary["figures"] = PlotComparison(c, cmd->out_dir, scenario.name + ": table vs online LMI");
     }

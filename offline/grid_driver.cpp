@@ -4,10 +4,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <cstring>
 #include <stdexcept>
+#include <string>
 #include <thread>
 
 #include "offline/input_error.h"
@@ -25,8 +27,11 @@ struct PointRecord {
 };
 
 // The records follow the block in the same mapping: the block's size must keep them aligned.
+// `failure` holds the first failing worker's message (who wins `failed` writes it).
 struct alignas(PointRecord) SharedBlock {
   std::atomic<int> points_done;
+  std::atomic<int> failed;
+  char failure[480];
 };
 static_assert(sizeof(SharedBlock) % alignof(PointRecord) == 0, "PointRecord after SharedBlock would be misaligned");
 
@@ -35,6 +40,7 @@ static_assert(sizeof(SharedBlock) % alignof(PointRecord) == 0, "PointRecord afte
 struct GridJob {
   const Table& table;
   LmiOptions lmi;
+  std::function<void(int)> before_point;
   std::vector<int> chunks;         ///< the shard's chunks
   std::vector<int> indices;        ///< the shard's point indices, ascending
   std::vector<int> slot_of_index;  ///< point index → record slot (−1: not in the shard)
@@ -69,6 +75,7 @@ void SolveChunk(const GridJob& job, int chunk, BarrierSolver& solver, const Shar
   std::optional<LmiVariables> previous;
   double previous_phi = 0;
   for (int index : ChunkPoints(job.table, chunk)) {
+    if (job.before_point) job.before_point(index);
     const OperatingPoint<double> op = job.table.GridPoint(index);
     const LmiProblem problem = AssembleLmi(job.table.lmi, op);
     std::optional<LmiVariables> warm;
@@ -87,6 +94,16 @@ void SolveChunk(const GridJob& job, int chunk, BarrierSolver& solver, const Shar
     }
     memory.block()->points_done.fetch_add(1);
   }
+}
+
+// Keeps the first failure's message in shared memory for the parent (truncated to fit).
+void RecordFailure(const SharedRecords& memory, const std::string& message) {
+  SharedBlock& b = *memory.block();
+  int expected = 0;
+  if (!b.failed.compare_exchange_strong(expected, 1)) return;
+  const std::size_t n = std::min(message.size(), sizeof b.failure - 1);
+  std::memcpy(b.failure, message.data(), n);
+  b.failure[n] = '\0';
 }
 
 void ShowProgress(int done, int total) {
@@ -120,7 +137,7 @@ GridJob PlanShard(Table* table, const Scenario& scenario, const GridOptions& opt
     }
     table->shard = options.shard;
   }
-  GridJob job{*table, LmiOptions{}, {}, {}, {}};
+  GridJob job{*table, LmiOptions{}, options.before_point, {}, {}, {}};
   job.lmi.objective = scenario.lmi.objective;
   job.lmi.margin = scenario.lmi.margin;
   for (int c = 0; c < table->NumChunks(); ++c)
@@ -142,7 +159,18 @@ std::string WaitForWorkers(int running, const SharedRecords& memory, int total, 
     const pid_t pid = ::waitpid(-1, &status, show_progress ? WNOHANG : 0);
     if (pid > 0) {
       --running;
-      if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) failure = "grid: a worker process failed";
+      if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+        // The worker's own message when it wrote one; a signal or an exit without one otherwise.
+        const SharedBlock& b = *memory.block();
+        if (b.failed.load() != 0) {
+          failure = std::string(b.failure, ::strnlen(b.failure, sizeof b.failure));
+        } else if (failure.empty()) {
+          failure = WIFSIGNALED(status)
+                        ? "grid: a worker process was killed by signal " + std::to_string(WTERMSIG(status))
+                        : "grid: a worker process exited with status " +
+                              std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1);
+        }
+      }
     } else if (pid == 0) {
       ShowProgress(memory.block()->points_done.load(), total);
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -167,13 +195,19 @@ std::string SolveInWorkers(const GridJob& job, int workers, const SharedRecords&
     }
     if (pid == 0) {
       int code = 0;
+      std::string message;
       try {
         BarrierSolver solver;
         for (std::size_t k = static_cast<std::size_t>(w); k < job.chunks.size(); k += static_cast<std::size_t>(workers))
           SolveChunk(job, job.chunks[k], solver, memory);
+      } catch (const std::exception& e) {
+        code = 1;
+        message = e.what();
       } catch (...) {
         code = 1;
+        message = "an exception that is not a std::exception";
       }
+      if (code != 0) RecordFailure(memory, "grid: worker " + std::to_string(w) + " failed: " + message);
       ::_exit(code);
     }
     ++children;

@@ -1,6 +1,7 @@
 // almmpc — solving LMI (19) on every point of a table's grid, in parallel processes, by shard.
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <utility>
 #include <vector>
@@ -23,10 +24,15 @@ struct GridOptions {
   int threads = 1;
   std::optional<std::pair<int, int>> shard;  ///< (i, n): solve only chunks c with c mod n = i.
   bool show_progress = false;                ///< a progress bar on stderr.
+  /// Called before each point is solved, with its index, in the process that solves it (a
+  /// worker, or the caller with one thread). An exception it throws fails the grid with its
+  /// message (the tests use it to make a worker fail); empty: nothing is called.
+  std::function<void(int point_index)> before_point;
 };
 
 /// Solves every grid point (of the shard) and returns the table, points in index order.
-/// Throws InputError on invalid options; a failed worker process is an std::runtime_error.
+/// Throws InputError on invalid options; a failed worker process is an std::runtime_error
+/// naming the worker and carrying its exception's message.
 Table SolveGrid(const Scenario& scenario, const GridOptions& options);
 
 /// Combines shard tables into the full table: same scenario and grid, every point exactly

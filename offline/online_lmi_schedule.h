@@ -20,8 +20,15 @@ class OnlineLmiSchedule final : public Schedule<double> {
   ScheduleStatus Lookup(const OperatingPoint<double>& op, ScheduleEntry<double>* entry) override;
   /// The last solve's statistics (iterations, time, status).
   const LmiSolution& last_solution() const { return last_; }
-  /// Why the last lookup threw inside the solver (empty when it did not).
+  /// Why the last lookup gave kUnavailable: the solver's exception, or the status and detail
+  /// of a solve that was not feasible (empty when the last lookup was ok).
   const std::string& last_error() const { return last_error_; }
+  /// Lookups so far, and those that gave kUnavailable (a non-finite operating point, a solve that
+  /// was not feasible, or an exception inside the solver).
+  int lookups() const { return lookups_; }
+  int failed_lookups() const { return failed_; }
+  /// last_error() of the first failed lookup (empty when none failed).
+  const std::string& first_error() const { return first_error_; }
 
  private:
   LmiParameters params_;
@@ -31,6 +38,11 @@ class OnlineLmiSchedule final : public Schedule<double> {
   std::optional<LmiVariables> previous_;
   double previous_heading_rad_ = 0;
   std::string last_error_;
+  std::string first_error_;
+  int lookups_ = 0;
+  int failed_ = 0;
+
+  ScheduleStatus Fail(std::string why);
 };
 
 }  // namespace almmpc

@@ -206,6 +206,16 @@ void ReadReference(JsonReader ref, const std::string& source, Scenario* s) {
     s->reference.amplitude_y_m = amplitude[1];
     s->reference.frequency_x_radps = frequency[0];
     s->reference.frequency_y_radps = frequency[1];
+    int p = 0, q = 0;
+    if (!FigureEightRatio(frequency[0], frequency[1], &p, &q)) {
+      ref.Fail("frequency_radps", "the ratio " + std::to_string(frequency[0] / frequency[1]) +
+                                      " is not p/q with integers p, q <= " + std::to_string(kMaxFigureEightTerm) +
+                                      ": the figure-eight would have no period");
+    }
+    if (p % 2 == 1 && q % 2 == 1) {
+      ref.Fail("frequency_radps", "the ratio " + std::to_string(p) + " : " + std::to_string(q) +
+                                      " has both terms odd: the curve stops at a cusp (v_d = 0) and turns back");
+    }
   }
   ref.RejectUnknownKeys();
 }
@@ -411,7 +421,7 @@ ReferenceRange Scenario::Range(double span_s) const {
     add(c.speed_mps, c.steer_rad);
     return r;
   }
-  const double period = 2 * kPi / std::min(reference.frequency_x_radps, reference.frequency_y_radps);
+  const double period = reference.PeriodS();
   const double span = span_s > 0 ? std::min(span_s, period) : period;
   const int n = std::max(2, static_cast<int>(std::ceil(4 * span / vehicle.sample_time_s)));
   for (int i = 0; i <= n; ++i) {
@@ -440,9 +450,8 @@ OperatingPoint<double> Scenario::DefaultOperatingPoint(double heading_rad) const
     const auto sample = reference.Sample(0.0, vehicle.wheelbase_m);
     return {heading_rad, sample.speed_mps, sample.steer_rad};
   }
-  // Scan one period of the slower component, then refine the best sample by bisection on the
-  // wrapped heading difference.
-  const double span = 2 * M_PI / std::min(reference.frequency_x_radps, reference.frequency_y_radps);
+  // Scan one period, then refine the best sample by bisection on the wrapped heading difference.
+  const double span = reference.PeriodS();
   constexpr int kScan = 20000;
   auto diff = [&](double t) { return WrapAngle(reference.Sample(t, vehicle.wheelbase_m).heading_rad - heading_rad); };
   double best_t = 0, best = std::abs(diff(0));

@@ -3,6 +3,8 @@
 #pragma once
 
 #include <cmath>
+#include <limits>
+
 #include "online/constants.h"
 
 #include "online/model.h"
@@ -25,6 +27,31 @@ struct ReferenceSample {
 };
 
 enum class ReferenceKind { kCircle, kFigureEight };
+
+/// The largest term p, q of a figure-eight's frequency ratio w₁ : w₂ = p : q.
+inline constexpr int kMaxFigureEightTerm = 16;
+
+/// Writes the coprime p, q ≤ kMaxFigureEightTerm with w₁/w₂ = p/q (to a relative 64 ε of the
+/// scalar) and returns true; false when there are none (or w₁, w₂ are not finite and positive).
+/// The smallest such q gives coprime terms. At most kMaxFigureEightTerm trials.
+template <typename Scalar>
+bool FigureEightRatio(Scalar w1, Scalar w2, int* p, int* q) {
+  using std::abs;
+  using std::round;
+  if (!(w1 > Scalar(0) && w2 > Scalar(0)) || !(w1 < std::numeric_limits<Scalar>::infinity()) ||
+      !(w2 < std::numeric_limits<Scalar>::infinity()))
+    return false;
+  const Scalar ratio = w1 / w2, tolerance = Scalar(64) * std::numeric_limits<Scalar>::epsilon();
+  for (int k = 1; k <= kMaxFigureEightTerm; ++k) {
+    const Scalar n = round(Scalar(k) * ratio);
+    if (n >= Scalar(1) && n <= Scalar(kMaxFigureEightTerm) && abs(n / Scalar(k) - ratio) <= tolerance * ratio) {
+      *p = static_cast<int>(n);
+      *q = k;
+      return true;
+    }
+  }
+  return false;
+}
 
 /// Circle of radius r travelled counter-clockwise at speed v from polar angle `phase`:
 ///   p(t) = c + r [cos θ, sin θ], θ = phase + (v/r) t, φ_d = θ + π/2, δ_d = atan(l/r).
@@ -50,6 +77,15 @@ struct Reference {
     return kind == ReferenceKind::kCircle ? SampleCircle(time_s, wheelbase_m) : SampleFigureEight(time_s, wheelbase_m);
   }
 
+  /// The period in s: 2πr/v for the circle; for the figure-eight 2πq/w₂ (= 2πp/w₁) when
+  /// w₁ : w₂ = p : q (FigureEightRatio), else 0: such a curve never closes.
+  Scalar PeriodS() const {
+    if (kind == ReferenceKind::kCircle) return Scalar(2) * Scalar(kPi) * radius_m / speed_mps;
+    int p = 0, q = 0;
+    if (!FigureEightRatio(frequency_x_radps, frequency_y_radps, &p, &q)) return Scalar(0);
+    return Scalar(2) * Scalar(kPi) * Scalar(q) / frequency_y_radps;
+  }
+
  private:
   ReferenceSample<Scalar> SampleCircle(Scalar t, Scalar l) const {
     using std::atan;
@@ -72,6 +108,8 @@ struct Reference {
     using std::atan;
     using std::atan2;
     using std::cos;
+    using std::floor;
+    using std::isfinite;
     using std::sin;
     using std::sqrt;
     const Scalar a = amplitude_x_m, b = amplitude_y_m;
@@ -89,15 +127,42 @@ struct Reference {
     s.heading_rate_radps = s.curvature_per_m * s.speed_mps;
     // Unwrapping, analytically: atan2(ẏ, ẋ) jumps by ∓2π exactly where ẏ changes sign while
     // ẋ < 0, i.e. at t_j = (π/2 + jπ)/w₂. Count those crossings in [0, t]; each adds ±2π
-    // according to the direction in which ẏ crosses zero (the sign of ÿ there).
-    int turns = 0;
-    for (int j = 0;; ++j) {
-      const Scalar tj = (Scalar(kPi) / Scalar(2) + Scalar(j) * Scalar(kPi)) / w2;
-      if (tj > t) break;
-      if (a * w1 * cos(w1 * tj) < Scalar(0)) turns += (-b * w2 * w2 * sin(w2 * tj) < Scalar(0)) ? 1 : -1;
+    // according to the direction in which ẏ crosses zero (the sign of ÿ there). Whole periods
+    // are counted at once, so the loop runs over one period at most (2q ≤ 2·kMaxFigureEightTerm
+    // crossings). No period, or t not finite: the heading is NaN (the scenario refuses the first;
+    // the controller reports the second as kInvalidReference).
+    const Scalar period = PeriodS();
+    if (!(period > Scalar(0)) || !isfinite(t)) {
+      s.heading_rad = std::numeric_limits<Scalar>::quiet_NaN();
+      return s;
     }
-    s.heading_rad = atan2(yd, xd) + Scalar(2) * Scalar(kPi) * Scalar(turns);
+    const Scalar whole = t >= Scalar(0) ? floor(t / period) : Scalar(0);
+    const Scalar rest = t - whole * period;
+    const Scalar window = sqrt(std::numeric_limits<Scalar>::epsilon()) * period;
+    const Scalar turns = whole * Scalar(TurnsUpTo(period, Scalar(1), Scalar(0))) + Scalar(TurnsUpTo(rest, yd, window));
+    s.heading_rad = atan2(yd, xd) + Scalar(2) * Scalar(kPi) * turns;
     return s;
+  }
+
+  // The signed number of 2π jumps of atan2(ẏ, ẋ) in [0, t], for 0 ≤ t ≤ PeriodS() (or t < 0: 0).
+  // A crossing within `window` of t counts by the sign of ẏ there, `yd` (as atan2 sees it), so
+  // that the count and atan2's branch agree at a sample that falls on a crossing.
+  int TurnsUpTo(Scalar t, Scalar yd, Scalar window) const {
+    using std::cos;
+    using std::signbit;
+    using std::sin;
+    const Scalar a = amplitude_x_m, b = amplitude_y_m;
+    const Scalar w1 = frequency_x_radps, w2 = frequency_y_radps;
+    int turns = 0;
+    for (int j = 0; j <= 2 * kMaxFigureEightTerm; ++j) {
+      const Scalar tj = (Scalar(kPi) / Scalar(2) + Scalar(j) * Scalar(kPi)) / w2;
+      if (tj > t + window) break;
+      if (!(a * w1 * cos(w1 * tj) < Scalar(0))) continue;
+      const bool down = -b * w2 * w2 * sin(w2 * tj) < Scalar(0);  // ẏ goes from + to −: atan2 from π to −π
+      const bool crossed = tj < t - window || (down ? signbit(yd) : !signbit(yd));
+      if (crossed) turns += down ? 1 : -1;
+    }
+    return turns;
   }
 };
 

@@ -33,7 +33,7 @@ d = json.load(open(sys.argv[1]))
 print('%-24s %-9s %-6s %9.4f %9.4f %9.4f %9.3f %9.3f %5d %5d %5s %7.2fus' % (
     sys.argv[2], sys.argv[3], sys.argv[4], d['lateral_error_m']['rms'], d['lateral_error_m']['max'],
     d['heading_error_rad']['rms'], d['steer_rad']['max_abs'], d['steer_rate_radps']['max_abs'],
-    d['limit_violations'], d['clamped_lookups'], 'yes' if d['completed'] else 'no',
+    d['command_violations'], d['clamped_lookups'], 'yes' if d['completed'] else 'no',
     1e6 * d['step_time_s']['median']))
 PY
     done

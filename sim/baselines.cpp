@@ -187,6 +187,7 @@ InputVector<double> BaselineController::Command(const ReferenceSample<double>& r
         have_dare_ = true;
         *iterations = dare_.iterations;
       }
+      // A DARE that did not converge gives no gain: the zero correction, reported by Step.
       const InputVector<double> u = dare_.converged ? InputVector<double>(dare_.K * x) : InputVector<double>::Zero();
       return {ref.speed_mps + u(0), ref.steer_rad + u(1)};
     }
@@ -217,7 +218,8 @@ StepResult<2, double> BaselineController::Step(const ReferenceSample<double>& re
   int iterations = 0;
   const InputVector<double> command = Command(ref, measured_error, &iterations);
   result.solver.iterations = iterations;
-  result.solver.status = SolverStatus::kOk;
+  const bool law_failed = law_ == Law::kLqr && !dare_.converged;
+  result.solver.status = law_failed ? SolverStatus::kSingular : SolverStatus::kOk;
   result.u = command - reference_input;
   // The law's command clipped to the actuator's box (how geometric laws are used).
   if (config_.limits.Any()) {
@@ -237,6 +239,10 @@ StepResult<2, double> BaselineController::Step(const ReferenceSample<double>& re
   if (usable) {
     internal::QuantizeStep(config_, &result);
     result.status = StepStatus::kOk;
+    if (law_failed) {  // the zero correction of a failed DARE, not a solution
+      result.status = StepStatus::kSolverFallback;
+      result.fallback = FallbackInput::kZeroCorrection;
+    }
   } else {
     result.entry.alpha_u = 0;
     result.u_quantized = result.u;

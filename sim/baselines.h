@@ -99,6 +99,8 @@ double StanleySteer(double heading_error_rad, double cross_track_m, double speed
 ///    kMeasurementDropout. The simulator does not cut this input (SimulateWith's hold mode).
 ///  - an unusable schedule entry: α_u is unknown, the command is transmitted unquantised
 ///    (status kScheduleUnavailable); a non-finite x holds the last command (kNonFiniteError).
+///  - an LQR whose DARE did not converge (SolveDare's `converged`): the zero correction, status
+///    kSolverFallback, fallback kZeroCorrection, solver status kSingular.
 /// `solver` stats: iterations = DARE doubling steps (LQR), 0 otherwise; U = [u; 0].
 class BaselineController {
  public:

@@ -14,21 +14,8 @@ namespace {
 // analytic curve (the path tests measure 5e-5 relative curvature error with 256 waypoints on a circle).
 constexpr int kTrackWaypoints = 1024;
 
-// The period of the figure-eight x = a sin(w₁t), y = b sin(w₂t) when w₂/w₁ = n/m with small
-// integers (then T = 2πm/w₁); 0 when the ratio is not close to such a fraction.
-double FigureEightPeriod(double w1, double w2) {
-  for (int m = 1; m <= 16; ++m) {
-    const double n = m * w2 / w1;
-    if (std::abs(n - std::round(n)) < 1e-9 * std::max(1.0, n)) return 2 * kPi * m / w1;
-  }
-  return 0;
-}
-
 std::shared_ptr<const PathReference> AnalyticTrack(const Scenario& s, double span_s) {
-  double period = 0;
-  if (s.reference.kind == ReferenceKind::kCircle) period = 2 * kPi * s.reference.radius_m / s.reference.speed_mps;
-  if (s.reference.kind == ReferenceKind::kFigureEight)
-    period = FigureEightPeriod(s.reference.frequency_x_radps, s.reference.frequency_y_radps);
+  const double period = s.reference.PeriodS();  // 0: a figure-eight that never closes
   const bool closed = period > 0;
   const double span = closed ? period : std::max(span_s, s.vehicle.sample_time_s);
   std::vector<Waypoint> waypoints;

@@ -140,7 +140,7 @@ double PredictedCost(const Scenario& s, const StateMatrix<double>& a, const Inpu
 struct TrackTotals {
   double lateral_sq = 0, lateral_max = 0, heading_sq = 0, heading_max = 0;
   double steer_max = 0, steer_rate_max = 0;
-  int limit_violations = 0, command_violations = 0, projected = 0, clamped = 0;
+  int command_violations = 0, solver_violations = 0, actuator_clamps = 0, projected = 0, clamped = 0;
   bool aborted = false;
   std::string abort_reason;
   double abort_time_s = 0;
@@ -206,11 +206,18 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     // The actuator's side of the channel with limits: what arrives is kept in the box of the
     // first input (the same rule as the controller's quantising within the box, which makes it
     // the identity for the uniform quantiser; it acts on the synthetic error and on dropouts).
+    // The counters measure what leaves the controller, before that clamp: its transmitted input
+    // q_u(u) (command_violations) and its solver's or law's u before quantising and its own
+    // projection (solver_violations), on the steps where something is transmitted (γ = 1); then
+    // how often the actuator's clamp changed what arrived (actuator_clamps).
     InputVector<double> box_lo, box_hi;
     FirstInputBox(s.limits, ref.speed_mps, ref.steer_rad, t_sample, previous_steer, &box_lo, &box_hi);
     if (s.limits.Any()) {
-      totals.command_violations += OutsideBox(step.u, box_lo, box_hi) && gamma == 1;
+      totals.command_violations += gamma == 1 && OutsideBox(step.u_quantized, box_lo, box_hi);
+      totals.solver_violations += gamma == 1 && OutsideBox(step.u, box_lo, box_hi);
+      const InputVector<double> arrived = applied;
       applied = applied.cwiseMax(box_lo).cwiseMin(box_hi);
+      totals.actuator_clamps += applied != arrived;
     }
     TraceRow row;
     row.t_s = t;
@@ -249,7 +256,6 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     totals.heading_max = std::max(totals.heading_max, std::abs(position.heading_error_rad));
     totals.steer_max = std::max(totals.steer_max, std::abs(row.steer_rad));
     totals.steer_rate_max = std::max(totals.steer_rate_max, std::abs(row.steer_rate_radps));
-    totals.limit_violations += OutsideBox(applied, box_lo, box_hi);
     totals.projected += row.projected;
     totals.clamped += step.schedule_status == ScheduleStatus::kClamped;
     previous_steer = row.steer_rad;
@@ -288,8 +294,9 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
   j["heading_error_rad"] = {{"rms", std::sqrt(totals.heading_sq / n)}, {"max", totals.heading_max}};
   j["steer_rad"] = {{"max_abs", totals.steer_max}};
   j["steer_rate_radps"] = {{"max_abs", totals.steer_rate_max}};
-  j["limit_violations"] = totals.limit_violations;
   j["command_violations"] = totals.command_violations;
+  j["solver_violations"] = totals.solver_violations;
+  j["actuator_clamps"] = totals.actuator_clamps;
   j["projected_steps"] = totals.projected;
   j["clamped_lookups"] = totals.clamped;
   // Completed: a closed track driven for a full lap, an open one to within 1 m of its end, and
@@ -339,14 +346,16 @@ SimulationResult SimulateFixed(const Scenario& s, Schedule<double>& schedule, co
 }
 
 // A baseline (sim/baselines.h) in the same loop, channel and limits as the MPC.
-SimulationResult SimulateBaseline(const Scenario& s, Schedule<double>& schedule, const SimulationOptions& o) {
+// `told`: the scenario the controller is built from (the limits it knows).
+SimulationResult SimulateBaseline(const Scenario& s, const Scenario& told, Schedule<double>& schedule,
+                                  const SimulationOptions& o) {
   BaselineController::Law law = BaselineController::Law::kLqr;
   if (o.controller == ControllerKind::kPurePursuit) law = BaselineController::Law::kPurePursuit;
   if (o.controller == ControllerKind::kStanley) law = BaselineController::Law::kStanley;
   const double span_s = s.EndTime_s() ? std::min(o.duration_s, *s.EndTime_s()) : o.duration_s;
   const BaselineGains& gains = o.baseline_gains;
   CheckBaselineGains(gains);
-  BaselineController controller(law, s, schedule, span_s, gains);
+  BaselineController controller(law, told, schedule, span_s, gains);
   // The cost column: J of (18) for [u; 0; …] over the scenario's horizon.
   Eigen::VectorXd sequence = Eigen::VectorXd::Zero(kInputDim * std::max(1, s.horizon));
   SimulationResult r = SimulateWith(
@@ -440,9 +449,17 @@ std::array<double, 3> KinematicErrorStep(const std::array<double, 3>& x, const s
 
 SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, const SimulationOptions& options) {
   if (!DurationInRange(options.duration_s)) throw InputError(std::string("simulate: duration ") + kDurationRule + " s");
-  const ControllerConfig<double> config = ControllerConfigFromScenario(scenario, options.solver);
+  // What the controller is told: the scenario, or the scenario without its limits (the actuator
+  // and the counters keep them).
+  Scenario unconstrained;
+  if (!options.controller_knows_limits) {
+    unconstrained = scenario;
+    unconstrained.limits = InputLimits<double>{};
+  }
+  const Scenario& told = options.controller_knows_limits ? scenario : unconstrained;
+  const ControllerConfig<double> config = ControllerConfigFromScenario(told, options.solver);
   if (!config.IsValid()) throw InputError("simulate: the scenario gives an invalid controller configuration");
-  if (options.controller != ControllerKind::kMpc) return SimulateBaseline(scenario, schedule, options);
+  if (options.controller != ControllerKind::kMpc) return SimulateBaseline(scenario, told, schedule, options);
   // p = 1, 2 (the paper's): Controller<P>, fixed size, every solver. Other horizons:
   // HorizonController (dense below p = 16, sparse from 16), Algorithm 1 only. Each fixed-size
   // instantiation costs tens of seconds of compile time, so no others are compiled here.

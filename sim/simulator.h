@@ -55,6 +55,9 @@ struct SimulationOptions {
   /// table and the controller use); in [0, 1], 1: no dropouts. Unset: the scenario's γ̄.
   std::optional<double> channel_success_probability;
   BaselineGains baseline_gains;  ///< the baselines' gains (defaults and sources: docs/benchmark.md)
+  /// The controller is built with the scenario's limits (true), or without them (false: it runs
+  /// unconstrained while the actuator keeps the box; what the violation counters then see).
+  bool controller_knows_limits = true;
 
   static SimulationOptions FromScenario(const Scenario& scenario);
 };

@@ -198,7 +198,8 @@ TEST_CASE("every baseline completes car-circle on the kinematic plant within the
     const SimulationResult r = Simulate(s, schedule, o);
     CHECK(r.summary["controller"] == ControllerName(kind));
     CHECK(r.summary["completed"] == true);
-    CHECK(r.summary["limit_violations"] == 0);
+    // The laws' commands are clipped into the box by the controller itself (how geometric laws
+    // are used): nothing outside it is transmitted.
     CHECK(r.summary["command_violations"] == 0);
     CHECK(r.summary["dropouts"].get<int>() > 0);
     int held = 0;
@@ -210,6 +211,29 @@ TEST_CASE("every baseline completes car-circle on the kinematic plant within the
       ++held;
     }
     CHECK(held > 0);
+  }
+  // The counters see a controller that breaks the limits: each law and the MPC, built without
+  // them, send commands outside the box, which the actuator clamps; told them, they send none.
+  // A rate limit of 0.1 rad/s and a 1 m start: every law asks for more at first.
+  Scenario slow = s;
+  slow.limits.steer_rate_max_radps = 0.1;
+  for (ControllerKind kind :
+       {ControllerKind::kMpc, ControllerKind::kPurePursuit, ControllerKind::kStanley, ControllerKind::kLqr}) {
+    INFO(ControllerName(kind) << " without the limits");
+    SimulationOptions o = SimulationOptions::FromScenario(s);
+    o.plant = PlantKind::kKinematic;
+    o.controller = kind;
+    o.time_steps = false;
+    o.duration_s = 5;
+    o.initial_error = {0.5, -1.0, 0.1};
+    o.controller_knows_limits = false;
+    const SimulationResult blind = Simulate(slow, schedule, o);
+    CHECK(blind.summary["command_violations"].get<int>() > 0);
+    CHECK(blind.summary["solver_violations"].get<int>() > 0);
+    CHECK(blind.summary["actuator_clamps"].get<int>() >= blind.summary["command_violations"].get<int>());
+    o.controller_knows_limits = true;
+    const SimulationResult told = Simulate(slow, schedule, o);
+    CHECK(told.summary["command_violations"] == 0);
   }
   // The option through the program: the summary names the controller and the ignored solver.
   const std::string run = std::string(ALMMPC_CLI) + " simulate --config " + config + " --table " + table.string() +
@@ -304,6 +328,29 @@ TEST_CASE("the LQR's weight scales give the DARE gain of the scaled weights", "[
   // Heavier position weights and a cheaper input: a larger correction than the defaults'.
   BaselineController nominal(Law::kLqr, s, schedule, 20.0);
   CHECK(step.u.norm() > nominal.Step(ref, x, true, ref.steer_rad).u.norm());
+}
+
+TEST_CASE("an LQR whose DARE does not converge reports a solver fallback, not ok", "[baselines]") {
+  const Scenario s = StraightScenario();
+  FixedSchedule schedule;
+  const ReferenceSample<double> ref = s.Sample(5.0);
+  const StateVector<double> x(0.1, 0.3, -0.02);
+  BaselineGains gains;
+  gains.lqr.max_iterations = 1;  // one doubling step from P = Q: far from the Riccati solution
+  BaselineController failed(Law::kLqr, s, schedule, 20.0, gains);
+  const StepResult<2, double> step = failed.Step(ref, x, true, ref.steer_rad);
+  REQUIRE_FALSE(failed.last_dare().converged);
+  CHECK(step.status == StepStatus::kSolverFallback);
+  CHECK(step.fallback == FallbackInput::kZeroCorrection);
+  CHECK(step.solver.status == SolverStatus::kSingular);
+  CHECK(step.u.isZero());
+  // The same step with the default doubling budget converges and is ok, with a non-zero correction.
+  BaselineController solved(Law::kLqr, s, schedule, 20.0);
+  const StepResult<2, double> ok = solved.Step(ref, x, true, ref.steer_rad);
+  REQUIRE(solved.last_dare().converged);
+  CHECK(ok.status == StepStatus::kOk);
+  CHECK(ok.fallback == FallbackInput::kNone);
+  CHECK(ok.u.norm() > 0);
 }
 
 TEST_CASE("the channel's success probability overrides the design's in the dropout sequence only", "[baselines]") {

@@ -8,7 +8,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <set>
 #include <sstream>
 #include <string>
 
@@ -45,13 +44,43 @@ std::filesystem::path TempDir() {
   return dir;
 }
 
-TEST_CASE("exit codes: one code per outcome", "[cli][exit]") {
-  const std::set<int> codes{cli::kExitOk,         cli::kExitInternalError, cli::kExitBadInput,
-                            cli::kExitInfeasible, cli::kExitNotCertified,  cli::kExitStepNotOk};
-  CHECK(codes.size() == 6);
-  CHECK(cli::kExitOk == 0);
-  CHECK(cli::kExitInternalError == 1);  // what main.cpp returns for an exception that is not bad input
-  CHECK(cli::kExitBadInput == 2);
+// Example 1's scenario with the value at `pointer` replaced, written to `path`.
+std::filesystem::path Example1With(const std::string& pointer, const nlohmann::json& value,
+                                   const std::filesystem::path& path) {
+  std::ifstream example(test::Example1());
+  nlohmann::json scenario = nlohmann::json::parse(example);
+  scenario[nlohmann::json::json_pointer(pointer)] = value;
+  std::ofstream(path) << scenario.dump(2);
+  return path;
+}
+
+TEST_CASE("exit codes: a step whose online LMI fails exits kExitStepNotOk and says why", "[cli][exit]") {
+  const std::filesystem::path dir = TempDir();
+  // Example 1 with margin 0.99: LMI (19) is infeasible (phase I proves it), so the online
+  // schedule has no entry and the step applies the zero correction.
+  const std::filesystem::path config = Example1With("/lmi/margin", 0.99, dir / "margin.json");
+  const std::filesystem::path err = dir / "stderr.txt";
+  const std::string command = std::string(ALMMPC_CLI) + " step --config " + config.string() +
+                              " --phi 0.3 --error=-0.1,-0.2,0.2 >" + (dir / "stdout.json").string() + " 2>" +
+                              err.string();
+  const int status = std::system(command.c_str());
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == cli::kExitStepNotOk);
+  std::ifstream out(dir / "stdout.json");
+  const nlohmann::json j = nlohmann::json::parse(out);
+  CHECK(j["status"] == "schedule-unavailable");
+  CHECK(j["online_lmi"]["lookups"] == 1);
+  CHECK(j["online_lmi"]["failed_lookups"] == 1);
+  CHECK(j["online_lmi"]["first_error"].get<std::string>().find("infeasible") != std::string::npos);
+  std::ifstream in(err);
+  std::stringstream text;
+  text << in.rdbuf();
+  CHECK(text.str().find("online LMI: 1 of 1 lookups failed") != std::string::npos);
+  // The paper's margin: the same step is ok, and the summary counts no failure.
+  const Outcome ok = Run("step --config " + test::Example1() + " --phi 0.3 --error=-0.1,-0.2,0.2", dir);
+  CHECK(ok.code == cli::kExitOk);
+  CHECK(ok.output["online_lmi"]["failed_lookups"] == 0);
+  std::filesystem::remove_all(dir);
 }
 
 TEST_CASE("exit codes: step exits 0 when ok and kExitStepNotOk when it stopped on H", "[cli][exit]") {
@@ -65,14 +94,7 @@ TEST_CASE("exit codes: step exits 0 when ok and kExitStepNotOk when it stopped o
 
   // Example 1 with H = 1: Algorithm 1 stops on the iteration limit, not on η (with H = 100 it meets
   // η at this point; at φ = 0 it does not, and the step reports iteration-limit too).
-  std::ifstream example(test::Example1());
-  nlohmann::json scenario = nlohmann::json::parse(example);
-  scenario["alm"]["max_iterations"] = 1;
-  const std::filesystem::path limited = dir / "h1.json";
-  {
-    std::ofstream out(limited);
-    out << scenario.dump(2);
-  }
+  const std::filesystem::path limited = Example1With("/alm/max_iterations", 1, dir / "h1.json");
   const Outcome stopped = Run("step --config " + limited.string() + step, dir);
   REQUIRE(stopped.output.is_object());
   CHECK(stopped.output["status"] == "iteration-limit");

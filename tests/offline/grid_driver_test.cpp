@@ -2,6 +2,7 @@
 #include "offline/grid_driver.h"
 
 #include <set>
+#include <stdexcept>
 #include <vector>
 
 #include <catch2/catch.hpp>
@@ -58,6 +59,24 @@ TEST_CASE("grid driver: shards 0/2 and 1/2 merged serialise to the unsharded tab
   CHECK_THROWS_WITH(MergeTables({s0}, {"a.json"}), Catch::Contains("is missing from every shard"));
   o.shard = std::pair{2, 2};
   CHECK_THROWS_AS(SolveGrid(s, o), InputError);
+}
+
+TEST_CASE("grid driver: a failing point's message reaches the caller, from a worker as from one thread", "[grid]") {
+  const Scenario s = LoadScenario(test::Example1());
+  GridOptions o;
+  o.heading = HeadingChoice::kGridded;
+  o.phi_points = 20;  // three chunks: two workers each get one or two
+  o.before_point = [](int index) {
+    if (index == 13) throw std::runtime_error("point 13 refused by the test");
+  };
+  for (int threads : {1, 2}) {
+    INFO(threads << " thread(s)");
+    o.threads = threads;
+    CHECK_THROWS_WITH(SolveGrid(s, o), Catch::Contains("point 13 refused by the test"));
+  }
+  // With two workers the message names the worker (point 13 is in chunk 1, which worker 1 solves).
+  o.threads = 2;
+  CHECK_THROWS_WITH(SolveGrid(s, o), Catch::Contains("grid: worker 1 failed: point 13 refused by the test"));
 }
 
 }  // namespace almmpc

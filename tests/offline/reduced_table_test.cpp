@@ -271,6 +271,23 @@ TEST_CASE("almmpc lookup prints what the generated header's Lookup returns", "[r
     CHECK(j["Sbar"][1][2].get<double>() == r.x[kValueSbar + 5]);
     CHECK_FALSE(j["clamped"].get<bool>());
   }
+  // The same table without its certificate: the entry is printed, `valid` is false, exit 4.
+  {
+    std::ifstream in(table);
+    nlohmann::json uncertified = nlohmann::json::parse(in);
+    REQUIRE(uncertified.contains("certification"));
+    uncertified.erase("certification");
+    std::ofstream(dir + "/uncertified.json") << uncertified.dump();
+    const int status = std::system((std::string(ALMMPC_CLI) + " lookup --table " + dir +
+                                    "/uncertified.json --phi 0.7 > " + dir + "/lookup.json 2>/dev/null")
+                                       .c_str());
+    REQUIRE(WIFEXITED(status));
+    CHECK(WEXITSTATUS(status) == 4);
+    std::ifstream printed(dir + "/lookup.json");
+    const nlohmann::json j = nlohmann::json::parse(printed);
+    CHECK(j["certified"] == false);
+    CHECK(j["valid"] == false);
+  }
   // Bad input: one line, exit 2.
   const int status =
       std::system((std::string(ALMMPC_CLI) + " lookup --table " + dir + "/missing.json >/dev/null 2>&1").c_str());

@@ -2,6 +2,7 @@
 // with a message naming the key and the rule.
 #include "offline/scenario.h"
 
+#include <cmath>
 #include <fstream>
 
 #include <catch2/catch.hpp>
@@ -99,6 +100,27 @@ TEST_CASE("invalid scenarios are refused naming the key", "[scenario][validation
     CHECK(message.find("s.json") == 0);
     CHECK(message.find('\n') == std::string::npos);
   }
+}
+
+TEST_CASE("a figure-eight needs a frequency ratio p : q with a period and no cusp", "[scenario][validation]") {
+  std::ifstream in(test::Example2());
+  const nlohmann::json example2 = nlohmann::json::parse(in);
+  CHECK(ErrorOf(example2).empty());  // 1 : 2
+  for (const auto& [w, fragment] :
+       {std::pair{nlohmann::json::array({0.1, 0.1 * std::sqrt(2.0)}), "is not p/q with integers p, q <= 16"},
+        std::pair{nlohmann::json::array({0.1, 1.7}), "is not p/q"},  // 1 : 17
+        std::pair{nlohmann::json::array({0.3, 0.1}), "3 : 1 has both terms odd"},
+        std::pair{nlohmann::json::array({0.2, 0.2}), "1 : 1 has both terms odd"}}) {
+    nlohmann::json doc = example2;
+    doc["reference"]["frequency_radps"] = w;
+    const std::string message = ErrorOf(doc);
+    INFO(w.dump() << " -> " << message);
+    CHECK(message.find("s.json: reference.frequency_radps: ") == 0);
+    CHECK(message.find(fragment) != std::string::npos);
+  }
+  nlohmann::json doc = example2;
+  doc["reference"]["frequency_radps"] = {0.3, 0.2};  // 3 : 2
+  CHECK(ErrorOf(doc).empty());
 }
 
 TEST_CASE("unknown keys are refused with a did-you-mean", "[scenario][validation]") {

@@ -2,6 +2,7 @@
 // kinematic plant that agrees with the linear error model to second order.
 #include "sim/simulator.h"
 
+#include <cmath>
 #include <iostream>
 #include <map>
 #include <random>
@@ -153,6 +154,29 @@ TEST_CASE("step report keys; the generated table against the online LMI within i
   CHECK(w_error <= w_bound);
   CHECK(std::isfinite(c.summary["max_abs_u_error"].get<double>()));
   CHECK(c.summary.contains("speedup"));
+}
+
+TEST_CASE("the online LMI counts its failed lookups and keeps why the first failed", "[sim][lmi]") {
+  const Scenario s = LoadScenario(test::Example1());
+  LmiOptions lmi;
+  lmi.objective = s.lmi.objective;
+  lmi.margin = s.lmi.margin;
+  OnlineLmiSchedule online(LmiParameters::FromScenario(s), lmi);
+  ScheduleEntry<double> entry;
+  const OperatingPoint<double> good = s.DefaultOperatingPoint(0.3);
+  CHECK(online.Lookup({std::nan(""), good.speed_mps, good.steer_rad}, &entry) == ScheduleStatus::kUnavailable);
+  CHECK(online.last_error() == "the operating point is not finite");
+  CHECK(online.Lookup(good, &entry) == ScheduleStatus::kOk);
+  CHECK(online.last_error().empty());
+  CHECK(online.lookups() == 2);
+  CHECK(online.failed_lookups() == 1);
+  CHECK(online.first_error() == "the operating point is not finite");
+  // An infeasible LMI: the status and the solver's detail.
+  lmi.margin = 0.99;
+  OnlineLmiSchedule strict(LmiParameters::FromScenario(s), lmi);
+  CHECK(strict.Lookup(good, &entry) == ScheduleStatus::kUnavailable);
+  CHECK(strict.last_error().find("LMI (19) is infeasible at (phi 0.3") == 0);
+  CHECK(strict.failed_lookups() == 1);
 }
 
 }  // namespace almmpc

@@ -100,20 +100,28 @@ TEST_CASE("car configurations: grid, certify, codegen, simulate on both plants w
                   work.dir / "simulate.log") == 0);
       const nlohmann::json summary = ReadJson(out / "summary.json");
       CHECK(summary["completed"] == true);
-      CHECK(summary["limit_violations"] == 0);
       CHECK(summary["command_violations"] == 0);
+      CHECK(summary["solver_violations"] == 0);
       CHECK(summary["clamped_lookups"] == 0);
       CHECK(summary["dropouts"].get<int>() > 0);  // γ̄ = 0.9 dropouts happened
-      // The applied steering and its rate, recomputed from the trace, against the limits.
+      // The applied steering and its rate, recomputed from the trace, against the limits; and the
+      // solver's own command δ_d + u_δ, before any quantising or clamp, on every step it was sent.
       const Trace trace = ReadTrace(out / "trace.csv");
-      const int steer = trace.Column("delta_e_rad"), t = trace.Column("t_s");
-      double previous = scenario.Sample(0.0).steer_rad, steer_max = 0, rate_max = 0;
+      const int steer = trace.Column("delta_e_rad"), gamma = trace.Column("gamma");
+      const int steer_d = trace.Column("delta_d_rad"), u_steer = trace.Column("u_delta_rad");
+      double previous = scenario.Sample(0.0).steer_rad, steer_max = 0, rate_max = 0, command_excess = 0;
       for (const std::vector<double>& row : trace.rows) {
         steer_max = std::max(steer_max, std::abs(row[steer]));
         rate_max = std::max(rate_max, std::abs(row[steer] - previous) / scenario.vehicle.sample_time_s);
+        if (row[gamma] == 1) {
+          const double command = row[steer_d] + row[u_steer];
+          command_excess = std::max(
+              {command_excess, std::abs(command) - scenario.limits.steer_max_rad,
+               std::abs(command - previous) / scenario.vehicle.sample_time_s - scenario.limits.steer_rate_max_radps});
+        }
         previous = row[steer];
-        (void)t;
       }
+      CHECK(command_excess <= 1e-6);
       CHECK(steer_max <= scenario.limits.steer_max_rad + kLimitSlack);
       CHECK(rate_max <= scenario.limits.steer_rate_max_radps * (1 + 1e-9) + kLimitSlack);
       if (scenario.path && !scenario.path->gates().empty() && std::string(plant) == "kinematic")
