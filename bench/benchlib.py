@@ -73,7 +73,7 @@ def variant(name, out, tag, success_probability=None, error_bound=None, q1_posit
 def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channel=None, solver=None):
     """One closed loop; returns its summary.json (as a dict)."""
     args = [ALMMPC, 'simulate', '--config', scenario, '--table', table, '--plant', plant, '--controller', controller,
-            '--seed', str(seed), '--out-dir', run_dir, '--no-plot']
+            '--seed', str(seed), '--out-dir', run_dir, '--no-plot', '--allow-failure']
     for g in gains:
         args += ['--gain', g]
     if channel is not None:

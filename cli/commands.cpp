@@ -683,6 +683,7 @@ struct SimulateCommand {
   std::string out_dir;
   bool no_plot = false;
   bool allow_outside_table = false;
+  bool allow_failure = false;
   std::optional<double> channel_success_probability;
   std::vector<std::string> gains;
 };
@@ -727,6 +728,8 @@ void RegisterSimulate(CLI::App& app) {
   sub->add_flag("--allow-outside-table", cmd->allow_outside_table,
                 "run with a table whose domain misses the reference (lookups clamp to its edge; counted in "
                 "clamped_lookups)");
+  sub->add_flag("--allow-failure", cmd->allow_failure,
+                "exit 0 when the run failed (aborted, or behind the reference at the end); the default exits 6");
   // The channel apart from the design, and the baselines' gains (bench/tracking, bench/tune).
   sub->add_option("--success-probability", cmd->channel_success_probability,
                   "the channel's P(measurement arrives) in [0, 1] (1: no dropouts); the table and the controller "
@@ -768,7 +771,14 @@ void RegisterSimulate(CLI::App& app) {
     }
     WriteFileAtomically((std::filesystem::path(cmd->out_dir) / "summary.json").string(), summary.dump(2) + "\n");
     std::cout << summary.dump(2) << "\n";
-    return kExitOk;
+    if (!summary["failed"].get<bool>()) return kExitOk;
+    std::cerr << "almmpc: simulate: the run failed (" << summary["end"].get<std::string>() << "): "
+              << (summary["aborted"].is_object()
+                      ? summary["aborted"]["reason"].get<std::string>() +
+                            " at t = " + std::to_string(summary["aborted"]["t_s"].get<double>()) + " s"
+                      : "the vehicle did not reach the track's end or a lap within the run's duration")
+              << (cmd->allow_failure ? " (--allow-failure: exit 0)" : "") << "\n";
+    return cmd->allow_failure ? kExitOk : kExitRunFailed;
   };
 }
 

@@ -15,5 +15,9 @@ inline constexpr int kExitInfeasible = 3;
 inline constexpr int kExitNotCertified = 4;
 /// `almmpc step`: the step ran but its status is not `ok` (e.g. `iteration-limit`, `lmi-failed`).
 inline constexpr int kExitStepNotOk = 5;
+/// `almmpc simulate`: the run failed: a stop condition ended it (`end` aborted), or its duration
+/// covered the track and the vehicle did not reach the end or a lap (`end` behind). The outputs
+/// are written; --allow-failure exits 0 instead.
+inline constexpr int kExitRunFailed = 6;
 
 }  // namespace almmpc::cli

@@ -337,7 +337,10 @@ void ReadLimits(JsonReader limits, Scenario* s) {
 
 // simulation (optional): duration, initial error, seed, plant and quantiser of the closed loop.
 void ReadSimulation(JsonReader sim, Scenario* s) {
-  s->simulation.duration_s = sim.Number("duration_s", DurationInRange, kDurationRule, s->simulation.duration_s);
+  if (sim.Has("duration_s")) s->simulation.duration_s = sim.Number("duration_s", DurationInRange, kDurationRule, 0.0);
+  s->simulation.stop_lateral_error_m =
+      sim.Number("stop_lateral_error_m", PositiveUpTo(kMaxStopLateralErrorM), PositiveUpToText(kMaxStopLateralErrorM),
+                 s->simulation.stop_lateral_error_m);
   if (sim.Has("initial_error")) {
     const auto e = sim.Numbers(
         "initial_error", 3, [](double v) { return std::abs(v) <= kMaxInitialError; }, "|x| must be <= 1000");
@@ -434,6 +437,18 @@ ReferenceRange Scenario::Range(double span_s) const {
 std::optional<double> Scenario::EndTime_s() const {
   if (path && !path->closed()) return path->duration_s();
   return std::nullopt;
+}
+
+std::optional<double> Scenario::LapTime_s() const {
+  if (path) return path->closed() ? std::optional<double>(path->duration_s()) : std::nullopt;
+  const double period = reference.PeriodS();
+  return period > 0 ? std::optional<double>(period) : std::nullopt;
+}
+
+double Scenario::DefaultDuration_s() const {
+  if (simulation.duration_s) return *simulation.duration_s;
+  if (const auto end = EndTime_s()) return std::min(std::max(*end, vehicle.sample_time_s), kMaxDurationS);
+  return 15.0;
 }
 
 OperatingPoint<double> Scenario::DefaultOperatingPoint(double heading_rad) const {

@@ -109,8 +109,14 @@ inline constexpr double kMaxDurationS = 1e6;
 inline constexpr const char* kDurationRule = "must be in (0, 1e6]";
 inline bool DurationInRange(double seconds) { return seconds > 0 && seconds <= kMaxDurationS; }
 
+/// The largest `simulation.stop_lateral_error_m`, m.
+inline constexpr double kMaxStopLateralErrorM = 1000.0;
+
 struct SimulationSettings {
-  double duration_s = 15.0;
+  /// The run's length; unset: an open path's end (Scenario::EndTime_s), else 15 s.
+  std::optional<double> duration_s;
+  /// Stop condition: the run ends, failed, when the lateral error to the track exceeds this.
+  double stop_lateral_error_m = 5.0;
   std::array<double, 3> initial_error{-0.1, -0.2, 0.2};
   std::uint64_t seed = 1;
   PlantKind plant = PlantKind::kLinear;
@@ -153,6 +159,12 @@ struct Scenario {
   /// When the reference ends: an open path's duration (it stops at its end point there);
   /// none for closed paths and the analytic references, which go on for ever.
   std::optional<double> EndTime_s() const;
+  /// The time of one lap of a closed reference (the circle's and figure-eight's period, a closed
+  /// path's duration); unset for an open path and for a figure-eight without a period.
+  std::optional<double> LapTime_s() const;
+  /// The run's default length: `simulation.duration_s`, else an open path's end, else 15 s
+  /// (each at most kMaxDurationS).
+  double DefaultDuration_s() const;
   /// The range of v_d and δ_d the reference takes: over the whole path (path kinds), one period
   /// of the figure-eight's slower component, the circle's constants; `span_s` > 0 limits it to
   /// [0, span_s] (sampled every T/4 for the analytic kinds, every path sample for paths).

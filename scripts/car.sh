@@ -26,7 +26,7 @@ for name in "${configs[@]}"; do
       plot=--no-plot
       [ "$solver" = alm ] && plot=
       "$almmpc" simulate --config "$cfg" --table "$out/table.json" --plant "$plant" --solver "$solver" \
-        --out-dir "$run" $plot > /dev/null
+        --out-dir "$run" $plot --allow-failure > /dev/null
       python3 - "$run/summary.json" "$name" "$plant" "$solver" <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1]))

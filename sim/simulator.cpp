@@ -275,7 +275,7 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     const bool finite = std::isfinite(x[0]) && std::isfinite(x[1]) && std::isfinite(x[2]);
     if (!finite || std::abs(position.lateral_m) > o.stop_lateral_error_m) {
       totals.aborted = true;
-      totals.abort_reason = finite ? "lateral error above stop_lateral_error_m" : "state not finite";
+      totals.abort_reason = finite ? "lateral error above simulation.stop_lateral_error_m" : "state not finite";
       totals.abort_time_s = t;
       break;
     }
@@ -300,11 +300,18 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
   j["projected_steps"] = totals.projected;
   j["clamped_lookups"] = totals.clamped;
   // Completed: a closed track driven for a full lap, an open one to within 1 m of its end, and
-  // no stop condition tripped.
+  // no stop condition tripped. The run failed when it was stopped, or when its duration covered
+  // the track (a lap, or the open path's end) and the vehicle did not get there; a run shorter
+  // than the track ends by its duration and is not judged.
   const bool reached = track.closed() ? position.progress_m >= track.length_m()
                                       : position.beyond_end || position.s_m >= track.length_m() - 1.0;
   j["completed"] = !totals.aborted && reached;
   j["track"] = {{"length_m", track.length_m()}, {"closed", track.closed()}, {"progress_m", position.progress_m}};
+  const std::optional<double> track_time = s.EndTime_s() ? s.EndTime_s() : s.LapTime_s();
+  const bool covers = track_time && o.duration_s >= *track_time - 0.5 * t_sample;
+  const char* end = totals.aborted ? "aborted" : reached ? "completed" : covers ? "behind" : "duration";
+  j["end"] = end;
+  j["failed"] = totals.aborted || (!reached && covers);
   j["aborted"] = totals.aborted ? nlohmann::json{{"reason", totals.abort_reason}, {"t_s", totals.abort_time_s}}
                                 : nlohmann::json(nullptr);
   nlohmann::json limits = nlohmann::json::object();
@@ -423,7 +430,8 @@ SimulationOptions SimulationOptions::FromScenario(const Scenario& s) {
   o.alm_safeguard = s.alm.safeguard;
   o.quantizer = s.simulation.quantizer;
   o.seed = s.simulation.seed;
-  o.duration_s = s.simulation.duration_s;
+  o.duration_s = s.DefaultDuration_s();
+  o.stop_lateral_error_m = s.simulation.stop_lateral_error_m;
   o.initial_error = s.simulation.initial_error;
   o.plant_params = PlantParams::FromScenario(s);
   return o;

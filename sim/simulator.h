@@ -47,8 +47,9 @@ struct SimulationOptions {
   /// Settling: the error stays within these from some time on.
   double settle_position_m = 0.01;
   double settle_heading_rad = 0.02;
-  /// Stop condition (as path trackers have): the run ends, not completed, when the lateral error
-  /// to the track exceeds this or the state is no longer finite.
+  /// Stop condition (as path trackers have): the run ends, aborted, when the lateral error to the
+  /// track exceeds this (the scenario's simulation.stop_lateral_error_m) or the state is no
+  /// longer finite.
   double stop_lateral_error_m = 5.0;
   bool time_steps = true;  ///< measure each Step's wall time (off for bit-reproducibility tests)
   /// The channel's P(γ(k) = 1) when it differs from the design's γ̄ (the scenario's, which the
@@ -102,6 +103,9 @@ struct SimulationResult {
 /// The controller configuration of a scenario (vehicle, weights, γ̄, quantiser, ALM settings).
 ControllerConfig<double> ControllerConfigFromScenario(const Scenario& scenario, SolverKind solver);
 
+/// The summary's `end`: "completed" (a lap of a closed track, an open path's end), "aborted" (a
+/// stop condition), "behind" (the duration covered the track but the vehicle did not reach its
+/// end or a lap) or "duration" (the run was shorter than the track); `failed` is aborted or behind.
 /// Runs the closed loop for the scenario's horizon: 1 and 2 on Controller<P> (every solver, input
 /// limits); any other horizon in [1, kMaxHorizon] on HorizonController (the alm solver only,
 /// no input limits). Throws InputError for another solver or limits at such a horizon, and for

@@ -106,5 +106,38 @@ TEST_CASE("exit codes: step exits 0 when ok and kExitStepNotOk when it stopped o
   std::filesystem::remove_all(dir);
 }
 
+TEST_CASE("exit codes: simulate exits kExitRunFailed when a stop condition ends the run", "[cli][exit]") {
+  const std::filesystem::path dir = TempDir();
+  // Example 1 starts 0.2 m off the circle: a stop at 0.05 m ends the run at its first step.
+  const std::filesystem::path config = Example1With("/simulation/stop_lateral_error_m", 0.05, dir / "stop.json");
+  const std::string simulate = std::string(ALMMPC_CLI) + " simulate --generated --no-plot --config " + config.string() +
+                               " --out-dir " + (dir / "out").string() + " >/dev/null 2>" +
+                               (dir / "stderr.txt").string();
+  int status = std::system(simulate.c_str());
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == cli::kExitRunFailed);
+  {
+    std::ifstream in(dir / "out" / "summary.json");  // written all the same
+    const nlohmann::json summary = nlohmann::json::parse(in);
+    CHECK(summary["end"] == "aborted");
+    CHECK(summary["failed"] == true);
+    CHECK(summary["aborted"]["reason"] == "lateral error above simulation.stop_lateral_error_m");
+    std::ifstream err(dir / "stderr.txt");
+    std::stringstream text;
+    text << err.rdbuf();
+    CHECK(text.str().find("almmpc: simulate: the run failed (aborted): lateral error above") == 0);
+  }
+  status = std::system((simulate + " --allow-failure").c_str());  // appended after the redirections
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == cli::kExitOk);
+  // The paper's example completes its lap: exit 0, end completed.
+  const Outcome ok =
+      Run("simulate --generated --no-plot --config " + test::Example1() + " --out-dir " + (dir / "ok").string(), dir);
+  CHECK(ok.code == cli::kExitOk);
+  CHECK(ok.output["end"] == "completed");
+  CHECK(ok.output["failed"] == false);
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace almmpc

@@ -123,6 +123,28 @@ TEST_CASE("a figure-eight needs a frequency ratio p : q with a period and no cus
   CHECK(ErrorOf(doc).empty());
 }
 
+TEST_CASE("a run's length: the scenario's duration, else an open path's end, else 15 s", "[scenario]") {
+  std::ifstream in(test::SourcePath("configs/car-double-lane-change.json"));
+  nlohmann::json doc = nlohmann::json::parse(in);
+  const Scenario given = ParseScenario(doc, "dlc.json");
+  REQUIRE(given.simulation.duration_s.has_value());
+  CHECK(given.DefaultDuration_s() == *given.simulation.duration_s);
+  doc["simulation"].erase("duration_s");
+  const Scenario open = ParseScenario(doc, "dlc.json");
+  REQUIRE(open.EndTime_s().has_value());
+  CHECK(open.DefaultDuration_s() == *open.EndTime_s());
+  CHECK(open.LapTime_s() == std::nullopt);
+  nlohmann::json circle = Example1Json();
+  circle["simulation"].erase("duration_s");
+  const Scenario e1 = ParseScenario(circle, "e1.json");
+  CHECK(e1.DefaultDuration_s() == 15.0);
+  REQUIRE(e1.LapTime_s().has_value());
+  CHECK(*e1.LapTime_s() == Approx(2 * kPi * 0.8 / 0.4));  // the circle's lap: 2πr/v
+  CHECK(e1.simulation.stop_lateral_error_m == 5.0);
+  circle["simulation"]["stop_lateral_error_m"] = 0.0;
+  CHECK(ErrorOf(circle).find("simulation.stop_lateral_error_m") != std::string::npos);
+}
+
 TEST_CASE("unknown keys are refused with a did-you-mean", "[scenario][validation]") {
   nlohmann::json doc = Example1Json();
   doc["horizn"] = 2;
