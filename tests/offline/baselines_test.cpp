@@ -3,6 +3,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -10,6 +11,7 @@
 #include <iostream>
 #include <memory>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <Eigen/Eigenvalues>
@@ -127,6 +129,53 @@ TEST_CASE("Stanley with zero heading error and a lateral offset steers back by a
     CHECK(steer == Approx(std::atan2(gains.gain_per_s * -d, gains.softening_speed_mps + ref.speed_mps)).margin(1e-12));
     CHECK(StanleySteer(0.0, -d, ref.speed_mps, gains) ==
           std::atan2(gains.gain_per_s * -d, gains.softening_speed_mps + ref.speed_mps));
+  }
+}
+
+TEST_CASE("pure pursuit and Stanley at heading and lateral errors follow their published formulas", "[baselines]") {
+  // The straight path y = 0 along +x at 10 m/s: the closest point and the path heading (0) are
+  // known in closed form, so each law's formula is evaluated here from the pose alone.
+  //   pure pursuit (Coulter 1992): target on the path l_d ahead of the rear axle's projection,
+  //     α = atan2(y_t − y, x_t − x) − ψ, δ = atan(2 l sin α / d), d = distance to the target;
+  //   Stanley (Thrun et al. 2006): front axle (x + l cos ψ, y + l sin ψ), θ_e = 0 − ψ,
+  //     e_fa = −y_f (> 0 right of the path), δ = θ_e + atan2(k e_fa, v_soft + v).
+  // The previous steering passed is the expected one, so the rate limit's box contains it.
+  const Scenario s = StraightScenario();
+  FixedSchedule schedule;
+  const double l = s.vehicle.wheelbase_m;
+  const ReferenceSample<double> ref = s.Sample(5.0);
+  REQUIRE(ref.heading_rad == 0.0);
+  const BaselineGains gains;
+  const double lookahead = std::clamp(gains.pure_pursuit.lookahead_ratio_s * ref.speed_mps,
+                                      gains.pure_pursuit.lookahead_min_m, gains.pure_pursuit.lookahead_max_m);
+  for (const auto& [along, side, psi] : {std::tuple{0.3, 0.5, 0.1}, std::tuple{-0.2, -0.4, 0.15},
+                                         std::tuple{0.0, 0.8, -0.2}, std::tuple{0.1, -0.1, -0.05}}) {
+    INFO("error (" << along << ", " << side << ", " << psi << ")");
+    const double x = ref.x_m + along, y = side;
+    const StateVector<double> error(along, side, psi);
+    {
+      const double xt = x + lookahead, yt = 0.0;  // the rear axle projects to s = x
+      const double alpha = std::atan2(yt - y, xt - x) - psi, d = std::hypot(xt - x, yt - y);
+      const double expected = std::atan(2 * l * std::sin(alpha) / d);
+      REQUIRE(std::abs(expected) < s.limits.steer_max_rad);
+      BaselineController controller(Law::kPurePursuit, s, schedule, 20.0);
+      const StepResult<2, double> step = controller.Step(ref, error, true, expected);
+      CHECK(ref.steer_rad + step.u(1) == Approx(expected).margin(1e-9));
+      CHECK(step.u(0) == 0.0);
+    }
+    {
+      const double yf = y + l * std::sin(psi);
+      const double expected =
+          -psi + std::atan2(gains.stanley.gain_per_s * -yf, gains.stanley.softening_speed_mps + ref.speed_mps);
+      REQUIRE(std::abs(expected) < s.limits.steer_max_rad);
+      BaselineController controller(Law::kStanley, s, schedule, 20.0);
+      const StepResult<2, double> step = controller.Step(ref, error, true, expected);
+      CHECK(ref.steer_rad + step.u(1) == Approx(expected).margin(1e-9));
+      // The heading term alone is −ψ: it must be present (a law without it is off by ψ).
+      CHECK(std::abs(ref.steer_rad + step.u(1) -
+                     std::atan2(gains.stanley.gain_per_s * -yf, gains.stanley.softening_speed_mps + ref.speed_mps)) ==
+            Approx(std::abs(psi)).margin(1e-9));
+    }
   }
 }
 

@@ -2,10 +2,13 @@
 // steering lag and the input delay, checked against closed-form results.
 #include "sim/plant.h"
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <vector>
 
+#include <Eigen/Dense>
+#include <Eigen/Eigenvalues>
 #include <catch2/catch.hpp>
 
 #include "offline/input_error.h"
@@ -120,6 +123,50 @@ TEST_CASE("dynamic plant: steady-state yaw rate r = v δ / (l + K_us v²) of the
     const Pose p2 = PoseOf(plant);
     const double rear_lateral = plant.lateral_velocity_mps() - plant.rear_axle_m() * plant.yaw_rate_radps();
     CHECK(Circumradius(p0, p1, p2) == Approx(std::hypot(v, rear_lateral) / plant.yaw_rate_radps()).epsilon(1e-6));
+  }
+}
+
+TEST_CASE("dynamic plant: the transient of a steering step is the linear bicycle's exponential", "[plant]") {
+  // The single-track model with linear tyres at constant v_x (Rajamani, ch. 2), for ξ = (v_y, r):
+  //   ξ̇ = A ξ + B δ,  A = [−(C_f + C_r)/(m v),  −v − (l_f C_f − l_r C_r)/(m v);
+  //                       −(l_f C_f − l_r C_r)/(I_z v),  −(l_f² C_f + l_r² C_r)/(I_z v)],
+  //   B = [C_f/m; l_f C_f/I_z].
+  // From ξ = 0 under a held step δ: ξ(t) = A⁻¹(e^{At} − I) B δ, with e^{At} from A's eigenvectors.
+  // The plant's cos δ on the front force is 1 − 2·10⁻⁶ at δ = 0.002; RK4 at 10 sub-steps adds
+  // far less. A wrong mass, inertia or axle distance moves the transient by percent.
+  const VehicleParams<double> vehicle = Sedan();
+  const PlantParams params;
+  const VehicleDynamics& d = params.dynamics;
+  const double delta = 0.002, m = d.mass_kg, iz = d.yaw_inertia_kgm2;
+  const double cf = d.cornering_stiffness_front_npr, cr = d.cornering_stiffness_rear_npr;
+  for (double v : {8.0, 20.0}) {
+    INFO("v = " << v);
+    Plant plant(PlantKind::kDynamic, vehicle, params, 0, 0, 0, v, 0.0);
+    const double lf = plant.front_axle_m(), lr = plant.rear_axle_m();
+    Eigen::Matrix2d a;
+    a << -(cf + cr) / (m * v), -v - (lf * cf - lr * cr) / (m * v), -(lf * cf - lr * cr) / (iz * v),
+        -(lf * lf * cf + lr * lr * cr) / (iz * v);
+    const Eigen::Vector2d b(cf / m, lf * cf / iz);
+    const Eigen::EigenSolver<Eigen::Matrix2d> eig(a);
+    const Eigen::Matrix2cd vectors = eig.eigenvectors(), inverse = vectors.inverse();
+    const Eigen::Vector2d steady = a.inverse() * b * delta;  // −ξ(∞)
+    Eigen::Vector2d largest = Eigen::Vector2d::Zero(), error = Eigen::Vector2d::Zero();
+    for (int k = 1; k <= 30; ++k) {  // 3 s at T = 0.1 s: the whole transient
+      plant.Advance(v, delta);
+      const double t = k * vehicle.sample_time_s;
+      const Eigen::Vector2cd exp_diag = (eig.eigenvalues() * t).array().exp();
+      const Eigen::Matrix2d exp_at = (vectors * exp_diag.asDiagonal() * inverse).real();
+      const Eigen::Vector2d expected = (exp_at - Eigen::Matrix2d::Identity()) * steady;
+      const Eigen::Vector2d actual(plant.lateral_velocity_mps(), plant.yaw_rate_radps());
+      largest = largest.cwiseMax(expected.cwiseAbs());
+      error = error.cwiseMax((actual - expected).cwiseAbs());
+    }
+    // Each component's worst error relative to its largest value over the transient (v_y's
+    // steady state nearly vanishes at some speeds, so it is not the scale).
+    const double worst = error.cwiseQuotient(largest).maxCoeff();
+    std::cout << "dynamic plant step response at v = " << v << " m/s: worst error relative to the largest value "
+              << worst << "\n";
+    CHECK(worst < 1e-4);
   }
 }
 

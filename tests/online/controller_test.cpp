@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include <limits>
+#include <random>
 #include <string>
 
 #include "tests/online/test_support.h"
@@ -66,6 +67,55 @@ TEST_CASE("controller step equals the configured solver on Example 1", "[control
     CHECK(step.entry.W == example.entry.W);
     // (16) on what is transmitted.
     CHECK((step.u_quantized - step.u).norm() <= 1.0 * step.u.norm() / (std::sqrt(0.5) * 10.0) * (1 + 1e-12));
+  }
+}
+
+TEST_CASE("the controller's input minimises the worst-case cost, computed independently", "[controller]") {
+  // The worst case of (27) is evaluated by the tests' own trust-region solve (test_support.h),
+  // not the library's. The exact-multiplier solvers (exact, newton) give a local minimum of it:
+  // no small step in any of 400 random directions lowers it; structured minimises its own
+  // structured worst case the same way; alm and nominal never beat exact's optimum.
+  ExampleOne example;
+  test::StubSchedule schedule(example.entry);
+  std::mt19937 rng(17);
+  std::normal_distribution<double> normal;
+  for (const StateVector<double>& x :
+       {StateVector<double>(-0.1, -0.2, 0.2), StateVector<double>(0.3, 0.1, -0.4), StateVector<double>(0, 0.05, 0)}) {
+    double optimum = 0;
+    for (SolverKind kind :
+         {SolverKind::kExact, SolverKind::kNewton, SolverKind::kStructured, SolverKind::kAlm, SolverKind::kNominal}) {
+      INFO(SolverName(kind) << " at x = " << x.transpose());
+      example.config.solver = kind;
+      Controller<2, double> controller(example.config, schedule);
+      const StepResult<2, double> step = controller.Step(example.ref, x, true);
+      REQUIRE(step.status == StepStatus::kOk);
+      PredictionWeights<double> w;
+      w.W = example.entry.W;
+      w.alpha_u = 0.5;
+      const Prediction<2, double> p =
+          MakePrediction<2, double>(ErrorModelA(example.ref.Operating(), example.config.vehicle),
+                                    ErrorModelB(example.ref.Operating(), example.config.vehicle), w);
+      const test::ReferenceProblem reference = test::MakeReferenceProblem(p, x);
+      const test::Vec u(step.U);
+      if (kind == SolverKind::kStructured || kind == SolverKind::kExact || kind == SolverKind::kNewton) {
+        const auto cost = [&](const test::Vec& v) {
+          return kind == SolverKind::kStructured ? test::StructuredWorstCase(reference)(v)
+                                                 : test::WorstCaseCost(reference, v);
+        };
+        const double at = cost(u), step_size = 1e-4 * (1 + u.norm());
+        if (kind == SolverKind::kExact) optimum = at;
+        double lowest = at;
+        for (int trial = 0; trial < 400; ++trial) {
+          test::Vec d(u.size());
+          for (int i = 0; i < d.size(); ++i) d(i) = normal(rng);
+          lowest = std::min(lowest, cost(u + step_size * d.normalized()));
+        }
+        CHECK(lowest >= at * (1 - 1e-10));
+        if (kind == SolverKind::kNewton) CHECK(at == Approx(optimum).epsilon(1e-9));
+      } else {
+        CHECK(test::WorstCaseCost(reference, u) >= optimum * (1 - 1e-9));
+      }
+    }
   }
 }
 
