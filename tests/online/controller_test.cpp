@@ -32,6 +32,15 @@ struct ExampleOne {
     entry.K = riccati.K;
     entry.alpha_u = 0.5;
   }
+
+  /// The prediction the controller builds at `ref` from `entry` (W, α_u = 0.5).
+  Prediction<2, double> MakePrediction() const {
+    PredictionWeights<double> w;
+    w.W = entry.W;
+    w.alpha_u = 0.5;
+    return almmpc::MakePrediction<2, double>(ErrorModelA(ref.Operating(), config.vehicle),
+                                             ErrorModelB(ref.Operating(), config.vehicle), w);
+  }
 };
 
 template <int P>
@@ -54,12 +63,7 @@ TEST_CASE("controller step equals the configured solver on Example 1", "[control
     CHECK(step.status == StepStatus::kOk);
     CHECK(step.fallback == FallbackInput::kNone);
     CHECK(AllFinite(step));
-    PredictionWeights<double> w;
-    w.W = example.entry.W;
-    w.alpha_u = 0.5;
-    const Prediction<2, double> p =
-        MakePrediction<2, double>(ErrorModelA(example.ref.Operating(), example.config.vehicle),
-                                  ErrorModelB(example.ref.Operating(), example.config.vehicle), w);
+    const Prediction<2, double> p = example.MakePrediction();
     const SolverResult<2, double> direct = SolveMinMax(kind, p, x, MinMaxOptions<double>{});
     CHECK(step.u == direct.u);
     CHECK(step.solver.lambda_lower == Approx(p.lambda_low).epsilon(1e-15));
@@ -89,12 +93,7 @@ TEST_CASE("the controller's input minimises the worst-case cost, computed indepe
       Controller<2, double> controller(example.config, schedule);
       const StepResult<2, double> step = controller.Step(example.ref, x, true);
       REQUIRE(step.status == StepStatus::kOk);
-      PredictionWeights<double> w;
-      w.W = example.entry.W;
-      w.alpha_u = 0.5;
-      const Prediction<2, double> p =
-          MakePrediction<2, double>(ErrorModelA(example.ref.Operating(), example.config.vehicle),
-                                    ErrorModelB(example.ref.Operating(), example.config.vehicle), w);
+      const Prediction<2, double> p = example.MakePrediction();
       const test::ReferenceProblem reference = test::MakeReferenceProblem(p, x);
       const test::Vec u(step.U);
       if (kind == SolverKind::kStructured || kind == SolverKind::kExact || kind == SolverKind::kNewton) {
@@ -123,12 +122,7 @@ TEST_CASE("alm stopped at H applies its last iterate and reports iteration-limit
   ExampleOne example;
   test::StubSchedule schedule(example.entry);
   const StateVector<double> x(-0.1, -0.2, 0.2);
-  PredictionWeights<double> w;
-  w.W = example.entry.W;
-  w.alpha_u = 0.5;
-  const Prediction<2, double> p =
-      MakePrediction<2, double>(ErrorModelA(example.ref.Operating(), example.config.vehicle),
-                                ErrorModelB(example.ref.Operating(), example.config.vehicle), w);
+  const Prediction<2, double> p = example.MakePrediction();
   // H = 1 never stops on η (L₀ = ∞); the default H = 100 does on this state.
   for (int h : {1, 100}) {
     INFO("H = " << h);
