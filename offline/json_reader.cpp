@@ -69,12 +69,43 @@ void JsonReader::Fail(const std::string& key, const std::string& reason) const {
   throw InputError(source_ + ": " + KeyPath(key) + ": " + reason);
 }
 
-bool JsonReader::Has(const std::string& key) const { return object_.contains(key); }
+bool JsonReader::Has(const std::string& key) const {
+  asked_.insert(key);
+  return object_.contains(key);
+}
+
+namespace {
+
+// The name in `names` closest to `key` by edit distance, when it is below 3 (else empty).
+template <typename Names>
+std::string Closest(const std::string& key, const Names& names) {
+  std::string best;
+  std::size_t best_distance = 3;  // suggest only close matches
+  for (const std::string& name : names) {
+    if (name == key) continue;
+    const std::size_t d = EditDistance(key, name);
+    if (d < best_distance) {
+      best_distance = d;
+      best = name;
+    }
+  }
+  return best;
+}
+
+}  // namespace
 
 const nlohmann::json& JsonReader::Get(const std::string& key) {
   read_.insert(key);
   auto it = object_.find(key);
-  if (it == object_.end()) Fail(key, "missing required key");
+  if (it == object_.end()) {
+    // A misspelling of it in the file: name both.
+    std::vector<std::string> present;
+    for (const auto& item : object_.items())
+      if (!read_.count(item.key())) present.push_back(item.key());
+    const std::string near = Closest(key, present);
+    Fail(key, "missing required key" +
+                  (near.empty() ? std::string() : " (the file has the unknown key \"" + near + "\": a misspelling?)"));
+  }
   return *it;
 }
 
@@ -191,17 +222,11 @@ std::vector<double> JsonReader::Numbers(const std::string& key, std::size_t size
 }
 
 void JsonReader::RejectUnknownKeys() const {
+  std::set<std::string> known = read_;
+  known.insert(asked_.begin(), asked_.end());
   for (const auto& [key, value] : object_.items()) {
     if (read_.count(key)) continue;
-    std::string best;
-    std::size_t best_distance = 3;  // suggest only close matches
-    for (const auto& known : read_) {
-      const std::size_t d = EditDistance(key, known);
-      if (d < best_distance) {
-        best_distance = d;
-        best = known;
-      }
-    }
+    const std::string best = Closest(key, known);
     Fail(key, "unknown key" + (best.empty() ? std::string() : " (did you mean \"" + best + "\"?)"));
   }
 }

@@ -43,7 +43,8 @@ class JsonReader {
                               const std::string& rule_text);
   const nlohmann::json& Raw(const std::string& key);
 
-  /// Throws for the first key of this object that was never read.
+  /// Throws for the first key of this object that was never read, with the closest key that was
+  /// read or asked about (Has) as a did-you-mean.
   void RejectUnknownKeys() const;
 
   [[noreturn]] void Fail(const std::string& key, const std::string& reason) const;
@@ -57,6 +58,7 @@ class JsonReader {
   std::string source_;
   std::string path_;
   std::set<std::string> read_;
+  mutable std::set<std::string> asked_;  ///< keys asked about with Has: known names for the did-you-mean
 };
 
 /// The bytes of an input file (`what`: "scenario", "table"). Throws InputError naming the path

@@ -152,6 +152,21 @@ TEST_CASE("unknown keys are refused with a did-you-mean", "[scenario][validation
   doc = Example1Json();
   doc["dropout"].erase("success_probability");
   CHECK(ErrorOf(doc).find("dropout.success_probability: missing required key") != std::string::npos);
+  // A misspelled required key: the message names the missing key and the misspelling.
+  doc = Example1Json();
+  doc["sample_tme_s"] = doc["sample_time_s"];
+  doc.erase("sample_time_s");
+  CHECK(ErrorOf(doc) ==
+        "s.json: sample_time_s: missing required key (the file has the unknown key \"sample_tme_s\": a misspelling?)");
+  // An optional key the file does not have is still a known name for the did-you-mean.
+  std::ifstream car(test::SourcePath("configs/car-circle.json"));
+  doc = nlohmann::json::parse(car);
+  doc["limits"]["steer_rate_rad_s"] = doc["limits"]["steer_rate_radps"];
+  doc["limits"].erase("steer_rate_radps");
+  CHECK(ErrorOf(doc) == "s.json: limits.steer_rate_rad_s: unknown key (did you mean \"steer_rate_radps\"?)");
+  doc = Example1Json();
+  doc["simulation"]["stop_lateral_error"] = 1.0;
+  CHECK(ErrorOf(doc).find("did you mean \"stop_lateral_error_m\"") != std::string::npos);
 }
 
 }  // namespace almmpc
