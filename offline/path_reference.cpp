@@ -202,6 +202,8 @@ void PathReference::Build(std::vector<Waypoint> w, const PathOptions& options, c
   }
   const std::size_t n = w.size();
   const std::size_t segments = closed_ ? n : n - 1;
+  waypoint_names_.clear();
+  for (std::size_t i = 0; i < n; ++i) waypoint_names_.push_back(names.prefix(i));
   if (closed_) {
     const double closing = std::hypot(w[0].x_m - w[n - 1].x_m, w[0].y_m - w[n - 1].y_m);
     if (closing < kMinSegmentM) {
@@ -291,6 +293,7 @@ void PathReference::Build(std::vector<Waypoint> w, const PathOptions& options, c
     const double span = knot_s[segment + 1] - knot_s[segment];
     const double along = std::clamp((target - knot_s[segment]) / span, 0.0, 1.0);
     const std::size_t nearest = (along < 0.5 ? segment : segment + 1) % n;
+    out.waypoint = nearest;
     if (std::abs(std::atan(options.wheelbase_m * out.curvature_per_m)) > kMaxSteerRad) {
       throw InputError(names.prefix(nearest) + ": curvature " + Format(out.curvature_per_m) +
                        " 1/m near this waypoint needs steering atan(l κ) = " +

@@ -112,8 +112,11 @@ class PathReference {
   /// One row of the arc-length table.
   struct PathSample {
     double s_m = 0, t_s = 0, x_m = 0, y_m = 0, heading_rad = 0, curvature_per_m = 0, speed_mps = 0;
+    std::size_t waypoint = 0;  ///< the nearest waypoint's index (for messages)
   };
   const std::vector<PathSample>& samples() const { return samples_; }
+  /// How messages name waypoint i: "<file>:<line>" for a CSV path, "waypoints[i]" otherwise.
+  const std::string& WaypointName(std::size_t i) const { return waypoint_names_.at(i); }
 
  private:
   struct WaypointNames;
@@ -124,6 +127,7 @@ class PathReference {
   PathSample At(std::size_t i, double f) const;
 
   std::vector<PathSample> samples_;
+  std::vector<std::string> waypoint_names_;
   std::vector<Gate> gates_;
   double vehicle_width_m_ = 0;
   bool closed_ = false;

@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <functional>
+#include <sstream>
+#include <string>
 
 #include <nlohmann/json.hpp>
 
@@ -335,6 +337,44 @@ void ReadLimits(JsonReader limits, Scenario* s) {
   limits.RejectUnknownKeys();
 }
 
+// The reference leaves the controller kReferenceLimitMargin of the steering and rate limits: a
+// path's samples (δ_d = atan(l κ), δ̇_d between samples at the path's speed), named by their
+// nearest waypoint, or the circle's constant δ_d.
+void CheckReferenceFitsLimits(const Scenario& s, const std::string& source) {
+  const double keep = 1 - kReferenceLimitMargin, l = s.vehicle.wheelbase_m;
+  const InputLimits<double>& limits = s.limits;
+  const auto fail = [&](const std::string& where, const std::string& what, double needed, const char* key, double limit,
+                        const char* unit) {
+    std::ostringstream m;
+    m.precision(3);
+    m << source << ": " << where << ": the reference needs " << what << " " << needed << " " << unit << ", above "
+      << 100 * keep << " % of limits." << key << " = " << limit << " " << unit
+      << " (the controller keeps the rest to correct errors): a wider curve, a lower speed, or a larger limit";
+    throw InputError(m.str());
+  };
+  if (!s.path) {
+    if (s.reference.kind == ReferenceKind::kCircle && limits.HasSteer()) {
+      const double steer = std::abs(std::atan(l / s.reference.radius_m));
+      if (steer > keep * limits.steer_max_rad)
+        fail("reference", "steering", steer, "steer_rad", limits.steer_max_rad, "rad");
+    }
+    return;
+  }
+  const auto& samples = s.path->samples();
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const double steer = std::atan(l * samples[i].curvature_per_m);
+    const std::string where = "reference: " + s.path->WaypointName(samples[i].waypoint);
+    if (limits.HasSteer() && std::abs(steer) > keep * limits.steer_max_rad)
+      fail(where, "steering", std::abs(steer), "steer_rad", limits.steer_max_rad, "rad");
+    if (limits.HasSteerRate() && i > 0 && samples[i].t_s > samples[i - 1].t_s) {
+      const double rate =
+          std::abs(steer - std::atan(l * samples[i - 1].curvature_per_m)) / (samples[i].t_s - samples[i - 1].t_s);
+      if (rate > keep * limits.steer_rate_max_radps)
+        fail(where, "a steering rate", rate, "steer_rate_radps", limits.steer_rate_max_radps, "rad/s");
+    }
+  }
+}
+
 // simulation (optional): duration, initial error, seed, plant and quantiser of the closed loop.
 void ReadSimulation(JsonReader sim, Scenario* s) {
   if (sim.Has("duration_s")) s->simulation.duration_s = sim.Number("duration_s", DurationInRange, kDurationRule, 0.0);
@@ -383,7 +423,10 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
   EnumFromName(top.Enum("solver", {kSolverNames.begin(), kSolverNames.end()}, SolverName(s.solver)), kSolverNames,
                &s.solver);
   if (top.Has("grid")) ReadGrid(top.Object("grid"), &s);
-  if (top.Has("limits")) ReadLimits(top.Object("limits"), &s);
+  if (top.Has("limits")) {
+    ReadLimits(top.Object("limits"), &s);
+    CheckReferenceFitsLimits(s, source);
+  }
   if (top.Has("simulation")) ReadSimulation(top.Object("simulation"), &s);
   top.RejectUnknownKeys();
   return s;

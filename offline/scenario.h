@@ -109,6 +109,11 @@ inline constexpr double kMaxDurationS = 1e6;
 inline constexpr const char* kDurationRule = "must be in (0, 1e6]";
 inline bool DurationInRange(double seconds) { return seconds > 0 && seconds <= kMaxDurationS; }
 
+/// A reference must leave the controller this fraction of each steering limit to correct errors
+/// with: |δ_d| ≤ (1 − kReferenceLimitMargin) limits.steer_rad and |δ̇_d| ≤ (1 − margin)
+/// limits.steer_rate_radps (ParseScenario refuses a reference that needs more).
+inline constexpr double kReferenceLimitMargin = 0.1;
+
 /// The largest `simulation.stop_lateral_error_m`, m.
 inline constexpr double kMaxStopLateralErrorM = 1000.0;
 

@@ -145,6 +145,39 @@ TEST_CASE("a run's length: the scenario's duration, else an open path's end, els
   CHECK(ErrorOf(circle).find("simulation.stop_lateral_error_m") != std::string::npos);
 }
 
+TEST_CASE("a reference that needs more than 90 % of a steering limit is refused, naming the waypoint",
+          "[scenario][validation]") {
+  // car-circle: δ_d = atan(2.7/50) = 0.0539 rad: a 0.06 rad limit leaves it 0.054 (90 %) and passes,
+  // 0.059 rad leaves 0.0531 and is refused.
+  std::ifstream circle_in(test::SourcePath("configs/car-circle.json"));
+  const nlohmann::json circle = nlohmann::json::parse(circle_in);
+  nlohmann::json doc = circle;
+  doc["limits"]["steer_rad"] = 0.06;
+  CHECK(ErrorOf(doc).empty());
+  doc["limits"]["steer_rad"] = 0.059;
+  CHECK(ErrorOf(doc).find("s.json: reference: the reference needs steering 0.0539 rad, above 90 % of "
+                          "limits.steer_rad = 0.059 rad") == 0);
+  // car-loop's CSV at a rate limit it cannot meet: the message names the file and line.
+  const std::string loop_path = test::SourcePath("configs/car-loop.json");
+  std::ifstream loop_in(loop_path);
+  doc = nlohmann::json::parse(loop_in);
+  doc["limits"]["steer_rate_radps"] = 0.01;
+  std::string message;
+  try {
+    ParseScenario(doc, loop_path);
+  } catch (const InputError& e) {
+    message = e.what();
+  }
+  INFO(message);
+  CHECK(message.find("reference: ") != std::string::npos);
+  CHECK(message.find("car-loop.csv:") != std::string::npos);
+  CHECK(message.find("a steering rate") != std::string::npos);
+  CHECK(message.find("above 90 % of limits.steer_rate_radps = 0.01 rad/s") != std::string::npos);
+  // The shipped car configurations fit their limits.
+  for (const char* name : {"car-circle", "car-loop", "car-double-lane-change"})
+    CHECK_NOTHROW(LoadScenario(test::SourcePath(std::string("configs/") + name + ".json")));
+}
+
 TEST_CASE("unknown keys are refused with a did-you-mean", "[scenario][validation]") {
   nlohmann::json doc = Example1Json();
   doc["horizn"] = 2;
