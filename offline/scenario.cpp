@@ -245,8 +245,8 @@ void ReadQuantizer(JsonReader quantizer, Scenario* s) {
 
 // dropout: γ̄ in the open interval (0, 1).
 void ReadDropout(JsonReader dropout, Scenario* s) {
-  s->success_probability = dropout.Number(
-      "success_probability", [](double v) { return v > 0 && v < 1; }, "must be in the open interval (0, 1)");
+  s->success_probability =
+      dropout.Number("success_probability", GammaBarInRange<double>, "must be in the open interval (0, 1)");
   dropout.RejectUnknownKeys();
 }
 

@@ -18,6 +18,14 @@
 
 namespace almmpc {
 
+/// The valid design γ̄ = P(γ(k) = 1): the open interval (0, 1), the one rule of the scenario's
+/// dropout.success_probability and of ControllerConfig: LMI (19) holds γ̃ = 1/(γ̄(1 − γ̄)), which
+/// no table can be solved for at γ̄ = 1, and γ̄ = 0 never measures.
+template <typename Scalar>
+constexpr bool GammaBarInRange(Scalar gamma_bar) {
+  return gamma_bar > Scalar(0) && gamma_bar < Scalar(1);
+}
+
 /// Configuration of the controller; plain data with the paper's Example 1 as defaults.
 template <typename Scalar>
 struct ControllerConfig {
@@ -38,10 +46,9 @@ struct ControllerConfig {
   bool IsValid() const {
     using std::isfinite;
     bool ok = isfinite(vehicle.wheelbase_m) && vehicle.wheelbase_m > Scalar(0) && isfinite(vehicle.sample_time_s) &&
-              vehicle.sample_time_s > Scalar(0) && isfinite(gamma_bar) && gamma_bar > Scalar(0) &&
-              gamma_bar <= Scalar(1) && isfinite(quantizer_error_bound) && quantizer_error_bound >= Scalar(0) &&
-              isfinite(quantizer_range) && quantizer_range > Scalar(0) && alm.IsValid() && exact.IsValid() &&
-              newton.IsValid() && limits.IsValid();
+              vehicle.sample_time_s > Scalar(0) && GammaBarInRange(gamma_bar) && isfinite(quantizer_error_bound) &&
+              quantizer_error_bound >= Scalar(0) && isfinite(quantizer_range) && quantizer_range > Scalar(0) &&
+              alm.IsValid() && exact.IsValid() && newton.IsValid() && limits.IsValid();
     for (int i = 0; i < 3; ++i) ok = ok && isfinite(q1_diag(i)) && q1_diag(i) >= Scalar(0);
     for (int i = 0; i < 2; ++i) ok = ok && isfinite(q2_diag(i)) && q2_diag(i) > Scalar(0);
     const bool known_solver = solver == SolverKind::kAlm || solver == SolverKind::kExact ||

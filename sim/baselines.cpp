@@ -177,11 +177,10 @@ InputVector<double> BaselineController::Command(const ReferenceSample<double>& r
         const StateMatrix<double> a = ErrorModelA(op, scenario_->vehicle);
         const InputMatrix<double> b = ErrorModelB(op, scenario_->vehicle);
         const LqrWeights& w = gains_.lqr_weights;
-        const StateMatrix<double> q = StateVector<double>(w.position_weight_scale * scenario_->q1[0],
-                                                          w.position_weight_scale * scenario_->q1[1], scenario_->q1[2])
-                                          .asDiagonal();
-        const Eigen::Matrix2d r =
-            w.input_weight_scale * Eigen::Vector2d(scenario_->q2[0], scenario_->q2[1]).asDiagonal().toDenseMatrix();
+        const std::array<double, 3> qd = w.Q(scenario_->q1);
+        const std::array<double, 2> rd = w.R(scenario_->q2);
+        const StateMatrix<double> q = StateVector<double>(qd[0], qd[1], qd[2]).asDiagonal();
+        const Eigen::Matrix2d r = Eigen::Vector2d(rd[0], rd[1]).asDiagonal();
         dare_ = SolveDare(a, b, q, r, gains_.lqr);
         dare_op_ = op;
         have_dare_ = true;

@@ -4,6 +4,8 @@
 // Equations, default gains and their sources: docs/benchmark.md.
 #pragma once
 
+#include <array>
+
 #include <memory>
 #include <string>
 
@@ -43,6 +45,14 @@ struct LqrOptions {
 struct LqrWeights {
   double position_weight_scale = 1.0;
   double input_weight_scale = 1.0;
+
+  /// diag(Q) and diag(R) of the LQR for the scenario's Q1 and Q2, scaled as above.
+  std::array<double, 3> Q(const std::array<double, 3>& q1) const {
+    return {position_weight_scale * q1[0], position_weight_scale * q1[1], q1[2]};
+  }
+  std::array<double, 2> R(const std::array<double, 2>& q2) const {
+    return {input_weight_scale * q2[0], input_weight_scale * q2[1]};
+  }
 };
 
 struct BaselineGains {

@@ -382,8 +382,8 @@ SimulationResult SimulateBaseline(const Scenario& s, const Scenario& told, Sched
     g = {{"gain_per_s", gains.stanley.gain_per_s}, {"softening_speed_mps", gains.stanley.softening_speed_mps}};
   if (law == BaselineController::Law::kLqr) {
     const LqrWeights& w = gains.lqr_weights;
-    g = {{"Q", {w.position_weight_scale * s.q1[0], w.position_weight_scale * s.q1[1], s.q1[2]}},
-         {"R", {w.input_weight_scale * s.q2[0], w.input_weight_scale * s.q2[1]}},
+    g = {{"Q", w.Q(s.q1)},
+         {"R", w.R(s.q2)},
          {"position_weight_scale", w.position_weight_scale},
          {"input_weight_scale", w.input_weight_scale}};
   }

@@ -232,6 +232,11 @@ TEST_CASE("unavailable schedule, bad entries and invalid configuration are safe"
   step = bad_controller.Step(example.ref, x, true);
   CHECK(step.status == StepStatus::kInvalidConfig);
   CHECK(step.u.isZero(0));
+  // γ̄ = 1 is outside the one rule too (the scenario's dropout.success_probability refuses it).
+  bad.gamma_bar = 1;
+  CHECK_FALSE(bad.IsValid());
+  bad.gamma_bar = 0.999;
+  CHECK(bad.IsValid());
 
   ReferenceSample<double> bad_ref = example.ref;
   bad_ref.heading_rad = std::nan("");
