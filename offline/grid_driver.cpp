@@ -27,11 +27,13 @@ struct PointRecord {
 };
 
 // The records follow the block in the same mapping: the block's size must keep them aligned.
-// `failure` holds the first failing worker's message (who wins `failed` writes it).
+// `failure` holds the first failing worker's message: who wins `failed` writes it, then sets
+// `written`, so that the parent never reads a message another worker is still copying.
 struct alignas(PointRecord) SharedBlock {
   std::atomic<int> points_done;
   std::atomic<int> failed;
-  char failure[480];
+  std::atomic<int> written;
+  char failure[476];
 };
 static_assert(sizeof(SharedBlock) % alignof(PointRecord) == 0, "PointRecord after SharedBlock would be misaligned");
 
@@ -104,6 +106,7 @@ void RecordFailure(const SharedRecords& memory, const std::string& message) {
   const std::size_t n = std::min(message.size(), sizeof b.failure - 1);
   std::memcpy(b.failure, message.data(), n);
   b.failure[n] = '\0';
+  b.written.store(1, std::memory_order_release);
 }
 
 void ShowProgress(int done, int total) {
@@ -162,7 +165,7 @@ std::string WaitForWorkers(int running, const SharedRecords& memory, int total, 
       if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
         // The worker's own message when it wrote one; a signal or an exit without one otherwise.
         const SharedBlock& b = *memory.block();
-        if (b.failed.load() != 0) {
+        if (b.written.load(std::memory_order_acquire) != 0) {
           failure = std::string(b.failure, ::strnlen(b.failure, sizeof b.failure));
         } else if (failure.empty()) {
           failure = WIFSIGNALED(status)

@@ -361,17 +361,18 @@ void CheckReferenceFitsLimits(const Scenario& s, const std::string& source) {
     return;
   }
   const auto& samples = s.path->samples();
+  double previous_steer = 0;
   for (std::size_t i = 0; i < samples.size(); ++i) {
     const double steer = std::atan(l * samples[i].curvature_per_m);
-    const std::string where = "reference: " + s.path->WaypointName(samples[i].waypoint);
+    const auto where = [&] { return "reference: " + s.path->WaypointName(samples[i].waypoint); };
     if (limits.HasSteer() && std::abs(steer) > keep * limits.steer_max_rad)
-      fail(where, "steering", std::abs(steer), "steer_rad", limits.steer_max_rad, "rad");
+      fail(where(), "steering", std::abs(steer), "steer_rad", limits.steer_max_rad, "rad");
     if (limits.HasSteerRate() && i > 0 && samples[i].t_s > samples[i - 1].t_s) {
-      const double rate =
-          std::abs(steer - std::atan(l * samples[i - 1].curvature_per_m)) / (samples[i].t_s - samples[i - 1].t_s);
+      const double rate = std::abs(steer - previous_steer) / (samples[i].t_s - samples[i - 1].t_s);
       if (rate > keep * limits.steer_rate_max_radps)
-        fail(where, "a steering rate", rate, "steer_rate_radps", limits.steer_rate_max_radps, "rad/s");
+        fail(where(), "a steering rate", rate, "steer_rate_radps", limits.steer_rate_max_radps, "rad/s");
     }
+    previous_steer = steer;
   }
 }
 
