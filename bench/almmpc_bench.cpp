@@ -167,6 +167,34 @@ void BM_CarStep(benchmark::State& state, const std::string& key, SolverKind solv
   });
 }
 
+// The step's shared part, without a solve: the table lookup alone, and the lookup with A_k, B_k,
+// the prediction (18) and the limit rows (every solver pays these).
+void BM_CarLookup(benchmark::State& state, const std::string& key) {
+  const int n = static_cast<int>(car->errors.size());
+  int k = 0;
+  ScheduleEntry<double> e;
+  TimedLoop(state, key, [&](int) {
+    car->schedule->Lookup(car->refs[k].Operating(), &e);
+    k = (k + 1) % n;
+    return e.W(0, 0);
+  });
+}
+void BM_CarPrediction(benchmark::State& state, const std::string& key) {
+  const ControllerConfig<double> config = ControllerConfigFromScenario(car->scenario, SolverKind::kNewton);
+  const int n = static_cast<int>(car->errors.size());
+  int k = 0;
+  TimedLoop(state, key, [&](int) {
+    StepResult<2, double> result;
+    internal::StepFrame<double> frame;
+    internal::BeginStep(config, true, *car->schedule, car->refs[k], car->errors[k], true, &result, &frame);
+    const Prediction<2, double> prediction = MakePrediction<2, double>(frame.A, frame.B, frame.weights);
+    const InputConstraints<2, double> rows = MakeInputConstraints<2, double>(
+        config.limits, frame.op.speed_mps, frame.op.steer_rad, config.vehicle.sample_time_s, car->previous_steer[k]);
+    k = (k + 1) % n;
+    return prediction.f + rows.Empty();
+  });
+}
+
 // --- one ALM iteration, and the step forced to H iterations -----------------------------------
 // RunAlmLoop with η = −∞ runs exactly H iterations (Algorithm 1 with its stop test never met):
 // the time of one call over H is the time of one iteration, without the per-step work (lookup,
@@ -304,6 +332,8 @@ void Register() {
     Add("car_step/alm", BM_CarStep, SolverKind::kAlm, AlmSafeguard::kNone)->Iterations(car_steps);
     Add("car_step/alm_bracket", BM_CarStep, SolverKind::kAlm, AlmSafeguard::kBracket)->Iterations(car_steps);
     Add("car_step/exact", BM_CarStep, SolverKind::kExact, AlmSafeguard::kNone)->Iterations(car_steps);
+    Add("car_part/lookup", BM_CarLookup)->Iterations(car_steps);
+    Add("car_part/prediction", BM_CarPrediction)->Iterations(car_steps);
   }
   Add("step_p2/forced_h", BM_StepForcedH)->Iterations(quick ? 500 : 3000);
   Add("alm_iteration/double", BM_AlmIteration<double, CondensedAlmKernel<2, double>>)->Iterations(quick ? 500 : 3000);
@@ -455,6 +485,12 @@ void PrintCarReport() {
       target = std::to_string(p.median_ns / newton.median_ns).substr(0, 5) + "x newton's median";
     std::printf("%-30s %8.2f us %8.2f us %8d %8d %8d %7.1f%%   %s\n", name, p.median_ns * 1e-3, p.p99_ns * 1e-3, med,
                 p99, e.back(), 100.0 * car_limited_steps[key] / static_cast<double>(e.size()), target.c_str());
+  }
+  for (const char* name : {"lookup", "prediction"}) {
+    const Percentiles p = r(std::string("car_part/") + name);
+    std::printf("%-30s %8.2f us %8.2f us   %s\n", (std::string("(shared) ") + name).c_str(), p.median_ns * 1e-3,
+                p.p99_ns * 1e-3,
+                name[0] == 'l' ? "the table lookup alone" : "lookup + A_k, B_k + prediction (18) + limit rows");
   }
   std::printf(
       "(eval: evaluations of L(lambda) per step for newton and exact, iterations for alm; newton's bound: "

@@ -11,6 +11,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "online/model.h"
+#include "online/small_eigen.h"
 
 namespace almmpc {
 
@@ -160,9 +161,8 @@ bool InputsUsable(const StateMatrix<Scalar>& A, const InputMatrix<Scalar>& B,
 template <typename Scalar>
 bool DecomposeBlock(const StateMatrix<Scalar>& symmetric, Scalar gamma_bar, StateMatrix<Scalar>* vectors,
                     StateVector<Scalar>* values) {
-  const Eigen::SelfAdjointEigenSolver<StateMatrix<Scalar>> eigen(symmetric);
-  *vectors = eigen.eigenvectors();
-  *values = gamma_bar * eigen.eigenvalues();
+  DecomposeSymmetric3(symmetric, vectors, values);
+  *values *= gamma_bar;
   const Scalar scale = values->cwiseAbs().maxCoeff();
   bool psd = true;
   for (int i = 0; i < kStateDim; ++i) {
@@ -220,11 +220,11 @@ Prediction<P, Scalar> MakePrediction(const StateMatrix<Scalar>& A, const InputMa
   const Scalar largest = std::max(q1_values.maxCoeff(), w_values.maxCoeff());
   if (!psd || !(largest > Scalar(0))) return p;
   p.lambda_low = largest;
-  // ‖F‖₂ = √(largest eigenvalue of FᵀF).
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<Scalar, kNu, kNu>> ftf_eigen(p.F.transpose() * p.F,
-                                                                                 Eigen::EigenvaluesOnly);
-  const Scalar ftf_max = ftf_eigen.eigenvalues()(kNu - 1);
-  p.norm_F = ftf_max > Scalar(0) ? sqrt(ftf_max) : Scalar(0);
+  // ‖F‖₂ = √(largest eigenvalue of FᵀF), by Laguerre's method (small_eigen.h).
+  const Eigen::Matrix<Scalar, kNu, kNu> ftf = p.F.transpose() * p.F;
+  const Scalar ftf_max = LargestEigenvalue<kNu, Scalar>(ftf);
+  // NaN (FᵀF overflowed) stays NaN, so that `valid` is false.
+  p.norm_F = ftf_max > Scalar(0) ? sqrt(ftf_max) : (std::isnan(ftf_max) ? ftf_max : Scalar(0));
   p.g = weights.error_bound / (sqrt(weights.alpha_u) * weights.range);
   p.f = p.g * p.norm_F;
   p.valid = std::isfinite(p.f) && std::isfinite(p.lambda_low) && internal::AllFinite(p.F);

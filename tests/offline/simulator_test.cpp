@@ -263,16 +263,27 @@ TEST_CASE("the scenario's lag and delay reach the plant and slow the convergence
   CHECK(o.plant_params.steer_time_constant_s == 0.2);
   CHECK(o.plant_params.input_delay_s == 0.1);
   o.time_steps = false;
-  const SimulationResult lagged = Simulate(s, schedule, o);
-  o.plant_params.steer_time_constant_s = 0;
-  o.plant_params.input_delay_s = 0;
-  const SimulationResult ideal = Simulate(s, schedule, o);
-  const double rms_lagged = lagged.summary["rms_error"]["position_m"].get<double>();
-  const double rms_ideal = ideal.summary["rms_error"]["position_m"].get<double>();
-  std::cout << "Example 1, kinematic plant, RMS position error: ideal actuator " << rms_ideal
-            << " m, τ = 0.2 s and 0.1 s delay " << rms_lagged << " m\n";
+  // The mean over dropout seeds: one seed's RMS swings between 0.05 m and 1.5 m on this quantised
+  // loop (a last-digit change of the step moves a quantiser level), so a single run cannot show it.
+  constexpr int kSeeds = 10;
+  double rms_lagged = 0, rms_ideal = 0;
+  SimulationResult lagged;
+  for (int seed = 1; seed <= kSeeds; ++seed) {
+    SimulationOptions with_lag = o;
+    with_lag.seed = static_cast<std::uint64_t>(seed);
+    SimulationOptions ideal_actuator = with_lag;
+    ideal_actuator.plant_params.steer_time_constant_s = 0;
+    ideal_actuator.plant_params.input_delay_s = 0;
+    SimulationResult run = Simulate(s, schedule, with_lag);
+    rms_lagged += run.summary["rms_error"]["position_m"].get<double>() / kSeeds;
+    rms_ideal += Simulate(s, schedule, ideal_actuator).summary["rms_error"]["position_m"].get<double>() / kSeeds;
+    if (seed == 1) lagged = std::move(run);
+  }
+  std::cout << "Example 1, kinematic plant, mean RMS position error over " << kSeeds << " seeds: ideal actuator "
+            << rms_ideal << " m, τ = 0.2 s and 0.1 s delay " << rms_lagged << " m\n";
   const auto e = lagged.summary["final_error"].get<std::array<double, 3>>();
-  std::cout << "  final |error| with lag and delay " << std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]) << "\n";
+  std::cout << "  final |error| with lag and delay (seed 1) " << std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+            << "\n";
   CHECK(rms_lagged > rms_ideal);
   for (const TraceRow& row : lagged.trace) {
     REQUIRE(std::isfinite(row.error[0]));

@@ -5,6 +5,8 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <functional>
 #include <iostream>
 #include <random>
 #include <vector>
@@ -41,32 +43,46 @@ void DenseRows(const InputConstraints<P, double>& c, Mat* rows, Vec* bounds) {
   }
 }
 
-/// min ½UᵀGU + aᵀU s.t. CU ≥ b by enumerating every active set of at most n rows: the KKT point
-/// of the equality problem that is primal feasible with multipliers ≥ 0 is the unique minimiser.
+/// min ½UᵀGU + aᵀU s.t. CU ≥ b (G positive definite) by enumerating every active set of at most n
+/// rows: the KKT point of the equality problem that is primal feasible with multipliers ≥ 0 is the
+/// unique minimiser. Each set is solved in range-space form, U = U₀ + G⁻¹C_sᵀμ with
+/// (C_s G⁻¹ C_sᵀ) μ = b_s − C_s U₀, U₀ = −G⁻¹a: near the pole of ω(λ), and in the λ trap, G has
+/// entries of 10⁹ beside 1 and the full KKT matrix looks singular to a pivoting LU. The candidate
+/// kept is the one with the smallest KKT violation (primal relative to |b| and |U|, dual relative
+/// to |μ|), the lower value among those within rounding; it must be a KKT point to 1e-6.
 Vec EnumerateQp(const Mat& g, const Vec& a, const Mat& c, const Vec& b) {
   const int n = static_cast<int>(g.rows()), m = static_cast<int>(c.rows());
+  const Eigen::LLT<Mat> g_llt(g);
+  REQUIRE(g_llt.info() == Eigen::Success);
+  const Vec u0 = g_llt.solve(-a);
   std::vector<int> subset;
   Vec best;
+  double best_violation = std::numeric_limits<double>::infinity();
   double best_value = std::numeric_limits<double>::infinity();
   std::function<void(int)> visit = [&](int start) {
     const int q = static_cast<int>(subset.size());
-    Mat kkt = Mat::Zero(n + q, n + q);
-    Vec rhs(n + q);
-    kkt.topLeftCorner(n, n) = g;
-    rhs.head(n) = -a;
-    for (int k = 0; k < q; ++k) {
-      kkt.block(0, n + k, n, 1) = -c.row(subset[k]).transpose();
-      kkt.block(n + k, 0, 1, n) = c.row(subset[k]);
-      rhs(n + k) = b(subset[k]);
+    Mat cs(q, n);
+    Vec bs(q);
+    for (int k = 0; k < q; ++k) cs.row(k) = c.row(subset[k]), bs(k) = b(subset[k]);
+    const Mat g_inv_cst = g_llt.solve(cs.transpose());  // n×q
+    Vec u = u0, mu = Vec::Zero(q);
+    bool solved = true;
+    if (q > 0) {
+      const Eigen::FullPivLU<Mat> lu(cs * g_inv_cst);
+      solved = lu.isInvertible();
+      if (solved) {
+        mu = lu.solve(bs - cs * u0);
+        u = u0 + g_inv_cst * mu;
+      }
     }
-    Eigen::FullPivLU<Mat> lu(kkt);
-    if (lu.isInvertible()) {
-      const Vec sol = lu.solve(rhs);
-      const Vec u = sol.head(n);
-      const bool feasible = ((c * u - b).array() >= -1e-10).all();
-      const bool dual = q == 0 || (sol.tail(q).array() >= -1e-10).all();
+    if (solved) {
+      const double primal =
+          m == 0 ? 0.0 : -(c * u - b).minCoeff() / (1 + b.cwiseAbs().maxCoeff() + u.cwiseAbs().maxCoeff());
+      const double dual = q == 0 ? 0.0 : -mu.minCoeff() / (1 + mu.cwiseAbs().maxCoeff());
+      const double violation = std::max({0.0, primal, dual}) <= 1e-12 ? 0.0 : std::max(primal, dual);
       const double value = 0.5 * u.dot(g * u) + a.dot(u);
-      if (feasible && dual && value < best_value) best = u, best_value = value;
+      if (violation < best_violation || (violation == best_violation && value < best_value))
+        best = u, best_value = value, best_violation = violation;
     }
     if (q == n) return;
     for (int i = start; i < m; ++i) {
@@ -76,6 +92,8 @@ Vec EnumerateQp(const Mat& g, const Vec& a, const Mat& c, const Vec& b) {
     }
   };
   visit(0);
+  REQUIRE(best.size() == n);
+  REQUIRE(best_violation <= 1e-6);
   return best;
 }
 
@@ -163,17 +181,22 @@ TEST_CASE("constrained solvers equal references built from the enumeration", "[l
     Mat c;
     Vec b;
     DenseRows(rows, &c, &b);
+    INFO("trial " << trial);
     const Vec phi_x = Mat(p.Phi) * Vec(x);
     const Mat f = Mat(p.F);
 
-    SECTION("nominal") {
+    // Every solver on every trial (no SECTION: Catch2 runs a section inside a loop on its first
+    // pass only).
+    {  // nominal
+      INFO("solver: nominal");
       const SolverResult<2, double> s = SolveNominal(p, x, &rows);
       REQUIRE(IsUsable(s.status));
       const Mat qw = p.gamma_bar * Mat(p.Qw);
       const Vec ref = EnumerateQp(Mat(p.Q) + f.transpose() * qw * f, f.transpose() * qw * phi_x, c, b);
       CHECK((Vec(s.U) - ref).norm() <= kAgreement * (1 + ref.norm()));
     }
-    SECTION("alm: Algorithm 1 with each (36) solved by enumeration") {
+    {  // alm: Algorithm 1 with each (36) solved by enumeration
+      INFO("solver: alm");
       const AlmOptions<double> options;
       const SolverResult<2, double> s = SolveAlm(p, x, options, &rows);
       REQUIRE(IsUsable(s.status));
@@ -206,7 +229,8 @@ TEST_CASE("constrained solvers equal references built from the enumeration", "[l
       CHECK((Vec(s.U) - u).norm() <= kAgreement * (1 + u.norm()));
       limited_alm += s.limits_active != kLimitNone;
     }
-    SECTION("exact: min over λ of the enumerated L(λ)") {
+    {  // exact: min over λ of the enumerated L(λ)
+      INFO("solver: exact");
       const SolverResult<2, double> s = SolveExact(p, x, ExactOptions<double>{}, &rows);
       REQUIRE(IsUsable(s.status));
       CHECK(rows.MaxViolation(s.U) <= kLimitSlack);
@@ -214,7 +238,7 @@ TEST_CASE("constrained solvers equal references built from the enumeration", "[l
         CHECK(s.U.isZero(0));
         CHECK(rows.AdmitsZero());
       } else {
-        // L is convex in λ: its slope at λ* changes sign (to the search's tolerance), and the
+        // L is unimodal in λ: its slope at λ* changes sign (to the search's tolerance), and the
         // enumerated U(λ*) equals the solver's.
         double value, slope_lo, slope_hi;
         const double offset = s.lambda - p.lambda_low;
@@ -229,14 +253,16 @@ TEST_CASE("constrained solvers equal references built from the enumeration", "[l
       }
       limited_exact += s.limits_active != kLimitNone;
     }
-    SECTION("structured and exact meet every row") {
+    {  // structured meets every row
+      INFO("solver: structured");
       const SolverResult<2, double> s = SolveStructured(p, x, ExactOptions<double>{}, &rows);
       REQUIRE(IsUsable(s.status));
       CHECK(rows.MaxViolation(s.U) <= kLimitSlack);
     }
   }
-  (void)limited_alm;
-  (void)limited_exact;
+  // The comparison is of constrained solves: on many trials a limit holds with equality.
+  CHECK(limited_alm >= 5);
+  CHECK(limited_exact >= 5);
 }
 
 TEST_CASE("structured solver: the constrained U minimises its worst-case cost over feasible points", "[limits]") {
