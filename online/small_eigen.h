@@ -46,11 +46,12 @@ bool FactorLdlt(const Eigen::Matrix<Scalar, N, N>& s, Eigen::Matrix<Scalar, N, N
 /// double one: 48 covers a double eigenvalue from the Gershgorin bound in double precision.
 inline constexpr int kLaguerreMaxIterations = 48;
 
-/// The largest eigenvalue of the symmetric matrix `m` (only its lower triangle is read as given:
-/// m must be symmetric), by Laguerre's method on det(λI − m):
+/// The largest eigenvalue of the symmetric matrix `m` (symmetry is not checked: the factorisation
+/// reads the lower triangle), by Laguerre's method on det(λI − m):
 ///   with R = (λI − m)⁻¹, G = tr R = Σ 1/(λ − λ_i), H = tr R² = Σ 1/(λ − λ_i)²,
 ///   λ ← λ − N / (G + √((N − 1)(N H − G²))).
-/// Started at the Gershgorin bound max_i Σ_j |m_ij| (above every eigenvalue), the iterates of a
+/// Started at the smaller of the Gershgorin bound max_i Σ_j |m_ij| and ‖m‖_F (each above every
+/// eigenvalue), the iterates of a
 /// real-rooted polynomial decrease monotonically to its largest root, never below it, so every
 /// iterate at which λI − m factors is an upper bound; the iteration stops when the step is below
 /// 4ε times the starting bound (≥ ‖m‖₂: an eigenvalue is accurate to ε‖m‖, not to ε|λ|) or λI − m
@@ -105,7 +106,7 @@ Scalar LargestEigenvalue(const Eigen::Matrix<Scalar, N, N>& m, int* iterations =
       }
     r.noalias() = x.transpose() * inverse_pivots.asDiagonal() * x;
     const Scalar g = r.trace();        // tr R
-    const Scalar h = r.squaredNorm();   // tr R² = ‖R‖²_F (R symmetric)
+    const Scalar h = r.squaredNorm();  // tr R² = ‖R‖²_F (R symmetric)
     const Scalar disc = Scalar(N - 1) * (Scalar(N) * h - g * g);
     const Scalar step = Scalar(N) / (g + sqrt(disc > Scalar(0) ? disc : Scalar(0)));
     if (!std::isfinite(step)) break;

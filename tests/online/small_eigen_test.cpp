@@ -30,11 +30,20 @@ Eigen::Matrix<double, N, N> RandomSymmetric(std::mt19937& rng, int trial, bool s
   for (int i = 0; i < N; ++i) d(i) = std::exp(3 * normal(rng)) * (semidefinite || normal(rng) > 0 ? 1 : -1);
   const double largest = d.maxCoeff();
   switch (trial % 5) {
-    case 1: d(0) = largest; break;                   // double
-    case 2: d(0) = largest * (1 - 1e-9); break;      // near-double
-    case 3: d.setConstant(std::abs(largest)); break;  // N-fold
-    case 4: d(N - 1) = 0; break;                     // singular
-    default: break;
+    case 1:
+      d(0) = largest;
+      break;  // double
+    case 2:
+      d(0) = largest * (1 - 1e-9);
+      break;  // near-double
+    case 3:
+      d.setConstant(std::abs(largest));
+      break;  // N-fold
+    case 4:
+      d(N - 1) = 0;
+      break;  // singular
+    default:
+      break;
   }
   const Eigen::Matrix<double, N, N> v = RandomOrthogonal<N>(rng);
   const Eigen::Matrix<double, N, N> m = v * d.asDiagonal() * v.transpose();
@@ -101,7 +110,8 @@ TEST_CASE("The prediction's ||F|| is the largest singular value of F", "[small_e
     op.heading_rad = heading(rng);
     op.speed_mps = trial % 10 == 0 ? 0 : speed(rng);
     op.steer_rad = trial % 7 == 0 ? 0 : steer(rng);
-    const Prediction<2, double> p = MakePrediction<2, double>(ErrorModelA(op, vehicle), ErrorModelB(op, vehicle), weights);
+    const Prediction<2, double> p =
+        MakePrediction<2, double>(ErrorModelA(op, vehicle), ErrorModelB(op, vehicle), weights);
     REQUIRE(p.valid);
     const double reference = Eigen::JacobiSVD<Eigen::Matrix<double, 9, 4>>(p.F).singularValues()(0);
     REQUIRE(p.norm_F == Approx(reference).epsilon(1e-13));
