@@ -64,10 +64,10 @@ Vec EnumerateQp(const Mat& g, const Vec& a, const Mat& c, const Vec& b) {
     Mat cs(q, n);
     Vec bs(q);
     for (int k = 0; k < q; ++k) cs.row(k) = c.row(subset[k]), bs(k) = b(subset[k]);
-    const Mat g_inv_cst = g_llt.solve(cs.transpose());  // n×q
     Vec u = u0, mu = Vec::Zero(q);
     bool solved = true;
-    if (q > 0) {
+    if (q > 0) {  // (no solve with an empty right-hand side: Eigen reads its null buffer)
+      const Mat g_inv_cst = g_llt.solve(cs.transpose());  // n×q
       const Eigen::FullPivLU<Mat> lu(cs * g_inv_cst);
       solved = lu.isInvertible();
       if (solved) {
