@@ -29,6 +29,7 @@
 #include <memory>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "Example1CircleTable.hpp"
@@ -486,11 +487,12 @@ void PrintCarReport() {
     std::printf("%-30s %8.2f us %8.2f us %8d %8d %8d %7.1f%%   %s\n", name, p.median_ns * 1e-3, p.p99_ns * 1e-3, med,
                 p99, e.back(), 100.0 * car_limited_steps[key] / static_cast<double>(e.size()), target.c_str());
   }
-  for (const char* name : {"lookup", "prediction"}) {
+  const std::pair<const char*, const char*> shared_parts[] = {
+      {"lookup", "the table lookup alone"}, {"prediction", "lookup + A_k, B_k + prediction (18) + limit rows"}};
+  for (const auto& [name, what] : shared_parts) {
     const Percentiles p = r(std::string("car_part/") + name);
     std::printf("%-30s %8.2f us %8.2f us   %s\n", (std::string("(shared) ") + name).c_str(), p.median_ns * 1e-3,
-                p.p99_ns * 1e-3,
-                name[0] == 'l' ? "the table lookup alone" : "lookup + A_k, B_k + prediction (18) + limit rows");
+                p.p99_ns * 1e-3, what);
   }
   std::printf(
       "(eval: evaluations of L(lambda) per step for newton and exact, iterations for alm; newton's bound: "
