@@ -25,23 +25,43 @@ Prediction<2, double> ExampleOnePrediction(double heading_rad) {
   return MakePrediction<2, double>(a, b, w);
 }
 
-TEST_CASE("alm stops within max_iterations and reports why", "[alm]") {
+TEST_CASE("alm stops within max_iterations and reports why: a cap is a truncation of the same loop", "[alm]") {
+  // Against the uncapped run (H = 100), whose stop on η took h* iterations: a cap m ≥ h* changes
+  // nothing (the same iterations, U, λ and cost, bit for bit); a cap m < h* stops at exactly m
+  // with kMaxIterations.
   std::mt19937 rng(9);
-  for (int max_iterations : {1, 2, 5, 100}) {
-    for (int trial = 0; trial < 20; ++trial) {
-      const test::RandomInstance instance = test::MakeRandomInstance(rng);
-      const Prediction<2, double> p = test::MakeInstancePrediction<2>(instance);
+  int truncated = 0, unchanged = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    const test::RandomInstance instance = test::MakeRandomInstance(rng);
+    const Prediction<2, double> p = test::MakeInstancePrediction<2>(instance);
+    const SolverResult<2, double> full = SolveAlm(p, instance.x);
+    REQUIRE(full.status == SolverStatus::kOk);
+    const int natural = full.iterations;
+    INFO("trial " << trial << ": the uncapped run stops on eta after " << natural << " iterations");
+    REQUIRE(natural >= 1);
+    REQUIRE(natural < AlmOptions<double>{}.max_iterations);
+    for (int cap : {1, 2, 3, 5, natural, natural + 1, 100}) {
       AlmOptions<double> options;
-      options.max_iterations = max_iterations;
-      const SolverResult<2, double> result = SolveAlm(p, instance.x, options);
-      REQUIRE((result.status == SolverStatus::kOk || result.status == SolverStatus::kMaxIterations));
-      CHECK(result.iterations >= 1);
-      CHECK(result.iterations <= max_iterations);
-      if (result.status == SolverStatus::kMaxIterations) CHECK(result.iterations == max_iterations);
-      CHECK(result.lambda > p.lambda_low);  // strictly above: the safeguard
-      CHECK(internal::AllFinite(result.U));
+      options.max_iterations = cap;
+      const SolverResult<2, double> capped = SolveAlm(p, instance.x, options);
+      CHECK(capped.lambda > p.lambda_low);  // strictly above: the safeguard
+      CHECK(internal::AllFinite(capped.U));
+      if (cap >= natural) {
+        CHECK(capped.status == SolverStatus::kOk);
+        CHECK(capped.iterations == natural);
+        CHECK(capped.U == full.U);
+        CHECK(capped.lambda == full.lambda);
+        CHECK(capped.cost == full.cost);
+        ++unchanged;
+      } else {
+        CHECK(capped.status == SolverStatus::kMaxIterations);
+        CHECK(capped.iterations == cap);
+        ++truncated;
+      }
     }
   }
+  CHECK(truncated > 0);  // caps below h* were met: some runs need more than one iteration
+  CHECK(unchanged > 0);
 }
 
 TEST_CASE("alm first iterate is the (36) solution at λ₁ = λ_low (1 + offset)", "[alm]") {
@@ -52,7 +72,11 @@ TEST_CASE("alm first iterate is the (36) solution at λ₁ = λ_low (1 + offset)
   const SolverResult<2, double> result = SolveAlm(p, x, options);
   const double lambda1 = p.lambda_low * (1 + options.lambda_start_offset);
   CHECK(result.lambda == Approx(lambda1).epsilon(1e-15));
-  const test::Mat omega = p.Omega(lambda1);
+  // ω(λ₁) of (35) corrected, formed densely from Q_w, not from the prediction's block
+  // eigen-decompositions: γ̄Q_w + γ̄Q_w (λI − γ̄Q_w)⁻¹ γ̄Q_w.
+  const test::Mat gqw = p.gamma_bar * test::Mat(p.Qw);
+  const test::Mat shifted = lambda1 * test::Mat::Identity(gqw.rows(), gqw.cols()) - gqw;
+  const test::Mat omega = gqw + gqw * shifted.ldlt().solve(gqw);
   const test::Mat system = test::Mat(p.Q) + lambda1 * p.f * p.f * test::Mat::Identity(4, 4) +
                            test::Mat(p.F).transpose() * omega * test::Mat(p.F);
   const test::Vec u = -system.ldlt().solve(test::Mat(p.F).transpose() * omega * test::Vec(p.Phi * x));

@@ -350,9 +350,12 @@ TEST_CASE("controller: no limit broken over 1000 random states and seeds, every 
   INFO("projected " << projected);
 }
 
-TEST_CASE("Algorithm 1 with an active steering limit: the first λ step (docs/tracking.md)", "[limits]") {
+TEST_CASE("Algorithm 1 with an active steering limit: the lambda trap, and the solvers that avoid it", "[limits]") {
   // Car scale (l = 2.7 m, T = 0.05 s, v = 10 m/s), |δ| ≤ 0.1 rad with δ_d = 0.11 beyond it: U = 0
-  // is infeasible and the limit is active. Printed: λ of alm and of exact; both U meet the limits.
+  // is infeasible and the limit is active (docs/controller.md §9, the trap). The faithful
+  // Algorithm 1's first update throws λ far past λ* and U to the smallest feasible correction;
+  // newton finds exact's λ* and U; the bracketed Algorithm 1 stays near λ*. The worst-case cost of
+  // each U is evaluated by the independent trust-region reference.
   const Prediction<2, double> p = ExamplePrediction(0.3, 10.0, 0.11);
   InputLimits<double> limits;
   limits.steer_max_rad = 0.1;
@@ -361,18 +364,37 @@ TEST_CASE("Algorithm 1 with an active steering limit: the first λ step (docs/tr
   limits.speed_max_mps = 12;
   const InputConstraints<2, double> rows = MakeInputConstraints<2, double>(limits, 10.0, 0.11, 0.05, 0.09);
   const StateVector<double> x(1.0, -1.0, 0.3);
+  AlmOptions<double> bracket_options;
+  bracket_options.safeguard = AlmSafeguard::kBracket;
   const SolverResult<2, double> alm = SolveAlm(p, x, AlmOptions<double>{}, &rows);
+  const SolverResult<2, double> bracket = SolveAlm(p, x, bracket_options, &rows);
   const SolverResult<2, double> exact = SolveExact(p, x, ExactOptions<double>{}, &rows);
-  const SolverResult<2, double> free_alm = SolveAlm(p, x, AlmOptions<double>{});
-  std::cout << "active steering limit: alm lambda " << alm.lambda << " (" << alm.iterations
-            << " iterations), exact lambda " << exact.lambda << ", unconstrained alm lambda " << free_alm.lambda
-            << "; |U| alm " << alm.U.norm() << ", exact " << exact.U.norm() << "\n";
-  REQUIRE(IsUsable(alm.status));
-  REQUIRE(IsUsable(exact.status));
-  CHECK(rows.MaxViolation(alm.U) <= kLimitSlack);
-  CHECK(rows.MaxViolation(exact.U) <= kLimitSlack);
-  CHECK((alm.limits_active & kLimitSteer) != 0);
-  CHECK((exact.limits_active & kLimitSteer) != 0);
+  const SolverResult<2, double> newton = SolveNewton(p, x, NewtonOptions<double>{}, &rows);
+  const test::ReferenceProblem reference = test::MakeReferenceProblem(p, x);
+  const double worst_alm = test::WorstCaseCost(reference, Vec(alm.U));
+  const double worst_bracket = test::WorstCaseCost(reference, Vec(bracket.U));
+  const double worst_exact = test::WorstCaseCost(reference, Vec(exact.U));
+  std::cout << "active steering limit: lambda alm " << alm.lambda << " (" << alm.iterations << " iterations), bracket "
+            << bracket.lambda << ", exact " << exact.lambda << ", newton " << newton.lambda << "; |U| alm "
+            << alm.U.norm() << ", exact " << exact.U.norm() << "; worst-case cost alm " << worst_alm << ", bracket "
+            << worst_bracket << ", exact " << worst_exact << "\n";
+  for (const SolverResult<2, double>* s : {&alm, &bracket, &exact, &newton}) {
+    REQUIRE(IsUsable(s->status));
+    CHECK(rows.MaxViolation(s->U) <= kLimitSlack);
+    CHECK((s->limits_active & kLimitSteer) != 0);
+  }
+  // The trap, as the paper's algorithm has it: λ beyond 10⁶ λ_low, U shrunk to the smallest
+  // feasible correction, and a worse worst case than exact's (by 0.46 % here: the cost is flat).
+  CHECK(alm.lambda > 1e6 * p.lambda_low);
+  CHECK(Vec(alm.U).norm() < 0.1 * Vec(exact.U).norm());
+  CHECK(worst_alm > worst_exact * 1.001);
+  // newton: exact's answer.
+  CHECK(newton.lambda == Approx(exact.lambda).epsilon(1e-6));
+  CHECK((Vec(newton.U) - Vec(exact.U)).norm() <= 1e-6 * (1 + Vec(exact.U).norm()));
+  // bracket: not trapped, and no worse than the faithful loop on the true worst case.
+  CHECK(bracket.lambda < 1e3 * exact.lambda);
+  CHECK(worst_bracket <= worst_alm);
+  CHECK(worst_bracket >= worst_exact * (1 - 1e-9));  // nothing beats the exact min-max
 }
 
 TEST_CASE("no limits: every solver's result is unchanged bit for bit", "[limits]") {
