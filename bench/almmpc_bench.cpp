@@ -34,12 +34,13 @@
 
 #include "Example1CircleTable.hpp"
 #include "horizon/horizon_controller.h"
-#include "offline/certify.h"
-#include "offline/csdp_backend.h"
-#include "offline/grid_driver.h"
-#include "offline/lmi_solver.h"
-#include "offline/online_lmi_schedule.h"
-#include "offline/table_schedule.h"
+#include "offline/csdp/csdp_backend.h"
+#include "offline/lmi/lmi_solver.h"
+#include "offline/lmi/online_lmi_schedule.h"
+#include "offline/tables/certify.h"
+#include "offline/tables/grid_driver.h"
+#include "offline/tables/scenario_lmi.h"
+#include "offline/tables/table_schedule.h"
 #include "online/controller.h"
 #include "online/generated_schedule.h"
 #include "sim/simulator.h"
@@ -386,7 +387,7 @@ LmiFigures MeasureLmi(const Scenario& s, int points) {
   max_margin.margin = s.lmi.margin;
   LmiOptions center = max_margin;
   center.objective = LmiObjective::kAnalyticCenter;
-  const LmiParameters params = LmiParameters::FromScenario(s);
+  const LmiParameters params = LmiParametersFromScenario(s);
   const double neighbour = 2 * kPi / 360;  // the warm start: the solution 1° away
   std::vector<double> center_cold, center_warm, mm_cold, mm_warm, csdp;
   std::vector<double> it_center_cold, it_center_warm, it_mm_cold, it_mm_warm;
@@ -622,7 +623,7 @@ int main(int argc, char** argv) {
   grid.phi_points = std::max(Example1CircleTable::kPhiPoints, 2);  // a reduced table has 1 heading point
   f.table = SolveGrid(f.scenario, grid);
   f.table.certification = CertifyTable(f.table, {});
-  f.params = LmiParameters::FromScenario(f.scenario);
+  f.params = LmiParametersFromScenario(f.scenario);
   f.lmi.margin = f.scenario.lmi.margin;
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> e(-0.2, 0.2);

@@ -9,7 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
-#include "offline/input_error.h"
+#include "offline/scenario/input_error.h"
 
 int main(int argc, char** argv) {
   CLI::App app{

@@ -1,4 +1,4 @@
-# almmpc::codegen — table file → dependency-free C++ header. Depends on almmpc::offline.
+# almmpc::codegen — table file → dependency-free C++ header. Depends on almmpc::tables.
 # The generated headers contain online/table_interpolation.h verbatim: embed its text.
 set(ALMMPC_LOOKUP_HEADER ${PROJECT_SOURCE_DIR}/online/table_interpolation.h)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${ALMMPC_LOOKUP_HEADER})
@@ -11,5 +11,5 @@ configure_file(lookup_source.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/codegen/lo
 add_library(almmpc_codegen STATIC codegen.cpp)
 add_library(almmpc::codegen ALIAS almmpc_codegen)
 target_include_directories(almmpc_codegen PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/include)
-target_link_libraries(almmpc_codegen PUBLIC almmpc::offline)
+target_link_libraries(almmpc_codegen PUBLIC almmpc::tables)
 target_compile_options(almmpc_codegen PRIVATE -Wall -Wextra)

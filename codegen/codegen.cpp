@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "codegen/lookup_source.h"
-#include "offline/input_error.h"
+#include "offline/scenario/input_error.h"
 
 namespace almmpc {
 namespace {

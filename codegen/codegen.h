@@ -5,7 +5,7 @@
 
 #include <string>
 
-#include "offline/table.h"
+#include "offline/tables/table.h"
 
 namespace almmpc {
 

@@ -2,8 +2,7 @@
 # controller step. A standalone project (built with clang++ by scripts/fuzz.sh), so that the
 # instrumentation never touches the normal build. Only the sources the targets need are
 # compiled: the parsers of offline/ and what they call (LMI data, path references, the table
-# schedule). The
-# LMI solver's status names live beside its Ipopt backend, so Ipopt is linked (uninstrumented).
+# schedule). The LMI solver's status names live beside its Ipopt backend, so Ipopt is linked (uninstrumented).
 cmake_minimum_required(VERSION 3.20)
 project(almmpc_fuzz LANGUAGES CXX)
 
@@ -23,15 +22,16 @@ pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt>=3.11)
 set(ALMMPC_FUZZ_SANITIZERS -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
 
 add_library(almmpc_fuzz_offline STATIC
-  ${ALMMPC_ROOT}/offline/barrier_solver.cpp
-  ${ALMMPC_ROOT}/offline/json_output.cpp
-  ${ALMMPC_ROOT}/offline/json_reader.cpp
-  ${ALMMPC_ROOT}/offline/lmi_problem.cpp
-  ${ALMMPC_ROOT}/offline/lmi_solver.cpp
-  ${ALMMPC_ROOT}/offline/path_reference.cpp
-  ${ALMMPC_ROOT}/offline/scenario.cpp
-  ${ALMMPC_ROOT}/offline/table.cpp
-  ${ALMMPC_ROOT}/offline/table_schedule.cpp)
+  ${ALMMPC_ROOT}/offline/scenario/json_output.cpp
+  ${ALMMPC_ROOT}/offline/scenario/json_reader.cpp
+  ${ALMMPC_ROOT}/offline/scenario/path_reference.cpp
+  ${ALMMPC_ROOT}/offline/scenario/scenario.cpp
+  ${ALMMPC_ROOT}/offline/lmi/barrier_solver.cpp
+  ${ALMMPC_ROOT}/offline/lmi/lmi_problem.cpp
+  ${ALMMPC_ROOT}/offline/lmi/lmi_solver.cpp
+  ${ALMMPC_ROOT}/offline/tables/scenario_lmi.cpp
+  ${ALMMPC_ROOT}/offline/tables/table.cpp
+  ${ALMMPC_ROOT}/offline/tables/table_schedule.cpp)
 target_include_directories(almmpc_fuzz_offline PUBLIC ${ALMMPC_ROOT})
 target_link_libraries(almmpc_fuzz_offline PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE PkgConfig::IPOPT)
 target_compile_options(almmpc_fuzz_offline PUBLIC -g -O1 -Wall -Wextra ${ALMMPC_FUZZ_SANITIZERS}

@@ -8,16 +8,17 @@
 #include <nlohmann/json.hpp>
 
 #include "fuzz_support.h"
-#include "offline/json_reader.h"
-#include "offline/lmi_problem.h"
-#include "offline/scenario.h"
+#include "offline/lmi/lmi_problem.h"
+#include "offline/scenario/json_reader.h"
+#include "offline/scenario/scenario.h"
+#include "offline/tables/scenario_lmi.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using almmpc::fuzz::Require;
   const std::string source = "fuzz.json";
   return almmpc::fuzz::ParseOrRefuse(data, size, source, [&](const std::string& text) {
     const almmpc::Scenario s = almmpc::ParseScenario(almmpc::ParseJsonText(text, source), source);
-    const almmpc::LmiParameters p = almmpc::LmiParameters::FromScenario(s);
+    const almmpc::LmiParameters p = almmpc::LmiParametersFromScenario(s);
     Require(p.vehicle.sample_time_s > 0 && p.vehicle.wheelbase_m > 0, "T or l not positive");
     Require(p.gamma_bar > 0 && p.gamma_bar < 1, "gamma_bar outside (0, 1)");
     Require(p.error_bound > 0 && p.error_bound < p.range, "not 0 < Delta_u < M_u");

@@ -10,7 +10,7 @@
 #include <limits>
 #include <string>
 
-#include "offline/input_error.h"
+#include "offline/scenario/input_error.h"
 
 namespace almmpc::fuzz {
 

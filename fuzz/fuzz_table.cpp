@@ -10,10 +10,10 @@
 #include <nlohmann/json.hpp>
 
 #include "fuzz_support.h"
-#include "offline/input_error.h"
-#include "offline/json_reader.h"
-#include "offline/table.h"
-#include "offline/table_schedule.h"
+#include "offline/scenario/input_error.h"
+#include "offline/scenario/json_reader.h"
+#include "offline/tables/table.h"
+#include "offline/tables/table_schedule.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using almmpc::fuzz::Require;

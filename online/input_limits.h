@@ -125,6 +125,21 @@ struct InputConstraints {
   }
 };
 
+/// The absolute steering interval [lo, hi] = δ_{−1} ± δ̇_max T that the rate limit allows for the
+/// first input. False, and no interval, when there is no rate limit, the previous steering is
+/// unknown (not finite), or the interval does not meet the steering limit's [−δ_max, δ_max] (a
+/// previous steering outside the limits): then the steering limit alone bounds the first input.
+/// The one rule of MakeInputConstraints' first-stage rows and of FirstInputBox.
+template <typename Scalar>
+bool FirstRateInterval(const InputLimits<Scalar>& limits, Scalar sample_time_s, Scalar previous_steer_rad, Scalar* lo,
+                       Scalar* hi) {
+  if (!limits.HasSteerRate() || !std::isfinite(previous_steer_rad)) return false;
+  const Scalar rate_step = limits.steer_rate_max_radps * sample_time_s;
+  *lo = previous_steer_rad - rate_step;
+  *hi = previous_steer_rad + rate_step;
+  return !limits.HasSteer() || (*lo <= limits.steer_max_rad && *hi >= -limits.steer_max_rad);
+}
+
 /// The constraints of `limits` at the operating point (v_d, δ_d), sample time T and previously
 /// applied steering δ_{−1} (NaN: unknown). Never throws; non-finite data gives no rows for it.
 template <int P, typename Scalar>
@@ -142,12 +157,11 @@ InputConstraints<P, Scalar> MakeInputConstraints(const InputLimits<Scalar>& limi
     }
     if (!limits.HasSteerRate()) continue;
     if (i == 0) {
-      // Left out when it cannot meet the steering interval (a previous steering outside the
-      // limits): the steering limit wins, as in FirstInputBox, and the set stays non-empty.
-      const Scalar rate_lo = previous_steer_rad - rate_step, rate_hi = previous_steer_rad + rate_step;
-      const bool meets = !limits.HasSteer() || (rate_lo <= limits.steer_max_rad && rate_hi >= -limits.steer_max_rad);
-      if (std::isfinite(previous_steer_rad) && meets) {
-        c.Add(d, Scalar(1), previous_steer_rad - rate_step - steer_rad, kLimitSteerRate);
+      // Left out when it cannot meet the steering interval (FirstRateInterval): the steering
+      // limit wins, as in FirstInputBox, and the set stays non-empty.
+      Scalar rate_lo = 0, rate_hi = 0;
+      if (FirstRateInterval(limits, sample_time_s, previous_steer_rad, &rate_lo, &rate_hi)) {
+        c.Add(d, Scalar(1), rate_lo - steer_rad, kLimitSteerRate);
         c.Add(d, Scalar(-1), steer_rad - previous_steer_rad - rate_step, kLimitSteerRate);
       }
     } else {
@@ -161,7 +175,7 @@ InputConstraints<P, Scalar> MakeInputConstraints(const InputLimits<Scalar>& limi
 /// The box [lo, hi] of the first input u = U_{0:2} alone under `limits` (the rows of
 /// MakeInputConstraints on u_0). Every limit on u_0 is a bound on one component, so this box is
 /// exactly the feasible set of the first input; when the steering and rate intervals do not
-/// intersect (a previous steering outside the limits), the steering interval wins.
+/// intersect (a previous steering outside the limits), the steering interval wins (FirstRateInterval).
 template <typename Scalar>
 void FirstInputBox(const InputLimits<Scalar>& limits, Scalar speed_mps, Scalar steer_rad, Scalar sample_time_s,
                    Scalar previous_steer_rad, InputVector<Scalar>* lo, InputVector<Scalar>* hi) {
@@ -170,14 +184,10 @@ void FirstInputBox(const InputLimits<Scalar>& limits, Scalar speed_mps, Scalar s
   (*hi)(0) = std::isfinite(limits.speed_max_mps) ? limits.speed_max_mps - speed_mps : inf;
   Scalar steer_lo = limits.HasSteer() ? -limits.steer_max_rad - steer_rad : -inf;
   Scalar steer_hi = limits.HasSteer() ? limits.steer_max_rad - steer_rad : inf;
-  if (limits.HasSteerRate() && std::isfinite(previous_steer_rad)) {
-    const Scalar rate_step = limits.steer_rate_max_radps * sample_time_s;
-    const Scalar rate_lo = previous_steer_rad - rate_step - steer_rad;
-    const Scalar rate_hi = previous_steer_rad + rate_step - steer_rad;
-    if (rate_lo <= steer_hi && rate_hi >= steer_lo) {
-      steer_lo = std::max(steer_lo, rate_lo);
-      steer_hi = std::min(steer_hi, rate_hi);
-    }
+  Scalar rate_lo = 0, rate_hi = 0;
+  if (FirstRateInterval(limits, sample_time_s, previous_steer_rad, &rate_lo, &rate_hi)) {
+    steer_lo = std::max(steer_lo, rate_lo - steer_rad);
+    steer_hi = std::min(steer_hi, rate_hi - steer_rad);
   }
   (*lo)(1) = steer_lo;
   (*hi)(1) = steer_hi;

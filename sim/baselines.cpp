@@ -7,7 +7,7 @@
 
 #include <Eigen/LU>
 
-#include "offline/input_error.h"
+#include "offline/scenario/input_error.h"
 #include "online/input_limits.h"
 #include "online/model.h"
 #include "online/quantizer.h"
@@ -15,6 +15,13 @@
 #include "sim/simulator.h"
 
 namespace almmpc {
+
+ControllerKind ParseControllerKind(const std::string& text, const std::string& option) {
+  ControllerKind kind{};
+  if (EnumFromName(text, kControllerNames, &kind)) return kind;
+  throw InputError(option + ": \"" + text + "\" is not one of mpc, pure-pursuit, stanley, lqr");
+}
+
 namespace {
 
 struct PathPoint {
@@ -134,14 +141,16 @@ double StanleySteer(double heading_error_rad, double cross_track_m, double speed
   return heading_error_rad + std::atan2(gains.gain_per_s * cross_track_m, gains.softening_speed_mps + speed_mps);
 }
 
-BaselineController::BaselineController(Law law, const Scenario& scenario, Schedule<double>& schedule,
+BaselineController::BaselineController(ControllerKind law, const Scenario& scenario, Schedule<double>& schedule,
                                        double track_span_s, const BaselineGains& gains)
     : law_(law),
       scenario_(&scenario),
       schedule_(&schedule),
       config_(ControllerConfigFromScenario(scenario, SolverKind::kAlm)),
       gains_(gains),
-      path_(ReferenceTrack(scenario, track_span_s).path()) {}
+      path_(ReferenceTrack(scenario, track_span_s).path()) {
+  if (law == ControllerKind::kMpc) throw InputError("baseline: the MPC is not a baseline law");
+}
 
 InputVector<double> BaselineController::Command(const ReferenceSample<double>& ref, const StateVector<double>& x,
                                                 int* iterations) {
@@ -150,7 +159,7 @@ InputVector<double> BaselineController::Command(const ReferenceSample<double>& r
   const double x_m = ref.x_m + x(0), y_m = ref.y_m + x(1), heading = ref.heading_rad + x(2);
   *iterations = 0;
   switch (law_) {
-    case Law::kPurePursuit: {
+    case ControllerKind::kPurePursuit: {
       const PathProjection rear = path_->Project(x_m, y_m, rear_hint_m_);
       rear_hint_m_ = rear.s_m;
       const PurePursuitGains& g = gains_.pure_pursuit;
@@ -162,14 +171,14 @@ InputVector<double> BaselineController::Command(const ReferenceSample<double>& r
       const double alpha = WrapAngle(std::atan2(dy, dx) - heading);
       return {ref.speed_mps, PurePursuitSteer(l, alpha, distance)};
     }
-    case Law::kStanley: {
+    case ControllerKind::kStanley: {
       const double xf = x_m + l * std::cos(heading), yf = y_m + l * std::sin(heading);
       const PathProjection front = path_->Project(xf, yf, front_hint_m_);
       front_hint_m_ = front.s_m;
       const double heading_error = WrapAngle(front.heading_rad - heading);
       return {ref.speed_mps, StanleySteer(heading_error, -front.lateral_m, ref.speed_mps, gains_.stanley)};
     }
-    case Law::kLqr: {
+    case ControllerKind::kLqr: {
       const OperatingPoint<double> op = ref.Operating();
       const bool same = have_dare_ && op.heading_rad == dare_op_.heading_rad && op.speed_mps == dare_op_.speed_mps &&
                         op.steer_rad == dare_op_.steer_rad;
@@ -217,7 +226,7 @@ StepResult<2, double> BaselineController::Step(const ReferenceSample<double>& re
   int iterations = 0;
   const InputVector<double> command = Command(ref, measured_error, &iterations);
   result.solver.iterations = iterations;
-  const bool law_failed = law_ == Law::kLqr && !dare_.converged;
+  const bool law_failed = law_ == ControllerKind::kLqr && !dare_.converged;
   result.solver.status = law_failed ? SolverStatus::kSingular : SolverStatus::kOk;
   result.u = command - reference_input;
   // The law's command clipped to the actuator's box (how geometric laws are used).

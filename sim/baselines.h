@@ -9,12 +9,24 @@
 #include <memory>
 #include <string>
 
-#include "offline/path_reference.h"
-#include "offline/scenario.h"
+#include "offline/scenario/path_reference.h"
+#include "offline/scenario/scenario.h"
 #include "online/controller.h"
+#include "online/enum_names.h"
 #include "online/schedule.h"
 
 namespace almmpc {
+
+/// Which controller closes the loop: the paper's MPC, or one of the peer baselines of
+/// sim/baselines.h (docs/benchmark.md).
+enum class ControllerKind { kMpc, kPurePursuit, kStanley, kLqr };
+
+inline constexpr std::array<const char*, 4> kControllerNames{"mpc", "pure-pursuit", "stanley", "lqr"};
+static_assert(NamesEveryValue(kControllerNames, ControllerKind::kLqr));
+/// "mpc", "pure-pursuit", "stanley", "lqr".
+inline const char* ControllerName(ControllerKind kind) { return EnumName(kind, kControllerNames); }
+/// The kind of a name; throws InputError naming `option` and listing the names.
+ControllerKind ParseControllerKind(const std::string& text, const std::string& option = "--controller");
 
 /// Pure pursuit: lookahead l_d = clamp(k_v v_d, l_min, l_max). Defaults: Autoware Universe's
 /// autoware_pure_pursuit (ld_velocity_ratio 2.4 s, min_lookahead_distance 4.35 m,
@@ -114,8 +126,8 @@ double StanleySteer(double heading_error_rad, double cross_track_m, double speed
 /// `solver` stats: iterations = DARE doubling steps (LQR), 0 otherwise; U = [u; 0].
 class BaselineController {
  public:
-  enum class Law { kPurePursuit, kStanley, kLqr };
-  BaselineController(Law law, const Scenario& scenario, Schedule<double>& schedule, double track_span_s,
+  /// `law`: kPurePursuit, kStanley or kLqr; throws InputError for kMpc.
+  BaselineController(ControllerKind law, const Scenario& scenario, Schedule<double>& schedule, double track_span_s,
                      const BaselineGains& gains = {});
   StepResult<2, double> Step(const ReferenceSample<double>& ref, const StateVector<double>& measured_error,
                              bool measurement_ok, double previous_steer_rad);
@@ -125,7 +137,7 @@ class BaselineController {
  private:
   InputVector<double> Command(const ReferenceSample<double>& ref, const StateVector<double>& x, int* iterations);
 
-  Law law_;
+  ControllerKind law_;
   const Scenario* scenario_;
   Schedule<double>* schedule_;
   ControllerConfig<double> config_;

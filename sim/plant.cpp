@@ -4,7 +4,7 @@
 #include <cmath>
 #include <string>
 
-#include "offline/input_error.h"
+#include "offline/scenario/input_error.h"
 
 namespace almmpc {
 

@@ -6,7 +6,7 @@
 #include <array>
 #include <deque>
 
-#include "offline/scenario.h"
+#include "offline/scenario/scenario.h"
 #include "online/model.h"
 
 namespace almmpc {

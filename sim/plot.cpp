@@ -8,7 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "offline/json_output.h"
+#include "offline/scenario/json_output.h"
 
 namespace almmpc {
 namespace {

@@ -5,8 +5,8 @@
 
 #include <memory>
 
-#include "offline/path_reference.h"
-#include "offline/scenario.h"
+#include "offline/scenario/path_reference.h"
+#include "offline/scenario/scenario.h"
 
 namespace almmpc {
 

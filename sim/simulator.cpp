@@ -9,31 +9,16 @@
 #include <sstream>
 
 #include "horizon/horizon_controller.h"
-#include "offline/input_error.h"
+#include "offline/scenario/input_error.h"
 #include "online/controller.h"
 #include "online/input_limits.h"
 #include "online/prediction.h"
 #include "online/quantizer.h"
 #include "sim/baselines.h"
 #include "sim/reference_track.h"
+#include "sim/run_summary.h"
 
 namespace almmpc {
-namespace {
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const std::size_t rank = static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size())));
-  return v[std::min(v.size() - 1, rank == 0 ? 0 : rank - 1)];
-}
-
-nlohmann::json Distribution(const std::vector<double>& v) {
-  return {{"median", Percentile(v, 0.5)},
-          {"p99", Percentile(v, 0.99)},
-          {"max", v.empty() ? 0.0 : *std::max_element(v.begin(), v.end())}};
-}
-
-}  // namespace
 
 ControllerConfig<double> ControllerConfigFromScenario(const Scenario& s, SolverKind solver) {
   ControllerConfig<double> c;
@@ -51,75 +36,6 @@ ControllerConfig<double> ControllerConfigFromScenario(const Scenario& s, SolverK
 
 namespace {
 
-nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<double, 3>& final_error,
-                         const SimulationOptions& o, double sample_time_s, double design_success_probability) {
-  nlohmann::json j;
-  double sx = 0, sy = 0, sh = 0;
-  std::vector<double> iterations, times;
-  std::map<std::string, int> statuses;
-  int dropouts = 0;
-  // λ's largest finite value, and the steps whose correction λ pinned near zero: a solve applied with
-  // λ above kPinnedLambdaRatio · λ_low without the λ → ∞ outcome (where U* = 0 is the exact answer).
-  // Algorithm 1's trap (docs/controller.md) shows here, never only in an RMS.
-  constexpr double kPinnedLambdaRatio = 1e6;
-  double lambda_max = 0;
-  int pinned = 0, at_infinity = 0;
-  for (const TraceRow& r : trace) {
-    sx += r.error[0] * r.error[0];
-    sy += r.error[1] * r.error[1];
-    sh += r.error[2] * r.error[2];
-    statuses[r.status] += 1;
-    dropouts += r.gamma == 0;
-    // Iterations of every step that applied a solve (ok, or stopped at H).
-    if (r.status == StepStatusName(StepStatus::kOk) || r.status == StepStatusName(StepStatus::kIterationLimit)) {
-      iterations.push_back(r.iterations);
-      if (!r.lambda_at_infinity) lambda_max = std::max(lambda_max, r.lambda);  // λ* = ∞ is counted apart
-      at_infinity += r.lambda_at_infinity;
-      pinned += !r.lambda_at_infinity && r.lambda > kPinnedLambdaRatio * std::max(r.lambda_lower, 1e-300);
-    }
-    times.push_back(r.step_time_s);
-  }
-  const double n = std::max<double>(1, static_cast<double>(trace.size()));
-  // Settling: the first sample from which the error stays inside the tolerance to the end.
-  auto inside = [&](const std::array<double, 3>& e) {
-    return std::hypot(e[0], e[1]) <= o.settle_position_m && std::abs(e[2]) <= o.settle_heading_rad;
-  };
-  std::optional<double> settle;
-  if (inside(final_error)) {
-    settle = trace.size() * sample_time_s;
-    for (std::size_t k = trace.size(); k-- > 0;) {
-      if (!inside(trace[k].error)) break;
-      settle = trace[k].t_s;
-    }
-  }
-  j["settling_time_s"] = settle ? nlohmann::json(*settle) : nlohmann::json(nullptr);
-  j["settling_tolerance"] = {{"position_m", o.settle_position_m}, {"heading_rad", o.settle_heading_rad}};
-  j["rms_error"] = {{"x_m", std::sqrt(sx / n)},
-                    {"y_m", std::sqrt(sy / n)},
-                    {"heading_rad", std::sqrt(sh / n)},
-                    {"position_m", std::sqrt((sx + sy) / n)}};
-  j["final_error"] = final_error;
-  j["iterations"] = Distribution(iterations);
-  j["step_time_s"] = Distribution(times);
-  j["statuses"] = statuses;
-  j["dropouts"] = dropouts;
-  j["fallbacks"] = statuses.count("solver-fallback") ? statuses["solver-fallback"] : 0;
-  j["steps"] = trace.size();
-  j["controller"] = ControllerName(o.controller);
-  j["solver"] = SolverName(o.solver);
-  j["alm_safeguard"] = AlmSafeguardName(o.alm_safeguard);
-  j["lambda_max"] = lambda_max;
-  j["pinned_steps"] = pinned;
-  j["lambda_at_infinity_steps"] = at_infinity;
-  if (o.controller != ControllerKind::kMpc) j["solver_ignored"] = true;  // baselines solve no QP
-  j["plant"] = ToString(o.plant);
-  j["quantizer"] = o.quantizer == QuantizerKind::kSynthetic ? "synthetic" : "uniform";
-  j["seed"] = o.seed;
-  j["channel_success_probability"] = o.channel_success_probability.value_or(design_success_probability);
-  j["design_success_probability"] = design_success_probability;
-  return j;
-}
-
 // ‖X‖²_{Q_w} + ‖U‖²_Q of the nominal prediction X = Φx + FU (Y = 0), the trace's cost_J, by
 // simulating x_{i+1} = A x_i + B u_i (any horizon; Q1 on x_0…x_{p−1}, W on x_p).
 template <typename Sequence>
@@ -135,16 +51,6 @@ double PredictedCost(const Scenario& s, const StateMatrix<double>& a, const Inpu
   }
   return cost + x.dot(w * x);
 }
-
-// What the run measures against the track and the limits, besides the time-indexed error.
-struct TrackTotals {
-  double lateral_sq = 0, lateral_max = 0, heading_sq = 0, heading_max = 0;
-  double steer_max = 0, steer_rate_max = 0;
-  int command_violations = 0, solver_violations = 0, actuator_clamps = 0, projected = 0, clamped = 0;
-  bool aborted = false;
-  std::string abort_reason;
-  double abort_time_s = 0;
-};
 
 // |v| beyond [lo, hi] by more than the slack of the QP's rounding (input_active_set_qp.h).
 bool OutsideBox(const InputVector<double>& v, const InputVector<double>& lo, const InputVector<double>& hi) {
@@ -288,53 +194,7 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
                      : track.Locate(end.x_m + x[0], end.y_m + x[1], end.heading_rad + x[2]);
   }
   result.summary = Summarise(result.trace, x, o, t_sample, s.success_probability);
-  nlohmann::json& j = result.summary;
-  const double n = std::max<double>(1, static_cast<double>(result.trace.size()));
-  j["lateral_error_m"] = {{"rms", std::sqrt(totals.lateral_sq / n)}, {"max", totals.lateral_max}};
-  j["heading_error_rad"] = {{"rms", std::sqrt(totals.heading_sq / n)}, {"max", totals.heading_max}};
-  j["steer_rad"] = {{"max_abs", totals.steer_max}};
-  j["steer_rate_radps"] = {{"max_abs", totals.steer_rate_max}};
-  j["command_violations"] = totals.command_violations;
-  j["solver_violations"] = totals.solver_violations;
-  j["actuator_clamps"] = totals.actuator_clamps;
-  j["projected_steps"] = totals.projected;
-  j["clamped_lookups"] = totals.clamped;
-  // Completed: a closed track driven for a full lap, an open one to within 1 m of its end, and
-  // no stop condition tripped. The run failed when it was stopped, or when its duration covered
-  // the track (a lap, or the open path's end) and the vehicle did not get there; a run shorter
-  // than the track ends by its duration and is not judged.
-  const bool reached = track.closed() ? position.progress_m >= track.length_m()
-                                      : position.beyond_end || position.s_m >= track.length_m() - 1.0;
-  j["completed"] = !totals.aborted && reached;
-  j["track"] = {{"length_m", track.length_m()}, {"closed", track.closed()}, {"progress_m", position.progress_m}};
-  const std::optional<double> track_time = s.EndTime_s() ? s.EndTime_s() : s.LapTime_s();
-  const bool covers = track_time && o.duration_s >= *track_time - 0.5 * t_sample;
-  const char* end = totals.aborted ? "aborted" : reached ? "completed" : covers ? "behind" : "duration";
-  j["end"] = end;
-  j["failed"] = totals.aborted || (!reached && covers);
-  j["aborted"] = totals.aborted ? nlohmann::json{{"reason", totals.abort_reason}, {"t_s", totals.abort_time_s}}
-                                : nlohmann::json(nullptr);
-  nlohmann::json limits = nlohmann::json::object();
-  if (s.limits.HasSteer()) limits["steer_rad"] = s.limits.steer_max_rad;
-  if (s.limits.HasSteerRate()) limits["steer_rate_radps"] = s.limits.steer_rate_max_radps;
-  if (s.limits.HasSpeed()) limits["speed_mps"] = {s.limits.speed_min_mps, s.limits.speed_max_mps};
-  j["limits"] = limits;
-  if (s.path && !s.path->gates().empty()) {
-    nlohmann::json gates = nlohmann::json::array();
-    int hit = 0;
-    for (const Gate& g : s.path->gates()) {
-      const double intrusion = GateIntrusion(g, result.trace, s.vehicle.wheelbase_m, s.path->vehicle_width_m());
-      hit += intrusion > 0;
-      gates.push_back({{"section", g.section},
-                       {"x_start_m", g.x_start_m},
-                       {"x_end_m", g.x_end_m},
-                       {"y_center_m", g.y_center_m},
-                       {"width_m", g.width_m},
-                       {"intrusion_m", intrusion}});
-    }
-    j["gates"] = gates;
-    j["gates_hit"] = hit;
-  }
+  AddTrackSummary(s, o, result.trace, totals, track, position, &result.summary);
   return result;
 }
 
@@ -356,9 +216,7 @@ SimulationResult SimulateFixed(const Scenario& s, Schedule<double>& schedule, co
 // `told`: the scenario the controller is built from (the limits it knows).
 SimulationResult SimulateBaseline(const Scenario& s, const Scenario& told, Schedule<double>& schedule,
                                   const SimulationOptions& o) {
-  BaselineController::Law law = BaselineController::Law::kLqr;
-  if (o.controller == ControllerKind::kPurePursuit) law = BaselineController::Law::kPurePursuit;
-  if (o.controller == ControllerKind::kStanley) law = BaselineController::Law::kStanley;
+  const ControllerKind law = o.controller;
   const double span_s = s.EndTime_s() ? std::min(o.duration_s, *s.EndTime_s()) : o.duration_s;
   const BaselineGains& gains = o.baseline_gains;
   CheckBaselineGains(gains);
@@ -374,13 +232,13 @@ SimulationResult SimulateBaseline(const Scenario& s, const Scenario& told, Sched
       },
       [&]() -> const Eigen::VectorXd& { return sequence; }, false);
   nlohmann::json g;
-  if (law == BaselineController::Law::kPurePursuit)
+  if (law == ControllerKind::kPurePursuit)
     g = {{"lookahead_ratio_s", gains.pure_pursuit.lookahead_ratio_s},
          {"lookahead_min_m", gains.pure_pursuit.lookahead_min_m},
          {"lookahead_max_m", gains.pure_pursuit.lookahead_max_m}};
-  if (law == BaselineController::Law::kStanley)
+  if (law == ControllerKind::kStanley)
     g = {{"gain_per_s", gains.stanley.gain_per_s}, {"softening_speed_mps", gains.stanley.softening_speed_mps}};
-  if (law == BaselineController::Law::kLqr) {
+  if (law == ControllerKind::kLqr) {
     const LqrWeights& w = gains.lqr_weights;
     g = {{"Q", w.Q(s.q1)},
          {"R", w.R(s.q2)},
@@ -393,27 +251,6 @@ SimulationResult SimulateBaseline(const Scenario& s, const Scenario& told, Sched
 }
 
 }  // namespace
-
-double GateIntrusion(const Gate& gate, const std::vector<TraceRow>& trace, double wheelbase_m, double width_m) {
-  double worst = 0;
-  for (const TraceRow& r : trace) {
-    const double c = std::cos(r.vehicle[2]), sn = std::sin(r.vehicle[2]);
-    for (const double along : {0.0, wheelbase_m}) {
-      for (const double side : {-0.5 * width_m, 0.5 * width_m}) {
-        const double x = r.vehicle[0] + along * c - side * sn, y = r.vehicle[1] + along * sn + side * c;
-        if (x < gate.x_start_m || x > gate.x_end_m) continue;
-        worst = std::max(worst, std::abs(y - gate.y_center_m) - 0.5 * gate.width_m);
-      }
-    }
-  }
-  return worst;
-}
-
-ControllerKind ParseControllerKind(const std::string& text, const std::string& option) {
-  ControllerKind kind{};
-  if (EnumFromName(text, kControllerNames, &kind)) return kind;
-  throw InputError(option + ": \"" + text + "\" is not one of mpc, pure-pursuit, stanley, lqr");
-}
 
 SolverKind ParseSolverKind(const std::string& text) {
   SolverKind kind{};
@@ -443,16 +280,6 @@ double DropoutUniform(std::uint64_t seed, std::uint64_t k) {
   z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
   z ^= z >> 31;
   return static_cast<double>(z >> 11) * 0x1.0p-53;
-}
-
-std::array<double, 3> KinematicErrorStep(const std::array<double, 3>& x, const std::array<double, 2>& u,
-                                         const OperatingPoint<double>& op, const VehicleParams<double>& vehicle) {
-  const double t = vehicle.sample_time_s, l = vehicle.wheelbase_m;
-  const double v_e = op.speed_mps + u[0], d_e = op.steer_rad + u[1], phi_e = op.heading_rad + x[2];
-  const double v_d = op.speed_mps, d_d = op.steer_rad, phi_d = op.heading_rad;
-  return {x[0] + t * (v_e * std::cos(phi_e) - v_d * std::cos(phi_d)),
-          x[1] + t * (v_e * std::sin(phi_e) - v_d * std::sin(phi_d)),
-          x[2] + t * (v_e * std::tan(d_e) - v_d * std::tan(d_d)) / l};
 }
 
 SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, const SimulationOptions& options) {
@@ -487,24 +314,6 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
   return SimulateWith(
       scenario, options, [&](const auto& ref, const auto& x, bool ok, double) { return controller.Step(ref, x, ok); },
       [&]() -> const Eigen::VectorXd& { return controller.Sequence(); });
-}
-
-std::string TraceCsv(const std::vector<TraceRow>& trace) {
-  std::ostringstream o;
-  o.precision(17);
-  o << "t_s,x_d_m,y_d_m,phi_d_rad,x_e_m,y_e_m,phi_e_rad,err_x_m,err_y_m,err_phi_rad,u_v_mps,u_delta_rad,v_d_mps,"
-       "delta_d_rad,v_e_mps,delta_e_rad,gamma,mu,lambda,iterations,cost_J,status,step_time_s,alpha_u,track_s_m,"
-       "lateral_m,track_heading_err_rad,schedule_status,limits_active,projected,track_progress_m,steer_rate_radps\n";
-  for (const TraceRow& r : trace) {
-    o << r.t_s << ',' << r.reference[0] << ',' << r.reference[1] << ',' << r.reference[2] << ',' << r.vehicle[0] << ','
-      << r.vehicle[1] << ',' << r.vehicle[2] << ',' << r.error[0] << ',' << r.error[1] << ',' << r.error[2] << ','
-      << r.u[0] << ',' << r.u[1] << ',' << r.reference_speed_mps << ',' << r.reference_steer_rad << ',' << r.speed_mps
-      << ',' << r.steer_rad << ',' << r.gamma << ',' << r.mu << ',' << r.lambda << ',' << r.iterations << ',' << r.cost
-      << ',' << r.status << ',' << r.step_time_s << ',' << r.alpha_u << ',' << r.track_s_m << ',' << r.lateral_error_m
-      << ',' << r.track_heading_error_rad << ',' << r.schedule_status << ',' << r.limits_active << ',' << r.projected
-      << ',' << r.track_progress_m << ',' << r.steer_rate_radps << '\n';
-  }
-  return o.str();
 }
 
 }  // namespace almmpc

@@ -3,8 +3,8 @@
 #include <string>
 #include <vector>
 
-#include "offline/input_error.h"
-#include "offline/json_output.h"
+#include "offline/scenario/input_error.h"
+#include "offline/scenario/json_output.h"
 #include "online/controller.h"
 #include "sim/simulator.h"
 

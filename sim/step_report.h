@@ -5,7 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "offline/scenario.h"
+#include "offline/scenario/scenario.h"
 #include "online/schedule.h"
 #include "online/solver_result.h"
 

@@ -1,26 +1,28 @@
+# A discovered test whose filter matches no test case (a name that CTest splits at ";", say) fails:
+# Catch2 v2 exits 0 when nothing ran.
 include(Catch)
 # One Catch2 executable per module; the test of foo is foo_test.cpp.
 file(GLOB ALMMPC_ONLINE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/online/*_test.cpp)
 add_executable(almmpc_online_tests main_test.cpp ${ALMMPC_ONLINE_TESTS})
 target_link_libraries(almmpc_online_tests PRIVATE almmpc::online Catch2::Catch2)
 target_compile_options(almmpc_online_tests PRIVATE -Wall -Wextra)
-catch_discover_tests(almmpc_online_tests TEST_PREFIX "online/")
+catch_discover_tests(almmpc_online_tests TEST_PREFIX "online/" PROPERTIES FAIL_REGULAR_EXPRESSION "No tests ran")
 # Runtime-horizon controller (dense and sparse paths); its own executable because the allocation
 # test replaces malloc for the whole process.
 file(GLOB ALMMPC_HORIZON_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/horizon/*_test.cpp)
 add_executable(almmpc_horizon_tests main_test.cpp ${ALMMPC_HORIZON_TESTS})
 target_link_libraries(almmpc_horizon_tests PRIVATE almmpc::horizon almmpc::generated Catch2::Catch2)
 target_compile_options(almmpc_horizon_tests PRIVATE -Wall -Wextra)
-catch_discover_tests(almmpc_horizon_tests TEST_PREFIX "horizon/")
-if(TARGET almmpc_offline)
+catch_discover_tests(almmpc_horizon_tests TEST_PREFIX "horizon/" PROPERTIES FAIL_REGULAR_EXPRESSION "No tests ran")
+if(TARGET almmpc_tables)
   file(GLOB ALMMPC_OFFLINE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/offline/*_test.cpp)
   add_executable(almmpc_offline_tests main_test.cpp ${ALMMPC_OFFLINE_TESTS})
-  target_link_libraries(almmpc_offline_tests PRIVATE almmpc::offline almmpc::codegen almmpc::sim almmpc::generated Catch2::Catch2)
+  target_link_libraries(almmpc_offline_tests PRIVATE almmpc::tables almmpc::csdp almmpc::codegen almmpc::sim almmpc::generated Catch2::Catch2)
   target_compile_definitions(almmpc_offline_tests PRIVATE
     ALMMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" ALMMPC_CLI="$<TARGET_FILE:almmpc>")
   add_dependencies(almmpc_offline_tests almmpc)
   target_compile_options(almmpc_offline_tests PRIVATE -Wall -Wextra)
-  catch_discover_tests(almmpc_offline_tests TEST_PREFIX "offline/")
+  catch_discover_tests(almmpc_offline_tests TEST_PREFIX "offline/" PROPERTIES FAIL_REGULAR_EXPRESSION "No tests ran")
 endif()
 
 # --- online: the step path built with -fno-exceptions -fno-rtti (one small translation unit) ---
@@ -41,6 +43,11 @@ add_test(NAME package/install_and_find_package
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
                  ${CMAKE_CURRENT_BINARY_DIR}/consumer-work)
 set_tests_properties(package/install_and_find_package PROPERTIES TIMEOUT 900)
+
+# --- layering: each layer includes only the layers below it (docs/design.md §3), and the check can fail ---
+add_test(NAME style/layers COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check-layers.sh ${PROJECT_SOURCE_DIR})
+add_test(NAME style/layers_refuses_breaches
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layers/run.sh ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/layers-work)
 
 # --- house style: every tracked source matches .clang-format (needs a git checkout) ---
 if(EXISTS ${PROJECT_SOURCE_DIR}/.git)

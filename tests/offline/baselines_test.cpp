@@ -18,10 +18,10 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
-#include "offline/path_reference.h"
-#include "offline/scenario.h"
-#include "offline/table.h"
-#include "offline/table_schedule.h"
+#include "offline/scenario/path_reference.h"
+#include "offline/scenario/scenario.h"
+#include "offline/tables/table.h"
+#include "offline/tables/table_schedule.h"
 #include "sim/baselines.h"
 #include "sim/simulator.h"
 #include "test_paths.h"
@@ -30,7 +30,7 @@ namespace almmpc {
 namespace {
 
 namespace fs = std::filesystem;
-using Law = BaselineController::Law;
+using Law = ControllerKind;
 
 // A schedule that always returns one certified-looking entry (α_u = 0.5, W = I): the laws'
 // properties do not depend on the entry, only the quantiser does.

@@ -19,10 +19,10 @@
 
 #include "Example1CircleTable.hpp"
 #include "Example2FigureEightTable.hpp"
-#include "offline/certify.h"
-#include "offline/grid_driver.h"
-#include "offline/input_error.h"
-#include "offline/table_schedule.h"
+#include "offline/scenario/input_error.h"
+#include "offline/tables/certify.h"
+#include "offline/tables/grid_driver.h"
+#include "offline/tables/table_schedule.h"
 #include "online/generated_schedule.h"
 #include "test_paths.h"
 
@@ -46,8 +46,24 @@ double RelativeError(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) { retur
 
 TEST_CASE("the generated lookup equals the certified interpolation (Example 1)", "[codegen]") {
   // The committed header was generated from exactly this grid (the drift test checks it).
-  TableSchedule table(Example1Table(Example1CircleTable::kPhiPoints));
+  const Table grid = Example1Table(Example1CircleTable::kPhiPoints);
+  TableSchedule table(grid);
   GeneratedSchedule<Example1CircleTable> generated;
+  // An independent reference, written here from the definitions: Example 1's table is reduced
+  // (one node at heading 0; v_d and δ_d are single points), so the values at φ are the node's
+  // rotated by P(φ) = blkdiag(R(φ), 1): W̄ = P W̄₀ Pᵀ, S̄ = S̄₀ Pᵀ, ν′ and m unchanged; then
+  // W = W̄⁻¹ (Eigen's inverse, not the lookup's adjugate), K = S̄ W̄⁻¹, α_u = Δ_u² ν′/(m M_u²).
+  REQUIRE(grid.heading == HeadingForm::kReduced);
+  REQUIRE(grid.points.size() == 1);
+  const LmiVariables& node = grid.points[0].variables;
+  auto reference = [&](double heading, Eigen::Matrix3d* w, Eigen::Matrix<double, 2, 3>* k, double* alpha) {
+    Eigen::Matrix3d p = Eigen::Matrix3d::Identity();
+    p.topLeftCorner<2, 2>() << std::cos(heading), -std::sin(heading), std::sin(heading), std::cos(heading);
+    *w = (p * node.Wbar * p.transpose()).inverse();
+    *k = node.Sbar * p.transpose() * *w;
+    *alpha = grid.lmi.error_bound * grid.lmi.error_bound * node.nu / (node.m * grid.lmi.range * grid.lmi.range);
+  };
+  double worst_reference = 0;
   std::mt19937 rng(4);
   std::uniform_real_distribution<double> phi(-10, 10);
   const double speed = Example1CircleTable::kSpeedMin, steer = Example1CircleTable::kSteerMin;
@@ -62,10 +78,19 @@ TEST_CASE("the generated lookup equals the certified interpolation (Example 1)",
         {worst, RelativeError(b.W, a.W), RelativeError(b.K, a.K), std::abs(b.alpha_u - a.alpha_u) / a.alpha_u});
     CHECK(b.max_eig == a.max_eig);
     CHECK(b.max_eig < 0);
+    Eigen::Matrix3d w;
+    Eigen::Matrix<double, 2, 3> k;
+    double alpha = 0;
+    reference(heading, &w, &k, &alpha);
+    worst_reference =
+        std::max({worst_reference, RelativeError(b.W, w), RelativeError(b.K, k), std::abs(b.alpha_u - alpha) / alpha});
   }
-  std::cout << "generated vs table schedule: worst relative difference " << worst << "\n";
+  std::cout << "generated vs table schedule: worst relative difference " << worst
+            << "; generated vs the independent rotation of the node: " << worst_reference << "\n";
   // Same arithmetic in the same order; only W = W̄⁻¹ (adjugate vs Cholesky) differs in rounding.
   CHECK(worst < 1e-13);
+  // The reference differs in the rotation's arithmetic and in the inverse only.
+  CHECK(worst_reference < 1e-11);
 }
 
 TEST_CASE("the generated lookup reproduces grid points exactly and wraps periodically", "[codegen]") {
@@ -148,22 +173,38 @@ TEST_CASE("the generated lookup against LMI (19) solved at 1,000 off-grid points
   const Table t = Example1Table(72);
   TableSchedule gridded(t);
   double worst_reduced_w = 0, worst_reduced_alpha = 0;
-  // Bound from the grid (linear interpolation of a C² function): |error| ≤ h²/8 · max|f''|,
-  // with f'' estimated by second differences of the nodes; W = W̄⁻¹ amplifies a relative
-  // error in W̄ by at most κ(W̄)/(1 − κ(W̄)·ε).
+  // An analytic bound, not one estimated from the table: by the heading symmetry (docs/design.md
+  // §4) the exact W̄(φ) is P(φ) W̄₀ P(φ)ᵀ, with P(φ) = exp(φG), G the generator of the rotation of
+  // (x, y). So W̄''(φ) = P (G²W̄₀ + 2GW̄₀Gᵀ + W̄₀G²ᵀ) Pᵀ has a constant Frobenius norm, and linear
+  // interpolation over cells of width h errs by at most h²/8 of it. Each node is itself a solve
+  // of its own, off P(φ_i)W̄₀P(φ_i)ᵀ by the solver's tolerance: that deviation, measured at the
+  // nodes, adds to the bound. ν′ (m = 1 here) is invariant in φ: only the nodes' spread remains.
+  // W = W̄⁻¹ amplifies a relative error ε in W̄ to at most κε/(1 − κε).
   const double h = 2 * M_PI / t.phi_points;
-  double wbar_bound = 0, nu_bound = 0, kappa = 0;
+  const LmiVariables& origin = t.points[0].variables;
+  REQUIRE(t.points[0].op.heading_rad == 0.0);
+  Eigen::Matrix3d g = Eigen::Matrix3d::Zero();
+  g(0, 1) = -1;
+  g(1, 0) = 1;
+  const Eigen::Matrix3d second =
+      g * g * origin.Wbar + 2 * g * origin.Wbar * g.transpose() + origin.Wbar * (g * g).transpose();
+  double node_wbar = 0, node_nu = 0, kappa = 0;
   for (int i = 0; i < t.phi_points; ++i) {
-    const auto& a = t.points[static_cast<std::size_t>((i + t.phi_points - 1) % t.phi_points)].variables;
-    const auto& b = t.points[static_cast<std::size_t>(i)].variables;
-    const auto& c = t.points[static_cast<std::size_t>((i + 1) % t.phi_points)].variables;
-    wbar_bound = std::max(wbar_bound, (a.Wbar - 2 * b.Wbar + c.Wbar).norm() / 8 / b.Wbar.norm());
-    nu_bound = std::max(nu_bound, std::abs(a.nu - 2 * b.nu + c.nu) / 8 / b.nu);
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(b.Wbar);
-    kappa = std::max(kappa, es.eigenvalues().maxCoeff() / es.eigenvalues().minCoeff());
+    const TablePoint& point = t.points[static_cast<std::size_t>(i)];
+    const double c = std::cos(point.op.heading_rad), sn = std::sin(point.op.heading_rad);
+    Eigen::Matrix3d p = Eigen::Matrix3d::Identity();
+    p.topLeftCorner<2, 2>() << c, -sn, sn, c;
+    node_wbar = std::max(node_wbar, RelativeError(point.variables.Wbar, p * origin.Wbar * p.transpose()));
+    node_nu = std::max(node_nu, std::abs(point.variables.nu - origin.nu) / origin.nu);
+    // κ in the Frobenius norm, the norm of the errors (κ_F ≥ κ₂, so the bound holds in it).
+    kappa = std::max(kappa, point.variables.Wbar.norm() * point.variables.Wbar.inverse().norm());
   }
-  (void)h;  // second differences already carry h²
+  REQUIRE(origin.m == 1.0);
+  const double wbar_bound = h * h / 8 * second.norm() / origin.Wbar.norm() + node_wbar;
+  const double nu_bound = node_nu;
   const double w_bound = kappa * wbar_bound / (1 - kappa * wbar_bound);
+  // The off-grid solves below carry the solver's tolerance too (the reduced form's checks).
+  constexpr double kSolverTolerance = 1e-7;
   std::mt19937 rng(1000);
   std::uniform_real_distribution<double> phi(0, 2 * M_PI);
   std::vector<double> headings(1000);
@@ -198,8 +239,8 @@ TEST_CASE("the generated lookup against LMI (19) solved at 1,000 off-grid points
             << " (bound " << nu_bound << ")\n";
   std::cout << "generated reduced (1 point) vs almmpc lmi at the same headings: max rel W error " << worst_reduced_w
             << ", max rel alpha_u error " << worst_reduced_alpha << "\n";
-  CHECK(worst_w <= w_bound);
-  CHECK(worst_alpha <= nu_bound + 1e-12);
+  CHECK(worst_w <= w_bound + kSolverTolerance);
+  CHECK(worst_alpha <= nu_bound + kSolverTolerance);
   CHECK(worst_reduced_w <= 1e-7);  // the rotation is exact: the solver's tolerance remains
   CHECK(worst_reduced_alpha <= 1e-7);
 }

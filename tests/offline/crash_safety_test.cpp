@@ -15,8 +15,8 @@
 
 #include <catch2/catch.hpp>
 
-#include "offline/input_error.h"
-#include "offline/table.h"
+#include "offline/scenario/input_error.h"
+#include "offline/tables/table.h"
 #include "test_paths.h"
 
 namespace {

@@ -1,5 +1,5 @@
 // Cross-check of the Ipopt barrier backend (SolveLmi) against an independent SDP solver
-// (CSDP, offline/csdp_backend.h) on LMI (19): max-margin and min-alpha optimal values.
+// (CSDP, offline/csdp/csdp_backend.h) on LMI (19): max-margin and min-alpha optimal values.
 #include <algorithm>
 #include <cmath>
 #include <iomanip>
@@ -9,11 +9,12 @@
 
 #include <catch2/catch.hpp>
 
-#include "offline/barrier_solver.h"
-#include "offline/csdp_backend.h"
-#include "offline/lmi_problem.h"
-#include "offline/lmi_solver.h"
-#include "offline/scenario.h"
+#include "offline/csdp/csdp_backend.h"
+#include "offline/lmi/barrier_solver.h"
+#include "offline/lmi/lmi_problem.h"
+#include "offline/lmi/lmi_solver.h"
+#include "offline/scenario/scenario.h"
+#include "offline/tables/scenario_lmi.h"
 
 namespace almmpc {
 namespace {
@@ -49,7 +50,7 @@ std::vector<Case> Cases() {
   const Scenario s1 = LoadScenario(ConfigPath("example1-circle.json"));
   const Scenario s2 = LoadScenario(ConfigPath("example2-figure-eight.json"));
   for (const Multiplier mult : {Multiplier::kIdentity, Multiplier::kScalar}) {
-    LmiParameters p = LmiParameters::FromScenario(s1);
+    LmiParameters p = LmiParametersFromScenario(s1);
     p.multiplier = mult;
     const std::vector<double> phis = mult == Multiplier::kIdentity ? std::vector<double>{0.0, 0.7, 1.9, 3.1, 4.4, 5.8}
                                                                    : std::vector<double>{0.0, 2.6};
@@ -60,7 +61,7 @@ std::vector<Case> Cases() {
   const std::vector<OperatingPoint<double>> ops{{0.3, 0.20, 0.10}, {1.2, 0.10, 0.60},  {2.5, 0.15, -0.90},
                                                 {4.0, 0.07, 1.00}, {5.5, 0.22, -0.30}, {3.3, 0.12, -1.04}};
   for (const Multiplier mult : {Multiplier::kScalar, Multiplier::kIdentity}) {
-    LmiParameters p = LmiParameters::FromScenario(s2);
+    LmiParameters p = LmiParametersFromScenario(s2);
     p.multiplier = mult;
     for (const auto& op : ops)
       cases.push_back({"ex2 " + ToString(mult) + " phi=" + std::to_string(op.heading_rad) +

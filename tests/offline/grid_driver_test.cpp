@@ -1,5 +1,5 @@
 // The grid driver: chunks partition the grid, and shards merged give the unsharded bytes.
-#include "offline/grid_driver.h"
+#include "offline/tables/grid_driver.h"
 
 #include <set>
 #include <stdexcept>
@@ -7,7 +7,7 @@
 
 #include <catch2/catch.hpp>
 
-#include "offline/input_error.h"
+#include "offline/scenario/input_error.h"
 #include "test_paths.h"
 
 namespace almmpc {

@@ -1,6 +1,6 @@
 // JsonReader, the validated reading of every input file: each accessor's refusals (missing key,
 // wrong type, out of range, unknown key) and the one-line message "<file>: <key.path>: <rule>".
-#include "offline/json_reader.h"
+#include "offline/scenario/json_reader.h"
 
 #include <cstdint>
 #include <filesystem>
@@ -12,7 +12,7 @@
 
 #include <catch2/catch.hpp>
 
-#include "offline/input_error.h"
+#include "offline/scenario/input_error.h"
 
 namespace almmpc {
 namespace {

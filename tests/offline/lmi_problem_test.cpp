@@ -1,11 +1,12 @@
 // LMI (19): the assembled matrix against the formula, block by block, and its affine structure.
-#include "offline/lmi_problem.h"
+#include "offline/lmi/lmi_problem.h"
 
 #include <random>
 
 #include <catch2/catch.hpp>
 
-#include "offline/scenario.h"
+#include "offline/scenario/scenario.h"
+#include "offline/tables/scenario_lmi.h"
 #include "test_paths.h"
 
 namespace almmpc {
@@ -36,7 +37,7 @@ TEST_CASE("LMI (19) blocks match the formula of Theorem 1 with the multiplier ex
   std::mt19937 rng(19);
   std::uniform_real_distribution<double> angle(-M_PI, M_PI);
   for (Multiplier multiplier : {Multiplier::kIdentity, Multiplier::kScalar}) {
-    LmiParameters p = LmiParameters::FromScenario(scenario);
+    LmiParameters p = LmiParametersFromScenario(scenario);
     p.multiplier = multiplier;
     for (int trial = 0; trial < 20; ++trial) {
       const OperatingPoint<double> op{angle(rng), 0.1 + 0.3 * (angle(rng) + M_PI) / (2 * M_PI),
@@ -81,7 +82,7 @@ TEST_CASE("the affine data M0 + sum x_i M_i reproduces the formula", "[lmi]") {
   const Scenario scenario = LoadScenario(test::Example1());
   std::mt19937 rng(7);
   for (Multiplier multiplier : {Multiplier::kIdentity, Multiplier::kScalar}) {
-    LmiParameters p = LmiParameters::FromScenario(scenario);
+    LmiParameters p = LmiParametersFromScenario(scenario);
     p.multiplier = multiplier;
     const OperatingPoint<double> op{0.7, 0.4, std::atan(0.25)};
     const LmiProblem problem = AssembleLmi(p, op);

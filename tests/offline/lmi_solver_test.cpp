@@ -1,6 +1,7 @@
 // LMI (19) solved with Ipopt: certificates, the meaning of the LMI (inequality (20)),
 // rotational equivariance, objectives' relations, and the multiplier extension.
-#include "offline/lmi_solver.h"
+#include "offline/lmi/lmi_solver.h"
+#include "offline/tables/scenario_lmi.h"
 
 #include <iostream>
 #include <random>
@@ -24,7 +25,7 @@ constexpr double kEvaluationTolerance = 1e-11;
 
 LmiSolution Solve(const Scenario& s, const OperatingPoint<double>& op, LmiObjective objective, Multiplier multiplier,
                   BarrierSolver& solver, const LmiVariables* warm = nullptr) {
-  LmiParameters p = LmiParameters::FromScenario(s);
+  LmiParameters p = LmiParametersFromScenario(s);
   p.multiplier = multiplier;
   LmiOptions o;
   o.objective = objective;
@@ -42,7 +43,7 @@ Eigen::Matrix3d Rotation(double angle) {
 
 TEST_CASE("feasible solutions carry an independent certificate and satisfy inequality (20)", "[lmi][ipopt]") {
   const Scenario s = LoadScenario(test::Example1());
-  const LmiParameters p = LmiParameters::FromScenario(s);
+  const LmiParameters p = LmiParametersFromScenario(s);
   BarrierSolver solver;
   std::mt19937 rng(20);
   std::uniform_real_distribution<double> u(-1, 1);

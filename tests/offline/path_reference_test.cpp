@@ -2,12 +2,14 @@
 // continuity), the time parametrisation, the lateral-acceleration cap, the projection used for
 // the lateral error, the open path's stop, the ISO 3888-1 double lane change, the CSV rules
 // and the scenario kinds `path` and `double-lane-change`.
-#include "offline/path_reference.h"
+#include "offline/scenario/path_reference.h"
 
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -17,8 +19,8 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
-#include "offline/input_error.h"
-#include "offline/scenario.h"
+#include "offline/scenario/input_error.h"
+#include "offline/scenario/scenario.h"
 #include "test_paths.h"
 
 namespace almmpc {
@@ -359,20 +361,57 @@ TEST_CASE("CSV paths: spaces, blank lines and a closing repeat of the first poin
 }
 
 TEST_CASE("the shipped car loop: closed, a few hundred metres, κ ≤ 0.05, v²κ ≤ 3", "[path]") {
-  const PathReference loop =
-      PathReference::FromCsv(test::SourcePath("configs/paths/car-loop.csv"), true, std::nullopt, std::nullopt, 2.7);
-  double max_curvature = 0, max_accel = 0;
-  for (const auto& s : loop.samples()) {
-    max_curvature = std::max(max_curvature, std::abs(s.curvature_per_m));
-    max_accel = std::max(max_accel, s.speed_mps * s.speed_mps * std::abs(s.curvature_per_m));
+  const std::string file = test::SourcePath("configs/paths/car-loop.csv");
+  const PathReference loop = PathReference::FromCsv(file, true, std::nullopt, std::nullopt, 2.7);
+  // The independent reference, from the file's own waypoints (read here, not by the library): the
+  // closed polygon's length and the curvature of the circle through each three consecutive points
+  // (1/R = 4·area/(abc)), with the speed column.
+  std::ifstream in(file);
+  std::string line;
+  std::getline(in, line);  // header
+  std::vector<std::array<double, 3>> w;
+  while (std::getline(in, line)) {
+    std::array<double, 3> p{};
+    REQUIRE(std::sscanf(line.c_str(), "%lf,%lf,%lf", &p[0], &p[1], &p[2]) == 3);
+    w.push_back(p);
   }
-  std::cout << "path: car-loop.csv: length " << loop.length_m() << " m, lap " << loop.duration_s() << " s, max κ "
-            << max_curvature << " 1/m, max v²κ " << max_accel << " m/s², v in [" << loop.speed_range_mps().first << ", "
-            << loop.speed_range_mps().second << "] m/s\n";
-  CHECK(loop.length_m() > 300);
-  CHECK(loop.length_m() < 600);
-  CHECK(max_curvature <= 0.05);
-  CHECK(max_accel <= 3.0);
+  REQUIRE(w.size() > 100);
+  const std::size_t n = w.size();
+  double polygon = 0, polygon_curvature = 0, polygon_accel = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto& a = w[(i + n - 1) % n];
+    const auto& b = w[i];
+    const auto& c = w[(i + 1) % n];
+    polygon += std::hypot(c[0] - b[0], c[1] - b[1]);
+    const double ab = std::hypot(b[0] - a[0], b[1] - a[1]), bc = std::hypot(c[0] - b[0], c[1] - b[1]);
+    const double ca = std::hypot(a[0] - c[0], a[1] - c[1]);
+    const double cross = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);  // twice the area
+    const double curvature = 2 * std::abs(cross) / (ab * bc * ca);
+    polygon_curvature = std::max(polygon_curvature, curvature);
+    polygon_accel = std::max(polygon_accel, b[2] * b[2] * curvature);
+  }
+  double max_curvature = 0, max_accel = 0;
+  for (const auto& sample : loop.samples()) {
+    max_curvature = std::max(max_curvature, std::abs(sample.curvature_per_m));
+    max_accel = std::max(max_accel, sample.speed_mps * sample.speed_mps * std::abs(sample.curvature_per_m));
+  }
+  std::cout << "path: car-loop.csv: length " << loop.length_m() << " m (polygon " << polygon << "), lap "
+            << loop.duration_s() << " s, max κ " << max_curvature << " 1/m (three-point circles " << polygon_curvature
+            << "), max v²κ " << max_accel << " m/s² (" << polygon_accel << "), v in [" << loop.speed_range_mps().first
+            << ", " << loop.speed_range_mps().second << "] m/s\n";
+  // A smooth curve through the waypoints is at least the polygon and, at this spacing (3 m against
+  // radii of 20 m and more), longer by well under 1 %.
+  CHECK(loop.length_m() >= polygon);
+  CHECK(loop.length_m() <= polygon * 1.01);
+  // The spline's curvature follows the three-point circles within 15 % at the peak (the spline's
+  // second derivative is continuous, the circles' estimate is piecewise).
+  CHECK(max_curvature == Approx(polygon_curvature).epsilon(0.15));
+  CHECK(max_accel == Approx(polygon_accel).epsilon(0.15));
+  // The shipped limits of the file's claim, on both.
+  CHECK(polygon > 300);
+  CHECK(polygon < 600);
+  CHECK(std::max(max_curvature, polygon_curvature) <= 0.05);
+  CHECK(std::max(max_accel, polygon_accel) <= 3.0);
 }
 
 TEST_CASE("scenario kinds path and double-lane-change", "[path][scenario]") {

@@ -11,7 +11,7 @@
 #include <Eigen/Eigenvalues>
 #include <catch2/catch.hpp>
 
-#include "offline/input_error.h"
+#include "offline/scenario/input_error.h"
 
 namespace almmpc {
 namespace {
@@ -277,7 +277,7 @@ TEST_CASE("physical plants stay finite near v = 0, in reverse and across the kin
   CHECK(rest.heading_rad() == 1.0);
 }
 
-TEST_CASE("the dynamic plant at low speed is the kinematic one; bad parameters are refused", "[plant]") {
+TEST_CASE("the dynamic plant at low speed is the kinematic one: bad parameters are refused", "[plant]") {
   Plant dynamic(PlantKind::kDynamic, Sedan(), PlantParams{}, 0, 0, 0, 0.8, 0.2);
   Plant kinematic(PlantKind::kKinematic, Sedan(), PlantParams{}, 0, 0, 0, 0.8, 0.2);
   for (int k = 0; k < 30; ++k) {

@@ -19,12 +19,13 @@
 
 #include "Example1CircleTable.hpp"
 #include "codegen/codegen.h"
-#include "offline/cell_proof.h"
-#include "offline/certify.h"
-#include "offline/grid_driver.h"
-#include "offline/input_error.h"
-#include "offline/json_reader.h"
-#include "offline/table_schedule.h"
+#include "offline/lmi/cell_proof.h"
+#include "offline/scenario/input_error.h"
+#include "offline/scenario/json_reader.h"
+#include "offline/tables/certify.h"
+#include "offline/tables/grid_driver.h"
+#include "offline/tables/scenario_lmi.h"
+#include "offline/tables/table_schedule.h"
 #include "test_paths.h"
 
 namespace almmpc {
@@ -55,7 +56,7 @@ double Rel(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) { return (a - b).
 
 }  // namespace
 
-TEST_CASE("isotropic Q1 gives a reduced table; anisotropic Q1 keeps the phi grid and says why", "[reduced]") {
+TEST_CASE("isotropic Q1 gives a reduced table: anisotropic Q1 keeps the phi grid and says why", "[reduced]") {
   const Scenario s = LoadScenario(test::Example1());
   const Table reduced = Solve(s);
   CHECK(reduced.heading == HeadingForm::kReduced);
@@ -113,7 +114,7 @@ TEST_CASE("the prover's expansion of LMI (19) is LMI (19), and the model enclosu
     Scenario s = LoadScenario(test::Example2());
     s.vehicle.discretization =
         std::string(discretization) == "zoh" ? Discretization::kZeroOrderHold : Discretization::kEuler;
-    const LmiParameters p = LmiParameters::FromScenario(s);
+    const LmiParameters p = LmiParametersFromScenario(s);
     const LmiExpansion expansion = LmiExpansion::Build(p);
     for (int i = 0; i < 200; ++i) {
       const OperatingPoint<double> op{0.0, 0.2 + 0.15 * u(rng), 1.2 * u(rng)};
@@ -174,7 +175,7 @@ TEST_CASE("the proven bound is never below the true lambda_max (10,000 random op
             << " bounded boxes, tightest relative gap " << tightest << "\n";
 }
 
-TEST_CASE("a coarse reduced table is refuted by a verified counterexample; a fine one is proven", "[reduced][proof]") {
+TEST_CASE("a coarse reduced table is refuted by a verified counterexample: a fine one is proven", "[reduced][proof]") {
   // Two speeds far apart and two steering angles across the whole range: the interpolation of
   // the corner solutions leaves the feasible set between them.
   const Table coarse = Solve(SmallExample2({0.065, 0.6, 2}, {-1.05, 1.05, 2}));
@@ -217,7 +218,7 @@ TEST_CASE("a coarse reduced table is refuted by a verified counterexample; a fin
   CHECK_THROWS_AS(CertifyTable(fine, cubic), InputError);
 }
 
-TEST_CASE("reduced tables round-trip; almmpc.table/1 files still read as gridded", "[reduced][table]") {
+TEST_CASE("reduced tables round-trip: almmpc.table/1 files still read as gridded", "[reduced][table]") {
   Table t = Solve(SmallExample2({0.15, 0.17, 2}, {0.2, 0.25, 2}));
   t.certification = CertifyTable(t, {});
   const std::string bytes = SerializeTable(t);

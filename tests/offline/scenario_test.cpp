@@ -1,6 +1,6 @@
 // Scenario files: the examples load with the paper's parameters; invalid ones are refused
 // with a message naming the key and the rule.
-#include "offline/scenario.h"
+#include "offline/scenario/scenario.h"
 
 #include <cmath>
 #include <fstream>
@@ -8,7 +8,7 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
-#include "offline/input_error.h"
+#include "offline/scenario/input_error.h"
 #include "test_paths.h"
 
 namespace almmpc {

@@ -12,8 +12,9 @@
 #include <Eigen/Eigenvalues>
 
 #include "Example1CircleTable.hpp"
-#include "offline/online_lmi_schedule.h"
-#include "offline/table_schedule.h"
+#include "offline/lmi/online_lmi_schedule.h"
+#include "offline/tables/scenario_lmi.h"
+#include "offline/tables/table_schedule.h"
 #include "online/generated_schedule.h"
 #include "online/minmax.h"
 #include "sim/compare.h"
@@ -21,6 +22,22 @@
 #include "test_paths.h"
 
 namespace almmpc {
+namespace {
+
+// One step of the kinematic model (1), forward Euler, written in error coordinates: the vehicle
+// and the reference both advance by one Euler step from the operating point, so that
+// x⁺ − (A x + B u) is of second order in (x, u) (where A_k, B_k of (3)–(4) come from).
+std::array<double, 3> KinematicErrorStep(const std::array<double, 3>& x, const std::array<double, 2>& u,
+                                         const OperatingPoint<double>& op, const VehicleParams<double>& vehicle) {
+  const double t = vehicle.sample_time_s, l = vehicle.wheelbase_m;
+  const double v_e = op.speed_mps + u[0], d_e = op.steer_rad + u[1], phi_e = op.heading_rad + x[2];
+  const double v_d = op.speed_mps, d_d = op.steer_rad, phi_d = op.heading_rad;
+  return {x[0] + t * (v_e * std::cos(phi_e) - v_d * std::cos(phi_d)),
+          x[1] + t * (v_e * std::sin(phi_e) - v_d * std::sin(phi_d)),
+          x[2] + t * (v_e * std::tan(d_e) - v_d * std::tan(d_d)) / l};
+}
+
+}  // namespace
 
 TEST_CASE("seeded simulations are bit-reproducible", "[sim]") {
   const Scenario s = LoadScenario(test::Example1());
@@ -102,7 +119,7 @@ TEST_CASE("the kinematic plant agrees with the linear error model to second orde
   }
 }
 
-TEST_CASE("step report keys; the generated table against the online LMI within its interpolation bound", "[sim]") {
+TEST_CASE("step report keys: the generated table against the online LMI within its interpolation bound", "[sim]") {
   const Scenario s = LoadScenario(test::Example1());
   GeneratedSchedule<Example1CircleTable> a;
   const nlohmann::json step = StepReport(s, a, SolverKind::kAlm, 0.0, {-0.1, -0.2, 0.2});
@@ -118,39 +135,27 @@ TEST_CASE("step report keys; the generated table against the online LMI within i
   CHECK(step["lambda"].get<double>() > step["lambda_lower"].get<double>());
   SimulationOptions o = SimulationOptions::FromScenario(s);
   o.duration_s = 2;
-  // The generated table against LMI (19) solved online at every step. On the circle the
-  // schedule is looked up at the reference's (φ_d, v_d, δ_d), a function of time alone, so
-  // both loops ask for the same operating points and the W difference is the table's
-  // interpolation error. Bound (linear interpolation of a C² function, the nodes' second
-  // differences carry h²): ‖ΔW̄‖ ≤ max‖W̄(i−1) − 2W̄(i) + W̄(i+1)‖/8 relative to ‖W̄‖, and
-  // W = W̄⁻¹ amplifies a relative error ε of W̄ by at most κ(W̄)/(1 − κ(W̄)ε). The online
-  // analytic center is exact to ~1e-8, far below that bound.
+  // The generated table against LMI (19) solved online at every step. The committed Example 1
+  // table is reduced: one node at heading 0, rotated exactly to each heading (docs/design.md §4),
+  // so the two schedules differ by the online solve's tolerance only (the bound the codegen test
+  // holds the reduced header to against 1,000 independent solves).
   using T = Example1CircleTable;
-  double wbar_bound = 0, kappa = 0;
-  auto node = [](int i) {
-    Eigen::VectorXd x(kTableValues);
-    const int k = (i + T::kPhiPoints) % T::kPhiPoints;
-    for (int j = 0; j < kTableValues; ++j) x[j] = T::kValues[static_cast<std::size_t>(k * kTableValues + j)];
-    return UnpackLmiVariables(x, Multiplier::kScalar);
-  };
-  for (int i = 0; i < T::kPhiPoints; ++i) {
-    const LmiVariables a = node(i - 1), b = node(i), c = node(i + 1);
-    wbar_bound = std::max(wbar_bound, (a.Wbar - 2 * b.Wbar + c.Wbar).norm() / 8 / b.Wbar.norm());
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(b.Wbar);
-    kappa = std::max(kappa, es.eigenvalues().maxCoeff() / es.eigenvalues().minCoeff());
-  }
-  REQUIRE(kappa * wbar_bound < 1);
-  const double w_bound = kappa * wbar_bound / (1 - kappa * wbar_bound);
+  static_assert(T::kHeading == HeadingForm::kReduced, "generated/ holds the reduced Example 1 table");
+  constexpr double w_bound = 1e-7;
   LmiOptions lmi;
   lmi.objective = s.lmi.objective;
   lmi.margin = s.lmi.margin;
-  OnlineLmiSchedule online(LmiParameters::FromScenario(s), lmi);
+  OnlineLmiSchedule online(LmiParametersFromScenario(s), lmi);
   const Comparison c = CompareSchedules(s, a, online, o);
   const double w_error = c.summary["max_rel_W_error"].get<double>();
   std::cout << "generated table vs online LMI over 2 s: max relative W error " << w_error << " (bound " << w_bound
             << "), max |u| difference " << c.summary["max_abs_u_error"].get<double>() << "\n";
   CHECK(c.summary["steps"].get<std::size_t>() == 20u);
-  CHECK(w_error > 0);  // two different schedules: the headings between the grid nodes differ
+  // LMI (19) was solved at every step that had a measurement (a dropout step looks nothing up).
+  int measured = 0;
+  for (std::uint64_t k = 0; k < 20; ++k) measured += DropoutUniform(o.seed, k) < s.success_probability;
+  CHECK(online.lookups() == measured);
+  CHECK(online.failed_lookups() == 0);
   CHECK(w_error <= w_bound);
   CHECK(std::isfinite(c.summary["max_abs_u_error"].get<double>()));
   CHECK(c.summary.contains("speedup"));
@@ -161,7 +166,7 @@ TEST_CASE("the online LMI counts its failed lookups and keeps why the first fail
   LmiOptions lmi;
   lmi.objective = s.lmi.objective;
   lmi.margin = s.lmi.margin;
-  OnlineLmiSchedule online(LmiParameters::FromScenario(s), lmi);
+  OnlineLmiSchedule online(LmiParametersFromScenario(s), lmi);
   ScheduleEntry<double> entry;
   const OperatingPoint<double> good = s.DefaultOperatingPoint(0.3);
   CHECK(online.Lookup({std::nan(""), good.speed_mps, good.steer_rad}, &entry) == ScheduleStatus::kUnavailable);
@@ -173,7 +178,7 @@ TEST_CASE("the online LMI counts its failed lookups and keeps why the first fail
   CHECK(online.first_error() == "the operating point is not finite");
   // An infeasible LMI: the status and the solver's detail.
   lmi.margin = 0.99;
-  OnlineLmiSchedule strict(LmiParameters::FromScenario(s), lmi);
+  OnlineLmiSchedule strict(LmiParametersFromScenario(s), lmi);
   CHECK(strict.Lookup(good, &entry) == ScheduleStatus::kUnavailable);
   CHECK(strict.last_error().find("LMI (19) is infeasible at (phi 0.3") == 0);
   CHECK(strict.failed_lookups() == 1);

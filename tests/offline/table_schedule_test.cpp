@@ -1,12 +1,12 @@
 // The table-file schedule at absurd operating points: clamped to the table's edge, never an
 // index outside it (a fuzzing regression: a speed of 1e300 was converted to int unclamped).
-#include "offline/table_schedule.h"
+#include "offline/tables/table_schedule.h"
 
 #include <limits>
 
 #include <catch2/catch.hpp>
 
-#include "offline/json_reader.h"
+#include "offline/scenario/json_reader.h"
 #include "test_paths.h"
 
 namespace almmpc {

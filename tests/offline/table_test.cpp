@@ -1,6 +1,6 @@
 // Tables: deterministic bytes, exact round trip, shards merging to the unsharded bytes,
 // certification between grid points, and refusal of damaged tables.
-#include "offline/table.h"
+#include "offline/tables/table.h"
 
 #include <cstdlib>
 #include <filesystem>
@@ -10,9 +10,9 @@
 
 #include <catch2/catch.hpp>
 
-#include "offline/certify.h"
-#include "offline/grid_driver.h"
-#include "offline/input_error.h"
+#include "offline/scenario/input_error.h"
+#include "offline/tables/certify.h"
+#include "offline/tables/grid_driver.h"
 #include "test_paths.h"
 
 namespace almmpc {

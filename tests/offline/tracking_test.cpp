@@ -16,12 +16,13 @@
 #include <nlohmann/json.hpp>
 
 #include "Example1CircleTable.hpp"
-#include "offline/certify.h"
-#include "offline/grid_driver.h"
-#include "offline/scenario.h"
-#include "offline/table.h"
-#include "offline/table_schedule.h"
+#include "offline/scenario/scenario.h"
+#include "offline/tables/certify.h"
+#include "offline/tables/grid_driver.h"
+#include "offline/tables/table.h"
+#include "offline/tables/table_schedule.h"
 #include "online/generated_schedule.h"
+#include "sim/gates.h"
 #include "sim/simulator.h"
 #include "test_paths.h"
 

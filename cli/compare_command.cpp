@@ -1,0 +1,65 @@
+// almmpc compare — Closed loop with the table vs LMI (19) solved online, same dropouts (the subcommand's options and runner; shared pieces in cli/command_support.h).
+#include "cli/command_support.h"
+
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "cli/exit_codes.h"
+#include "offline/scenario/input_error.h"
+#include "offline/scenario/json_output.h"
+#include "sim/compare.h"
+#include "sim/plot.h"
+
+namespace almmpc::cli {
+namespace {
+
+struct CompareCommand {
+  std::string config;
+  std::string table;
+  SolverChoice solver;
+  std::optional<std::uint64_t> seed;
+  std::optional<double> duration_s;
+  std::string out_dir;
+  bool no_plot = false;
+};
+
+}  // namespace
+
+void RegisterCompare(CLI::App& app) {
+  auto cmd = std::make_shared<CompareCommand>();
+  CLI::App* sub = app.add_subcommand("compare", "Closed loop with the table vs LMI (19) solved online, same dropouts");
+  sub->add_option("--config", cmd->config, "scenario file (JSON)")->required();
+  sub->add_option("--table", cmd->table, "certified table file")->required();
+  AddSolverOptions(sub, &cmd->solver);
+  sub->add_option("--seed", cmd->seed, "dropout sequence seed (default: scenario's)");
+  sub->add_option("--duration", cmd->duration_s, "simulated time in s (default: scenario's)");
+  sub->add_option("--out-dir", cmd->out_dir, "output directory")->required();
+  sub->add_flag("--no-plot", cmd->no_plot, "skip the figures (gnuplot)");
+  Runners()["compare"] = [cmd]() {
+    const Scenario scenario = LoadScenarioWith(cmd->config, cmd->solver);
+    const SimulationOptions options =
+        OptionsFor(scenario, cmd->solver.solver, std::nullopt, cmd->seed, cmd->duration_s);
+    ScheduleChoice table_choice;
+    table_choice.table = cmd->table;
+    std::string name;
+    auto table = MakeSchedule(scenario, table_choice, &name);
+    auto online = MakeSchedule(scenario, ScheduleChoice{}, &name);
+    MakeOutDir(cmd->out_dir);
+    const Comparison c = CompareSchedules(scenario, *table, *online, options);
+    nlohmann::json summary = c.summary;
+    ReportOnlineLmi(*online, &summary);
+    if (!cmd->no_plot) {
+      summary["figures"] = PlotComparison(c, cmd->out_dir, scenario.name + ": table vs online LMI");
+    }
+    WriteFileAtomically((std::filesystem::path(cmd->out_dir) / "comparison.json").string(), summary.dump(2) + "\n");
+    std::cout << summary.dump(2) << "\n";
+    return kExitOk;
+  };
+}
+
+}  // namespace almmpc::cli

@@ -1,0 +1,109 @@
+// almmpc simulate — Closed-loop simulation; writes trace.csv, summary.json, figure.png (the subcommand's options and runner; shared pieces in cli/command_support.h).
+#include "cli/command_support.h"
+
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "cli/exit_codes.h"
+#include "offline/scenario/input_error.h"
+#include "offline/scenario/json_output.h"
+#include "sim/plot.h"
+#include "sim/simulator.h"
+
+namespace almmpc::cli {
+namespace {
+
+struct SimulateCommand {
+  std::string config;
+  ScheduleChoice schedule;
+  SolverChoice solver;
+  std::optional<std::string> plant;
+  std::string controller = "mpc";
+  std::optional<std::uint64_t> seed;
+  std::optional<double> duration_s;
+  std::string out_dir;
+  bool no_plot = false;
+  bool allow_outside_table = false;
+  bool allow_failure = false;
+  std::optional<double> channel_success_probability;
+  std::vector<std::string> gains;
+};
+
+}  // namespace
+
+void RegisterSimulate(CLI::App& app) {
+  auto cmd = std::make_shared<SimulateCommand>();
+  CLI::App* sub = app.add_subcommand("simulate", "Closed-loop simulation; writes trace.csv, summary.json, figure.png");
+  sub->add_option("--config", cmd->config, "scenario file (JSON)")->required();
+  AddScheduleOptions(sub, &cmd->schedule, true);
+  AddSolverOptions(sub, &cmd->solver);
+  sub->add_option("--plant", cmd->plant, "linear | kinematic | dynamic (default: scenario's)");
+  sub->add_option("--controller", cmd->controller,
+                  "mpc | pure-pursuit | stanley | lqr (default mpc; the baselines ignore --solver)");
+  sub->add_option("--seed", cmd->seed, "dropout sequence seed (default: scenario's)");
+  sub->add_option("--duration", cmd->duration_s, "simulated time in s (default: scenario's)");
+  sub->add_option("--out-dir", cmd->out_dir, "output directory")->required();
+  sub->add_flag("--no-plot", cmd->no_plot, "skip the figure (gnuplot)");
+  sub->add_flag("--allow-outside-table", cmd->allow_outside_table,
+                "run with a table whose domain misses the reference (lookups clamp to its edge; counted in "
+                "clamped_lookups)");
+  sub->add_flag("--allow-failure", cmd->allow_failure,
+                "exit 0 when the run failed (aborted, or behind the reference at the end); the default exits 6");
+  // The channel apart from the design, and the baselines' gains (bench/tracking, bench/tune).
+  sub->add_option("--success-probability", cmd->channel_success_probability,
+                  "the channel's P(measurement arrives) in [0, 1] (1: no dropouts); the table and the controller "
+                  "keep the scenario's design value");
+  sub->add_option("--gain", cmd->gains, "a baseline gain NAME=VALUE (repeatable; docs/benchmark.md lists the names)");
+  Runners()["simulate"] = [cmd]() {
+    const Scenario scenario = LoadScenarioWith(cmd->config, cmd->solver);
+    const SimulationOptions options = [&] {
+      SimulationOptions o = OptionsFor(scenario, cmd->solver.solver, cmd->plant, cmd->seed, cmd->duration_s);
+      o.controller = ParseControllerKind(cmd->controller);
+      if (const auto& p = cmd->channel_success_probability) {
+        if (!(std::isfinite(*p) && *p >= 0 && *p <= 1)) throw InputError("--success-probability: must be in [0, 1]");
+        o.channel_success_probability = *p;
+      }
+      for (const std::string& g : cmd->gains) SetBaselineGain(g, &o.baseline_gains);
+      CheckBaselineGains(o.baseline_gains);
+      if (!cmd->gains.empty() && o.controller == ControllerKind::kMpc)
+        throw InputError("--gain: sets a baseline's gains; the mpc's are the scenario's weights");
+      return o;
+    }();
+    std::string name;
+    const CoverageCheck coverage{!cmd->allow_outside_table, options.duration_s};
+    auto schedule = MakeSchedule(scenario, cmd->schedule, &name, coverage);
+    MakeOutDir(cmd->out_dir);
+    const SimulationResult r = Simulate(scenario, *schedule, options);
+    nlohmann::json summary = r.summary;
+    summary["schedule"] = name;
+    summary["scenario"] = scenario.name;
+    ReportOnlineLmi(*schedule, &summary);
+    WriteFileAtomically((std::filesystem::path(cmd->out_dir) / "trace.csv").string(), TraceCsv(r.trace));
+    if (!cmd->no_plot) {
+      summary["figures"] = PlotSimulation(
+          r, cmd->out_dir,
+          scenario.name + " (" + name + ", " +
+              (options.controller == ControllerKind::kMpc ? std::string(SolverName(options.solver))
+                                                          : std::string(ControllerName(options.controller))) +
+              ")",
+          scenario.vehicle.wheelbase_m);
+    }
+    WriteFileAtomically((std::filesystem::path(cmd->out_dir) / "summary.json").string(), summary.dump(2) + "\n");
+    std::cout << summary.dump(2) << "\n";
+    if (!summary["failed"].get<bool>()) return kExitOk;
+    std::cerr << "almmpc: simulate: the run failed (" << summary["end"].get<std::string>() << "): "
+              << (summary["aborted"].is_object()
+                      ? summary["aborted"]["reason"].get<std::string>() +
+                            " at t = " + std::to_string(summary["aborted"]["t_s"].get<double>()) + " s"
+                      : "the vehicle did not reach the track's end or a lap within the run's duration")
+              << (cmd->allow_failure ? " (--allow-failure: exit 0)" : "") << "\n";
+    return cmd->allow_failure ? kExitOk : kExitRunFailed;
+  };
+}
+
+}  // namespace almmpc::cli

@@ -1,0 +1,186 @@
+// almmpc — scenario files (`almmpc.scenario/1`): the paper's Section 4 parameters, validated.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "offline/lmi/lmi_settings.h"
+#include "offline/scenario/path_reference.h"
+#include "online/alm_core.h"
+#include "online/input_limits.h"
+#include "online/model.h"
+#include "online/reference.h"
+
+namespace almmpc {
+
+inline constexpr const char* kScenarioSchema = "almmpc.scenario/1";
+
+/// The names of the LMI settings (offline/lmi/lmi_settings.h) as scenario files spell them.
+std::string ToString(Multiplier multiplier);
+std::string ToString(LmiObjective objective);
+Multiplier ParseMultiplier(const std::string& text);      ///< throws InputError
+LmiObjective ParseLmiObjective(const std::string& text);  ///< throws InputError
+
+/// A closed interval sampled at `points` equally spaced values (points = 1 means {min}).
+struct Axis {
+  double min = 0;
+  double max = 0;
+  int points = 1;
+  double Value(int i) const { return points == 1 ? min : min + (max - min) * i / (points - 1); }
+};
+
+/// How a table covers the heading φ_d (grid.heading): `auto` reduces to heading 0 when Q1
+/// commutes with the heading rotation (exact by symmetry) and grids φ otherwise.
+enum class HeadingChoice { kAuto, kReduced, kGridded };
+HeadingChoice ParseHeadingChoice(const std::string& text);  ///< throws InputError
+
+struct GridSettings {
+  HeadingChoice heading = HeadingChoice::kAuto;
+  int phi_points = 72;            ///< φ_d periodic on [0, 2π): φ_i = 2π i / phi_points.
+  std::optional<Axis> speed_mps;  ///< v_d axis, when the reference's speed varies.
+  std::optional<Axis> steer_rad;  ///< δ_d axis, when the reference's steering varies.
+  /// `"axes": "from-reference"`: the axes above were derived from the reference's range
+  /// (Scenario::ReferenceRange) widened by these margins; also the tolerance with which
+  /// `simulate` accepts a table whose domain misses the reference.
+  bool axes_from_reference = false;
+  double speed_margin_mps = 0.5;
+  double steer_margin_rad = 0.02;
+};
+
+/// The range of the reference's v_d and δ_d over a span of time.
+struct ReferenceRange {
+  double speed_min_mps = 0, speed_max_mps = 0;
+  double steer_min_rad = 0, steer_max_rad = 0;
+};
+
+/// The closed loop's plant (docs/plants.md): `linear` steps the error model (4); `kinematic`
+/// integrates the kinematic bicycle (1); `dynamic` a dynamic bicycle with linear tyres.
+enum class PlantKind { kLinear, kKinematic, kDynamic };
+enum class QuantizerKind { kSynthetic, kUniform };
+
+/// "linear", "kinematic", "dynamic".
+std::string ToString(PlantKind plant);
+PlantKind ParsePlantKind(const std::string& text);  ///< throws InputError
+
+/// The physical data of the dynamic bicycle (scenario keys `vehicle.*`). Defaults: the sedan
+/// of Rajamani, "Vehicle Dynamics and Control" (2nd ed., 2012), ch. 3 (m = 1573 kg,
+/// I_z = 2873 kg m², l_f = 1.1 m, l_r = 1.58 m, C_α = 80 000 N/rad per tyre, i.e.
+/// 160 000 N/rad per axle); l_f is kept as the fraction 1.1/2.68 of the given wheelbase.
+/// Understeering: K_us = m (l_r C_r − l_f C_f)/(l C_f C_r) > 0 for C_f = C_r and l_f < l/2.
+struct VehicleDynamics {
+  static constexpr double kDefaultFrontAxleFraction = 1.1 / 2.68;  ///< l_f / l of the source
+  double mass_kg = 1573.0;
+  double yaw_inertia_kgm2 = 2873.0;
+  /// l_f, CG to front axle; l_r = l − l_f. 0 means kDefaultFrontAxleFraction · l.
+  double front_axle_m = 0;
+  double cornering_stiffness_front_npr = 160000.0;  ///< C_f, whole axle (N/rad)
+  double cornering_stiffness_rear_npr = 160000.0;   ///< C_r, whole axle (N/rad)
+
+  /// l_f for wheelbase l (the default fraction when front_axle_m is 0).
+  double FrontAxle(double wheelbase_m) const {
+    return front_axle_m > 0 ? front_axle_m : kDefaultFrontAxleFraction * wheelbase_m;
+  }
+};
+
+/// The most points on one grid axis (grid.phi_points, the gridded speed and steering axes,
+/// grid --phi-points).
+inline constexpr int kMaxGridPoints = 100000;
+
+/// The longest closed-loop simulation, s: the scenario's `simulation.duration_s`,
+/// `simulate --duration` and Simulate() all refuse a duration outside (0, kMaxDurationS].
+inline constexpr double kMaxDurationS = 1e6;
+/// The rule as the messages state it (kMaxDurationS written as in the documents).
+inline constexpr const char* kDurationRule = "must be in (0, 1e6]";
+inline bool DurationInRange(double seconds) { return seconds > 0 && seconds <= kMaxDurationS; }
+
+/// A reference must leave the controller this fraction of each steering limit to correct errors
+/// with: |δ_d| ≤ (1 − kReferenceLimitMargin) limits.steer_rad and |δ̇_d| ≤ (1 − margin)
+/// limits.steer_rate_radps (ParseScenario refuses a reference that needs more).
+inline constexpr double kReferenceLimitMargin = 0.1;
+
+/// The largest `simulation.stop_lateral_error_m`, m.
+inline constexpr double kMaxStopLateralErrorM = 1000.0;
+
+struct SimulationSettings {
+  /// The run's length; unset: an open path's end (Scenario::EndTime_s), else 15 s.
+  std::optional<double> duration_s;
+  /// Stop condition: the run ends, failed, when the lateral error to the track exceeds this.
+  double stop_lateral_error_m = 5.0;
+  std::array<double, 3> initial_error{-0.1, -0.2, 0.2};
+  std::uint64_t seed = 1;
+  PlantKind plant = PlantKind::kLinear;
+  QuantizerKind quantizer = QuantizerKind::kSynthetic;
+  /// τ of the steering lag δ̇ = (δ_cmd − δ)/τ of the physical plants; 0 = none.
+  double steer_time_constant_s = 0;
+  /// Pure delay of both commands in the physical plants, rounded to whole RK4 sub-steps.
+  double input_delay_s = 0;
+};
+
+/// One scenario: vehicle, reference, weights, quantizer, dropout, solver settings.
+struct Scenario {
+  std::string name;
+  VehicleParams<double> vehicle;
+  VehicleDynamics dynamics;  ///< used by the `dynamic` plant only.
+  /// The analytic reference (kinds `circle`, `figure-eight`); unused when `path` is set.
+  Reference<double> reference;
+  /// The path reference (kinds `path`, `double-lane-change`); null for the analytic kinds.
+  std::shared_ptr<const PathReference> path;
+  std::array<double, 3> q1{2, 2, 2};     ///< diagonal of Q₁ (state weight).
+  std::array<double, 2> q2{0.05, 0.05};  ///< diagonal of Q₂ (input weight).
+  int horizon = 2;                       ///< p.
+  double error_bound = 1.0;              ///< Δ_u.
+  double range = 10.0;                   ///< M_u.
+  double success_probability = 0.9;      ///< γ̄ = E{γ(k)}.
+  LmiSettings lmi;
+  AlmOptions<double> alm;  ///< Algorithm 1's parameters (the `alm` block), as the controller takes them.
+  /// The MPC's min-max solver (`solver`, a name of kSolverNames; default alm, the paper's); the
+  /// command line's --solver overrides it.
+  SolverKind solver = SolverKind::kAlm;
+  GridSettings grid;
+  SimulationSettings simulation;
+  /// The `limits` block: |δ_e| ≤ steer_rad, |δ̇_e| ≤ steer_rate_radps, speed_mps = [v_min, v_max];
+  /// each optional, none by default (input_limits.h).
+  InputLimits<double> limits;
+
+  /// The reference at time t: `path->Sample(t, l)` when a path is set, otherwise
+  /// `reference.Sample(t, l)`.
+  ReferenceSample<double> Sample(double t_s) const;
+  /// When the reference ends: an open path's duration (it stops at its end point there);
+  /// none for closed paths and the analytic references, which go on for ever.
+  std::optional<double> EndTime_s() const;
+  /// The time of one lap of a closed reference (the circle's and figure-eight's period, a closed
+  /// path's duration); unset for an open path and for a figure-eight without a period.
+  std::optional<double> LapTime_s() const;
+  /// The run's default length: `simulation.duration_s`, else an open path's end, else 15 s
+  /// (each at most kMaxDurationS).
+  double DefaultDuration_s() const;
+  /// The range of v_d and δ_d the reference takes: over the whole path (path kinds), one period
+  /// of the figure-eight's slower component, the circle's constants; `span_s` > 0 limits it to
+  /// [0, span_s] (sampled every T/4 for the analytic kinds, every path sample for paths).
+  ReferenceRange Range(double span_s = 0) const;
+
+  /// The reference's operating point at heading φ: for a circle its constant speed and
+  /// steering; for the figure-eight the first time in [0, 2π/w₁) the heading equals φ
+  /// (mod 2π) is searched, otherwise the speed/steer at the nearest heading; for a path the
+  /// speed and steering of the sample whose heading is closest to φ modulo 2π (the first
+  /// such sample along s).
+  OperatingPoint<double> DefaultOperatingPoint(double heading_rad) const;
+};
+
+/// Parses and validates a scenario. `source` names the file in error messages.
+Scenario ParseScenario(const nlohmann::json& document, const std::string& source);
+/// Reads, parses and validates a scenario file; throws InputError (one line) on any problem.
+Scenario LoadScenario(const std::string& path);
+
+/// The scenario parameters that determine LMI (19) (T, l, Q₁, Q₂, Δ_u, M_u, γ̄, multiplier,
+/// objective, margin), as canonical JSON; tables record it and its hash.
+nlohmann::json LmiParametersJson(const Scenario& scenario);
+/// FNV-1a 64-bit hash of a string, as 16 hex digits.
+std::string Fnv1a64Hex(const std::string& text);
+
+}  // namespace almmpc

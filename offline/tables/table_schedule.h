@@ -1,0 +1,36 @@
+// almmpc — the schedule read from a table file (almmpc grid). LMI (19) solved at every step
+// is OnlineLmiSchedule (offline/lmi/online_lmi_schedule.h).
+#pragma once
+
+#include <optional>
+#include <vector>
+
+// bench/almmpc_bench.cpp still reaches OnlineLmiSchedule through this header; drop this include
+// once it includes offline/lmi/online_lmi_schedule.h itself.
+#include "offline/lmi/online_lmi_schedule.h"
+#include "offline/tables/table.h"
+#include "online/schedule.h"
+
+namespace almmpc {
+
+/// Reads W, α_u and K from a certified table through LookupTable (online/table_interpolation.h),
+/// the same code the generated headers contain. Lookup never allocates or throws.
+class TableSchedule final : public Schedule<double> {
+ public:
+  /// Throws InputError if the table is a shard or is not certified for `interpolation`
+  /// (pass allow_uncertified to use it anyway, e.g. to study a coarse table).
+  explicit TableSchedule(Table table, std::optional<Interpolation> interpolation = std::nullopt,
+                         bool allow_uncertified = false);
+  ScheduleStatus Lookup(const OperatingPoint<double>& op, ScheduleEntry<double>* entry) override;
+  const Table& table() const { return table_; }
+  Interpolation interpolation() const { return interpolation_; }
+
+ private:
+  Table table_;
+  Interpolation interpolation_;
+  std::vector<double> values_;
+  std::vector<std::uint8_t> feasible_;
+  std::vector<double> cell_max_eig_;  ///< certified per-cell margin (empty if uncertified)
+};
+
+}  // namespace almmpc

@@ -1,0 +1,150 @@
+#include "sim/run_summary.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <optional>
+
+#include "sim/gates.h"
+
+namespace almmpc {
+namespace {
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const std::size_t rank = static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size())));
+  return v[std::min(v.size() - 1, rank == 0 ? 0 : rank - 1)];
+}
+
+nlohmann::json Distribution(const std::vector<double>& v) {
+  return {{"median", Percentile(v, 0.5)},
+          {"p99", Percentile(v, 0.99)},
+          {"max", v.empty() ? 0.0 : *std::max_element(v.begin(), v.end())}};
+}
+
+}  // namespace
+
+nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<double, 3>& final_error,
+                         const SimulationOptions& o, double sample_time_s, double design_success_probability) {
+  nlohmann::json j;
+  double sx = 0, sy = 0, sh = 0;
+  std::vector<double> iterations, times;
+  std::map<std::string, int> statuses;
+  int dropouts = 0;
+  // λ's largest finite value, and the steps whose correction λ pinned near zero: a solve applied with
+  // λ above kPinnedLambdaRatio · λ_low without the λ → ∞ outcome (where U* = 0 is the exact answer).
+  // Algorithm 1's trap (docs/controller.md) shows here, never only in an RMS.
+  constexpr double kPinnedLambdaRatio = 1e6;
+  double lambda_max = 0;
+  int pinned = 0, at_infinity = 0;
+  for (const TraceRow& r : trace) {
+    sx += r.error[0] * r.error[0];
+    sy += r.error[1] * r.error[1];
+    sh += r.error[2] * r.error[2];
+    statuses[r.status] += 1;
+    dropouts += r.gamma == 0;
+    // Iterations of every step that applied a solve (ok, or stopped at H).
+    if (r.status == StepStatusName(StepStatus::kOk) || r.status == StepStatusName(StepStatus::kIterationLimit)) {
+      iterations.push_back(r.iterations);
+      if (!r.lambda_at_infinity) lambda_max = std::max(lambda_max, r.lambda);  // λ* = ∞ is counted apart
+      at_infinity += r.lambda_at_infinity;
+      pinned += !r.lambda_at_infinity && r.lambda > kPinnedLambdaRatio * std::max(r.lambda_lower, 1e-300);
+    }
+    times.push_back(r.step_time_s);
+  }
+  const double n = std::max<double>(1, static_cast<double>(trace.size()));
+  // Settling: the first sample from which the error stays inside the tolerance to the end.
+  auto inside = [&](const std::array<double, 3>& e) {
+    return std::hypot(e[0], e[1]) <= o.settle_position_m && std::abs(e[2]) <= o.settle_heading_rad;
+  };
+  std::optional<double> settle;
+  if (inside(final_error)) {
+    settle = trace.size() * sample_time_s;
+    for (std::size_t k = trace.size(); k-- > 0;) {
+      if (!inside(trace[k].error)) break;
+      settle = trace[k].t_s;
+    }
+  }
+  j["settling_time_s"] = settle ? nlohmann::json(*settle) : nlohmann::json(nullptr);
+  j["settling_tolerance"] = {{"position_m", o.settle_position_m}, {"heading_rad", o.settle_heading_rad}};
+  j["rms_error"] = {{"x_m", std::sqrt(sx / n)},
+                    {"y_m", std::sqrt(sy / n)},
+                    {"heading_rad", std::sqrt(sh / n)},
+                    {"position_m", std::sqrt((sx + sy) / n)}};
+  j["final_error"] = final_error;
+  j["iterations"] = Distribution(iterations);
+  j["step_time_s"] = Distribution(times);
+  j["statuses"] = statuses;
+  j["dropouts"] = dropouts;
+  j["fallbacks"] = statuses.count("solver-fallback") ? statuses["solver-fallback"] : 0;
+  j["steps"] = trace.size();
+  j["controller"] = ControllerName(o.controller);
+  j["solver"] = SolverName(o.solver);
+  j["alm_safeguard"] = AlmSafeguardName(o.alm_safeguard);
+  j["lambda_max"] = lambda_max;
+  j["pinned_steps"] = pinned;
+  j["lambda_at_infinity_steps"] = at_infinity;
+  if (o.controller != ControllerKind::kMpc) j["solver_ignored"] = true;  // baselines solve no QP
+  j["plant"] = ToString(o.plant);
+  j["quantizer"] = o.quantizer == QuantizerKind::kSynthetic ? "synthetic" : "uniform";
+  j["seed"] = o.seed;
+  j["channel_success_probability"] = o.channel_success_probability.value_or(design_success_probability);
+  j["design_success_probability"] = design_success_probability;
+  return j;
+}
+
+void AddTrackSummary(const Scenario& s, const SimulationOptions& o, const std::vector<TraceRow>& trace,
+                     const TrackTotals& totals, const ReferenceTrack& track, const TrackPosition& position,
+                     nlohmann::json* summary) {
+  nlohmann::json& j = *summary;
+  const double t_sample = s.vehicle.sample_time_s;
+  const double n = std::max<double>(1, static_cast<double>(trace.size()));
+  j["lateral_error_m"] = {{"rms", std::sqrt(totals.lateral_sq / n)}, {"max", totals.lateral_max}};
+  j["heading_error_rad"] = {{"rms", std::sqrt(totals.heading_sq / n)}, {"max", totals.heading_max}};
+  j["steer_rad"] = {{"max_abs", totals.steer_max}};
+  j["steer_rate_radps"] = {{"max_abs", totals.steer_rate_max}};
+  j["command_violations"] = totals.command_violations;
+  j["solver_violations"] = totals.solver_violations;
+  j["actuator_clamps"] = totals.actuator_clamps;
+  j["projected_steps"] = totals.projected;
+  j["clamped_lookups"] = totals.clamped;
+  // Completed: a closed track driven for a full lap, an open one to within 1 m of its end, and
+  // no stop condition tripped. The run failed when it was stopped, or when its duration covered
+  // the track (a lap, or the open path's end) and the vehicle did not get there; a run shorter
+  // than the track ends by its duration and is not judged.
+  const bool reached = track.closed() ? position.progress_m >= track.length_m()
+                                      : position.beyond_end || position.s_m >= track.length_m() - 1.0;
+  j["completed"] = !totals.aborted && reached;
+  j["track"] = {{"length_m", track.length_m()}, {"closed", track.closed()}, {"progress_m", position.progress_m}};
+  const std::optional<double> track_time = s.EndTime_s() ? s.EndTime_s() : s.LapTime_s();
+  const bool covers = track_time && o.duration_s >= *track_time - 0.5 * t_sample;
+  const char* end = totals.aborted ? "aborted" : reached ? "completed" : covers ? "behind" : "duration";
+  j["end"] = end;
+  j["failed"] = totals.aborted || (!reached && covers);
+  j["aborted"] = totals.aborted ? nlohmann::json{{"reason", totals.abort_reason}, {"t_s", totals.abort_time_s}}
+                                : nlohmann::json(nullptr);
+  nlohmann::json limits = nlohmann::json::object();
+  if (s.limits.HasSteer()) limits["steer_rad"] = s.limits.steer_max_rad;
+  if (s.limits.HasSteerRate()) limits["steer_rate_radps"] = s.limits.steer_rate_max_radps;
+  if (s.limits.HasSpeed()) limits["speed_mps"] = {s.limits.speed_min_mps, s.limits.speed_max_mps};
+  j["limits"] = limits;
+  if (s.path && !s.path->gates().empty()) {
+    nlohmann::json gates = nlohmann::json::array();
+    int hit = 0;
+    for (const Gate& g : s.path->gates()) {
+      const double intrusion = GateIntrusion(g, trace, s.vehicle.wheelbase_m, s.path->vehicle_width_m());
+      hit += intrusion > 0;
+      gates.push_back({{"section", g.section},
+                       {"x_start_m", g.x_start_m},
+                       {"x_end_m", g.x_end_m},
+                       {"y_center_m", g.y_center_m},
+                       {"width_m", g.width_m},
+                       {"intrusion_m", intrusion}});
+    }
+    j["gates"] = gates;
+    j["gates_hit"] = hit;
+  }
+}
+
+}  // namespace almmpc

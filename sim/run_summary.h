@@ -1,0 +1,40 @@
+// almmpc — the closed loop's summary: the time-indexed error, the solver's figures, and what the run
+// measured against the track, the limits and the gates (the keys of docs/tracking.md's summary).
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "offline/scenario/scenario.h"
+#include "sim/reference_track.h"
+#include "sim/simulator.h"
+#include "sim/trace.h"
+
+namespace almmpc {
+
+/// What the run measures against the track and the limits, besides the time-indexed error.
+struct TrackTotals {
+  double lateral_sq = 0, lateral_max = 0, heading_sq = 0, heading_max = 0;
+  double steer_max = 0, steer_rate_max = 0;
+  int command_violations = 0, solver_violations = 0, actuator_clamps = 0, projected = 0, clamped = 0;
+  bool aborted = false;
+  std::string abort_reason;
+  double abort_time_s = 0;
+};
+
+/// The time-indexed part: RMS and final error, settling, iterations, step times, statuses,
+/// dropouts, λ's figures (pinned steps), the controller, plant, quantiser and seed.
+nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<double, 3>& final_error,
+                         const SimulationOptions& o, double sample_time_s, double design_success_probability);
+
+/// Adds what was measured against the track (lateral and heading error, completion and how the run
+/// ended), the limits (violations, clamps, projections) and the gates to `summary`; `position` is
+/// the vehicle's on the track after the last step.
+void AddTrackSummary(const Scenario& s, const SimulationOptions& o, const std::vector<TraceRow>& trace,
+                     const TrackTotals& totals, const ReferenceTrack& track, const TrackPosition& position,
+                     nlohmann::json* summary);
+
+}  // namespace almmpc
