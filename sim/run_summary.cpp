@@ -25,6 +25,16 @@ nlohmann::json Distribution(const std::vector<double>& v) {
 
 }  // namespace
 
+void TrackTotals::Add(const TraceRow& row) {
+  lateral_sq += row.lateral_error_m * row.lateral_error_m;
+  lateral_max = std::max(lateral_max, std::abs(row.lateral_error_m));
+  heading_sq += row.track_heading_error_rad * row.track_heading_error_rad;
+  heading_max = std::max(heading_max, std::abs(row.track_heading_error_rad));
+  steer_max = std::max(steer_max, std::abs(row.steer_rad));
+  steer_rate_max = std::max(steer_rate_max, std::abs(row.steer_rate_radps));
+  projected += row.projected;
+}
+
 nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<double, 3>& final_error,
                          const SimulationOptions& o, double sample_time_s, double design_success_probability) {
   nlohmann::json j;

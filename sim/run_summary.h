@@ -23,6 +23,9 @@ struct TrackTotals {
   bool aborted = false;
   std::string abort_reason;
   double abort_time_s = 0;
+
+  /// Adds a row's track errors and applied steering (and rate) and whether it was projected.
+  void Add(const TraceRow& row);
 };
 
 /// The time-indexed part: RMS and final error, settling, iterations, step times, statuses,

@@ -60,6 +60,54 @@ bool OutsideBox(const InputVector<double>& v, const InputVector<double>& lo, con
   return false;
 }
 
+// The step's own figures in the trace row: solver, schedule entry, limits (any StepResult-like value).
+template <typename Step>
+void RecordStep(const Step& step, TraceRow* row) {
+  row->mu = step.mu;
+  row->lambda = step.solver.lambda;
+  row->lambda_lower = step.solver.lambda_lower;
+  row->lambda_at_infinity = step.solver.status == SolverStatus::kLambdaAtInfinity;
+  row->iterations = step.solver.iterations;
+  row->status = StepStatusName(step.status);
+  for (int i = 0; i < 9; ++i) row->W[static_cast<std::size_t>(i)] = step.entry.W(i / 3, i % 3);
+  row->alpha_u = step.entry.alpha_u;
+  row->schedule_status = static_cast<int>(step.schedule_status);
+  row->limits_active = step.limits_active;
+  row->projected = step.projected ? 1 : 0;
+}
+
+// What reaches the vehicle from step k's result: γ(k)·q_u(u) (4), with q_u the real quantiser or
+// the paper's synthetic error û = Δ cos(k) u/(√α M); `cut_on_dropout` as SimulateWith's.
+// The actuator's side of the channel with limits: what arrives is kept in the box of the first
+// input (the same rule as the controller's quantising within the box, which makes it the identity
+// for the uniform quantiser; it acts on the synthetic error and on dropouts). The counters measure
+// what leaves the controller, before that clamp: its transmitted input q_u(u)
+// (command_violations) and its solver's or law's u before quantising and its own projection
+// (solver_violations), on the steps where something is transmitted (γ = 1); then how often the
+// actuator's clamp changed what arrived (actuator_clamps).
+template <typename Step>
+InputVector<double> Actuate(const Scenario& s, const SimulationOptions& o, const Step& step, long k, int gamma,
+                            bool cut_on_dropout, const ReferenceSample<double>& ref, double previous_steer,
+                            TrackTotals* totals) {
+  InputVector<double> applied = step.u_quantized;
+  if (o.quantizer == QuantizerKind::kSynthetic) {
+    applied = step.u;
+    if (step.entry.alpha_u > 0) {
+      applied += SyntheticQuantizationError(k, step.u, step.entry.alpha_u, s.error_bound, s.range);
+    }
+  }
+  if (cut_on_dropout) applied *= gamma;
+  if (!s.limits.Any()) return applied;
+  InputVector<double> box_lo, box_hi;
+  FirstInputBox(s.limits, ref.speed_mps, ref.steer_rad, s.vehicle.sample_time_s, previous_steer, &box_lo, &box_hi);
+  totals->command_violations += gamma == 1 && OutsideBox(step.u_quantized, box_lo, box_hi);
+  totals->solver_violations += gamma == 1 && OutsideBox(step.u, box_lo, box_hi);
+  const InputVector<double> arrived = applied;
+  applied = applied.cwiseMax(box_lo).cwiseMin(box_hi);
+  totals->actuator_clamps += applied != arrived;
+  return applied;
+}
+
 // The closed loop with any controller: `step(ref, x, ok, previous_steer)` returns a
 // StepResult-like value (u, u_quantized, mu, status, solver, entry, limits_active, projected)
 // and `sequence()` the U of the last step. `cut_on_dropout`: the MPC's model (4), γ(k) = 0 cuts
@@ -99,32 +147,7 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     const auto t0 = std::chrono::steady_clock::now();
     const auto step = controller_step(ref, xv, gamma == 1, previous_steer);
     const auto t1 = std::chrono::steady_clock::now();
-    // What reaches the vehicle: γ(k)·q_u(u) (4), with q_u the real quantiser or the paper's
-    // synthetic error û = Δ cos(k) u/(√α M).
-    InputVector<double> applied = step.u_quantized;
-    if (o.quantizer == QuantizerKind::kSynthetic) {
-      applied = step.u;
-      if (step.entry.alpha_u > 0) {
-        applied += SyntheticQuantizationError(k, step.u, step.entry.alpha_u, s.error_bound, s.range);
-      }
-    }
-    if (cut_on_dropout) applied *= gamma;
-    // The actuator's side of the channel with limits: what arrives is kept in the box of the
-    // first input (the same rule as the controller's quantising within the box, which makes it
-    // the identity for the uniform quantiser; it acts on the synthetic error and on dropouts).
-    // The counters measure what leaves the controller, before that clamp: its transmitted input
-    // q_u(u) (command_violations) and its solver's or law's u before quantising and its own
-    // projection (solver_violations), on the steps where something is transmitted (γ = 1); then
-    // how often the actuator's clamp changed what arrived (actuator_clamps).
-    InputVector<double> box_lo, box_hi;
-    FirstInputBox(s.limits, ref.speed_mps, ref.steer_rad, t_sample, previous_steer, &box_lo, &box_hi);
-    if (s.limits.Any()) {
-      totals.command_violations += gamma == 1 && OutsideBox(step.u_quantized, box_lo, box_hi);
-      totals.solver_violations += gamma == 1 && OutsideBox(step.u, box_lo, box_hi);
-      const InputVector<double> arrived = applied;
-      applied = applied.cwiseMax(box_lo).cwiseMin(box_hi);
-      totals.actuator_clamps += applied != arrived;
-    }
+    const InputVector<double> applied = Actuate(s, o, step, k, gamma, cut_on_dropout, ref, previous_steer, &totals);
     TraceRow row;
     row.t_s = t;
     row.reference = {ref.x_m, ref.y_m, ref.heading_rad};
@@ -137,32 +160,15 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     row.speed_mps = ref.speed_mps + applied[0];
     row.steer_rad = ref.steer_rad + applied[1];
     row.gamma = gamma;
-    row.mu = step.mu;
-    row.lambda = step.solver.lambda;
-    row.lambda_lower = step.solver.lambda_lower;
-    row.lambda_at_infinity = step.solver.status == SolverStatus::kLambdaAtInfinity;
-    row.iterations = step.solver.iterations;
-    row.status = StepStatusName(step.status);
     row.step_time_s = o.time_steps ? std::chrono::duration<double>(t1 - t0).count() : 0.0;
-    for (int i = 0; i < 9; ++i) row.W[static_cast<std::size_t>(i)] = step.entry.W(i / 3, i % 3);
-    row.alpha_u = step.entry.alpha_u;
-    row.schedule_status = static_cast<int>(step.schedule_status);
-    row.limits_active = step.limits_active;
-    row.projected = step.projected ? 1 : 0;
+    RecordStep(step, &row);
     position = track.Locate(row.vehicle[0], row.vehicle[1], row.vehicle[2]);
     row.track_s_m = position.s_m;
     row.lateral_error_m = position.lateral_m;
     row.track_heading_error_rad = position.heading_error_rad;
     row.track_progress_m = position.progress_m;
     row.steer_rate_radps = (row.steer_rad - previous_steer) / t_sample;
-    // Totals of the track errors and of the applied input against the limits.
-    totals.lateral_sq += position.lateral_m * position.lateral_m;
-    totals.lateral_max = std::max(totals.lateral_max, std::abs(position.lateral_m));
-    totals.heading_sq += position.heading_error_rad * position.heading_error_rad;
-    totals.heading_max = std::max(totals.heading_max, std::abs(position.heading_error_rad));
-    totals.steer_max = std::max(totals.steer_max, std::abs(row.steer_rad));
-    totals.steer_rate_max = std::max(totals.steer_rate_max, std::abs(row.steer_rate_radps));
-    totals.projected += row.projected;
+    totals.Add(row);
     totals.clamped += step.schedule_status == ScheduleStatus::kClamped;
     previous_steer = row.steer_rad;
     const StateMatrix<double> a = ErrorModelA(ref.Operating(), s.vehicle);

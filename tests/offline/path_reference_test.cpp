@@ -250,6 +250,19 @@ TEST_CASE("the ISO 3888-1 double lane change passes every gate with margin", "[p
   CHECK(gates[0].x_end_m - gates[0].x_start_m == Approx(15));
   CHECK(gates[1].x_end_m - gates[1].x_start_m == Approx(25));
   CHECK(gates[2].x_end_m - gates[2].x_start_m == Approx(15));
+  // The lateral centres, as numbers written from the source for b = 1.8 m (docs/tracking.md, ISO
+  // 3888-1 as published): section 1 on the axis; section 3's near edge 3.5 m left of section 1's
+  // centre, so its centre at 3.5 + 2.41/2 = 4.705 m; section 5's right edge in line with
+  // section 1's, so its centre at (2.59 − 2.23)/2 = 0.18 m. Gate positions along x: 0, 45, 95 m.
+  CHECK(gates[0].y_center_m == Approx(0.0).margin(1e-12));
+  CHECK(gates[1].y_center_m == Approx(4.705).epsilon(1e-12));
+  CHECK(gates[2].y_center_m == Approx(0.18).epsilon(1e-12));
+  CHECK(gates[0].x_start_m == Approx(0.0).margin(1e-12));
+  CHECK(gates[1].x_start_m == Approx(45.0));
+  CHECK(gates[2].x_start_m == Approx(95.0));
+  // The right edges of sections 1 and 5 in line; section 3's right edge 3.5 m left of section 1's centre.
+  CHECK(gates[2].y_center_m - gates[2].width_m / 2 == Approx(gates[0].y_center_m - gates[0].width_m / 2));
+  CHECK(gates[1].y_center_m - gates[1].width_m / 2 == Approx(3.5));
   CHECK_FALSE(dlc.closed());
   for (const Gate& gate : gates) {
     int inside = 0;
