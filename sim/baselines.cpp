@@ -199,6 +199,8 @@ InputVector<double> BaselineController::Command(const ReferenceSample<double>& r
       const InputVector<double> u = dare_.converged ? InputVector<double>(dare_.K * x) : InputVector<double>::Zero();
       return {ref.speed_mps + u(0), ref.steer_rad + u(1)};
     }
+    case ControllerKind::kMpc:  // refused by the constructor
+      break;
   }
   return {ref.speed_mps, ref.steer_rad};
 }

@@ -138,6 +138,48 @@ std::string Quoted(const std::string& text) {
   return "\"" + (text.size() > 40 ? text.substr(0, 37) + "..." : text) + "\"";
 }
 
+// The arc length s(t) of the spline by Simpson's rule on sub-steps (`dense`: segment, parameter,
+// s), s at each knot (`knot_s`), the whole length and the largest curvature seen.
+struct DenseArc {
+  std::size_t segment;
+  double t, s;
+};
+struct ArcLength {
+  std::vector<DenseArc> dense;
+  std::vector<double> knot_s;
+  double length = 0, max_curvature = 0;
+};
+
+ArcLength IntegrateArcLength(const Spline& sx, const Spline& sy, const std::vector<double>& h, std::size_t segments,
+                             double chord) {
+  const double sub_m = std::max(chord / (kMaxSamples * kSubStepsPerSample),
+                                std::min(kTargetSpacingM, chord / kMinSamples) / kSubStepsPerSample);
+  ArcLength out;
+  std::vector<DenseArc>& dense = out.dense;
+  std::vector<double>& knot_s = out.knot_s;
+  knot_s.assign(segments + 1, 0.0);
+  double s = 0, max_curvature = 0;
+  for (std::size_t i = 0; i < segments; ++i) {
+    knot_s[i] = s;
+    const int steps = std::max(2, static_cast<int>(std::ceil(h[i] / sub_m)));
+    const double dt = h[i] / steps;
+    double speed_left = Speed(Eval(sx, sy, i, h[i], 0.0));
+    dense.push_back({i, 0.0, s});
+    for (int k = 0; k < steps; ++k) {
+      const SplinePoint mid = Eval(sx, sy, i, h[i], (k + 0.5) * dt);
+      const SplinePoint right = Eval(sx, sy, i, h[i], (k + 1) * dt);
+      s += dt / 6 * (speed_left + 4 * Speed(mid) + Speed(right));
+      speed_left = Speed(right);
+      max_curvature = std::max({max_curvature, std::abs(Curvature(mid)), std::abs(Curvature(right))});
+      dense.push_back({i, (k + 1) * dt, s});
+    }
+  }
+  knot_s[segments] = s;
+  out.length = s;
+  out.max_curvature = max_curvature;
+  return out;
+}
+
 }  // namespace
 
 PathReference::PathReference(const std::vector<Waypoint>& waypoints, const PathOptions& options) {
@@ -148,8 +190,10 @@ PathReference::PathReference(const std::vector<Waypoint>& waypoints, const PathO
   Build(waypoints, options, names);
 }
 
-void PathReference::Build(std::vector<Waypoint> w, const PathOptions& options, const WaypointNames& names) {
-  closed_ = options.closed;
+void PathReference::CheckWaypoints(std::vector<Waypoint>* waypoints, const PathOptions& options,
+                                   const WaypointNames& names) {
+  std::vector<Waypoint>& w = *waypoints;
+  const bool closed = options.closed;
   const std::string& whole = names.whole;
   if (!(options.wheelbase_m >= kMinWheelbaseM && options.wheelbase_m <= kMaxWheelbaseM)) {
     throw InputError(whole + ": wheelbase " + Format(options.wheelbase_m) + " m must be in [0.001, 100]");
@@ -195,22 +239,28 @@ void PathReference::Build(std::vector<Waypoint> w, const PathOptions& options, c
   }
   // A closed path may repeat its first point at the end (a recorded lap does): dropped.
   const bool repeats_first = w.size() > 1 && w.back().x_m == w.front().x_m && w.back().y_m == w.front().y_m;
-  if (closed_ && repeats_first) w.pop_back();
+  if (closed && repeats_first) w.pop_back();
   if (w.size() < kMinWaypoints) {
     throw InputError((w.empty() ? whole : names.prefix(w.size() - 1)) + ": only " + std::to_string(w.size()) +
                      " distinct waypoints, a path needs at least 4");
   }
   const std::size_t n = w.size();
-  const std::size_t segments = closed_ ? n : n - 1;
-  waypoint_names_.clear();
-  for (std::size_t i = 0; i < n; ++i) waypoint_names_.push_back(names.prefix(i));
-  if (closed_) {
+  if (closed) {
     const double closing = std::hypot(w[0].x_m - w[n - 1].x_m, w[0].y_m - w[n - 1].y_m);
     if (closing < kMinSegmentM) {
       throw InputError(names.prefix(n - 1) + ": zero-length closing segment to " + names.ref(0) + " (" +
                        Format(closing) + " m < 1e-06 m)");
     }
   }
+}
+
+void PathReference::Build(std::vector<Waypoint> w, const PathOptions& options, const WaypointNames& names) {
+  closed_ = options.closed;
+  CheckWaypoints(&w, options, names);
+  const std::size_t n = w.size();
+  const std::size_t segments = closed_ ? n : n - 1;
+  waypoint_names_.clear();
+  for (std::size_t i = 0; i < n; ++i) waypoint_names_.push_back(names.prefix(i));
 
   // Chord-length parameter, then the two splines.
   std::vector<double> h(n, 1.0), xs(n), ys(n);
@@ -227,32 +277,10 @@ void PathReference::Build(std::vector<Waypoint> w, const PathOptions& options, c
   for (std::size_t i = 0; i < segments; ++i) chord += h[i];
 
   // Arc length s(u) by Simpson's rule on sub-steps, and the largest curvature seen.
-  const double sub_m = std::max(chord / (kMaxSamples * kSubStepsPerSample),
-                                std::min(kTargetSpacingM, chord / kMinSamples) / kSubStepsPerSample);
-  struct Dense {
-    std::size_t segment;
-    double t, s;
-  };
-  std::vector<Dense> dense;
-  std::vector<double> knot_s(n + 1, 0.0);
-  double s = 0, max_curvature = 0;
-  for (std::size_t i = 0; i < segments; ++i) {
-    knot_s[i] = s;
-    const int steps = std::max(2, static_cast<int>(std::ceil(h[i] / sub_m)));
-    const double dt = h[i] / steps;
-    double speed_left = Speed(Eval(sx, sy, i, h[i], 0.0));
-    dense.push_back({i, 0.0, s});
-    for (int k = 0; k < steps; ++k) {
-      const SplinePoint mid = Eval(sx, sy, i, h[i], (k + 0.5) * dt);
-      const SplinePoint right = Eval(sx, sy, i, h[i], (k + 1) * dt);
-      s += dt / 6 * (speed_left + 4 * Speed(mid) + Speed(right));
-      speed_left = Speed(right);
-      max_curvature = std::max({max_curvature, std::abs(Curvature(mid)), std::abs(Curvature(right))});
-      dense.push_back({i, (k + 1) * dt, s});
-    }
-  }
-  knot_s[segments] = s;
-  const double length = s;
+  const ArcLength arc = IntegrateArcLength(sx, sy, h, segments, chord);
+  const std::vector<DenseArc>& dense = arc.dense;
+  const std::vector<double>& knot_s = arc.knot_s;
+  const double length = arc.length, max_curvature = arc.max_curvature;
 
   // The arc-length table: N + 1 samples at equal Δs = L/N.
   double spacing = std::min(kTargetSpacingM, length / kMinSamples);
@@ -267,8 +295,8 @@ void PathReference::Build(std::vector<Waypoint> w, const PathOptions& options, c
     while (d + 2 < dense.size() && dense[d + 1].s <= target) ++d;
     // dense[d] and dense[d+1] lie in one segment (a knot repeats s with zero length): take
     // the parameter by linear interpolation, then one Newton step on s(t) = target.
-    const Dense& a = dense[d];
-    const Dense& b = dense[d + 1];
+    const DenseArc& a = dense[d];
+    const DenseArc& b = dense[d + 1];
     const std::size_t segment = a.segment;
     double t = a.t + std::clamp((target - a.s) / (b.s - a.s), 0.0, 1.0) * (b.t - a.t);
     {

@@ -121,6 +121,9 @@ class PathReference {
  private:
   struct WaypointNames;
   PathReference() = default;
+  // Validates the waypoints (throws InputError naming one) and drops a closed path's repeat of its
+  // first point at the end.
+  static void CheckWaypoints(std::vector<Waypoint>* waypoints, const PathOptions& options, const WaypointNames& names);
   // Validates the waypoints and builds the tables; `names` labels waypoints in messages.
   void Build(std::vector<Waypoint> waypoints, const PathOptions& options, const WaypointNames& names);
   // The interpolated state at arc length s in [0, L] (index i, fraction f of segment i).

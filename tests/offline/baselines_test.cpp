@@ -321,6 +321,10 @@ TEST_CASE("controller names parse and an unknown one is refused listing the name
        {ControllerKind::kMpc, ControllerKind::kPurePursuit, ControllerKind::kStanley, ControllerKind::kLqr})
     CHECK(ParseControllerKind(ControllerName(k)) == k);
   CHECK_THROWS_WITH(ParseControllerKind("mppi"), Catch::Contains("mpc, pure-pursuit, stanley, lqr"));
+  // The MPC is a ControllerKind but not a baseline law.
+  const Scenario s = LoadScenario(test::SourcePath("configs/car-circle.json"));
+  FixedSchedule schedule;
+  CHECK_THROWS_WITH(BaselineController(ControllerKind::kMpc, s, schedule, 10.0), Catch::Contains("not a baseline"));
 }
 
 TEST_CASE("baseline gains are set by name and checked", "[baselines]") {
