@@ -110,7 +110,26 @@ void AddTrackSummary(const Scenario& s, const SimulationOptions& o, const std::v
   nlohmann::json& j = *summary;
   const double t_sample = s.vehicle.sample_time_s;
   const double n = std::max<double>(1, static_cast<double>(trace.size()));
-  j["lateral_error_m"] = {{"rms", std::sqrt(totals.lateral_sq / n)}, {"max", totals.lateral_max}};
+  // Settled: from the first sample within kSettledBandM of the track to the end, so that a start
+  // off the path (0.5 m on the car circle) does not stand in for the tracking error.
+  std::size_t first_in = trace.size();
+  for (std::size_t k = 0; k < trace.size(); ++k) {
+    if (std::abs(trace[k].lateral_error_m) <= kSettledBandM) {
+      first_in = k;
+      break;
+    }
+  }
+  double settled_sq = 0;
+  for (std::size_t k = first_in; k < trace.size(); ++k)
+    settled_sq += trace[k].lateral_error_m * trace[k].lateral_error_m;
+  const bool settled = first_in < trace.size();
+  j["lateral_error_m"] = {
+      {"rms", std::sqrt(totals.lateral_sq / n)},
+      {"max", totals.lateral_max},
+      {"settled_rms",
+       settled ? nlohmann::json(std::sqrt(settled_sq / static_cast<double>(trace.size() - first_in))) : nullptr},
+      {"settled_from_s", settled ? nlohmann::json(trace[first_in].t_s) : nullptr},
+      {"settled_band_m", kSettledBandM}};
   j["heading_error_rad"] = {{"rms", std::sqrt(totals.heading_sq / n)}, {"max", totals.heading_max}};
   j["steer_rad"] = {{"max_abs", totals.steer_max}};
   j["steer_rate_radps"] = {{"max_abs", totals.steer_rate_max}};

@@ -15,6 +15,10 @@
 
 namespace almmpc {
 
+/// The settled lateral error (summary lateral_error_m.settled_rms) is taken from the first sample
+/// whose lateral error is within this band (m) to the end of the run.
+inline constexpr double kSettledBandM = 0.1;
+
 /// What the run measures against the track and the limits, besides the time-indexed error.
 struct TrackTotals {
   double lateral_sq = 0, lateral_max = 0, heading_sq = 0, heading_max = 0;
@@ -33,8 +37,8 @@ struct TrackTotals {
 nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<double, 3>& final_error,
                          const SimulationOptions& o, double sample_time_s, double design_success_probability);
 
-/// Adds what was measured against the track (lateral and heading error, completion and how the run
-/// ended), the limits (violations, clamps, projections) and the gates to `summary`; `position` is
+/// Adds what was measured against the track (lateral error, whole-run and settled, heading error,
+/// completion and how the run ended), the limits (violations, clamps, projections) and the gates to `summary`; `position` is
 /// the vehicle's on the track after the last step.
 void AddTrackSummary(const Scenario& s, const SimulationOptions& o, const std::vector<TraceRow>& trace,
                      const TrackTotals& totals, const ReferenceTrack& track, const TrackPosition& position,

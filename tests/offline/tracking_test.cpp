@@ -23,6 +23,7 @@
 #include "offline/tables/table_schedule.h"
 #include "online/generated_schedule.h"
 #include "sim/gates.h"
+#include "sim/run_summary.h"
 #include "sim/simulator.h"
 #include "test_paths.h"
 
@@ -312,4 +313,38 @@ TEST_CASE("simulate: a table outside the reference is refused, or run and counte
 }
 
 }  // namespace
+TEST_CASE("the summary's settled lateral error starts at the first sample within the band", "[tracking]") {
+  // car-circle starts 0.5 m off the track: the whole-run RMS carries the start, the settled one
+  // (from the first sample within kSettledBandM on) does not. Recomputed here from the trace.
+  const Scenario s = LoadScenario(test::SourcePath("configs/car-circle.json"));
+  GridOptions grid;
+  grid.phi_points = s.grid.phi_points;
+  grid.heading = s.grid.heading;
+  Table table = SolveGrid(s, grid);
+  table.certification = CertifyTable(table, {});
+  TableSchedule schedule(table);
+  SimulationOptions o = SimulationOptions::FromScenario(s);
+  o.time_steps = false;
+  o.plant = PlantKind::kKinematic;
+  const SimulationResult r = Simulate(s, schedule, o);
+  const nlohmann::json& lateral = r.summary["lateral_error_m"];
+  REQUIRE(std::abs(r.trace.front().lateral_error_m) > kSettledBandM);  // the start is outside the band
+  std::size_t first = 0;
+  while (first < r.trace.size() && std::abs(r.trace[first].lateral_error_m) > kSettledBandM) ++first;
+  REQUIRE(first < r.trace.size());
+  double sq = 0, all = 0;
+  for (std::size_t k = 0; k < r.trace.size(); ++k) {
+    all += r.trace[k].lateral_error_m * r.trace[k].lateral_error_m;
+    if (k >= first) sq += r.trace[k].lateral_error_m * r.trace[k].lateral_error_m;
+  }
+  const double settled = std::sqrt(sq / static_cast<double>(r.trace.size() - first));
+  std::cout << "car-circle, kinematic: lateral RMS " << lateral["rms"] << " m whole run, " << lateral["settled_rms"]
+            << " m settled from t = " << lateral["settled_from_s"] << " s\n";
+  CHECK(lateral["settled_from_s"].get<double>() == r.trace[first].t_s);
+  CHECK(lateral["settled_rms"].get<double>() == Approx(settled).epsilon(1e-12));
+  CHECK(lateral["rms"].get<double>() == Approx(std::sqrt(all / static_cast<double>(r.trace.size()))).epsilon(1e-12));
+  CHECK(lateral["settled_rms"].get<double>() < 0.5 * lateral["rms"].get<double>());
+  CHECK(lateral["settled_band_m"].get<double>() == kSettledBandM);
+}
+
 }  // namespace almmpc
