@@ -1,40 +1,30 @@
 #include "cli/command_support.h"
 
-#include <cmath>
+#include <algorithm>
 #include <filesystem>
 #include <functional>
 #include <iostream>
 #include <map>
 #include <memory>
 #include <optional>
-#include <sstream>
 #include <string>
 #include <thread>
 
 #include <nlohmann/json.hpp>
 
-#include <unistd.h>
-
 #include "Example1CircleTable.hpp"
 #include "Example2FigureEightTable.hpp"
-#include "codegen/codegen.h"
 #include "offline/lmi/lmi_solver.h"
 #include "offline/lmi/online_lmi_schedule.h"
 #include "offline/scenario/input_error.h"
 #include "offline/scenario/json_output.h"
-#include "offline/scenario/json_reader.h"
 #include "offline/scenario/scenario.h"
 #include "offline/tables/certify.h"
-#include "offline/tables/grid_driver.h"
 #include "offline/tables/scenario_lmi.h"
 #include "offline/tables/table.h"
 #include "offline/tables/table_schedule.h"
 #include "online/generated_schedule.h"
-#include "online/minmax.h"
-#include "sim/compare.h"
-#include "sim/plot.h"
 #include "sim/simulator.h"
-#include "sim/step_report.h"
 
 namespace almmpc::cli {
 

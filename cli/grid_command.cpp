@@ -101,9 +101,9 @@ int WriteGridTable(const Table& table, int infeasible, const std::string& out) {
 int RunGrid(const GridCommand& cmd) {
   const Scenario scenario = LoadScenario(cmd.config);
   CheckOutputFile(cmd.out);
-  GridOptions options;
-  options.phi_points = cmd.phi_points.value_or(scenario.grid.phi_points);
-  options.heading = cmd.heading ? ParseHeadingChoice(*cmd.heading) : scenario.grid.heading;
+  GridOptions options = GridOptionsFor(scenario);
+  if (cmd.phi_points) options.phi_points = *cmd.phi_points;
+  if (cmd.heading) options.heading = ParseHeadingChoice(*cmd.heading);
   options.threads = cmd.threads;
   Scenario refined = scenario;
   if (cmd.shard) options.shard = ParseShard(*cmd.shard);

@@ -5,6 +5,7 @@
 #include <map>
 #include <optional>
 
+#include "online/schedule.h"
 #include "sim/gates.h"
 
 namespace almmpc {
@@ -33,6 +34,7 @@ void TrackTotals::Add(const TraceRow& row) {
   steer_max = std::max(steer_max, std::abs(row.steer_rad));
   steer_rate_max = std::max(steer_rate_max, std::abs(row.steer_rate_radps));
   projected += row.projected;
+  clamped += row.schedule_status == static_cast<int>(ScheduleStatus::kClamped);
 }
 
 nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<double, 3>& final_error,

@@ -28,7 +28,8 @@ struct TrackTotals {
   std::string abort_reason;
   double abort_time_s = 0;
 
-  /// Adds a row's track errors and applied steering (and rate) and whether it was projected.
+  /// Adds a row's track errors, applied steering (and rate), and whether it was projected or its
+  /// lookup clamped.
   void Add(const TraceRow& row);
 };
 

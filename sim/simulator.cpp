@@ -169,7 +169,6 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     row.track_progress_m = position.progress_m;
     row.steer_rate_radps = (row.steer_rad - previous_steer) / t_sample;
     totals.Add(row);
-    totals.clamped += step.schedule_status == ScheduleStatus::kClamped;
     previous_steer = row.steer_rad;
     const StateMatrix<double> a = ErrorModelA(ref.Operating(), s.vehicle);
     const InputMatrix<double> b = ErrorModelB(ref.Operating(), s.vehicle);

@@ -248,6 +248,13 @@ std::vector<int> ChunkPoints(const Table& table, int chunk) {
   return out;
 }
 
+GridOptions GridOptionsFor(const Scenario& scenario) {
+  GridOptions options;
+  options.phi_points = scenario.grid.phi_points;
+  options.heading = scenario.grid.heading;
+  return options;
+}
+
 Table SolveGrid(const Scenario& scenario, const GridOptions& options) {
   CheckGridOptions(options);
   Table table = MakeTableSkeleton(scenario, options.phi_points, options.heading);

@@ -30,6 +30,9 @@ struct GridOptions {
   std::function<void(int point_index)> before_point;
 };
 
+/// The scenario's own grid choice (grid.phi_points, grid.heading); every other option at its default.
+GridOptions GridOptionsFor(const Scenario& scenario);
+
 /// Solves every grid point (of the shard) and returns the table, points in index order.
 /// Throws InputError on invalid options; a failed worker process is an std::runtime_error
 /// naming the worker and carrying its exception's message.

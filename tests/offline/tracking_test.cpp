@@ -145,10 +145,7 @@ TEST_CASE(
   Scenario s = LoadScenario(test::SourcePath("configs/car-loop.json"));
   REQUIRE(s.solver == SolverKind::kNewton);
   s.simulation.initial_error = {0.0, 1.5, 0.15};
-  GridOptions grid;
-  grid.phi_points = s.grid.phi_points;
-  grid.heading = s.grid.heading;
-  Table table = SolveGrid(s, grid);
+  Table table = SolveGrid(s, GridOptionsFor(s));
   table.certification = CertifyTable(table, {});
   TableSchedule schedule(table);
   for (PlantKind plant : {PlantKind::kKinematic, PlantKind::kDynamic}) {
@@ -317,10 +314,7 @@ TEST_CASE("the summary's settled lateral error starts at the first sample within
   // car-circle starts 0.5 m off the track: the whole-run RMS carries the start, the settled one
   // (from the first sample within kSettledBandM on) does not. Recomputed here from the trace.
   const Scenario s = LoadScenario(test::SourcePath("configs/car-circle.json"));
-  GridOptions grid;
-  grid.phi_points = s.grid.phi_points;
-  grid.heading = s.grid.heading;
-  Table table = SolveGrid(s, grid);
+  Table table = SolveGrid(s, GridOptionsFor(s));
   table.certification = CertifyTable(table, {});
   TableSchedule schedule(table);
   SimulationOptions o = SimulationOptions::FromScenario(s);
