@@ -13,6 +13,10 @@ ALMMPC = os.environ.get('BENCH_ALMMPC', os.path.join(ROOT, 'build', 'bin', 'almm
 CONFIGS = ('car-circle', 'car-double-lane-change', 'car-loop')
 PLANTS = ('kinematic', 'dynamic')
 CONTROLLERS = ('mpc', 'pure-pursuit', 'stanley', 'lqr')
+# The mpc's vehicle.slip_compensation on each plant: the car's own (docs/tracking.md "Slip"). The
+# kinematic car has no slip; the dynamic plant's tyres are the scenario's vehicle data, which the
+# feedforward reads. BENCH_SLIP=none runs the mpc without it on both (the paper's model).
+SLIP_COMPENSATION = {'kinematic': 'none', 'dynamic': os.environ.get('BENCH_SLIP', 'feedforward')}
 
 
 def check_build():
@@ -80,6 +84,8 @@ def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channe
         args += ['--success-probability', repr(channel)]
     if solver is not None:
         args += ['--solver', solver]
+    if controller == 'mpc' and plant in SLIP_COMPENSATION:
+        args += ['--slip-compensation', SLIP_COMPENSATION[plant]]
     subprocess.check_call(args, stdout=subprocess.DEVNULL)
     with open(os.path.join(run_dir, 'summary.json')) as f:
         return json.load(f)

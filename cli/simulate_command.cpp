@@ -32,6 +32,8 @@ struct SimulateCommand {
   bool allow_failure = false;
   std::optional<double> channel_success_probability;
   std::vector<std::string> gains;
+  std::optional<std::string> slip_compensation;
+  std::optional<std::string> reference_input;
 };
 
 }  // namespace
@@ -58,9 +60,18 @@ void RegisterSimulate(CLI::App& app) {
   sub->add_option("--success-probability", cmd->channel_success_probability,
                   "the channel's P(measurement arrives) in [0, 1] (1: no dropouts); the table and the controller "
                   "keep the scenario's design value");
+  sub->add_option("--slip-compensation", cmd->slip_compensation,
+                  "none | feedforward: the mpc's vehicle.slip_compensation (default: scenario's)");
+  sub->add_option("--reference-input", cmd->reference_input,
+                  "sample | interval: the scenario's reference_input (default: scenario's)");
   sub->add_option("--gain", cmd->gains, "a baseline gain NAME=VALUE (repeatable; docs/benchmark.md lists the names)");
   Runners()["simulate"] = [cmd]() {
-    const Scenario scenario = LoadScenarioWith(cmd->config, cmd->solver);
+    const Scenario scenario = [&] {
+      Scenario s = LoadScenarioWith(cmd->config, cmd->solver);
+      if (cmd->slip_compensation) s.slip_compensation = ParseSlipCompensation(*cmd->slip_compensation);
+      if (cmd->reference_input) s.reference_input = ParseReferenceInput(*cmd->reference_input);
+      return s;
+    }();
     const SimulationOptions options = [&] {
       SimulationOptions o = OptionsFor(scenario, cmd->solver.solver, cmd->plant, cmd->seed, cmd->duration_s);
       o.controller = ParseControllerKind(cmd->controller);
@@ -82,6 +93,9 @@ void RegisterSimulate(CLI::App& app) {
     nlohmann::json summary = r.summary;
     summary["schedule"] = name;
     summary["scenario"] = scenario.name;
+    summary["reference_input"] = ToString(scenario.reference_input);
+    summary["slip_compensation"] =
+        ToString(options.controller == ControllerKind::kMpc ? scenario.slip_compensation : SlipCompensation::kNone);
     ReportOnlineLmi(*schedule, &summary);
     WriteFileAtomically((std::filesystem::path(cmd->out_dir) / "trace.csv").string(), TraceCsv(r.trace));
     if (!cmd->no_plot) {

@@ -32,15 +32,16 @@ HorizonStepResult HorizonController::Step(const ReferenceSample<double>& ref, co
                                           bool measurement_ok) {
   HorizonStepResult result;
   sequence_.setZero();
+  StateVector<double> error = measured_error;
+  result.steer_feedforward_rad = internal::ApplySlip(config_, ok(), ref, &error).steer_rad;
   internal::StepFrame<double> frame;
-  if (!internal::BeginStep(config_, ok(), *schedule_, ref, measured_error, measurement_ok, &result, &frame))
-    return result;
+  if (!internal::BeginStep(config_, ok(), *schedule_, ref, error, measurement_ok, &result, &frame)) return result;
   model_ = MakeHorizonModel(frame.A, frame.B, frame.weights, norm_, horizon_);
   result.solver.lambda_lower = std::isfinite(model_.lambda_low) ? model_.lambda_low : 0.0;
   result.solver.f = std::isfinite(model_.f) ? model_.f : 0.0;
   if (model_.valid) {
-    const HorizonSolve<double> solve = dense_ ? dense_->Solve(model_, measured_error, config_.alm)
-                                              : sparse_->Solve(model_, measured_error, config_.alm);
+    const HorizonSolve<double> solve =
+        dense_ ? dense_->Solve(model_, error, config_.alm) : sparse_->Solve(model_, error, config_.alm);
     const Eigen::VectorXd& u = dense_ ? dense_->U() : sparse_->U();
     const bool zero = solve.status == SolverStatus::kZeroState;  // U = 0, the kernel's U is stale
     const InputVector<double> u0 = zero ? InputVector<double>::Zero() : InputVector<double>(u.head<kInputDim>());
@@ -50,7 +51,7 @@ HorizonStepResult HorizonController::Step(const ReferenceSample<double>& ref, co
       return result;
     }
   }
-  if (internal::FallBack(config_, measured_error, &result)) sequence_.head<kInputDim>() = result.u;
+  if (internal::FallBack(config_, error, &result)) sequence_.head<kInputDim>() = result.u;
   return result;
 }
 

@@ -15,6 +15,7 @@
 #include "online/quantizer.h"
 #include "online/reference.h"
 #include "online/schedule.h"
+#include "online/slip.h"
 
 namespace almmpc {
 
@@ -42,13 +43,15 @@ struct ControllerConfig {
   /// Actuator limits on v_e, δ_e and δ̇_e, enforced inside every solver (input_limits.h); none by
   /// default (the paper's problem).
   InputLimits<Scalar> limits{};
+  /// The steady-state slip feedforward (online/slip.h); disabled by default (the paper's model).
+  SlipModel<Scalar> slip{};
 
   bool IsValid() const {
     using std::isfinite;
     bool ok = isfinite(vehicle.wheelbase_m) && vehicle.wheelbase_m > Scalar(0) && isfinite(vehicle.sample_time_s) &&
               vehicle.sample_time_s > Scalar(0) && GammaBarInRange(gamma_bar) && isfinite(quantizer_error_bound) &&
               quantizer_error_bound >= Scalar(0) && isfinite(quantizer_range) && quantizer_range > Scalar(0) &&
-              alm.IsValid() && exact.IsValid() && newton.IsValid() && limits.IsValid();
+              alm.IsValid() && exact.IsValid() && newton.IsValid() && limits.IsValid() && slip.IsValid();
     for (int i = 0; i < 3; ++i) ok = ok && isfinite(q1_diag(i)) && q1_diag(i) >= Scalar(0);
     for (int i = 0; i < 2; ++i) ok = ok && isfinite(q2_diag(i)) && q2_diag(i) > Scalar(0);
     const bool known_solver = solver == SolverKind::kAlm || solver == SolverKind::kExact ||
@@ -139,6 +142,10 @@ struct StepOutcome {
   /// quantiser's output (quantising within the box), or a fallback or dropout input u = K x, u = 0
   /// that broke a limit. Always false on HorizonController.
   bool projected{false};
+  /// Δδ of the slip feedforward (online/slip.h) at this sample, 0 without config.slip: the vehicle
+  /// applies δ_d + Δδ + u on every step, a dropout's included (it is part of the reference input
+  /// u_d), and u and the limits are taken about δ_d + Δδ.
+  Scalar steer_feedforward_rad{0};
 };
 
 /// The outcome of Controller::Step: StepOutcome and the fixed-size sequence U.
@@ -271,6 +278,26 @@ bool FallBack(const ControllerConfig<Scalar>& config, const StateVector<Scalar>&
   return applied;
 }
 
+/// The slip feedforward at `ref` (online/slip.h; zero for an invalid configuration), with the
+/// measured error turned into the model's: x₃ against the rear axle's course φ_d + α_r.
+template <typename Scalar>
+SlipFeedforward<Scalar> ApplySlip(const ControllerConfig<Scalar>& config, bool config_valid,
+                                  const ReferenceSample<Scalar>& ref, StateVector<Scalar>* error) {
+  if (!config_valid) return {};
+  const SlipFeedforward<Scalar> ff = SteadyStateSlip(config.slip, ref, config.vehicle.wheelbase_m);
+  (*error)(2) -= ff.heading_rad;
+  return ff;
+}
+
+/// The operating point with the reference input the vehicle applies, δ_d + Δδ: the centre of the
+/// limits' box.
+template <typename Scalar>
+OperatingPoint<Scalar> CommandPoint(const ReferenceSample<Scalar>& ref, const SlipFeedforward<Scalar>& ff) {
+  OperatingPoint<Scalar> op = ref.Operating();
+  op.steer_rad += ff.steer_rad;
+  return op;
+}
+
 }  // namespace internal
 
 /// The online controller of the paper with horizon P (Section 3, Algorithm 1 or an exact solver).
@@ -305,14 +332,19 @@ class Controller {
                              bool measurement_ok,
                              Scalar previous_steer_rad = std::numeric_limits<Scalar>::quiet_NaN()) {
     StepResult<P, Scalar> result;
-    SolveStep(ref, measured_error, measurement_ok, previous_steer_rad, &result);
-    internal::KeepWithinLimits(config_, ref.Operating(), previous_steer_rad, &result);
+    StateVector<Scalar> error = measured_error;
+    const SlipFeedforward<Scalar> ff = internal::ApplySlip(config_, config_valid_, ref, &error);
+    result.steer_feedforward_rad = ff.steer_rad;
+    SolveStep(ref, error, measurement_ok, previous_steer_rad, ff.steer_rad, &result);
+    internal::KeepWithinLimits(config_, internal::CommandPoint(ref, ff), previous_steer_rad, &result);
     return result;
   }
 
  private:
+  // `measured_error` is the model's (x₃ against the course with config.slip); `steer_feedforward`
+  // the Δδ the limits are taken about.
   void SolveStep(const ReferenceSample<Scalar>& ref, const StateVector<Scalar>& measured_error, bool measurement_ok,
-                 Scalar previous_steer_rad, StepResult<P, Scalar>* out) {
+                 Scalar previous_steer_rad, Scalar steer_feedforward, StepResult<P, Scalar>* out) {
     StepResult<P, Scalar>& result = *out;
     internal::StepFrame<Scalar> frame;
     if (!internal::BeginStep(config_, config_valid_, *schedule_, ref, measured_error, measurement_ok, &result, &frame))
@@ -323,8 +355,9 @@ class Controller {
     if (prediction.valid) {
       InputConstraints<P, Scalar> rows;
       if (config_.limits.Any())
-        rows = MakeInputConstraints<P, Scalar>(config_.limits, frame.op.speed_mps, frame.op.steer_rad,
-                                               config_.vehicle.sample_time_s, previous_steer_rad);
+        rows =
+            MakeInputConstraints<P, Scalar>(config_.limits, frame.op.speed_mps, frame.op.steer_rad + steer_feedforward,
+                                            config_.vehicle.sample_time_s, previous_steer_rad);
       const SolverResult<P, Scalar> solve =
           SolveMinMax(config_.solver, prediction, measured_error, options_, rows.Empty() ? nullptr : &rows, &warm_);
       if (internal::AcceptSolve(config_, solve.status, solve.iterations, solve.clamped, internal::AllFinite(solve.U),

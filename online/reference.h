@@ -166,4 +166,39 @@ struct Reference {
   }
 };
 
+/// The reference input over one sample (docs/tracking.md "Reference input"): `now` with its speed,
+/// curvature, steering and heading rate replaced by those of the constant (v, δ) that carries the
+/// kinematic bicycle from `now`'s pose with `now`'s heading through `next`'s heading change over
+/// T = next.time_s − now.time_s: the circular arc with the chord ‖p(t+T) − p(t)‖ and the turn
+/// Δφ = φ_d(t+T) − φ_d(t), of length s = c (Δφ/2)/sin(Δφ/2), so v = s/T, κ = Δφ/s, δ = atan(l κ).
+/// Under the zero-order hold the sample's own (v_d(t), δ_d(t)) lag the reference by half a sample
+/// wherever it accelerates or its curvature changes (an along-track error ∝ a T²/2 a step); this
+/// input makes x = 0 an equilibrium of the sampled loop up to the third order of T. Equal to `now`'s
+/// on a circle at constant speed. Returns `now` unchanged when any number is not finite, T ≤ 0 or
+/// the reference stands still.
+template <typename Scalar>
+ReferenceSample<Scalar> IntervalInput(const ReferenceSample<Scalar>& now, const ReferenceSample<Scalar>& next,
+                                      Scalar wheelbase_m) {
+  using std::abs;
+  using std::atan;
+  using std::hypot;
+  using std::isfinite;
+  using std::sin;
+  const Scalar t = next.time_s - now.time_s;
+  const Scalar chord = hypot(next.x_m - now.x_m, next.y_m - now.y_m);
+  const Scalar turn = next.heading_rad - now.heading_rad;
+  if (!(t > Scalar(0)) || !isfinite(t) || !isfinite(chord) || !isfinite(turn) || !(chord > Scalar(0)) ||
+      !(abs(turn) < Scalar(kPi)))
+    return now;
+  const Scalar half = turn / Scalar(2);
+  const Scalar length = abs(half) > Scalar(1e-4) ? chord * half / sin(half) : chord * (Scalar(1) + half * half / 6);
+  ReferenceSample<Scalar> out = now;
+  out.speed_mps = length / t;
+  out.curvature_per_m = turn / length;
+  out.steer_rad = atan(wheelbase_m * out.curvature_per_m);
+  out.heading_rate_radps = turn / t;
+  if (!isfinite(out.speed_mps) || !isfinite(out.curvature_per_m) || !isfinite(out.steer_rad)) return now;
+  return out;
+}
+
 }  // namespace almmpc

@@ -31,6 +31,12 @@ ControllerConfig<double> ControllerConfigFromScenario(const Scenario& s, SolverK
   c.solver = solver;
   c.alm = s.alm;
   c.limits = s.limits;
+  if (s.slip_compensation == SlipCompensation::kFeedforward) {
+    const VehicleDynamics& d = s.dynamics;
+    const double l = s.vehicle.wheelbase_m;
+    c.slip = SlipModel<double>::FromVehicle(d.mass_kg, d.FrontAxle(l), l, d.cornering_stiffness_front_npr,
+                                            d.cornering_stiffness_rear_npr);
+  }
   return c;
 }
 
@@ -99,7 +105,8 @@ InputVector<double> Actuate(const Scenario& s, const SimulationOptions& o, const
   if (cut_on_dropout) applied *= gamma;
   if (!s.limits.Any()) return applied;
   InputVector<double> box_lo, box_hi;
-  FirstInputBox(s.limits, ref.speed_mps, ref.steer_rad, s.vehicle.sample_time_s, previous_steer, &box_lo, &box_hi);
+  FirstInputBox(s.limits, ref.speed_mps, ref.steer_rad + step.steer_feedforward_rad, s.vehicle.sample_time_s,
+                previous_steer, &box_lo, &box_hi);
   totals->command_violations += gamma == 1 && OutsideBox(step.u_quantized, box_lo, box_hi);
   totals->solver_violations += gamma == 1 && OutsideBox(step.u, box_lo, box_hi);
   const InputVector<double> arrived = applied;
@@ -141,7 +148,7 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
   TrackPosition position;
   for (long k = 0; k < steps; ++k) {
     const double t = static_cast<double>(k) * t_sample;
-    const ReferenceSample<double> ref = s.Sample(t);
+    const ReferenceSample<double> ref = s.ControlSample(t);
     const int gamma = DropoutUniform(o.seed, static_cast<std::uint64_t>(k)) < channel_probability ? 1 : 0;
     const StateVector<double> xv(x[0], x[1], x[2]);
     const auto t0 = std::chrono::steady_clock::now();
@@ -158,7 +165,7 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     row.reference_speed_mps = ref.speed_mps;
     row.reference_steer_rad = ref.steer_rad;
     row.speed_mps = ref.speed_mps + applied[0];
-    row.steer_rad = ref.steer_rad + applied[1];
+    row.steer_rad = ref.steer_rad + step.steer_feedforward_rad + applied[1];
     row.gamma = gamma;
     row.step_time_s = o.time_steps ? std::chrono::duration<double>(t1 - t0).count() : 0.0;
     RecordStep(step, &row);
@@ -179,7 +186,7 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
       x = {next[0], next[1], next[2]};
     } else {
       // The error is measured on the rear axle against the exact reference at the next sample.
-      plant->Advance(ref.speed_mps + applied[0], ref.steer_rad + applied[1]);
+      plant->Advance(row.speed_mps, row.steer_rad);
       const ReferenceSample<double> next = s.Sample(t + t_sample);
       x = {plant->x_m() - next.x_m, plant->y_m() - next.y_m, WrapAngle(plant->heading_rad() - next.heading_rad)};
     }
@@ -300,6 +307,10 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
   const ControllerConfig<double> config = ControllerConfigFromScenario(told, options.solver);
   if (!config.IsValid()) throw InputError("simulate: the scenario gives an invalid controller configuration");
   if (options.controller != ControllerKind::kMpc) return SimulateBaseline(scenario, told, schedule, options);
+  if (config.slip.enabled && options.plant == PlantKind::kLinear)
+    throw InputError(
+        "vehicle.slip_compensation: feedforward needs a physical plant (the linear plant is the "
+        "kinematic error model, which has no slip)");
   // p = 1, 2 (the paper's): Controller<P>, fixed size, every solver. Other horizons:
   // HorizonController (dense below p = 16, sparse from 16), Algorithm 1 only. Each fixed-size
   // instantiation costs tens of seconds of compile time, so no others are compiled here.

@@ -137,6 +137,22 @@ std::string ToString(LmiObjective objective) { return EnumName(objective, kLmiOb
 std::string ToString(PlantKind plant) { return EnumName(plant, kPlantKindNames); }
 
 PlantKind ParsePlantKind(const std::string& text) { return ParseNamed<PlantKind>(text, kPlantKindNames, "plant"); }
+std::string ToString(SlipCompensation compensation) {
+  return compensation == SlipCompensation::kFeedforward ? "feedforward" : "none";
+}
+SlipCompensation ParseSlipCompensation(const std::string& text) {
+  if (text == "none") return SlipCompensation::kNone;
+  if (text == "feedforward") return SlipCompensation::kFeedforward;
+  throw InputError("slip_compensation: \"" + text + "\" is not one of none, feedforward");
+}
+
+std::string ToString(ReferenceInput input) { return input == ReferenceInput::kInterval ? "interval" : "sample"; }
+ReferenceInput ParseReferenceInput(const std::string& text) {
+  if (text == "sample") return ReferenceInput::kSample;
+  if (text == "interval") return ReferenceInput::kInterval;
+  throw InputError("reference_input: \"" + text + "\" is not one of sample, interval");
+}
+
 Multiplier ParseMultiplier(const std::string& text) {
   return ParseNamed<Multiplier>(text, kMultiplierNames, "multiplier");
 }
@@ -165,6 +181,7 @@ void ReadVehicle(JsonReader vehicle, Scenario* s) {
   d.cornering_stiffness_rear_npr =
       vehicle.Number("cornering_stiffness_rear_npr", Between(kMinStiffnessNpr, kMaxStiffnessNpr),
                      BetweenText(kMinStiffnessNpr, kMaxStiffnessNpr), d.cornering_stiffness_rear_npr);
+  s->slip_compensation = ParseSlipCompensation(vehicle.Enum("slip_compensation", {"none", "feedforward"}, "none"));
   vehicle.RejectUnknownKeys();
 }
 
@@ -415,6 +432,7 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
                                  ? Discretization::kEuler
                                  : Discretization::kZeroOrderHold;
   ReadReference(top.Object("reference"), source, &s);
+  s.reference_input = ParseReferenceInput(top.Enum("reference_input", {"sample", "interval"}, "sample"));
   ReadWeights(top.Object("weights"), &s);
   s.horizon = static_cast<int>(top.Integer("horizon", 1, kMaxHorizon));
   ReadQuantizer(top.Object("quantizer"), &s);
@@ -441,6 +459,12 @@ ReferenceSample<double> Scenario::Sample(double t_s) const {
   return path ? path->Sample(t_s, vehicle.wheelbase_m) : reference.Sample(t_s, vehicle.wheelbase_m);
 }
 
+ReferenceSample<double> Scenario::ControlSample(double t_s) const {
+  const ReferenceSample<double> now = Sample(t_s);
+  if (reference_input == ReferenceInput::kSample) return now;
+  return IntervalInput(now, Sample(t_s + vehicle.sample_time_s), vehicle.wheelbase_m);
+}
+
 ReferenceRange Scenario::Range(double span_s) const {
   ReferenceRange r;
   bool first = true;
@@ -460,11 +484,15 @@ ReferenceRange Scenario::Range(double span_s) const {
     for (const PathReference::PathSample& p : path->samples()) {
       if (span_s > 0 && !path->closed() && p.t_s > span_s) break;
       add(p.speed_mps, std::atan(vehicle.wheelbase_m * p.curvature_per_m));
+      if (reference_input == ReferenceInput::kInterval) {  // the operating points the controller sees
+        const ReferenceSample<double> c = ControlSample(p.t_s);
+        add(c.speed_mps, c.steer_rad);
+      }
     }
     return r;
   }
   if (reference.kind == ReferenceKind::kCircle) {
-    const ReferenceSample<double> c = Sample(0.0);
+    const ReferenceSample<double> c = ControlSample(0.0);
     add(c.speed_mps, c.steer_rad);
     return r;
   }
@@ -472,7 +500,7 @@ ReferenceRange Scenario::Range(double span_s) const {
   const double span = span_s > 0 ? std::min(span_s, period) : period;
   const int n = std::max(2, static_cast<int>(std::ceil(4 * span / vehicle.sample_time_s)));
   for (int i = 0; i <= n; ++i) {
-    const ReferenceSample<double> c = Sample(span * i / n);
+    const ReferenceSample<double> c = ControlSample(span * i / n);
     add(c.speed_mps, c.steer_rad);
   }
   return r;

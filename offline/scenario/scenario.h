@@ -87,6 +87,23 @@ struct VehicleDynamics {
   }
 };
 
+/// How the controller treats the tyres' steady slip (`vehicle.slip_compensation`, docs/tracking.md
+/// "Slip"): `none`, the paper's kinematic model; `feedforward`, the steady-state slip of the
+/// single-track data above (online/slip.h).
+enum class SlipCompensation { kNone, kFeedforward };
+/// "none", "feedforward".
+std::string ToString(SlipCompensation compensation);
+SlipCompensation ParseSlipCompensation(const std::string& text);  ///< throws InputError
+
+/// The reference input u_d = (v_d, δ_d) the vehicle applies beside the correction (`reference_input`,
+/// docs/tracking.md "Reference input"): `sample`, the paper's (4), the reference's values at t;
+/// `interval`, the constant input that carries the kinematic bicycle along the reference over
+/// [t, t + T] (IntervalInput, online/reference.h).
+enum class ReferenceInput { kSample, kInterval };
+/// "sample", "interval".
+std::string ToString(ReferenceInput input);
+ReferenceInput ParseReferenceInput(const std::string& text);  ///< throws InputError
+
 /// The most points on one grid axis (grid.phi_points, the gridded speed and steering axes,
 /// grid --phi-points).
 inline constexpr int kMaxGridPoints = 100000;
@@ -125,7 +142,9 @@ struct SimulationSettings {
 struct Scenario {
   std::string name;
   VehicleParams<double> vehicle;
-  VehicleDynamics dynamics;  ///< used by the `dynamic` plant only.
+  VehicleDynamics dynamics;  ///< the `dynamic` plant's data, and the slip feedforward's.
+  SlipCompensation slip_compensation = SlipCompensation::kNone;  ///< `vehicle.slip_compensation`
+  ReferenceInput reference_input = ReferenceInput::kSample;      ///< `reference_input`
   /// The analytic reference (kinds `circle`, `figure-eight`); unused when `path` is set.
   Reference<double> reference;
   /// The path reference (kinds `path`, `double-lane-change`); null for the analytic kinds.
@@ -150,6 +169,9 @@ struct Scenario {
   /// The reference at time t: `path->Sample(t, l)` when a path is set, otherwise
   /// `reference.Sample(t, l)`.
   ReferenceSample<double> Sample(double t_s) const;
+  /// The reference as the controller and the vehicle's reference input take it at t: Sample(t),
+  /// or with `reference_input` interval IntervalInput(Sample(t), Sample(t + T), l).
+  ReferenceSample<double> ControlSample(double t_s) const;
   /// When the reference ends: an open path's duration (it stops at its end point there);
   /// none for closed paths and the analytic references, which go on for ever.
   std::optional<double> EndTime_s() const;
@@ -161,7 +183,8 @@ struct Scenario {
   double DefaultDuration_s() const;
   /// The range of v_d and δ_d the reference takes: over the whole path (path kinds), one period
   /// of the figure-eight's slower component, the circle's constants; `span_s` > 0 limits it to
-  /// [0, span_s] (sampled every T/4 for the analytic kinds, every path sample for paths).
+  /// [0, span_s] (sampled every T/4 for the analytic kinds, every path sample for paths). With
+  /// `reference_input` interval, of the operating points ControlSample gives as well.
   ReferenceRange Range(double span_s = 0) const;
 
   /// The reference's operating point at heading φ: for a circle its constant speed and

@@ -12,6 +12,7 @@
 #include <catch2/catch.hpp>
 
 #include "offline/scenario/input_error.h"
+#include "online/slip.h"
 
 namespace almmpc {
 namespace {
@@ -123,6 +124,53 @@ TEST_CASE("dynamic plant: steady-state yaw rate r = v δ / (l + K_us v²) of the
     const Pose p2 = PoseOf(plant);
     const double rear_lateral = plant.lateral_velocity_mps() - plant.rear_axle_m() * plant.yaw_rate_radps();
     CHECK(Circumradius(p0, p1, p2) == Approx(std::hypot(v, rear_lateral) / plant.yaw_rate_radps()).epsilon(1e-6));
+  }
+}
+
+TEST_CASE("slip feedforward: the dynamic plant's steady turn on δ_d + Δδ has curvature κ, body α_r into it",
+          "[plant][slip]") {
+  // online/slip.h derives Δδ and α_r from the single-track model's forces; here the plant itself,
+  // held at v and δ_d + Δδ until steady, drives the rear axle on a circle of curvature κ (to
+  // α_r²/2, the rear axle's speed being v √(1 + α_r²)) with the body at α_r (to α_r³/3) from the
+  // circle's tangent. Without Δδ the understeering car's curvature misses by percent.
+  const VehicleParams<double> vehicle = Sedan();
+  const PlantParams params;
+  const VehicleDynamics& d = params.dynamics;
+  const double l = vehicle.wheelbase_m;
+  const SlipModel<double> slip = SlipModel<double>::FromVehicle(
+      d.mass_kg, d.FrontAxle(l), l, d.cornering_stiffness_front_npr, d.cornering_stiffness_rear_npr);
+  struct Turn {
+    double v, kappa;
+  };
+  for (const Turn turn : {Turn{5, 0.1}, Turn{10, 0.05}, Turn{20, -0.015}, Turn{28, 0.004}}) {
+    ReferenceSample<double> ref;
+    ref.speed_mps = turn.v;
+    ref.curvature_per_m = turn.kappa;
+    ref.steer_rad = std::atan(l * turn.kappa);
+    const SlipFeedforward<double> ff = SteadyStateSlip(slip, ref, l);
+    auto steady_turn = [&](double steer, double* curvature, double* body_angle) {
+      Plant plant(PlantKind::kDynamic, vehicle, params, 0, 0, 0, turn.v, steer);
+      for (int k = 0; k < 100; ++k) plant.Advance(turn.v, steer);
+      const Pose p0 = PoseOf(plant);
+      plant.Advance(turn.v, steer);
+      const Pose p1 = PoseOf(plant);
+      plant.Advance(turn.v, steer);
+      const Pose p2 = PoseOf(plant);
+      *curvature = std::copysign(1 / Circumradius(p0, p1, p2), turn.kappa);
+      // On a circle the chord p0 → p2 is parallel to the tangent at p1.
+      *body_angle = WrapAngle(p1.heading - std::atan2(p2.y - p0.y, p2.x - p0.x));
+    };
+    double curvature = 0, body = 0, curvature_kinematic = 0, body_kinematic = 0;
+    steady_turn(ref.steer_rad + ff.steer_rad, &curvature, &body);
+    steady_turn(ref.steer_rad, &curvature_kinematic, &body_kinematic);
+    const double a_y = turn.v * turn.v * turn.kappa;
+    std::cout << "slip feedforward at v = " << turn.v << " m/s, κ = " << turn.kappa << " (a_y " << a_y
+              << " m/s²): Δδ = " << ff.steer_rad << " rad, α_r = " << ff.heading_rad << " rad; plant's curvature "
+              << curvature << " (δ_d alone " << curvature_kinematic << "), body angle " << body << "\n";
+    INFO("v = " << turn.v << ", κ = " << turn.kappa);
+    CHECK(curvature / turn.kappa == Approx(1).margin(ff.heading_rad * ff.heading_rad / 2 + 1e-6));
+    CHECK(body == Approx(ff.heading_rad).margin(std::abs(ff.heading_rad) * 1e-3 + 1e-9));
+    CHECK(std::abs(curvature_kinematic / turn.kappa - 1) > 0.01);
   }
 }
 
