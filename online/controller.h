@@ -284,7 +284,7 @@ template <typename Scalar>
 SlipFeedforward<Scalar> ApplySlip(const ControllerConfig<Scalar>& config, bool config_valid,
                                   const ReferenceSample<Scalar>& ref, StateVector<Scalar>* error) {
   if (!config_valid) return {};
-  const SlipFeedforward<Scalar> ff = SteadyStateSlip(config.slip, ref, config.vehicle.wheelbase_m);
+  const SlipFeedforward<Scalar> ff = SlipFeedforwardAt(config.slip, ref, config.vehicle.wheelbase_m);
   (*error)(2) -= ff.heading_rad;
   return ff;
 }

@@ -22,6 +22,10 @@ struct ReferenceSample {
   Scalar curvature_per_m{0};     ///< κ = (ẋÿ − ẏẍ)/v_d³.
   Scalar steer_rad{0};           ///< δ_d = atan(l κ).
   Scalar heading_rate_radps{0};  ///< φ̇_d = κ v_d.
+  /// v̇_d and φ̈_d over the sample: set by IntervalInput (the interval reference input), 0 from a
+  /// reference's Sample. The slip feedforward's transient terms use them (online/slip.h).
+  Scalar accel_mps2{0};
+  Scalar heading_accel_radps2{0};
 
   OperatingPoint<Scalar> Operating() const { return {heading_rad, speed_mps, steer_rad}; }
 };
@@ -175,7 +179,8 @@ struct Reference {
 /// wherever it accelerates or its curvature changes (an along-track error ∝ a T²/2 a step); this
 /// input makes x = 0 an equilibrium of the sampled loop up to the third order of T. Equal to `now`'s
 /// on a circle at constant speed. Returns `now` unchanged when any number is not finite, T ≤ 0 or
-/// the reference stands still.
+/// the reference stands still. Also sets v̇_d and φ̈_d, the differences of the two samples' speeds and
+/// heading rates over T.
 template <typename Scalar>
 ReferenceSample<Scalar> IntervalInput(const ReferenceSample<Scalar>& now, const ReferenceSample<Scalar>& next,
                                       Scalar wheelbase_m) {
@@ -197,7 +202,11 @@ ReferenceSample<Scalar> IntervalInput(const ReferenceSample<Scalar>& now, const 
   out.curvature_per_m = turn / length;
   out.steer_rad = atan(wheelbase_m * out.curvature_per_m);
   out.heading_rate_radps = turn / t;
-  if (!isfinite(out.speed_mps) || !isfinite(out.curvature_per_m) || !isfinite(out.steer_rad)) return now;
+  out.accel_mps2 = (next.speed_mps - now.speed_mps) / t;
+  out.heading_accel_radps2 = (next.heading_rate_radps - now.heading_rate_radps) / t;
+  if (!isfinite(out.speed_mps) || !isfinite(out.curvature_per_m) || !isfinite(out.steer_rad) ||
+      !isfinite(out.accel_mps2) || !isfinite(out.heading_accel_radps2))
+    return now;
   return out;
 }
 

@@ -34,8 +34,8 @@ ControllerConfig<double> ControllerConfigFromScenario(const Scenario& s, SolverK
   if (s.slip_compensation == SlipCompensation::kFeedforward) {
     const VehicleDynamics& d = s.dynamics;
     const double l = s.vehicle.wheelbase_m;
-    c.slip = SlipModel<double>::FromVehicle(d.mass_kg, d.FrontAxle(l), l, d.cornering_stiffness_front_npr,
-                                            d.cornering_stiffness_rear_npr);
+    c.slip = SlipModel<double>::FromVehicle(d.mass_kg, d.yaw_inertia_kgm2, d.FrontAxle(l), l,
+                                            d.cornering_stiffness_front_npr, d.cornering_stiffness_rear_npr);
   }
   return c;
 }

@@ -137,8 +137,9 @@ TEST_CASE("slip feedforward: the dynamic plant's steady turn on δ_d + Δδ has 
   const PlantParams params;
   const VehicleDynamics& d = params.dynamics;
   const double l = vehicle.wheelbase_m;
-  const SlipModel<double> slip = SlipModel<double>::FromVehicle(
-      d.mass_kg, d.FrontAxle(l), l, d.cornering_stiffness_front_npr, d.cornering_stiffness_rear_npr);
+  const SlipModel<double> slip =
+      SlipModel<double>::FromVehicle(d.mass_kg, d.yaw_inertia_kgm2, d.FrontAxle(l), l, d.cornering_stiffness_front_npr,
+                                     d.cornering_stiffness_rear_npr);
   struct Turn {
     double v, kappa;
   };
@@ -147,7 +148,7 @@ TEST_CASE("slip feedforward: the dynamic plant's steady turn on δ_d + Δδ has 
     ref.speed_mps = turn.v;
     ref.curvature_per_m = turn.kappa;
     ref.steer_rad = std::atan(l * turn.kappa);
-    const SlipFeedforward<double> ff = SteadyStateSlip(slip, ref, l);
+    const SlipFeedforward<double> ff = SlipFeedforwardAt(slip, ref, l);
     auto steady_turn = [&](double steer, double* curvature, double* body_angle) {
       Plant plant(PlantKind::kDynamic, vehicle, params, 0, 0, 0, turn.v, steer);
       for (int k = 0; k < 100; ++k) plant.Advance(turn.v, steer);
@@ -172,6 +173,48 @@ TEST_CASE("slip feedforward: the dynamic plant's steady turn on δ_d + Δδ has 
     CHECK(body == Approx(ff.heading_rad).margin(std::abs(ff.heading_rad) * 1e-3 + 1e-9));
     CHECK(std::abs(curvature_kinematic / turn.kappa - 1) > 0.01);
   }
+}
+
+TEST_CASE("slip feedforward's transient terms: the dynamic plant's yaw rate follows a slalom's", "[plant][slip]") {
+  // Open loop at 12 m/s on κ(t) = 0.03 sin(0.8 t) (a_y up to 4.3 m/s², κ̇ up to 0.024 /(m s)): the
+  // command of each 0.02 s sample is δ_d + Δδ at the sample's middle, with v̇_d = 0 and φ̈_d = v κ̇.
+  // The yaw rate the feedforward predicts is r = φ̇_d + α̇_r; with the transient terms the plant's
+  // yaw rate meets it far closer than with the steady-state terms alone (φ̈_d set to 0).
+  VehicleParams<double> vehicle{2.68, 0.02};
+  const PlantParams params;
+  const VehicleDynamics& d = params.dynamics;
+  const double l = vehicle.wheelbase_m, v = 12, amplitude = 0.03, omega = 0.8;
+  const SlipModel<double> slip =
+      SlipModel<double>::FromVehicle(d.mass_kg, d.yaw_inertia_kgm2, d.FrontAxle(l), l, d.cornering_stiffness_front_npr,
+                                     d.cornering_stiffness_rear_npr);
+  auto sample = [&](double t, bool transient) {
+    ReferenceSample<double> r;
+    r.speed_mps = v;
+    r.curvature_per_m = amplitude * std::sin(omega * t);
+    r.steer_rad = std::atan(l * r.curvature_per_m);
+    r.heading_rate_radps = v * r.curvature_per_m;
+    r.heading_accel_radps2 = transient ? v * amplitude * omega * std::cos(omega * t) : 0.0;
+    return r;
+  };
+  auto worst_yaw_error = [&](bool transient) {
+    Plant plant(PlantKind::kDynamic, vehicle, params, 0, 0, 0, v, 0.0);
+    double worst = 0;
+    for (int k = 0; k < 1000; ++k) {  // 20 s, two and a half periods
+      const double t = k * vehicle.sample_time_s, mid = t + vehicle.sample_time_s / 2;
+      const ReferenceSample<double> r = sample(mid, transient);
+      plant.Advance(v, r.steer_rad + SlipFeedforwardAt(slip, r, l).steer_rad);
+      const double t_next = t + vehicle.sample_time_s;
+      // The yaw rate r = φ̇_d + α̇_r with α_r = (α_r / a_y) v φ̇_d: its derivative at t_next.
+      const double expected = v * amplitude * std::sin(omega * t_next) +
+                              slip.rear_per_accel * v * v * amplitude * omega * std::cos(omega * t_next);
+      if (t_next > 2.0) worst = std::max(worst, std::abs(plant.yaw_rate_radps() - expected));
+    }
+    return worst;
+  };
+  const double with_transient = worst_yaw_error(true), steady_only = worst_yaw_error(false);
+  std::cout << "slip feedforward on a slalom at 12 m/s: worst yaw-rate error " << with_transient
+            << " rad/s with the transient terms, " << steady_only << " rad/s with the steady-state terms alone\n";
+  CHECK(with_transient < 0.2 * steady_only);
 }
 
 TEST_CASE("dynamic plant: the transient of a steering step is the linear bicycle's exponential", "[plant]") {

@@ -25,7 +25,7 @@ struct CarTurn {
     config.vehicle = {2.7, 0.05};
     config.q1_diag = StateVector<double>(1, 1, 1);
     config.q2_diag = InputVector<double>(1, 10);
-    config.slip = SlipModel<double>::FromVehicle(1573, 1.1, 2.7, 160000, 160000);
+    config.slip = SlipModel<double>::FromVehicle(1573, 2873, 1.1, 2.7, 160000, 160000);
     ref.speed_mps = 10;
     ref.curvature_per_m = 0.04;
     ref.steer_rad = std::atan(2.7 * 0.04);
@@ -45,7 +45,7 @@ struct CarTurn {
 
 TEST_CASE("slip feedforward: the steady-state slip angles of the single-track car", "[slip]") {
   const CarTurn turn;
-  const SlipFeedforward<double> ff = SteadyStateSlip(turn.config.slip, turn.ref, 2.7);
+  const SlipFeedforward<double> ff = SlipFeedforwardAt(turn.config.slip, turn.ref, 2.7);
   // Written out from the forces: a_y = 4, F_r = m a_y l_f / l, F_f = m a_y l_r / l.
   const double a_y = 4.0, f_rear = 1573 * a_y * 1.1 / 2.7, f_front = 1573 * a_y * 1.6 / 2.7;
   const double alpha_r = f_rear / 160000;
@@ -60,17 +60,17 @@ TEST_CASE("slip feedforward: the steady-state slip angles of the single-track ca
   ReferenceSample<double> mirrored = turn.ref;
   mirrored.curvature_per_m = -0.04;
   mirrored.steer_rad = -turn.ref.steer_rad;
-  const SlipFeedforward<double> left = SteadyStateSlip(turn.config.slip, mirrored, 2.7);
+  const SlipFeedforward<double> left = SlipFeedforwardAt(turn.config.slip, mirrored, 2.7);
   CHECK(left.heading_rad == Approx(-ff.heading_rad).epsilon(1e-14));
   CHECK(left.steer_rad == Approx(-ff.steer_rad).epsilon(1e-12));
   ReferenceSample<double> straight = turn.ref;
   straight.curvature_per_m = 0;
   straight.steer_rad = 0;
-  CHECK(SteadyStateSlip(turn.config.slip, straight, 2.7).steer_rad == 0);
-  CHECK(SteadyStateSlip(SlipModel<double>{}, turn.ref, 2.7).heading_rad == 0);
+  CHECK(SlipFeedforwardAt(turn.config.slip, straight, 2.7).steer_rad == 0);
+  CHECK(SlipFeedforwardAt(SlipModel<double>{}, turn.ref, 2.7).heading_rad == 0);
   ReferenceSample<double> broken = turn.ref;
   broken.speed_mps = std::numeric_limits<double>::infinity();
-  const SlipFeedforward<double> none = SteadyStateSlip(turn.config.slip, broken, 2.7);
+  const SlipFeedforward<double> none = SlipFeedforwardAt(turn.config.slip, broken, 2.7);
   CHECK(none.heading_rad == 0);
   CHECK(none.steer_rad == 0);
 }
@@ -78,7 +78,7 @@ TEST_CASE("slip feedforward: the steady-state slip angles of the single-track ca
 TEST_CASE("slip feedforward: the car's steady turn is the controller's equilibrium", "[slip][controller]") {
   CarTurn turn;
   test::StubSchedule schedule(turn.entry);
-  const SlipFeedforward<double> ff = SteadyStateSlip(turn.config.slip, turn.ref, 2.7);
+  const SlipFeedforward<double> ff = SlipFeedforwardAt(turn.config.slip, turn.ref, 2.7);
   for (SolverKind kind : {SolverKind::kAlm, SolverKind::kExact, SolverKind::kNewton}) {
     INFO(SolverName(kind));
     turn.config.solver = kind;
@@ -105,7 +105,7 @@ TEST_CASE("slip feedforward: the limits hold for the steering the vehicle applie
           "[slip][controller]") {
   CarTurn turn;
   test::StubSchedule schedule(turn.entry);
-  const SlipFeedforward<double> ff = SteadyStateSlip(turn.config.slip, turn.ref, 2.7);
+  const SlipFeedforward<double> ff = SlipFeedforwardAt(turn.config.slip, turn.ref, 2.7);
   // A limit just above δ_d + Δδ, and an error that asks for more steering into the turn.
   turn.config.limits.steer_max_rad = turn.ref.steer_rad + ff.steer_rad + 0.01;
   turn.config.limits.steer_rate_max_radps = 10;
