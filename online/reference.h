@@ -173,8 +173,9 @@ struct Reference {
 /// The reference input over one sample (docs/tracking.md "Reference input"): `now` with its speed,
 /// curvature, steering and heading rate replaced by those of the constant (v, δ) that carries the
 /// kinematic bicycle from `now`'s pose with `now`'s heading through `next`'s heading change over
-/// T = next.time_s − now.time_s: the circular arc with the chord ‖p(t+T) − p(t)‖ and the turn
-/// Δφ = φ_d(t+T) − φ_d(t), of length s = c (Δφ/2)/sin(Δφ/2), so v = s/T, κ = Δφ/s, δ = atan(l κ).
+/// T = next.time_s − now.time_s: the circular arc of the reference's length over the sample,
+/// s = T (v_d(t) + v_d(t+T))/2 (the trapezoid rule), and its turn Δφ = φ_d(t+T) − φ_d(t), so
+/// v = s/T, κ = Δφ/s, δ = atan(l κ).
 /// Under the zero-order hold the sample's own (v_d(t), δ_d(t)) lag the reference by half a sample
 /// wherever it accelerates or its curvature changes (an along-track error ∝ a T²/2 a step); this
 /// input makes x = 0 an equilibrium of the sampled loop up to the third order of T. Equal to `now`'s
@@ -188,15 +189,16 @@ ReferenceSample<Scalar> IntervalInput(const ReferenceSample<Scalar>& now, const 
   using std::atan;
   using std::hypot;
   using std::isfinite;
-  using std::sin;
   const Scalar t = next.time_s - now.time_s;
   const Scalar chord = hypot(next.x_m - now.x_m, next.y_m - now.y_m);
   const Scalar turn = next.heading_rad - now.heading_rad;
   if (!(t > Scalar(0)) || !isfinite(t) || !isfinite(chord) || !isfinite(turn) || !(chord > Scalar(0)) ||
       !(abs(turn) < Scalar(kPi)))
     return now;
-  const Scalar half = turn / Scalar(2);
-  const Scalar length = abs(half) > Scalar(1e-4) ? chord * half / sin(half) : chord * (Scalar(1) + half * half / 6);
+  // The distance along the reference by the trapezoid rule, exact at constant speed (a reference
+  // of one speed keeps it, and a table without a speed axis covers it).
+  const Scalar length = t * (now.speed_mps + next.speed_mps) / Scalar(2);
+  if (!(length > Scalar(0)) || !isfinite(length)) return now;
   ReferenceSample<Scalar> out = now;
   out.speed_mps = length / t;
   out.curvature_per_m = turn / length;

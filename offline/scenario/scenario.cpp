@@ -462,6 +462,9 @@ ReferenceSample<double> Scenario::Sample(double t_s) const {
 ReferenceSample<double> Scenario::ControlSample(double t_s) const {
   const ReferenceSample<double> now = Sample(t_s);
   if (reference_input == ReferenceInput::kSample) return now;
+  // An open path's last sample: the reference stops at the end point, which no constant input
+  // reaches from the path's speed; that sample keeps its own input.
+  if (const std::optional<double> end = EndTime_s(); end && t_s + vehicle.sample_time_s > *end) return now;
   return IntervalInput(now, Sample(t_s + vehicle.sample_time_s), vehicle.wheelbase_m);
 }
 

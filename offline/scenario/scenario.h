@@ -170,7 +170,8 @@ struct Scenario {
   /// `reference.Sample(t, l)`.
   ReferenceSample<double> Sample(double t_s) const;
   /// The reference as the controller and the vehicle's reference input take it at t: Sample(t),
-  /// or with `reference_input` interval IntervalInput(Sample(t), Sample(t + T), l).
+  /// or with `reference_input` interval IntervalInput(Sample(t), Sample(t + T), l) (Sample(t) where
+  /// t + T passes an open path's end).
   ReferenceSample<double> ControlSample(double t_s) const;
   /// When the reference ends: an open path's duration (it stops at its end point there);
   /// none for closed paths and the analytic references, which go on for ever.
