@@ -71,7 +71,8 @@ struct SlipFeedforward {
   Scalar steer_rad{0};    ///< Δδ = l r / v + α_f − α_r − δ_d: the reference input becomes δ_d + Δδ.
 };
 
-/// The feedforward at `ref` (zero when the model is disabled or any number is not finite).
+/// The feedforward at `ref` (zero when the model is disabled or any number is not finite). `ref`
+/// must keep ReferenceSample's contract δ_d = atan(l κ): Δδ contains l κ − δ_d.
 template <typename Scalar>
 SlipFeedforward<Scalar> SlipFeedforwardAt(const SlipModel<Scalar>& slip, const ReferenceSample<Scalar>& ref,
                                           Scalar wheelbase_m) {

@@ -1,5 +1,6 @@
 #include "sim/step_report.h"
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,9 @@ nlohmann::json StepReportP(const Scenario& s, Schedule<double>& schedule, Solver
   ref.heading_rad = op.heading_rad;
   ref.speed_mps = op.speed_mps;
   ref.steer_rad = op.steer_rad;
+  // The sample's contract δ_d = atan(l κ) (the slip feedforward reads κ).
+  ref.curvature_per_m = std::tan(op.steer_rad) / s.vehicle.wheelbase_m;
+  ref.heading_rate_radps = ref.curvature_per_m * op.speed_mps;
   const StepResult<P, double> r = controller.Step(ref, StateVector<double>(error[0], error[1], error[2]), true);
   // An object's keys print sorted, whatever the order here.
   return nlohmann::json::object({{"solver", SolverName(solver)},
