@@ -119,6 +119,29 @@ TEST_CASE("the kinematic plant agrees with the linear error model to second orde
   }
 }
 
+TEST_CASE("step report with the slip feedforward: the steady slip angle is the step's equilibrium", "[sim][slip]") {
+  // `step` builds its reference sample from the operating point; the feedforward reads its κ, so
+  // the sample must keep δ_d = atan(l κ) (with κ left at 0 the heading offset would be 0 and
+  // Δδ = −δ_d).
+  Scenario s = LoadScenario(test::Example1());
+  s.slip_compensation = SlipCompensation::kFeedforward;
+  GeneratedSchedule<Example1CircleTable> table;
+  const ControllerConfig<double> config = ControllerConfigFromScenario(s, SolverKind::kNewton);
+  const OperatingPoint<double> op = s.DefaultOperatingPoint(0.0);
+  ReferenceSample<double> ref;
+  ref.speed_mps = op.speed_mps;
+  ref.steer_rad = op.steer_rad;
+  ref.curvature_per_m = std::tan(op.steer_rad) / s.vehicle.wheelbase_m;
+  const double alpha_r = SlipFeedforwardAt(config.slip, ref, s.vehicle.wheelbase_m).heading_rad;
+  REQUIRE(alpha_r > 0);
+  const nlohmann::json at_slip = StepReport(s, table, SolverKind::kNewton, 0.0, {0, 0, alpha_r});
+  CHECK(at_slip["status"] == "ok");
+  CHECK(std::hypot(at_slip["u"][0].get<double>(), at_slip["u"][1].get<double>()) < 1e-12);
+  // Without the slip angle the body points out of the turn: the step steers into it.
+  const nlohmann::json straight = StepReport(s, table, SolverKind::kNewton, 0.0, {0, 0, 0});
+  CHECK(straight["u"][1].get<double>() > 0);
+}
+
 TEST_CASE("step report keys: the generated table against the online LMI within its interpolation bound", "[sim]") {
   const Scenario s = LoadScenario(test::Example1());
   GeneratedSchedule<Example1CircleTable> a;
