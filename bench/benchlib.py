@@ -17,6 +17,15 @@ CONTROLLERS = ('mpc', 'pure-pursuit', 'stanley', 'lqr')
 # kinematic car has no slip; the dynamic plant's tyres are the scenario's vehicle data, which the
 # feedforward reads. BENCH_SLIP=none runs the mpc without it on both (the paper's model).
 SLIP_COMPENSATION = {'kinematic': 'none', 'dynamic': os.environ.get('BENCH_SLIP', 'feedforward')}
+# The car's actuator (docs/tracking.md "Delay and lag"): BENCH_ACTUATOR="DELAY,TAU" gives every run's
+# plant an input delay and a steering lag, which the mpc knows (simulate --actuator); with
+# BENCH_PLANT_ACTUATOR="DELAY,TAU" the plant has those instead (a mismatch). The peers get the same
+# plant; they have no model to compensate with.
+ACTUATOR = os.environ.get('BENCH_ACTUATOR')
+PLANT_ACTUATOR = os.environ.get('BENCH_PLANT_ACTUATOR')
+# The mpc's dropout.rule (docs/tracking.md "Dropout rules"): BENCH_DROPOUT_RULE=zero|predict|plan
+# overrides the scenario's.
+DROPOUT_RULE = os.environ.get('BENCH_DROPOUT_RULE')
 
 
 def check_build():
@@ -86,6 +95,12 @@ def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channe
         args += ['--solver', solver]
     if controller == 'mpc' and plant in SLIP_COMPENSATION:
         args += ['--slip-compensation', SLIP_COMPENSATION[plant]]
+    if controller == 'mpc' and DROPOUT_RULE:
+        args += ['--dropout-rule', DROPOUT_RULE]
+    if ACTUATOR:
+        args += ['--actuator', ACTUATOR]
+    if PLANT_ACTUATOR:
+        args += ['--plant-actuator', PLANT_ACTUATOR]
     subprocess.check_call(args, stdout=subprocess.DEVNULL)
     with open(os.path.join(run_dir, 'summary.json')) as f:
         return json.load(f)

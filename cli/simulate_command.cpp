@@ -1,6 +1,7 @@
 // almmpc simulate — Closed-loop simulation; writes trace.csv, summary.json, figure.png (the subcommand's options and runner; shared pieces in cli/command_support.h).
 #include "cli/command_support.h"
 
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <sstream>
@@ -34,7 +35,21 @@ struct SimulateCommand {
   std::vector<std::string> gains;
   std::optional<std::string> slip_compensation;
   std::optional<std::string> reference_input;
+  std::optional<std::string> actuator;
+  std::optional<std::string> plant_actuator;
+  std::optional<std::string> dropout_rule;
 };
+
+// "D,TAU" of --actuator and --plant-actuator: the input delay and the steering time constant, s.
+ActuatorModel<double> ParseActuator(const std::string& flag, const std::string& text, double sample_time_s) {
+  ActuatorModel<double> m;
+  char tail = 0;
+  if (std::sscanf(text.c_str(), "%lf,%lf%c", &m.input_delay_s, &m.steer_time_constant_s, &tail) != 2 ||
+      !m.IsValid(sample_time_s) || m.input_delay_s > 2)
+    throw InputError(flag + ": \"" + text + "\" is not DELAY,TAU with the delay in [0, 2] s (at most " +
+                     std::to_string(kMaxDelaySamples) + " samples) and the steering time constant in [0, 5] s");
+  return m;
+}
 
 }  // namespace
 
@@ -64,12 +79,32 @@ void RegisterSimulate(CLI::App& app) {
                   "none | feedforward: the mpc's vehicle.slip_compensation (default: scenario's)");
   sub->add_option("--reference-input", cmd->reference_input,
                   "sample | interval: the scenario's reference_input (default: scenario's)");
+  sub->add_option("--actuator", cmd->actuator,
+                  "DELAY,TAU: the car's input delay and steering time constant in s, the scenario's "
+                  "vehicle.input_delay_s and vehicle.steer_time_constant_s (the mpc compensates them; the plant has "
+                  "them unless --plant-actuator)");
+  sub->add_option("--plant-actuator", cmd->plant_actuator,
+                  "DELAY,TAU: the plant's own, simulation.input_delay_s and simulation.steer_time_constant_s (a "
+                  "mismatch test)");
+  sub->add_option(
+      "--dropout-rule", cmd->dropout_rule,
+      "zero | predict | plan: the mpc's dropout.rule on a lost measurement (default: scenario's, else zero, "
+      "the paper's)");
   sub->add_option("--gain", cmd->gains, "a baseline gain NAME=VALUE (repeatable; docs/benchmark.md lists the names)");
   Runners()["simulate"] = [cmd]() {
     const Scenario scenario = [&] {
       Scenario s = LoadScenarioWith(cmd->config, cmd->solver);
       if (cmd->slip_compensation) s.slip_compensation = ParseSlipCompensation(*cmd->slip_compensation);
       if (cmd->reference_input) s.reference_input = ParseReferenceInput(*cmd->reference_input);
+      if (cmd->dropout_rule && !EnumFromName(*cmd->dropout_rule, kDropoutRuleNames, &s.dropout_rule))
+        throw InputError("--dropout-rule: \"" + *cmd->dropout_rule + "\" is not one of zero, predict, plan");
+      if (cmd->actuator) s.actuator = ParseActuator("--actuator", *cmd->actuator, s.vehicle.sample_time_s);
+      if (cmd->plant_actuator) {
+        const ActuatorModel<double> m =
+            ParseActuator("--plant-actuator", *cmd->plant_actuator, s.vehicle.sample_time_s);
+        s.simulation.input_delay_s = m.input_delay_s;
+        s.simulation.steer_time_constant_s = m.steer_time_constant_s;
+      }
       return s;
     }();
     const SimulationOptions options = [&] {
@@ -96,6 +131,10 @@ void RegisterSimulate(CLI::App& app) {
     summary["reference_input"] = ToString(scenario.reference_input);
     summary["slip_compensation"] =
         ToString(options.controller == ControllerKind::kMpc ? scenario.slip_compensation : SlipCompensation::kNone);
+    const bool compensates = options.controller == ControllerKind::kMpc;
+    summary["controller_actuator"] = {
+        {"input_delay_s", compensates ? scenario.actuator.input_delay_s : 0.0},
+        {"steer_time_constant_s", compensates ? scenario.actuator.steer_time_constant_s : 0.0}};
     ReportOnlineLmi(*schedule, &summary);
     WriteFileAtomically((std::filesystem::path(cmd->out_dir) / "trace.csv").string(), TraceCsv(r.trace));
     if (!cmd->no_plot) {

@@ -10,8 +10,8 @@ namespace almmpc {
 
 PlantParams PlantParams::FromScenario(const Scenario& s) {
   PlantParams p;
-  p.steer_time_constant_s = s.simulation.steer_time_constant_s;
-  p.input_delay_s = s.simulation.input_delay_s;
+  p.steer_time_constant_s = s.simulation.steer_time_constant_s.value_or(s.actuator.steer_time_constant_s);
+  p.input_delay_s = s.simulation.input_delay_s.value_or(s.actuator.input_delay_s);
   p.dynamics = s.dynamics;
   return p;
 }

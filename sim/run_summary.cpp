@@ -99,6 +99,8 @@ nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<do
   j["lambda_at_infinity_steps"] = at_infinity;
   if (o.controller != ControllerKind::kMpc) j["solver_ignored"] = true;  // baselines solve no QP
   j["plant"] = ToString(o.plant);
+  j["plant_actuator"] = {{"input_delay_s", o.plant_params.input_delay_s},
+                         {"steer_time_constant_s", o.plant_params.steer_time_constant_s}};
   j["quantizer"] = o.quantizer == QuantizerKind::kSynthetic ? "synthetic" : "uniform";
   j["seed"] = o.seed;
   j["channel_success_probability"] = o.channel_success_probability.value_or(design_success_probability);

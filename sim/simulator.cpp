@@ -10,6 +10,7 @@
 
 #include "horizon/horizon_controller.h"
 #include "offline/scenario/input_error.h"
+#include "online/actuator.h"
 #include "online/controller.h"
 #include "online/input_limits.h"
 #include "online/prediction.h"
@@ -94,7 +95,7 @@ void RecordStep(const Step& step, TraceRow* row) {
 template <typename Step>
 InputVector<double> Actuate(const Scenario& s, const SimulationOptions& o, const Step& step, long k, int gamma,
                             bool cut_on_dropout, const ReferenceSample<double>& ref, double previous_steer,
-                            TrackTotals* totals) {
+                            TrackTotals* totals, const InputVector<double>* held = nullptr) {
   InputVector<double> applied = step.u_quantized;
   if (o.quantizer == QuantizerKind::kSynthetic) {
     applied = step.u;
@@ -103,6 +104,7 @@ InputVector<double> Actuate(const Scenario& s, const SimulationOptions& o, const
     }
   }
   if (cut_on_dropout) applied *= gamma;
+  if (gamma == 0 && held != nullptr) applied = *held;  // the `plan` rule: the last plan's next input
   if (!s.limits.Any()) return applied;
   InputVector<double> box_lo, box_hi;
   FirstInputBox(s.limits, ref.speed_mps, ref.steer_rad + step.steer_feedforward_rad, s.vehicle.sample_time_s,
@@ -120,9 +122,18 @@ InputVector<double> Actuate(const Scenario& s, const SimulationOptions& o, const
 // and `sequence()` the U of the last step. `cut_on_dropout`: the MPC's model (4), γ(k) = 0 cuts
 // the input (u = 0 applied); false for the baselines, whose step already holds its last command
 // on a dropout and which therefore reach the actuator unchanged.
+//
+// `predictor`: the MPC's actuator predictor (online/actuator.h), null for the baselines. When it is
+// active the controller steps at the reference sample of t + lead_s, on the error predicted to then
+// (PredictedError); it records each command sent. `rule`: the MPC's dropout rule (the baselines
+// hold their last command whatever it is): `predict` steps the controller on the last measured
+// pose carried through the commands sent since, `plan` has the actuator play the last plan's next
+// inputs.
 template <typename StepFunction, typename SequenceFunction>
 SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, StepFunction&& controller_step,
-                              SequenceFunction&& sequence, bool cut_on_dropout = true) {
+                              SequenceFunction&& sequence, bool cut_on_dropout = true,
+                              ActuatorPredictor<double>* predictor = nullptr, const SlipModel<double>& slip = {},
+                              DropoutRule rule = DropoutRule::kZero) {
   const double t_sample = s.vehicle.sample_time_s;
   // An open path ends in a stop at its end point: the run ends there.
   const double duration = s.EndTime_s() ? std::min(o.duration_s, *s.EndTime_s()) : o.duration_s;
@@ -145,16 +156,52 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
   ReferenceTrack track(s, duration);
   TrackTotals totals;
   double previous_steer = start.steer_rad;  // the steering applied before the first sample
+  const bool recording = predictor != nullptr && predictor->valid();
+  const bool predicting = recording && predictor->active();
+  if (recording) predictor->Reset(start.speed_mps, start.steer_rad);
+  const double lead_s = predicting ? predictor->lead_s() : 0.0;
+  // `predict`: the estimated pose (heading less the slip angle α_r, the predictor's), once measured.
+  std::optional<PredictedPose<double>> estimate;
+  // `plan`: the last plan that arrived, and the sample it arrived at.
+  Eigen::VectorXd plan = Eigen::VectorXd::Zero(kInputDim * std::max(1, s.horizon));
+  long plan_sample = -1;
+  int estimated_steps = 0, plan_steps = 0;
   TrackPosition position;
   for (long k = 0; k < steps; ++k) {
     const double t = static_cast<double>(k) * t_sample;
-    const ReferenceSample<double> ref = s.ControlSample(t);
+    // The reference sample the command acts at: t + d + τ when the controller knows its actuator.
+    const ReferenceSample<double> ref = s.ControlSample(t + lead_s);
     const int gamma = DropoutUniform(o.seed, static_cast<std::uint64_t>(k)) < channel_probability ? 1 : 0;
     const StateVector<double> xv(x[0], x[1], x[2]);
     const auto t0 = std::chrono::steady_clock::now();
-    const auto step = controller_step(ref, xv, gamma == 1, previous_steer);
+    const ReferenceSample<double> now = recording ? s.ControlSample(t) : ref;
+    StateVector<double> x_known = xv;
+    bool known = gamma == 1;
+    if (rule == DropoutRule::kPredict && recording) {
+      const double slip_now = SlipFeedforwardAt(slip, now, s.vehicle.wheelbase_m).heading_rad;
+      if (known) {
+        estimate = PredictedPose<double>{now.x_m + xv(0), now.y_m + xv(1), now.heading_rad + xv(2) - slip_now, 0.0};
+      } else if (estimate) {
+        *estimate = predictor->PropagateSample(estimate->x_m, estimate->y_m, estimate->heading_rad);
+        x_known = StateVector<double>(estimate->x_m - now.x_m, estimate->y_m - now.y_m,
+                                      WrapAngle(estimate->heading_rad - now.heading_rad) + slip_now);
+        known = true;
+        ++estimated_steps;
+      }
+    }
+    const StateVector<double> x_step =
+        predicting ? PredictedError(*predictor, slip, s.vehicle.wheelbase_m, now, ref, x_known) : x_known;
+    const auto step = controller_step(ref, x_step, known, previous_steer);
     const auto t1 = std::chrono::steady_clock::now();
-    const InputVector<double> applied = Actuate(s, o, step, k, gamma, cut_on_dropout, ref, previous_steer, &totals);
+    InputVector<double> held = InputVector<double>::Zero();
+    const bool play_plan = rule == DropoutRule::kPlan && gamma == 0 && plan_sample >= 0 &&
+                           k - plan_sample < static_cast<long>(plan.size() / kInputDim);
+    if (play_plan) {
+      held = plan.segment<kInputDim>(kInputDim * static_cast<Eigen::Index>(k - plan_sample));
+      ++plan_steps;
+    }
+    const InputVector<double> applied = Actuate(s, o, step, k, known ? 1 : 0, cut_on_dropout, ref, previous_steer,
+                                                &totals, play_plan ? &held : nullptr);
     TraceRow row;
     row.t_s = t;
     row.reference = {ref.x_m, ref.y_m, ref.heading_rad};
@@ -177,9 +224,19 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     row.steer_rate_radps = (row.steer_rad - previous_steer) / t_sample;
     totals.Add(row);
     previous_steer = row.steer_rad;
+    if (recording) predictor->Commit(row.speed_mps, row.steer_rad - step.steer_feedforward_rad);
     const StateMatrix<double> a = ErrorModelA(ref.Operating(), s.vehicle);
     const InputMatrix<double> b = ErrorModelB(ref.Operating(), s.vehicle);
-    if (AppliedSolverInput(step.status)) row.cost = PredictedCost(s, a, b, step.entry.W, xv, sequence(), s.horizon);
+    if (AppliedSolverInput(step.status)) {
+      row.cost = PredictedCost(s, a, b, step.entry.W, x_step, sequence(), s.horizon);
+      if (rule == DropoutRule::kPlan && gamma == 1) {
+        const auto& u_sequence = sequence();
+        const Eigen::Index n = std::min<Eigen::Index>(plan.size(), u_sequence.size());
+        plan.setZero();
+        for (Eigen::Index i = 0; i < n; ++i) plan(i) = u_sequence(i);
+        plan_sample = k;
+      }
+    }
     result.trace.push_back(row);
     if (!plant) {
       const StateVector<double> next = a * xv + b * applied;
@@ -207,6 +264,11 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
   }
   result.summary = Summarise(result.trace, x, o, t_sample, s.success_probability);
   AddTrackSummary(s, o, result.trace, totals, track, position, &result.summary);
+  if (cut_on_dropout) {
+    result.summary["dropout_rule"] = DropoutRuleName(rule);
+    result.summary["estimated_steps"] = estimated_steps;  // `predict`: steps on the estimate
+    result.summary["plan_steps"] = plan_steps;            // `plan`: steps that played the last plan
+  }
   return result;
 }
 
@@ -215,13 +277,14 @@ SimulationResult SimulateFixed(const Scenario& s, Schedule<double>& schedule, co
                                const ControllerConfig<double>& config) {
   Controller<P, double> controller(config, schedule);
   StepResult<P, double> last;
+  ActuatorPredictor<double> predictor(s.actuator, s.vehicle);
   return SimulateWith(
       s, o,
       [&](const ReferenceSample<double>& ref, const StateVector<double>& x, bool ok, double previous_steer_rad) {
         last = controller.Step(ref, x, ok, previous_steer_rad);
         return last;
       },
-      [&]() -> const StackedInput<P, double>& { return last.U; });
+      [&]() -> const StackedInput<P, double>& { return last.U; }, true, &predictor, config.slip, s.dropout_rule);
 }
 
 // A baseline (sim/baselines.h) in the same loop, channel and limits as the MPC.
@@ -307,6 +370,12 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
   const ControllerConfig<double> config = ControllerConfigFromScenario(told, options.solver);
   if (!config.IsValid()) throw InputError("simulate: the scenario gives an invalid controller configuration");
   if (options.controller != ControllerKind::kMpc) return SimulateBaseline(scenario, told, schedule, options);
+  if (!told.actuator.IsValid(told.vehicle.sample_time_s))
+    throw InputError("vehicle.input_delay_s: more than " + std::to_string(kMaxDelaySamples) + " samples");
+  if (told.actuator.Any() && options.plant == PlantKind::kLinear)
+    throw InputError(
+        "vehicle.input_delay_s, vehicle.steer_time_constant_s: the controller's actuator model needs a physical "
+        "plant (the linear plant is the error model (4), whose input acts at once)");
   if (config.slip.enabled && options.plant == PlantKind::kLinear)
     throw InputError(
         "vehicle.slip_compensation: feedforward needs a physical plant (the linear plant is the "
@@ -323,13 +392,15 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
     throw InputError("limits: input limits run on horizons 1 and 2 (the fixed-size controller); horizon is " +
                      std::to_string(scenario.horizon));
   HorizonController controller(config, schedule, scenario.horizon);
+  ActuatorPredictor<double> predictor(scenario.actuator, scenario.vehicle);
   if (!controller.ok()) {
     throw InputError("horizon: " + std::to_string(scenario.horizon) + ": the runtime-horizon controller refuses it (" +
                      HorizonControllerStatusName(controller.status()) + ")");
   }
   return SimulateWith(
       scenario, options, [&](const auto& ref, const auto& x, bool ok, double) { return controller.Step(ref, x, ok); },
-      [&]() -> const Eigen::VectorXd& { return controller.Sequence(); });
+      [&]() -> const Eigen::VectorXd& { return controller.Sequence(); }, true, &predictor, config.slip,
+      scenario.dropout_rule);
 }
 
 }  // namespace almmpc

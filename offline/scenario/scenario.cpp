@@ -48,7 +48,7 @@ constexpr double kMinRunM = 1, kMaxRunM = 1000;
 constexpr double kMinMassKg = 1, kMaxMassKg = 1e5;
 constexpr double kMinYawInertiaKgm2 = 1e-3, kMaxYawInertiaKgm2 = 1e7;
 constexpr double kMinStiffnessNpr = 1, kMaxStiffnessNpr = 1e7;
-constexpr double kMaxSteerTimeConstantS = 5, kMaxInputDelayS = 2;
+constexpr double kMaxSteerTimeConstantS = kMaxSteerTimeConstantSeconds, kMaxInputDelayS = 2;
 
 std::function<bool(double)> PositiveUpTo(double max) {
   return [max](double v) { return v > 0 && v <= max; };
@@ -182,6 +182,10 @@ void ReadVehicle(JsonReader vehicle, Scenario* s) {
       vehicle.Number("cornering_stiffness_rear_npr", Between(kMinStiffnessNpr, kMaxStiffnessNpr),
                      BetweenText(kMinStiffnessNpr, kMaxStiffnessNpr), d.cornering_stiffness_rear_npr);
   s->slip_compensation = ParseSlipCompensation(vehicle.Enum("slip_compensation", {"none", "feedforward"}, "none"));
+  s->actuator.input_delay_s =
+      vehicle.Number("input_delay_s", Between(0, kMaxInputDelayS), BetweenText(0, kMaxInputDelayS), 0.0);
+  s->actuator.steer_time_constant_s = vehicle.Number("steer_time_constant_s", Between(0, kMaxSteerTimeConstantS),
+                                                     BetweenText(0, kMaxSteerTimeConstantS), 0.0);
   vehicle.RejectUnknownKeys();
 }
 
@@ -264,6 +268,8 @@ void ReadQuantizer(JsonReader quantizer, Scenario* s) {
 void ReadDropout(JsonReader dropout, Scenario* s) {
   s->success_probability =
       dropout.Number("success_probability", GammaBarInRange<double>, "must be in the open interval (0, 1)");
+  EnumFromName(dropout.Enum("rule", {kDropoutRuleNames.begin(), kDropoutRuleNames.end()}, "zero"), kDropoutRuleNames,
+               &s->dropout_rule);
   dropout.RejectUnknownKeys();
 }
 
@@ -406,11 +412,12 @@ void ReadSimulation(JsonReader sim, Scenario* s) {
   }
   s->simulation.seed = static_cast<std::uint64_t>(sim.Integer("seed", 0, INT64_MAX, 1));
   s->simulation.plant = ParsePlantKind(sim.Enum("plant", {"linear", "kinematic", "dynamic"}, "linear"));
-  s->simulation.steer_time_constant_s =
-      sim.Number("steer_time_constant_s", Between(0, kMaxSteerTimeConstantS), BetweenText(0, kMaxSteerTimeConstantS),
-                 s->simulation.steer_time_constant_s);
-  s->simulation.input_delay_s = sim.Number("input_delay_s", Between(0, kMaxInputDelayS),
-                                           BetweenText(0, kMaxInputDelayS), s->simulation.input_delay_s);
+  if (sim.Has("steer_time_constant_s"))
+    s->simulation.steer_time_constant_s = sim.Number("steer_time_constant_s", Between(0, kMaxSteerTimeConstantS),
+                                                     BetweenText(0, kMaxSteerTimeConstantS), 0.0);
+  if (sim.Has("input_delay_s"))
+    s->simulation.input_delay_s =
+        sim.Number("input_delay_s", Between(0, kMaxInputDelayS), BetweenText(0, kMaxInputDelayS), 0.0);
   s->simulation.quantizer = sim.Enum("quantizer", {"synthetic", "uniform"}, "synthetic") == "synthetic"
                                 ? QuantizerKind::kSynthetic
                                 : QuantizerKind::kUniform;
@@ -431,6 +438,12 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
   s.vehicle.discretization = top.Enum("discretization", {"euler", "zoh"}, "euler") == "euler"
                                  ? Discretization::kEuler
                                  : Discretization::kZeroOrderHold;
+  if (!s.actuator.IsValid(s.vehicle.sample_time_s)) {
+    char text[96];
+    std::snprintf(text, sizeof text, "%g s is more than %d samples of sample_time_s (%g s)", s.actuator.input_delay_s,
+                  kMaxDelaySamples, s.vehicle.sample_time_s);
+    top.Fail("vehicle.input_delay_s", text);
+  }
   ReadReference(top.Object("reference"), source, &s);
   s.reference_input = ParseReferenceInput(top.Enum("reference_input", {"sample", "interval"}, "sample"));
   ReadWeights(top.Object("weights"), &s);

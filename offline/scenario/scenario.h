@@ -11,6 +11,7 @@
 
 #include "offline/lmi/lmi_settings.h"
 #include "offline/scenario/path_reference.h"
+#include "online/actuator.h"
 #include "online/alm_core.h"
 #include "online/input_limits.h"
 #include "online/model.h"
@@ -132,10 +133,12 @@ struct SimulationSettings {
   std::uint64_t seed = 1;
   PlantKind plant = PlantKind::kLinear;
   QuantizerKind quantizer = QuantizerKind::kSynthetic;
-  /// τ of the steering lag δ̇ = (δ_cmd − δ)/τ of the physical plants; 0 = none.
-  double steer_time_constant_s = 0;
-  /// Pure delay of both commands in the physical plants, rounded to whole RK4 sub-steps.
-  double input_delay_s = 0;
+  /// τ of the steering lag δ̇ = (δ_cmd − δ)/τ of the physical plants; 0 = none. Unset: the
+  /// vehicle's (`vehicle.steer_time_constant_s`, what the controller knows); set, a mismatch test.
+  std::optional<double> steer_time_constant_s;
+  /// Pure delay of both commands in the physical plants, rounded to whole RK4 sub-steps. Unset:
+  /// the vehicle's `vehicle.input_delay_s`.
+  std::optional<double> input_delay_s;
 };
 
 /// One scenario: vehicle, reference, weights, quantizer, dropout, solver settings.
@@ -145,16 +148,20 @@ struct Scenario {
   VehicleDynamics dynamics;  ///< the `dynamic` plant's data, and the slip feedforward's.
   SlipCompensation slip_compensation = SlipCompensation::kNone;  ///< `vehicle.slip_compensation`
   ReferenceInput reference_input = ReferenceInput::kSample;      ///< `reference_input`
+  /// `vehicle.input_delay_s` and `vehicle.steer_time_constant_s`: the actuator the controller
+  /// compensates (online/actuator.h) and the physical plants have, unless `simulation.*` overrides.
+  ActuatorModel<double> actuator;
   /// The analytic reference (kinds `circle`, `figure-eight`); unused when `path` is set.
   Reference<double> reference;
   /// The path reference (kinds `path`, `double-lane-change`); null for the analytic kinds.
   std::shared_ptr<const PathReference> path;
-  std::array<double, 3> q1{2, 2, 2};     ///< diagonal of Q₁ (state weight).
-  std::array<double, 2> q2{0.05, 0.05};  ///< diagonal of Q₂ (input weight).
-  int horizon = 2;                       ///< p.
-  double error_bound = 1.0;              ///< Δ_u.
-  double range = 10.0;                   ///< M_u.
-  double success_probability = 0.9;      ///< γ̄ = E{γ(k)}.
+  std::array<double, 3> q1{2, 2, 2};              ///< diagonal of Q₁ (state weight).
+  std::array<double, 2> q2{0.05, 0.05};           ///< diagonal of Q₂ (input weight).
+  int horizon = 2;                                ///< p.
+  double error_bound = 1.0;                       ///< Δ_u.
+  double range = 10.0;                            ///< M_u.
+  double success_probability = 0.9;               ///< γ̄ = E{γ(k)}.
+  DropoutRule dropout_rule = DropoutRule::kZero;  ///< `dropout.rule`: what a lost measurement does.
   LmiSettings lmi;
   AlmOptions<double> alm;  ///< Algorithm 1's parameters (the `alm` block), as the controller takes them.
   /// The MPC's min-max solver (`solver`, a name of kSolverNames; default alm, the paper's); the

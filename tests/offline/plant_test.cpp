@@ -12,6 +12,7 @@
 #include <catch2/catch.hpp>
 
 #include "offline/scenario/input_error.h"
+#include "online/actuator.h"
 #include "online/slip.h"
 
 namespace almmpc {
@@ -340,6 +341,68 @@ TEST_CASE("input delay shifts the response by the delay, rounded to whole sub-st
   CHECK(Plant(PlantKind::kKinematic, vehicle, fraction, 0, 0, 0, 1, 0).delay_substeps() == 0);
   fraction.input_delay_s = 0.0051;
   CHECK(Plant(PlantKind::kKinematic, vehicle, fraction, 0, 0, 0, 1, 0).delay_substeps() == 1);
+}
+
+// The actuator predictor (online/actuator.h) against the plant it models: after any command
+// history, its pose at t + d + τ is the kinematic plant's when the car goes on receiving the last
+// command over [t + d, t + d + τ], and its wheel angle now is the plant's.
+TEST_CASE("the actuator predictor's pose at t + d + tau is the kinematic plant's", "[plant][actuator]") {
+  const VehicleParams<double> vehicle{2.7, 0.05};
+  struct Case {
+    double delay_s, tau_s;
+  };
+  // d + τ a whole number of samples; d a whole number of the plant's sub-steps (T/10).
+  for (const Case c : {Case{0.25, 0.3}, Case{0.12, 0.18}, Case{0.3, 0.0}, Case{0.0, 0.2}, Case{0.0, 0.0}}) {
+    INFO("delay " << c.delay_s << " s, tau " << c.tau_s << " s");
+    PlantParams params;
+    params.input_delay_s = c.delay_s;
+    params.steer_time_constant_s = c.tau_s;
+    const ActuatorModel<double> model{c.delay_s, c.tau_s};
+    ActuatorPredictor<double> predictor(model, vehicle);
+    REQUIRE(predictor.valid());
+    CHECK(predictor.active() == model.Any());
+    CHECK(predictor.lead_s() == Approx(c.delay_s + c.tau_s));
+    const int ahead = static_cast<int>(std::lround(predictor.lead_s() / vehicle.sample_time_s));
+    Plant plant(PlantKind::kKinematic, vehicle, params, 3, -2, 0.4, 11, 0.02);
+    predictor.Reset(11, 0.02);
+    double last_speed = 11, last_steer = 0.02;
+    Pose before = PoseOf(plant);
+    for (int k = 0; k < 40; ++k) {
+      CHECK(predictor.wheel_rad() == Approx(plant.steer_rad()).margin(1e-12));
+      if (k > 0) {
+        // One sample on from the pose a sample ago (the `predict` dropout rule's step).
+        const PredictedPose<double> on = predictor.PropagateSample(before.x, before.y, before.heading);
+        CHECK(on.x_m == Approx(plant.x_m()).margin(1e-7));
+        CHECK(on.y_m == Approx(plant.y_m()).margin(1e-7));
+        CHECK(on.heading_rad == Approx(plant.heading_rad()).margin(1e-8));
+        CHECK(on.steer_rad == Approx(plant.steer_rad()).margin(1e-12));
+      }
+      before = PoseOf(plant);
+      if (k % 7 == 3) {
+        // Predict from the measured pose, then drive the plant on with the last command held.
+        const PredictedPose<double> p = predictor.Predict(plant.x_m(), plant.y_m(), plant.heading_rad());
+        Plant future = plant;
+        for (int j = 0; j < ahead; ++j) future.Advance(last_speed, last_steer);
+        CHECK(p.x_m == Approx(future.x_m()).margin(1e-6));
+        CHECK(p.y_m == Approx(future.y_m()).margin(1e-6));
+        CHECK(p.heading_rad == Approx(future.heading_rad()).margin(1e-7));
+        CHECK(p.steer_rad == Approx(future.steer_rad()).margin(1e-12));
+      }
+      last_speed = 11 + 2 * std::sin(0.7 * k);
+      last_steer = 0.15 * std::sin(0.45 * k) + 0.05 * std::cos(1.3 * k);
+      predictor.Commit(last_speed, last_steer);
+      plant.Advance(last_speed, last_steer);
+    }
+  }
+  // None: the predictor is the identity, and it refuses what its buffer cannot hold.
+  const ActuatorPredictor<double> none({0.0, 0.0}, vehicle);
+  CHECK(!none.active());
+  const PredictedPose<double> p = none.Predict(1, 2, 3);
+  CHECK((p.x_m == 1 && p.y_m == 2 && p.heading_rad == 3));
+  CHECK(!ActuatorPredictor<double>({0.05 * (kMaxDelaySamples + 1), 0.0}, vehicle).valid());
+  CHECK(ActuatorPredictor<double>({0.05 * kMaxDelaySamples, 0.0}, vehicle).valid());
+  CHECK(!ActuatorPredictor<double>({0.1, std::nan("")}, vehicle).valid());
+  CHECK(!ActuatorPredictor<double>({-0.1, 0.0}, vehicle).valid());
 }
 
 TEST_CASE("physical plants stay finite near v = 0, in reverse and across the kinematic switch", "[plant]") {

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "offline/scenario/input_error.h"
+#include "sim/plant.h"
 #include "test_paths.h"
 
 namespace almmpc {
@@ -209,8 +210,8 @@ namespace almmpc {
 TEST_CASE("plant keys: dynamic plant, lag, delay and the dynamic bicycle's data, with defaults", "[scenario][plant]") {
   const Scenario e1 = LoadScenario(test::Example1());
   CHECK(e1.simulation.plant == PlantKind::kLinear);
-  CHECK(e1.simulation.steer_time_constant_s == 0);
-  CHECK(e1.simulation.input_delay_s == 0);
+  CHECK(!e1.simulation.steer_time_constant_s);
+  CHECK(!e1.simulation.input_delay_s);
   CHECK(e1.dynamics.mass_kg == 1573);
   CHECK(e1.dynamics.yaw_inertia_kgm2 == 2873);
   CHECK(e1.dynamics.front_axle_m == Approx(0.2 * 1.1 / 2.68));  // the default fraction of l
@@ -246,6 +247,36 @@ TEST_CASE("plant keys: dynamic plant, lag, delay and the dynamic bicycle's data,
 #include "sim/simulator.h"
 
 namespace almmpc {
+
+TEST_CASE(
+    "vehicle.input_delay_s and steer_time_constant_s: the controller's actuator, the plant's unless simulation "
+    "overrides",
+    "[scenario][actuator]") {
+  nlohmann::json doc = Example1Json();
+  CHECK(!ParseScenario(doc, "s.json").actuator.Any());
+  doc["vehicle"]["input_delay_s"] = 0.2;
+  doc["vehicle"]["steer_time_constant_s"] = 0.3;
+  const Scenario known = ParseScenario(doc, "s.json");
+  CHECK(known.actuator.input_delay_s == 0.2);
+  CHECK(known.actuator.steer_time_constant_s == 0.3);
+  CHECK(PlantParams::FromScenario(known).input_delay_s == 0.2);
+  CHECK(PlantParams::FromScenario(known).steer_time_constant_s == 0.3);
+  doc["simulation"]["input_delay_s"] = 0.3;
+  doc["simulation"]["steer_time_constant_s"] = 0.0;
+  const Scenario mismatched = ParseScenario(doc, "s.json");
+  CHECK(mismatched.actuator.input_delay_s == 0.2);
+  CHECK(PlantParams::FromScenario(mismatched).input_delay_s == 0.3);
+  CHECK(PlantParams::FromScenario(mismatched).steer_time_constant_s == 0.0);
+  // More samples of delay than the predictor's fixed buffer holds (T = 0.005 s: 2 s is 400).
+  nlohmann::json fast = Example1Json();
+  fast["sample_time_s"] = 0.005;
+  fast["vehicle"]["input_delay_s"] = 2.0;
+  CHECK_THROWS_WITH(ParseScenario(fast, "s.json"),
+                    Catch::Contains("vehicle.input_delay_s: 2 s is more than 254 samples of sample_time_s"));
+  nlohmann::json negative = Example1Json();
+  negative["vehicle"]["steer_time_constant_s"] = -0.1;
+  CHECK_THROWS_WITH(ParseScenario(negative, "s.json"), Catch::Contains("vehicle.steer_time_constant_s"));
+}
 
 TEST_CASE("the alm block is the controller's AlmOptions, lambda_start_offset included", "[scenario][alm]") {
   const Scenario e1 = LoadScenario(test::Example1());

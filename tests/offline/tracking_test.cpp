@@ -173,6 +173,54 @@ TEST_CASE(
   }
 }
 
+TEST_CASE(
+    "car-loop with 0.25 s of input delay and a 0.3 s steering lag: the mpc that knows them completes, the one "
+    "that does not leaves the road",
+    "[tracking][actuator]") {
+  // issue 22's case: every run without the model leaves the road within seconds. With the
+  // actuator predictor (online/actuator.h) the lap completes on both plants, and still does when
+  // the car's delay and lag are half or one and a half times what the controller was told.
+  Scenario s = LoadScenario(test::SourcePath("configs/car-loop.json"));
+  Table table = SolveGrid(s, GridOptionsFor(s));
+  table.certification = CertifyTable(table, {});
+  TableSchedule schedule(table);
+  struct Case {
+    double known_delay_s, known_tau_s, plant_delay_s, plant_tau_s;
+    bool completes;
+  };
+  for (PlantKind plant : {PlantKind::kKinematic, PlantKind::kDynamic}) {
+    for (const Case c : {Case{0, 0, 0.25, 0.3, false}, Case{0.25, 0.3, 0.25, 0.3, true},
+                         Case{0.25, 0.3, 0.125, 0.15, true}, Case{0.25, 0.3, 0.375, 0.45, true}}) {
+      INFO("plant " << ToString(plant) << "; known " << c.known_delay_s << " s, " << c.known_tau_s << " s; plant "
+                    << c.plant_delay_s << " s, " << c.plant_tau_s << " s");
+      Scenario run_scenario = s;
+      run_scenario.actuator = {c.known_delay_s, c.known_tau_s};
+      run_scenario.simulation.input_delay_s = c.plant_delay_s;
+      run_scenario.simulation.steer_time_constant_s = c.plant_tau_s;
+      if (plant == PlantKind::kDynamic) run_scenario.slip_compensation = SlipCompensation::kFeedforward;
+      SimulationOptions o = SimulationOptions::FromScenario(run_scenario);
+      o.plant = plant;
+      o.time_steps = false;
+      REQUIRE(o.plant_params.input_delay_s == c.plant_delay_s);
+      const SimulationResult run = Simulate(run_scenario, schedule, o);
+      INFO(run.summary["lateral_error_m"].dump());
+      CHECK(run.summary["aborted"].is_null() == c.completes);
+      if (!c.completes) continue;
+      CHECK(run.summary["completed"] == true);
+      CHECK(run.summary["command_violations"] == 0);
+      // Measured 0.023-0.026 m known, 0.02-0.08 m at half, 0.14-0.63 m at one and a half.
+      const double bound = c.plant_delay_s > c.known_delay_s ? 1.0 : 0.1;
+      CHECK(run.summary["lateral_error_m"]["rms"].get<double>() < bound);
+    }
+  }
+  // The linear plant is the error model, whose input acts at once: the model is refused there.
+  Scenario linear = s;
+  linear.actuator = {0.25, 0.3};
+  SimulationOptions o = SimulationOptions::FromScenario(linear);
+  o.plant = PlantKind::kLinear;
+  CHECK_THROWS_WITH(Simulate(linear, schedule, o), Catch::Contains("vehicle.input_delay_s"));
+}
+
 TEST_CASE("car-circle on the kinematic plant converges and settles", "[tracking]") {
   Work work;
   const std::string config = test::SourcePath("configs/car-circle.json");
