@@ -26,6 +26,9 @@ PLANT_ACTUATOR = os.environ.get('BENCH_PLANT_ACTUATOR')
 # The mpc's dropout.rule (docs/tracking.md "Dropout rules"): BENCH_DROPOUT_RULE=zero|predict|plan
 # overrides the scenario's.
 DROPOUT_RULE = os.environ.get('BENCH_DROPOUT_RULE')
+# BENCH_CHANNEL: the channel's success probability of the runs that do not set their own (the
+# routes; the tables keep the scenario's design value).
+CHANNEL = os.environ.get('BENCH_CHANNEL')
 
 
 def check_build():
@@ -89,6 +92,8 @@ def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channe
             '--seed', str(seed), '--out-dir', run_dir, '--no-plot', '--allow-failure']
     for g in gains:
         args += ['--gain', g]
+    if channel is None and CHANNEL:
+        channel = float(CHANNEL)
     if channel is not None:
         args += ['--success-probability', repr(channel)]
     if solver is not None:

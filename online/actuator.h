@@ -150,16 +150,18 @@ class ActuatorPredictor {
 
   /// Records c(k), the command (speed, steering) sent at this sample, and advances the wheel
   /// angle over [t, t + T]: c(k−q−1) for r T, then c(k−q) for (1 − r) T (c(k) itself when q = 0).
+  /// A non-finite command is recorded as the last one held (what a hold-last actuator does).
   void Commit(Scalar speed_mps, Scalar steer_rad) {
     if (!valid_) return;
     wheel_before_rad_ = wheel_rad_;
+    const Command last = Sent(1);
     head_ = (head_ + 1) % kCapacity;
-    commands_[static_cast<std::size_t>(head_)] = {speed_mps, steer_rad};
+    const bool finite = std::isfinite(speed_mps) && std::isfinite(steer_rad);
+    commands_[static_cast<std::size_t>(head_)] = finite ? Command{speed_mps, steer_rad} : last;
     const Command& older = Sent(whole_ + 2);  // c(k−q−1), c(k) being Sent(1) now
     const Command& newer = Sent(whole_ + 1);  // c(k−q)
     wheel_rad_ = Lagged(older.steer_rad, wheel_rad_, fraction_ * sample_time_s_);
     wheel_rad_ = Lagged(newer.steer_rad, wheel_rad_, (Scalar(1) - fraction_) * sample_time_s_);
-    if (!std::isfinite(wheel_rad_)) wheel_rad_ = newer.steer_rad;
   }
 
  private:

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iostream>
+#include <limits>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -403,6 +404,15 @@ TEST_CASE("the actuator predictor's pose at t + d + tau is the kinematic plant's
   CHECK(ActuatorPredictor<double>({0.05 * kMaxDelaySamples, 0.0}, vehicle).valid());
   CHECK(!ActuatorPredictor<double>({0.1, std::nan("")}, vehicle).valid());
   CHECK(!ActuatorPredictor<double>({-0.1, 0.0}, vehicle).valid());
+  // A non-finite command is held as the last one: the estimate stays finite.
+  ActuatorPredictor<double> held({0.1, 0.2}, vehicle);
+  held.Reset(10, 0.05);
+  held.Commit(std::nan(""), 0.1);
+  held.Commit(10, std::numeric_limits<double>::infinity());
+  CHECK(held.wheel_rad() == Approx(0.05).margin(1e-15));
+  const PredictedPose<double> q = held.Predict(0, 0, 0);
+  CHECK((std::isfinite(q.x_m) && std::isfinite(q.y_m) && std::isfinite(q.heading_rad)));
+  CHECK(q.steer_rad == Approx(0.05).margin(1e-15));
 }
 
 TEST_CASE("physical plants stay finite near v = 0, in reverse and across the kinematic switch", "[plant]") {

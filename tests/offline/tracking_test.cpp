@@ -221,6 +221,68 @@ TEST_CASE(
   CHECK_THROWS_WITH(Simulate(linear, schedule, o), Catch::Contains("vehicle.input_delay_s"));
 }
 
+TEST_CASE("dropout rules: predict steps on every lost measurement, plan plays the last plan, none acts without a loss",
+          "[tracking][dropout]") {
+  Scenario s = LoadScenario(test::SourcePath("configs/car-loop.json"));
+  Table table = SolveGrid(s, GridOptionsFor(s));
+  table.certification = CertifyTable(table, {});
+  TableSchedule schedule(table);
+  SimulationOptions o = SimulationOptions::FromScenario(s);
+  o.time_steps = false;
+  o.duration_s = 20.0;
+  for (PlantKind plant : {PlantKind::kKinematic, PlantKind::kDynamic}) {
+    o.plant = plant;
+    // Without a loss every rule is the same controller: the traces are bit-identical.
+    o.channel_success_probability = 1.0;
+    std::vector<TraceRow> first;
+    for (DropoutRule rule : {DropoutRule::kZero, DropoutRule::kPredict, DropoutRule::kPlan}) {
+      INFO("plant " << ToString(plant) << ", rule " << DropoutRuleName(rule) << ", no losses");
+      Scenario r = s;
+      r.dropout_rule = rule;
+      const SimulationResult run = Simulate(r, schedule, o);
+      CHECK(run.summary["dropout_rule"] == DropoutRuleName(rule));
+      CHECK(run.summary["estimated_steps"] == 0);
+      CHECK(run.summary["plan_steps"] == 0);
+      if (first.empty()) first = run.trace;
+      REQUIRE(run.trace.size() == first.size());
+      for (std::size_t k = 0; k < first.size(); ++k) REQUIRE(run.trace[k].steer_rad == first[k].steer_rad);
+    }
+    // Half the measurements lost: each rule does what it says on every loss.
+    o.channel_success_probability = 0.5;
+    for (DropoutRule rule : {DropoutRule::kZero, DropoutRule::kPredict, DropoutRule::kPlan}) {
+      INFO("plant " << ToString(plant) << ", rule " << DropoutRuleName(rule) << ", channel 0.5");
+      Scenario r = s;
+      r.dropout_rule = rule;
+      if (plant == PlantKind::kDynamic) r.slip_compensation = SlipCompensation::kFeedforward;
+      const SimulationResult run = Simulate(r, schedule, o);
+      INFO(run.summary["lateral_error_m"].dump());
+      const int dropouts = run.summary["dropouts"].get<int>();
+      REQUIRE(dropouts > 100);
+      CHECK(run.summary["aborted"].is_null());
+      CHECK(run.summary["command_violations"] == 0);
+      int lost_first = 0;  // losses before the first measurement: no estimate or plan yet
+      while (run.trace[static_cast<std::size_t>(lost_first)].gamma == 0) ++lost_first;
+      // Losses right after a solved step: the plan of p = 2 has its second input for them only.
+      int after_plan = 0;
+      for (std::size_t k = 1; k < run.trace.size(); ++k) {
+        const std::string previous = run.trace[k - 1].status;
+        after_plan += run.trace[k].gamma == 0 && run.trace[k - 1].gamma == 1 &&
+                      (previous == "ok" || previous == "iteration-limit");
+      }
+      const int estimated = run.summary["estimated_steps"].get<int>();
+      const int played = run.summary["plan_steps"].get<int>();
+      CHECK(estimated == (rule == DropoutRule::kPredict ? dropouts - lost_first : 0));
+      CHECK(played == (rule == DropoutRule::kPlan ? after_plan : 0));
+      CHECK(after_plan > dropouts / 4);
+      if (rule == DropoutRule::kZero) {
+        // The paper's (4): u = 0 on a loss, the car on the reference input (and Δδ).
+        for (const TraceRow& row : run.trace)
+          if (row.gamma == 0) REQUIRE(row.status == std::string("dropout"));
+      }
+    }
+  }
+}
+
 TEST_CASE("car-circle on the kinematic plant converges and settles", "[tracking]") {
   Work work;
   const std::string config = test::SourcePath("configs/car-circle.json");
