@@ -174,10 +174,12 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     const int gamma = DropoutUniform(o.seed, static_cast<std::uint64_t>(k)) < channel_probability ? 1 : 0;
     const StateVector<double> xv(x[0], x[1], x[2]);
     const auto t0 = std::chrono::steady_clock::now();
-    const ReferenceSample<double> now = recording ? s.ControlSample(t) : ref;
+    // The reference now, for the predictor and the `predict` rule (ref itself without a lead).
+    const bool estimating = rule == DropoutRule::kPredict && recording;
+    const ReferenceSample<double> now = predicting || estimating ? s.ControlSample(t) : ref;
     StateVector<double> x_known = xv;
     bool known = gamma == 1;
-    if (rule == DropoutRule::kPredict && recording) {
+    if (estimating) {
       const double slip_now = SlipFeedforwardAt(slip, now, s.vehicle.wheelbase_m).heading_rad;
       if (known) {
         estimate = PredictedPose<double>{now.x_m + xv(0), now.y_m + xv(1), now.heading_rad + xv(2) - slip_now, 0.0};
@@ -233,7 +235,7 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
         const auto& u_sequence = sequence();
         const Eigen::Index n = std::min<Eigen::Index>(plan.size(), u_sequence.size());
         plan.setZero();
-        for (Eigen::Index i = 0; i < n; ++i) plan(i) = u_sequence(i);
+        plan.head(n) = u_sequence.head(n);
         plan_sample = k;
       }
     }
