@@ -86,8 +86,14 @@ def variant(name, out, tag, success_probability=None, error_bound=None, q1_posit
     return scenario, table
 
 
-def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channel=None, solver=None):
-    """One closed loop; returns its summary.json (as a dict)."""
+def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channel=None, solver=None,
+             actuator=None, plant_actuator=None, dropout_rule=None):
+    """One closed loop; returns its summary.json (as a dict). actuator and plant_actuator ("DELAY,TAU")
+    and dropout_rule (the mpc's), when given, replace BENCH_ACTUATOR, BENCH_PLANT_ACTUATOR and
+    BENCH_DROPOUT_RULE."""
+    actuator = ACTUATOR if actuator is None else actuator
+    plant_actuator = PLANT_ACTUATOR if plant_actuator is None else plant_actuator
+    dropout_rule = DROPOUT_RULE if dropout_rule is None else dropout_rule
     args = [ALMMPC, 'simulate', '--config', scenario, '--table', table, '--plant', plant, '--controller', controller,
             '--seed', str(seed), '--out-dir', run_dir, '--no-plot', '--allow-failure']
     for g in gains:
@@ -100,12 +106,12 @@ def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channe
         args += ['--solver', solver]
     if controller == 'mpc' and plant in SLIP_COMPENSATION:
         args += ['--slip-compensation', SLIP_COMPENSATION[plant]]
-    if controller == 'mpc' and DROPOUT_RULE:
-        args += ['--dropout-rule', DROPOUT_RULE]
-    if ACTUATOR:
-        args += ['--actuator', ACTUATOR]
-    if PLANT_ACTUATOR:
-        args += ['--plant-actuator', PLANT_ACTUATOR]
+    if controller == 'mpc' and dropout_rule:
+        args += ['--dropout-rule', dropout_rule]
+    if actuator:
+        args += ['--actuator', actuator]
+    if plant_actuator:
+        args += ['--plant-actuator', plant_actuator]
     subprocess.check_call(args, stdout=subprocess.DEVNULL)
     with open(os.path.join(run_dir, 'summary.json')) as f:
         return json.load(f)

@@ -34,6 +34,7 @@ struct SimulateCommand {
   std::optional<double> channel_success_probability;
   std::vector<std::string> gains;
   std::optional<std::string> slip_compensation;
+  std::optional<double> observer_time_constant_s;
   std::optional<std::string> reference_input;
   std::optional<std::string> actuator;
   std::optional<std::string> plant_actuator;
@@ -76,7 +77,10 @@ void RegisterSimulate(CLI::App& app) {
                   "the channel's P(measurement arrives) in [0, 1] (1: no dropouts); the table and the controller "
                   "keep the scenario's design value");
   sub->add_option("--slip-compensation", cmd->slip_compensation,
-                  "none | feedforward: the mpc's vehicle.slip_compensation (default: scenario's)");
+                  "none | feedforward | observer | feedforward+observer: the mpc's vehicle.slip_compensation "
+                  "(default: scenario's)");
+  sub->add_option("--observer-time-constant", cmd->observer_time_constant_s,
+                  "the slip observer's time constant in s, vehicle.observer_time_constant_s (default: scenario's)");
   sub->add_option("--reference-input", cmd->reference_input,
                   "sample | interval: the scenario's reference_input (default: scenario's)");
   sub->add_option("--actuator", cmd->actuator,
@@ -95,6 +99,12 @@ void RegisterSimulate(CLI::App& app) {
     const Scenario scenario = [&] {
       Scenario s = LoadScenarioWith(cmd->config, cmd->solver);
       if (cmd->slip_compensation) s.slip_compensation = ParseSlipCompensation(*cmd->slip_compensation);
+      if (cmd->observer_time_constant_s) {
+        const double tau = *cmd->observer_time_constant_s;
+        if (!(tau > 0 && tau <= ObserverSettings<double>::kMaxTimeConstantS))
+          throw InputError("--observer-time-constant: must be > 0 and <= 60 s");
+        s.observer_time_constant_s = tau;
+      }
       if (cmd->reference_input) s.reference_input = ParseReferenceInput(*cmd->reference_input);
       if (cmd->dropout_rule && !EnumFromName(*cmd->dropout_rule, kDropoutRuleNames, &s.dropout_rule))
         throw InputError("--dropout-rule: \"" + *cmd->dropout_rule + "\" is not one of zero, predict, plan");

@@ -13,8 +13,10 @@ HorizonController::HorizonController(const ControllerConfig<double>& config, Sch
       schedule_(&schedule),
       horizon_(horizon),
       path_(path == HorizonPath::kAuto ? (horizon < kSparseFrom ? HorizonPath::kDense : HorizonPath::kSparse) : path),
-      // Input limits run only on the fixed-size path (Controller<P>): kInvalidConfig here.
-      config_valid_(config.IsValid() && config.solver == SolverKind::kAlm && !config.limits.Any()),
+      // Input limits and the slip observer run only on the fixed-size path (Controller<P>):
+      // kInvalidConfig here.
+      config_valid_(config.IsValid() && config.solver == SolverKind::kAlm && !config.limits.Any() &&
+                    !config.observer.enabled),
       status_(!HorizonInRange(horizon) ? HorizonControllerStatus::kHorizonOutOfRange
               : config_valid_          ? HorizonControllerStatus::kOk
                                        : HorizonControllerStatus::kInvalidConfig),
@@ -33,7 +35,9 @@ HorizonStepResult HorizonController::Step(const ReferenceSample<double>& ref, co
   HorizonStepResult result;
   sequence_.setZero();
   StateVector<double> error = measured_error;
-  result.steer_feedforward_rad = internal::ApplySlip(config_, ok(), ref, &error).steer_rad;
+  const SlipFeedforward<double> ff = internal::ApplySlip(config_, ok(), ref, &error);
+  result.steer_feedforward_rad = ff.steer_rad;
+  result.heading_offset_rad = ff.heading_rad;
   internal::StepFrame<double> frame;
   if (!internal::BeginStep(config_, ok(), *schedule_, ref, error, measurement_ok, &result, &frame)) return result;
   model_ = MakeHorizonModel(frame.A, frame.B, frame.weights, norm_, horizon_);

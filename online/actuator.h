@@ -233,14 +233,17 @@ class ActuatorPredictor {
 /// t + lead_s (ActuatorPredictor::Predict from the pose measured at t, `now`'s pose plus the
 /// measured error) against the reference at t + lead_s, `arrival`. With `slip` enabled the heading is carried as
 /// the kinematic heading (measured heading − α_r at `now`) and handed back with α_r at `arrival` added, which
-/// the controller's own slip step takes off again (Controller::Step).
+/// the controller's own slip step takes off again (Controller::Step). `observer_heading_rad`: the
+/// slip observer's d̂_φ (StepOutcome::observer_heading_rad of the last step), taken off and handed
+/// back the same way.
 template <typename Scalar>
 StateVector<Scalar> PredictedError(const ActuatorPredictor<Scalar>& predictor, const SlipModel<Scalar>& slip,
                                    Scalar wheelbase_m, const ReferenceSample<Scalar>& now,
-                                   const ReferenceSample<Scalar>& arrival, const StateVector<Scalar>& measured) {
+                                   const ReferenceSample<Scalar>& arrival, const StateVector<Scalar>& measured,
+                                   Scalar observer_heading_rad = Scalar(0)) {
   if (!predictor.active()) return measured;
-  const Scalar slip_now = SlipFeedforwardAt(slip, now, wheelbase_m).heading_rad;
-  const Scalar slip_arrival = SlipFeedforwardAt(slip, arrival, wheelbase_m).heading_rad;
+  const Scalar slip_now = SlipFeedforwardAt(slip, now, wheelbase_m).heading_rad + observer_heading_rad;
+  const Scalar slip_arrival = SlipFeedforwardAt(slip, arrival, wheelbase_m).heading_rad + observer_heading_rad;
   const PredictedPose<Scalar> p =
       predictor.Predict(now.x_m + measured(0), now.y_m + measured(1), now.heading_rad + measured(2) - slip_now);
   return StateVector<Scalar>(p.x_m - arrival.x_m, p.y_m - arrival.y_m,

@@ -11,6 +11,7 @@
 #include "online/input_limits.h"
 #include "online/minmax.h"
 #include "online/model.h"
+#include "online/observer.h"
 #include "online/prediction.h"
 #include "online/quantizer.h"
 #include "online/reference.h"
@@ -45,13 +46,17 @@ struct ControllerConfig {
   InputLimits<Scalar> limits{};
   /// The steady-state slip feedforward (online/slip.h); disabled by default (the paper's model).
   SlipModel<Scalar> slip{};
+  /// The offset-free slip observer (online/observer.h); disabled by default (the paper's model).
+  /// Controller<P> only: HorizonController refuses a configuration that enables it.
+  ObserverSettings<Scalar> observer{};
 
   bool IsValid() const {
     using std::isfinite;
     bool ok = isfinite(vehicle.wheelbase_m) && vehicle.wheelbase_m > Scalar(0) && isfinite(vehicle.sample_time_s) &&
               vehicle.sample_time_s > Scalar(0) && GammaBarInRange(gamma_bar) && isfinite(quantizer_error_bound) &&
               quantizer_error_bound >= Scalar(0) && isfinite(quantizer_range) && quantizer_range > Scalar(0) &&
-              alm.IsValid() && exact.IsValid() && newton.IsValid() && limits.IsValid() && slip.IsValid();
+              alm.IsValid() && exact.IsValid() && newton.IsValid() && limits.IsValid() && slip.IsValid() &&
+              observer.IsValid();
     for (int i = 0; i < 3; ++i) ok = ok && isfinite(q1_diag(i)) && q1_diag(i) >= Scalar(0);
     for (int i = 0; i < 2; ++i) ok = ok && isfinite(q2_diag(i)) && q2_diag(i) > Scalar(0);
     const bool known_solver = solver == SolverKind::kAlm || solver == SolverKind::kExact ||
@@ -146,6 +151,13 @@ struct StepOutcome {
   /// applies δ_d + Δδ + u on every step, a dropout's included (it is part of the reference input
   /// u_d), and u and the limits are taken about δ_d + Δδ.
   Scalar steer_feedforward_rad{0};
+  /// The heading offset the measured error was taken against: α_r of the slip feedforward plus the
+  /// observer's d̂_φ (0 without either). A predictor carries the heading less this offset.
+  Scalar heading_offset_rad{0};
+  /// The observer's estimate used at this step (online/observer.h), 0 without config.observer:
+  /// d̂_δ (already in steer_feedforward_rad, with a minus sign) and d̂_φ (in heading_offset_rad).
+  Scalar observer_steer_rad{0};
+  Scalar observer_heading_rad{0};
 };
 
 /// The outcome of Controller::Step: StepOutcome and the fixed-size sequence U.
@@ -328,17 +340,49 @@ class Controller {
   ///    `previous_steer_rad`, the steering applied at the previous sample (NaN: unknown, no rate
   ///    row on the first input). The transmitted u_quantized is kept in the first input's box
   ///    (KeepWithinLimits), so v_d + u_quantized meets every limit at this sample.
+  ///  - with config.observer, a measured step also corrects the slip observer's estimate from the
+  ///    last measured step (online/observer.h) and steps on it; `measured` false (the error is an
+  ///    estimate, e.g. a dropout rule's prediction), a dropout, or a step whose plan meets a steering
+  ///    limit holds the estimate and is not compared with the next.
   StepResult<P, Scalar> Step(const ReferenceSample<Scalar>& ref, const StateVector<Scalar>& measured_error,
-                             bool measurement_ok,
-                             Scalar previous_steer_rad = std::numeric_limits<Scalar>::quiet_NaN()) {
+                             bool measurement_ok, Scalar previous_steer_rad = std::numeric_limits<Scalar>::quiet_NaN(),
+                             bool measured = true) {
     StepResult<P, Scalar> result;
     StateVector<Scalar> error = measured_error;
-    const SlipFeedforward<Scalar> ff = internal::ApplySlip(config_, config_valid_, ref, &error);
+    SlipFeedforward<Scalar> ff = internal::ApplySlip(config_, config_valid_, ref, &error);
+    const bool observing = config_valid_ && config_.observer.enabled;
+    const bool innovation = observing && measurement_ok && measured && internal::AllFinite(error);
+    if (innovation) {
+      StateVector<Scalar> model_error = error;  // ẑ(k+1) with the estimate the last step used
+      model_error(2) -= observer_.heading_rad();
+      observer_.Correct(config_.observer, config_.vehicle, model_error, previous_steer_rad);
+    }
+    if (observing) {
+      error(2) -= observer_.heading_rad();
+      ff.heading_rad += observer_.heading_rad();
+      ff.steer_rad -= observer_.steer_rad();
+      result.observer_steer_rad = observer_.steer_rad();
+      result.observer_heading_rad = observer_.heading_rad();
+    }
     result.steer_feedforward_rad = ff.steer_rad;
+    result.heading_offset_rad = ff.heading_rad;
     SolveStep(ref, error, measurement_ok, previous_steer_rad, ff.steer_rad, &result);
     internal::KeepWithinLimits(config_, internal::CommandPoint(ref, ff), previous_steer_rad, &result);
+    // A step whose plan meets a steering limit is a saturated manoeuvre (a join, a rate-limited
+    // swing): a physical car's transient there is not a constant disturbance, so it is not compared.
+    const bool steering_free = (result.limits_active & (kLimitSteer | kLimitSteerRate)) == 0;
+    if (innovation && AppliedSolverInput(result.status) && steering_free) {
+      observer_.Remember(error, result.u_quantized, ref.Operating(), ref.steer_rad + ff.steer_rad);
+    } else if (observing) {
+      observer_.Forget();
+    }
     return result;
   }
+
+  /// The slip observer's state (online/observer.h); d̂ = 0 without config.observer.
+  const DisturbanceObserver<Scalar>& observer() const { return observer_; }
+  /// Starts the observer again from d̂ = 0 (a new run, a relocalised vehicle).
+  void ResetObserver() { observer_.Reset(); }
 
  private:
   // `measured_error` is the model's (x₃ against the course with config.slip); `steer_feedforward`
@@ -374,6 +418,7 @@ class Controller {
   Schedule<Scalar>* schedule_;
   MinMaxOptions<Scalar> options_{};
   NewtonWarmStart<Scalar> warm_{};  ///< newton: the last step's λ*
+  DisturbanceObserver<Scalar> observer_{};
   bool config_valid_;
 };
 

@@ -32,12 +32,14 @@ ControllerConfig<double> ControllerConfigFromScenario(const Scenario& s, SolverK
   c.solver = solver;
   c.alm = s.alm;
   c.limits = s.limits;
-  if (s.slip_compensation == SlipCompensation::kFeedforward) {
+  if (UsesFeedforward(s.slip_compensation)) {
     const VehicleDynamics& d = s.dynamics;
     const double l = s.vehicle.wheelbase_m;
     c.slip = SlipModel<double>::FromVehicle(d.mass_kg, d.yaw_inertia_kgm2, d.FrontAxle(l), l,
                                             d.cornering_stiffness_front_npr, d.cornering_stiffness_rear_npr);
   }
+  c.observer.enabled = UsesObserver(s.slip_compensation);
+  c.observer.time_constant_s = s.observer_time_constant_s;
   return c;
 }
 
@@ -117,7 +119,8 @@ InputVector<double> Actuate(const Scenario& s, const SimulationOptions& o, const
   return applied;
 }
 
-// The closed loop with any controller: `step(ref, x, ok, previous_steer)` returns a
+// The closed loop with any controller: `step(ref, x, ok, previous_steer, measured)` (measured false:
+// x is the `predict` rule's estimate) returns a
 // StepResult-like value (u, u_quantized, mu, status, solver, entry, limits_active, projected)
 // and `sequence()` the U of the last step. `cut_on_dropout`: the MPC's model (4), γ(k) = 0 cuts
 // the input (u = 0 applied); false for the baselines, whose step already holds its last command
@@ -166,6 +169,7 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
   Eigen::VectorXd plan = Eigen::VectorXd::Zero(kInputDim * std::max(1, s.horizon));
   long plan_sample = -1;
   int estimated_steps = 0, plan_steps = 0;
+  double observer_heading = 0;  // the slip observer's d̂_φ at the last step (the predictor's, the estimate's)
   TrackPosition position;
   for (long k = 0; k < steps; ++k) {
     const double t = static_cast<double>(k) * t_sample;
@@ -180,7 +184,7 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     StateVector<double> x_known = xv;
     bool known = gamma == 1;
     if (estimating) {
-      const double slip_now = SlipFeedforwardAt(slip, now, s.vehicle.wheelbase_m).heading_rad;
+      const double slip_now = SlipFeedforwardAt(slip, now, s.vehicle.wheelbase_m).heading_rad + observer_heading;
       if (known) {
         estimate = PredictedPose<double>{now.x_m + xv(0), now.y_m + xv(1), now.heading_rad + xv(2) - slip_now, 0.0};
       } else if (estimate) {
@@ -192,8 +196,10 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
       }
     }
     const StateVector<double> x_step =
-        predicting ? PredictedError(*predictor, slip, s.vehicle.wheelbase_m, now, ref, x_known) : x_known;
-    const auto step = controller_step(ref, x_step, known, previous_steer);
+        predicting ? PredictedError(*predictor, slip, s.vehicle.wheelbase_m, now, ref, x_known, observer_heading)
+                   : x_known;
+    const auto step = controller_step(ref, x_step, known, previous_steer, gamma == 1);
+    observer_heading = step.observer_heading_rad;
     const auto t1 = std::chrono::steady_clock::now();
     InputVector<double> held = InputVector<double>::Zero();
     const bool play_plan = rule == DropoutRule::kPlan && gamma == 0 && plan_sample >= 0 &&
@@ -215,6 +221,8 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     row.reference_steer_rad = ref.steer_rad;
     row.speed_mps = ref.speed_mps + applied[0];
     row.steer_rad = ref.steer_rad + step.steer_feedforward_rad + applied[1];
+    row.steer_feedforward_rad = step.steer_feedforward_rad;
+    row.heading_offset_rad = step.heading_offset_rad;
     row.gamma = gamma;
     row.step_time_s = o.time_steps ? std::chrono::duration<double>(t1 - t0).count() : 0.0;
     RecordStep(step, &row);
@@ -280,13 +288,22 @@ SimulationResult SimulateFixed(const Scenario& s, Schedule<double>& schedule, co
   Controller<P, double> controller(config, schedule);
   StepResult<P, double> last;
   ActuatorPredictor<double> predictor(s.actuator, s.vehicle);
-  return SimulateWith(
+  SimulationResult r = SimulateWith(
       s, o,
-      [&](const ReferenceSample<double>& ref, const StateVector<double>& x, bool ok, double previous_steer_rad) {
-        last = controller.Step(ref, x, ok, previous_steer_rad);
+      [&](const ReferenceSample<double>& ref, const StateVector<double>& x, bool ok, double previous_steer_rad,
+          bool measured) {
+        last = controller.Step(ref, x, ok, previous_steer_rad, measured);
         return last;
       },
       [&]() -> const StackedInput<P, double>& { return last.U; }, true, &predictor, config.slip, s.dropout_rule);
+  if (config.observer.enabled) {
+    const DisturbanceObserver<double>& d = controller.observer();
+    r.summary["slip_observer"] = {{"time_constant_s", config.observer.time_constant_s},
+                                  {"steer_rad", d.steer_rad()},
+                                  {"heading_rad", d.heading_rad()},
+                                  {"updates", d.updates()}};
+  }
+  return r;
 }
 
 // A baseline (sim/baselines.h) in the same loop, channel and limits as the MPC.
@@ -302,7 +319,7 @@ SimulationResult SimulateBaseline(const Scenario& s, const Scenario& told, Sched
   Eigen::VectorXd sequence = Eigen::VectorXd::Zero(kInputDim * std::max(1, s.horizon));
   SimulationResult r = SimulateWith(
       s, o,
-      [&](const ReferenceSample<double>& ref, const StateVector<double>& x, bool ok, double previous_steer_rad) {
+      [&](const ReferenceSample<double>& ref, const StateVector<double>& x, bool ok, double previous_steer_rad, bool) {
         const StepResult<2, double> step = controller.Step(ref, x, ok, previous_steer_rad);
         sequence.head<kInputDim>() = step.u;
         return step;
@@ -378,6 +395,10 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
     throw InputError(
         "vehicle.input_delay_s, vehicle.steer_time_constant_s: the controller's actuator model needs a physical "
         "plant (the linear plant is the error model (4), whose input acts at once)");
+  if (config.observer.enabled && told.actuator.Any())
+    throw InputError("vehicle.slip_compensation: " + ToString(told.slip_compensation) +
+                     " does not run with vehicle.input_delay_s or vehicle.steer_time_constant_s (the observer's "
+                     "innovation would need the measured error and the input at the wheels; not built)");
   if (config.slip.enabled && options.plant == PlantKind::kLinear)
     throw InputError(
         "vehicle.slip_compensation: feedforward needs a physical plant (the linear plant is the "
@@ -393,6 +414,10 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
   if (scenario.limits.Any())
     throw InputError("limits: input limits run on horizons 1 and 2 (the fixed-size controller); horizon is " +
                      std::to_string(scenario.horizon));
+  if (config.observer.enabled)
+    throw InputError("vehicle.slip_compensation: " + ToString(scenario.slip_compensation) +
+                     " runs on horizons 1 and 2 (the fixed-size controller); horizon is " +
+                     std::to_string(scenario.horizon));
   HorizonController controller(config, schedule, scenario.horizon);
   ActuatorPredictor<double> predictor(scenario.actuator, scenario.vehicle);
   if (!controller.ok()) {
@@ -400,7 +425,8 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
                      HorizonControllerStatusName(controller.status()) + ")");
   }
   return SimulateWith(
-      scenario, options, [&](const auto& ref, const auto& x, bool ok, double) { return controller.Step(ref, x, ok); },
+      scenario, options,
+      [&](const auto& ref, const auto& x, bool ok, double, bool) { return controller.Step(ref, x, ok); },
       [&]() -> const Eigen::VectorXd& { return controller.Sequence(); }, true, &predictor, config.slip,
       scenario.dropout_rule);
 }

@@ -40,6 +40,10 @@ struct TraceRow {
   int projected = 0;                   ///< the transmitted input was moved into the limits' box
   double track_progress_m = 0;         ///< arc length travelled along the track (over laps)
   double steer_rate_radps = 0;         ///< (δ_e − δ_e of the previous sample)/T of the applied steering
+  /// Δδ of the slip feedforward and observer (StepOutcome::steer_feedforward_rad): δ_e = δ_d + Δδ + u.
+  double steer_feedforward_rad = 0;
+  /// The heading offset the error was taken against (StepOutcome::heading_offset_rad).
+  double heading_offset_rad = 0;
 };
 
 struct SimulationResult {

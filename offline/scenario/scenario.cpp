@@ -115,6 +115,8 @@ constexpr std::array<const char*, 3> kLmiObjectiveNames{"analytic-center", "max-
 static_assert(NamesEveryValue(kLmiObjectiveNames, LmiObjective::kMinAlpha));
 constexpr std::array<const char*, 3> kPlantKindNames{"linear", "kinematic", "dynamic"};
 static_assert(NamesEveryValue(kPlantKindNames, PlantKind::kDynamic));
+constexpr std::array<const char*, 4> kSlipCompensationNames{"none", "feedforward", "observer", "feedforward+observer"};
+static_assert(NamesEveryValue(kSlipCompensationNames, SlipCompensation::kFeedforwardObserver));
 
 // The enumerator `text` names; throws InputError `what: "text" is not one of "a", "b", …`.
 template <typename Enum, std::size_t N>
@@ -137,13 +139,9 @@ std::string ToString(LmiObjective objective) { return EnumName(objective, kLmiOb
 std::string ToString(PlantKind plant) { return EnumName(plant, kPlantKindNames); }
 
 PlantKind ParsePlantKind(const std::string& text) { return ParseNamed<PlantKind>(text, kPlantKindNames, "plant"); }
-std::string ToString(SlipCompensation compensation) {
-  return compensation == SlipCompensation::kFeedforward ? "feedforward" : "none";
-}
+std::string ToString(SlipCompensation compensation) { return EnumName(compensation, kSlipCompensationNames); }
 SlipCompensation ParseSlipCompensation(const std::string& text) {
-  if (text == "none") return SlipCompensation::kNone;
-  if (text == "feedforward") return SlipCompensation::kFeedforward;
-  throw InputError("slip_compensation: \"" + text + "\" is not one of none, feedforward");
+  return ParseNamed<SlipCompensation>(text, kSlipCompensationNames, "slip_compensation");
 }
 
 std::string ToString(ReferenceInput input) { return input == ReferenceInput::kInterval ? "interval" : "sample"; }
@@ -181,7 +179,11 @@ void ReadVehicle(JsonReader vehicle, Scenario* s) {
   d.cornering_stiffness_rear_npr =
       vehicle.Number("cornering_stiffness_rear_npr", Between(kMinStiffnessNpr, kMaxStiffnessNpr),
                      BetweenText(kMinStiffnessNpr, kMaxStiffnessNpr), d.cornering_stiffness_rear_npr);
-  s->slip_compensation = ParseSlipCompensation(vehicle.Enum("slip_compensation", {"none", "feedforward"}, "none"));
+  s->slip_compensation = ParseSlipCompensation(
+      vehicle.Enum("slip_compensation", {kSlipCompensationNames.begin(), kSlipCompensationNames.end()}, "none"));
+  constexpr double kMaxObserverS = ObserverSettings<double>::kMaxTimeConstantS;
+  s->observer_time_constant_s = vehicle.Number("observer_time_constant_s", PositiveUpTo(kMaxObserverS),
+                                               PositiveUpToText(kMaxObserverS), s->observer_time_constant_s);
   s->actuator.input_delay_s =
       vehicle.Number("input_delay_s", Between(0, kMaxInputDelayS), BetweenText(0, kMaxInputDelayS), 0.0);
   s->actuator.steer_time_constant_s = vehicle.Number("steer_time_constant_s", Between(0, kMaxSteerTimeConstantS),

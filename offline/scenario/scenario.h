@@ -15,6 +15,7 @@
 #include "online/alm_core.h"
 #include "online/input_limits.h"
 #include "online/model.h"
+#include "online/observer.h"
 #include "online/reference.h"
 
 namespace almmpc {
@@ -88,13 +89,21 @@ struct VehicleDynamics {
   }
 };
 
-/// How the controller treats the tyres' steady slip (`vehicle.slip_compensation`, docs/tracking.md
-/// "Slip"): `none`, the paper's kinematic model; `feedforward`, the steady-state slip of the
-/// single-track data above (online/slip.h).
-enum class SlipCompensation { kNone, kFeedforward };
-/// "none", "feedforward".
+/// How the controller treats the tyres' slip (`vehicle.slip_compensation`, docs/tracking.md "Slip"
+/// and "Slip observer"): `none`, the paper's kinematic model; `feedforward`, the slip of the
+/// single-track data above (online/slip.h); `observer`, an offset-free estimate from the measured
+/// error (online/observer.h), for a car whose tyre data are not known; `feedforward+observer`, both
+/// (the observer estimates what the feedforward leaves).
+enum class SlipCompensation { kNone, kFeedforward, kObserver, kFeedforwardObserver };
+/// "none", "feedforward", "observer", "feedforward+observer".
 std::string ToString(SlipCompensation compensation);
 SlipCompensation ParseSlipCompensation(const std::string& text);  ///< throws InputError
+inline bool UsesFeedforward(SlipCompensation c) {
+  return c == SlipCompensation::kFeedforward || c == SlipCompensation::kFeedforwardObserver;
+}
+inline bool UsesObserver(SlipCompensation c) {
+  return c == SlipCompensation::kObserver || c == SlipCompensation::kFeedforwardObserver;
+}
 
 /// The reference input u_d = (v_d, δ_d) the vehicle applies beside the correction (`reference_input`,
 /// docs/tracking.md "Reference input"): `sample`, the paper's (4), the reference's values at t;
@@ -147,7 +156,9 @@ struct Scenario {
   VehicleParams<double> vehicle;
   VehicleDynamics dynamics;  ///< the `dynamic` plant's data, and the slip feedforward's.
   SlipCompensation slip_compensation = SlipCompensation::kNone;  ///< `vehicle.slip_compensation`
-  ReferenceInput reference_input = ReferenceInput::kSample;      ///< `reference_input`
+  /// `vehicle.observer_time_constant_s`: τ_o of the slip observer (online/observer.h).
+  double observer_time_constant_s = ObserverSettings<double>{}.time_constant_s;
+  ReferenceInput reference_input = ReferenceInput::kSample;  ///< `reference_input`
   /// `vehicle.input_delay_s` and `vehicle.steer_time_constant_s`: the actuator the controller
   /// compensates (online/actuator.h) and the physical plants have, unless `simulation.*` overrides.
   ActuatorModel<double> actuator;

@@ -205,6 +205,13 @@ TEST_CASE("HorizonController chooses the path by p and keeps the statuses of Con
   CHECK_FALSE(refused.config_valid());
   CHECK(refused.status() == HorizonControllerStatus::kInvalidConfig);
   CHECK(refused.Step(ref, x, true).status == StepStatus::kInvalidConfig);
+  // The slip observer runs on the fixed-size controller only.
+  ControllerConfig<double> observing = config;
+  observing.observer.enabled = true;
+  REQUIRE(observing.IsValid());
+  HorizonController no_observer(observing, schedule, 8);
+  CHECK(no_observer.status() == HorizonControllerStatus::kInvalidConfig);
+  CHECK(no_observer.Step(ref, x, true).status == StepStatus::kInvalidConfig);
   // A huge state: the step stays finite (a solve or a fallback, never NaN).
   const HorizonStepResult huge = controller.Step(ref, StateVector<double>(1e300, -1e300, 1e300), true);
   CHECK(std::isfinite(huge.u(0)));

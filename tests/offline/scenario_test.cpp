@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <fstream>
+#include <string>
+#include <utility>
 
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
@@ -91,6 +93,12 @@ TEST_CASE("invalid scenarios are refused naming the key", "[scenario][validation
       {"/vehicle/front_axle_m", 0.0, "vehicle.front_axle_m"},
       {"/vehicle/cornering_stiffness_front_npr", 1e9, "vehicle.cornering_stiffness_front_npr"},
       {"/vehicle/cornering_stiffness_rear_npr", "stiff", "vehicle.cornering_stiffness_rear_npr: expected a number"},
+      {"/vehicle/slip_compensation", "estimator",
+       "vehicle.slip_compensation: \"estimator\" is not one of \"none\", \"feedforward\", \"observer\", "
+       "\"feedforward+observer\""},
+      {"/vehicle/observer_time_constant_s", 0.0,
+       "vehicle.observer_time_constant_s: 0.0 violates the rule: must be > 0 and <= 60"},
+      {"/vehicle/observer_time_constant_s", 61.0, "vehicle.observer_time_constant_s"},
   };
   for (const Case& c : cases) {
     nlohmann::json doc = Example1Json();
@@ -276,6 +284,30 @@ TEST_CASE(
   nlohmann::json negative = Example1Json();
   negative["vehicle"]["steer_time_constant_s"] = -0.1;
   CHECK_THROWS_WITH(ParseScenario(negative, "s.json"), Catch::Contains("vehicle.steer_time_constant_s"));
+}
+
+TEST_CASE("vehicle.slip_compensation and observer_time_constant_s: every name parses, the default is none",
+          "[scenario][observer]") {
+  nlohmann::json doc = Example1Json();
+  const Scenario plain = ParseScenario(doc, "s.json");
+  CHECK(plain.slip_compensation == SlipCompensation::kNone);
+  CHECK(plain.observer_time_constant_s == ObserverSettings<double>{}.time_constant_s);
+  const std::pair<const char*, SlipCompensation> names[] = {
+      {"none", SlipCompensation::kNone},
+      {"feedforward", SlipCompensation::kFeedforward},
+      {"observer", SlipCompensation::kObserver},
+      {"feedforward+observer", SlipCompensation::kFeedforwardObserver}};
+  for (const auto& [name, value] : names) {
+    INFO(name);
+    doc["vehicle"]["slip_compensation"] = name;
+    doc["vehicle"]["observer_time_constant_s"] = 0.25;
+    const Scenario s = ParseScenario(doc, "s.json");
+    CHECK(s.slip_compensation == value);
+    CHECK(ToString(s.slip_compensation) == name);
+    CHECK(s.observer_time_constant_s == 0.25);
+    CHECK(UsesFeedforward(value) == (std::string(name).find("feedforward") != std::string::npos));
+    CHECK(UsesObserver(value) == (std::string(name).find("observer") != std::string::npos));
+  }
 }
 
 TEST_CASE("the alm block is the controller's AlmOptions, lambda_start_offset included", "[scenario][alm]") {

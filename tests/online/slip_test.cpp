@@ -14,31 +14,10 @@
 namespace almmpc {
 namespace {
 
-// A car-scale turn: l = 2.7 m, T = 0.05 s, v = 10 m/s on κ = 0.04 /m (a_y = 4 m/s²), and
-// Rajamani's sedan (m = 1573 kg, l_f = 1.1 m, C = 160 000 N/rad per axle).
-struct CarTurn {
-  ControllerConfig<double> config;
-  ReferenceSample<double> ref;
-  ScheduleEntry<double> entry;
-
-  CarTurn() {
-    config.vehicle = {2.7, 0.05};
-    config.q1_diag = StateVector<double>(1, 1, 1);
-    config.q2_diag = InputVector<double>(1, 10);
-    config.slip = SlipModel<double>::FromVehicle(1573, 2873, 1.1, 2.7, 160000, 160000);
-    ref.speed_mps = 10;
-    ref.curvature_per_m = 0.04;
-    ref.steer_rad = std::atan(2.7 * 0.04);
-    ref.heading_rad = 0.3;
-    ref.heading_rate_radps = 0.4;
-    const OperatingPoint<double> op = ref.Operating();
-    const test::RiccatiSolution riccati =
-        test::SolveRiccati(ErrorModelA(op, config.vehicle), ErrorModelB(op, config.vehicle),
-                           config.q1_diag.asDiagonal(), config.q2_diag.asDiagonal());
-    entry.W = riccati.W;
-    entry.K = riccati.K;
-    entry.alpha_u = 0.5;
-  }
+// The car-scale turn of test_support.h with Rajamani's sedan (m = 1573 kg, l_f = 1.1 m,
+// C = 160 000 N/rad per axle).
+struct CarTurn : test::CarTurnProblem {
+  CarTurn() { config.slip = SlipModel<double>::FromVehicle(1573, 2873, 1.1, 2.7, 160000, 160000); }
 };
 
 }  // namespace

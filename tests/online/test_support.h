@@ -12,6 +12,7 @@
 
 #include <Eigen/Dense>
 
+#include "online/controller.h"
 #include "online/input_limits.h"
 #include "online/model.h"
 #include "online/prediction.h"
@@ -48,6 +49,31 @@ inline RiccatiSolution SolveRiccati(const StateMatrix<double>& a, const InputMat
   const Eigen::Matrix2d s = q2 + b.transpose() * w * b;
   return {w, -s.ldlt().solve(b.transpose() * w * a)};
 }
+
+/// A car-scale turn: l = 2.7 m, T = 0.05 s, 10 m/s on κ = 0.04 /m (a_y = 4 m/s²) at heading
+/// 0.3 rad, Q1 = I, Q2 = diag(1, 10), and the Riccati entry at its operating point (α_u = 0.5).
+struct CarTurnProblem {
+  ControllerConfig<double> config;
+  ReferenceSample<double> ref;
+  ScheduleEntry<double> entry;
+
+  CarTurnProblem() {
+    config.vehicle = {2.7, 0.05};
+    config.q1_diag = StateVector<double>(1, 1, 1);
+    config.q2_diag = InputVector<double>(1, 10);
+    ref.speed_mps = 10;
+    ref.curvature_per_m = 0.04;
+    ref.steer_rad = std::atan(2.7 * 0.04);
+    ref.heading_rad = 0.3;
+    ref.heading_rate_radps = 0.4;
+    const OperatingPoint<double> op = ref.Operating();
+    const RiccatiSolution riccati = SolveRiccati(ErrorModelA(op, config.vehicle), ErrorModelB(op, config.vehicle),
+                                                 config.q1_diag.asDiagonal(), config.q2_diag.asDiagonal());
+    entry.W = riccati.W;
+    entry.K = riccati.K;
+    entry.alpha_u = 0.5;
+  }
+};
 
 /// A schedule that returns one fixed entry (or kUnavailable); it does not allocate.
 class StubSchedule : public Schedule<double> {
