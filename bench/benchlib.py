@@ -15,8 +15,11 @@ PLANTS = ('kinematic', 'dynamic')
 CONTROLLERS = ('mpc', 'pure-pursuit', 'stanley', 'lqr')
 # The mpc's vehicle.slip_compensation on each plant: the car's own (docs/tracking.md "Slip"). The
 # kinematic car has no slip; the dynamic plant's tyres are the scenario's vehicle data, which the
-# feedforward reads. BENCH_SLIP=none runs the mpc without it on both (the paper's model).
-SLIP_COMPENSATION = {'kinematic': 'none', 'dynamic': os.environ.get('BENCH_SLIP', 'feedforward')}
+# feedforward reads. BENCH_SLIP=none runs the mpc without it on both (the paper's model);
+# BENCH_SLIP and BENCH_SLIP_KINEMATIC set the dynamic and the kinematic plant's (e.g. observer, what
+# the car configurations ship).
+SLIP_COMPENSATION = {'kinematic': os.environ.get('BENCH_SLIP_KINEMATIC', 'none'),
+                     'dynamic': os.environ.get('BENCH_SLIP', 'feedforward')}
 # The car's actuator (docs/tracking.md "Delay and lag"): BENCH_ACTUATOR="DELAY,TAU" gives every run's
 # plant an input delay and a steering lag, which the mpc knows (simulate --actuator); with
 # BENCH_PLANT_ACTUATOR="DELAY,TAU" the plant has those instead (a mismatch). The peers get the same
