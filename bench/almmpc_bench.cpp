@@ -501,8 +501,11 @@ void PrintCarReport() {
       NewtonOptions<double>{}.max_evaluations);
 }
 
-void PrintReport(const LmiFigures& lmi, const GridFigures& grid) {
-  auto r = [](const std::string& name) { return results.count(name) ? results.at(name) : Percentiles{}; };
+Percentiles Measured(const std::string& name) { return results.count(name) ? results.at(name) : Percentiles{}; }
+
+// The step, the ALM iteration and the lookup: medians and p99s, and the step's targets.
+void PrintStepReport() {
+  auto r = Measured;
   const Percentiles gen = r("step_p2/generated"), tab = r("step_p2/table_file");
   const Percentiles warm = r("step_p2/online_lmi_warm"), cold = r("step_p2/online_lmi_cold");
   std::printf("\n=== almmpc performance, one run (medians; p99 in brackets) ===\n");
@@ -558,7 +561,10 @@ void PrintReport(const LmiFigures& lmi, const GridFigures& grid) {
               lg.p99_ns / kLookupBatch);
   std::printf("%-44s %11.1f ns %11.1f ns\n", "lookup, table file", lt.median_ns / kLookupBatch,
               lt.p99_ns / kLookupBatch);
-  // LMI (19) per point, Example 1 (MeasureLmi: cold = no warm start, phase I included).
+}
+
+// LMI (19) per point, Example 1 (MeasureLmi: cold = no warm start, phase I included).
+void PrintLmiReport(const LmiFigures& lmi) {
   std::printf("%-44s %11.2f ms %14s   (%d headings; Ipopt certified %d of %d solves, warm start used %d of %d)\n",
               "LMI per point, CSDP max-margin (cold)", lmi.csdp_ms, "", lmi.points, lmi.certified, 4 * lmi.points,
               lmi.warm_used, 2 * lmi.points);
@@ -578,6 +584,11 @@ void PrintReport(const LmiFigures& lmi, const GridFigures& grid) {
   std::printf("%-44s %13.2fx %14s   <= 3x: %s (warm %.2fx: %s; optima agree to %.1e)\n", "LMI max-margin cold / CSDP",
               mm_ratio, "", Verdict(mm_ratio <= 3.0), mm_warm_ratio, Verdict(mm_warm_ratio <= 3.0),
               lmi.worst_relative_difference);
+}
+
+// The step against the horizon, dense and sparse.
+void PrintHorizonReport() {
+  auto r = Measured;
   std::printf("\nper step against the horizon (ALM, Example 1, HorizonController):\n");
   std::printf("%5s %14s %14s %14s %14s %10s\n", "p", "dense median", "dense p99", "sparse median", "sparse p99",
               "dense/sparse");
@@ -590,6 +601,12 @@ void PrintReport(const LmiFigures& lmi, const GridFigures& grid) {
   const double d64 = r("horizon/dense/64").median_ns, s64 = r("horizon/sparse/64").median_ns;
   std::printf("sparse 128/16 = %.2f (linear growth: <= 8): %s; sparse beats dense at p = 64: %s\n", s128 / s16,
               Verdict(s128 / s16 <= 8.0), Verdict(s64 < d64));
+}
+
+void PrintReport(const LmiFigures& lmi, const GridFigures& grid) {
+  PrintStepReport();
+  PrintLmiReport(lmi);
+  PrintHorizonReport();
   std::printf("\n%-44s %11.2f s  peak RSS %.1f MiB (exit %d)   < 5 s: %s\n",
               "360-point grid + certification, 2 workers", grid.wall_s, grid.peak_rss_kib / 1024.0, grid.exit_code,
               Verdict(grid.wall_s < 5.0 && grid.exit_code == 0));

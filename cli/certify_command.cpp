@@ -24,23 +24,23 @@ struct CertifyCommand {
   CertifyFlags certify;
 };
 
+int RunCertify(const CertifyCommand& cmd) {
+  const Scenario scenario = LoadScenario(cmd.config);
+  const Table table = LoadTable(cmd.table);
+  CheckTableMatchesScenario(table, scenario, cmd.table);
+  const TableCertification c = CertifyTable(table, ParseCertifyFlags(cmd.certify, AllCores()));
+  std::cout << CertificationJson(c).dump(2) << "\n";
+  return c.certified ? kExitOk : kExitNotCertified;
+}
+
 }  // namespace
 
 void RegisterCertify(CLI::App& app) {
-  auto cmd = std::make_shared<CertifyCommand>();
-  CLI::App* sub =
-      app.add_subcommand("certify", "Check LMI (19) between grid points with interpolated decision variables");
-  sub->add_option("--config", cmd->config, "scenario file (JSON) the table must match")->required();
-  sub->add_option("--table", cmd->table, "table file")->required();
+  auto [cmd, sub] = AddSubcommand<CertifyCommand>(
+      app, "certify", "Check LMI (19) between grid points with interpolated decision variables", RunCertify);
+  AddConfigOption(sub, &cmd->config, "scenario file (JSON) the table must match");
+  AddTableOption(sub, &cmd->table);
   AddCertifyOptions(sub, &cmd->certify, "sub-points per cell and axis (default 4)", "linear | cubic (default linear)");
-  Runners()["certify"] = [cmd]() {
-    const Scenario scenario = LoadScenario(cmd->config);
-    const Table table = LoadTable(cmd->table);
-    CheckTableMatchesScenario(table, scenario, cmd->table);
-    const TableCertification c = CertifyTable(table, ParseCertifyFlags(cmd->certify, AllCores()));
-    std::cout << CertificationJson(c).dump(2) << "\n";
-    return c.certified ? kExitOk : kExitNotCertified;
-  };
 }
 
 }  // namespace almmpc::cli

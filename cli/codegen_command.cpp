@@ -27,35 +27,36 @@ struct CodegenCommand {
   std::string scalar = "double";
 };
 
+int RunCodegen(const CodegenCommand& cmd) {
+  const std::string bytes = ReadInputFile(cmd.table, "table");
+  const Table table = ParseTable(ParseJsonText(bytes, cmd.table), cmd.table);
+  CodegenOptions options;
+  options.name = cmd.name;
+  options.interpolation = cmd.interp ? ParseInterpolation(*cmd.interp) : table.CertifiedInterpolation();
+  if (cmd.scalar != "double" && cmd.scalar != "float") {
+    throw InputError("--scalar: \"" + cmd.scalar + "\" is not one of \"double\", \"float\"");
+  }
+  options.scalar = cmd.scalar == "double" ? GeneratedScalar::kDouble : GeneratedScalar::kFloat;
+  options.table_hash = Fnv1a64Hex(bytes);
+  const std::string header = GenerateTableHeader(table, options);
+  if (!std::filesystem::is_directory(cmd.out_dir))
+    throw InputError("--out-dir: " + cmd.out_dir + " is not a directory");
+  const std::string path = (std::filesystem::path(cmd.out_dir) / (cmd.name + ".hpp")).string();
+  WriteFileAtomically(path, header);
+  std::cerr << "almmpc: wrote " << path << "\n";
+  return kExitOk;
+}
+
 }  // namespace
 
 void RegisterCodegen(CLI::App& app) {
-  auto cmd = std::make_shared<CodegenCommand>();
-  CLI::App* sub = app.add_subcommand("codegen", "Emit a dependency-free C++ header with the table and its lookup");
-  sub->add_option("--table", cmd->table, "certified table file")->required();
+  auto [cmd, sub] = AddSubcommand<CodegenCommand>(
+      app, "codegen", "Emit a dependency-free C++ header with the table and its lookup", RunCodegen);
+  AddTableOption(sub, &cmd->table, "certified table file");
   sub->add_option("--name", cmd->name, "C++ identifier of the generated struct (file NAME.hpp)")->required();
   sub->add_option("--out-dir", cmd->out_dir, "directory to write NAME.hpp into")->required();
   sub->add_option("--interp", cmd->interp, "linear | cubic (default: the table's certified interpolation)");
   sub->add_option("--scalar", cmd->scalar, "double | float (default double)");
-  Runners()["codegen"] = [cmd]() {
-    const std::string bytes = ReadInputFile(cmd->table, "table");
-    const Table table = ParseTable(ParseJsonText(bytes, cmd->table), cmd->table);
-    CodegenOptions options;
-    options.name = cmd->name;
-    options.interpolation = cmd->interp ? ParseInterpolation(*cmd->interp) : table.CertifiedInterpolation();
-    if (cmd->scalar != "double" && cmd->scalar != "float") {
-      throw InputError("--scalar: \"" + cmd->scalar + "\" is not one of \"double\", \"float\"");
-    }
-    options.scalar = cmd->scalar == "double" ? GeneratedScalar::kDouble : GeneratedScalar::kFloat;
-    options.table_hash = Fnv1a64Hex(bytes);
-    const std::string header = GenerateTableHeader(table, options);
-    if (!std::filesystem::is_directory(cmd->out_dir))
-      throw InputError("--out-dir: " + cmd->out_dir + " is not a directory");
-    const std::string path = (std::filesystem::path(cmd->out_dir) / (cmd->name + ".hpp")).string();
-    WriteFileAtomically(path, header);
-    std::cerr << "almmpc: wrote " << path << "\n";
-    return kExitOk;
-  };
 }
 
 }  // namespace almmpc::cli

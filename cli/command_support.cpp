@@ -33,6 +33,14 @@ std::map<std::string, std::function<int()>>& Runners() {
   return runners;
 }
 
+void AddConfigOption(CLI::App* sub, std::string* config, const std::string& help) {
+  sub->add_option("--config", *config, help)->required();
+}
+
+void AddTableOption(CLI::App* sub, std::string* table, const std::string& help) {
+  sub->add_option("--table", *table, help)->required();
+}
+
 void AddPointOptions(CLI::App* sub, PointFlags* flags, const std::string& defaults) {
   sub->add_option("--phi", flags->phi_rad, "reference heading φ_d in rad (default 0)");
   sub->add_option("--speed", flags->speed_mps, "reference speed v_d in m/s (default: " + defaults + ")");

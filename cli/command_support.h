@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -24,6 +25,22 @@ namespace almmpc::cli {
 
 /// The runner of each registered subcommand, by name (filled by the Register* functions).
 std::map<std::string, std::function<int()>>& Runners();
+
+/// Adds subcommand `name` to `app`: one `Command`, bound to the subcommand's options and handed to
+/// `run` (registered in Runners() under the same name) once they are parsed. Returns the command,
+/// for its options, and the subcommand.
+template <typename Command>
+std::pair<std::shared_ptr<Command>, CLI::App*> AddSubcommand(CLI::App& app, const std::string& name,
+                                                             const std::string& about, int (*run)(const Command&)) {
+  auto cmd = std::make_shared<Command>();
+  CLI::App* sub = app.add_subcommand(name, about);
+  Runners()[name] = [cmd, run]() { return run(*cmd); };
+  return {cmd, sub};
+}
+
+/// The required input files, named alike by every subcommand: --config, a scenario, and --table.
+void AddConfigOption(CLI::App* sub, std::string* config, const std::string& help = "scenario file (JSON)");
+void AddTableOption(CLI::App* sub, std::string* table, const std::string& help = "table file");
 
 /// Registration of each subcommand (one file each).
 void RegisterLmi(CLI::App& app);

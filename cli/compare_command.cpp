@@ -28,38 +28,38 @@ struct CompareCommand {
   bool no_plot = false;
 };
 
+int RunCompare(const CompareCommand& cmd) {
+  const Scenario scenario = LoadScenarioWith(cmd.config, cmd.solver);
+  const SimulationOptions options = OptionsFor(scenario, cmd.solver.solver, std::nullopt, cmd.seed, cmd.duration_s);
+  ScheduleChoice table_choice;
+  table_choice.table = cmd.table;
+  std::string name;
+  auto table = MakeSchedule(scenario, table_choice, &name);
+  auto online = MakeSchedule(scenario, ScheduleChoice{}, &name);
+  MakeOutDir(cmd.out_dir);
+  const Comparison c = CompareSchedules(scenario, *table, *online, options);
+  nlohmann::json summary = c.summary;
+  ReportOnlineLmi(*online, &summary);
+  if (!cmd.no_plot) {
+    summary["figures"] = PlotComparison(c, cmd.out_dir, scenario.name + ": table vs online LMI");
+  }
+  WriteFileAtomically((std::filesystem::path(cmd.out_dir) / "comparison.json").string(), summary.dump(2) + "\n");
+  std::cout << summary.dump(2) << "\n";
+  return kExitOk;
+}
+
 }  // namespace
 
 void RegisterCompare(CLI::App& app) {
-  auto cmd = std::make_shared<CompareCommand>();
-  CLI::App* sub = app.add_subcommand("compare", "Closed loop with the table vs LMI (19) solved online, same dropouts");
-  sub->add_option("--config", cmd->config, "scenario file (JSON)")->required();
-  sub->add_option("--table", cmd->table, "certified table file")->required();
+  auto [cmd, sub] = AddSubcommand<CompareCommand>(
+      app, "compare", "Closed loop with the table vs LMI (19) solved online, same dropouts", RunCompare);
+  AddConfigOption(sub, &cmd->config);
+  AddTableOption(sub, &cmd->table, "certified table file");
   AddSolverOptions(sub, &cmd->solver);
   sub->add_option("--seed", cmd->seed, "dropout sequence seed (default: scenario's)");
   sub->add_option("--duration", cmd->duration_s, "simulated time in s (default: scenario's)");
   sub->add_option("--out-dir", cmd->out_dir, "output directory")->required();
   sub->add_flag("--no-plot", cmd->no_plot, "skip the figures (gnuplot)");
-  Runners()["compare"] = [cmd]() {
-    const Scenario scenario = LoadScenarioWith(cmd->config, cmd->solver);
-    const SimulationOptions options =
-        OptionsFor(scenario, cmd->solver.solver, std::nullopt, cmd->seed, cmd->duration_s);
-    ScheduleChoice table_choice;
-    table_choice.table = cmd->table;
-    std::string name;
-    auto table = MakeSchedule(scenario, table_choice, &name);
-    auto online = MakeSchedule(scenario, ScheduleChoice{}, &name);
-    MakeOutDir(cmd->out_dir);
-    const Comparison c = CompareSchedules(scenario, *table, *online, options);
-    nlohmann::json summary = c.summary;
-    ReportOnlineLmi(*online, &summary);
-    if (!cmd->no_plot) {
-      summary["figures"] = PlotComparison(c, cmd->out_dir, scenario.name + ": table vs online LMI");
-    }
-    WriteFileAtomically((std::filesystem::path(cmd->out_dir) / "comparison.json").string(), summary.dump(2) + "\n");
-    std::cout << summary.dump(2) << "\n";
-    return kExitOk;
-  };
 }
 
 }  // namespace almmpc::cli

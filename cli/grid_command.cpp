@@ -49,7 +49,7 @@ struct GridCommand {
   std::string config;
   std::string out;
   std::optional<int> phi_points;
-  int threads = 1;
+  int threads = AllCores();
   std::optional<std::string> shard;
   bool allow_infeasible = false;
   bool refine = false;
@@ -139,11 +139,9 @@ int RunGrid(const GridCommand& cmd) {
 }  // namespace
 
 void RegisterGrid(CLI::App& app) {
-  auto cmd = std::make_shared<GridCommand>();
-  cmd->threads = AllCores();
-  CLI::App* sub =
-      app.add_subcommand("grid", "Solve LMI (19) on the scenario's grid, certify it, and write a table file");
-  sub->add_option("--config", cmd->config, "scenario file (JSON)")->required();
+  auto [cmd, sub] = AddSubcommand<GridCommand>(
+      app, "grid", "Solve LMI (19) on the scenario's grid, certify it, and write a table file", RunGrid);
+  AddConfigOption(sub, &cmd->config);
   sub->add_option("--out", cmd->out, "table file to write (atomically)")->required();
   sub->add_option("--phi-points", cmd->phi_points,
                   "number of φ_d grid points on [0, 2π) (default: scenario's grid.phi_points)");
@@ -159,7 +157,6 @@ void RegisterGrid(CLI::App& app) {
                   "scenario's grid.heading, auto)");
   AddCertifyOptions(sub, &cmd->certify, "sampled certification: sub-points per cell and axis (default 4)",
                     "interpolation certified: linear | cubic (default linear)");
-  Runners()["grid"] = [cmd]() { return RunGrid(*cmd); };
 }
 
 }  // namespace almmpc::cli

@@ -45,42 +45,43 @@ nlohmann::json LmiSolutionJson(const LmiSolution& s) {
   return j;
 }
 
+int RunLmi(const LmiCommand& cmd) {
+  Scenario scenario = LoadScenario(cmd.config);
+  if (cmd.objective) scenario.lmi.objective = ParseLmiObjective(*cmd.objective);
+  if (cmd.multiplier) scenario.lmi.multiplier = ParseMultiplier(*cmd.multiplier);
+  if (!std::isfinite(cmd.at.phi_rad)) throw InputError("--phi: must be finite");
+  OperatingPoint<double> op = scenario.DefaultOperatingPoint(cmd.at.phi_rad);
+  if (cmd.at.speed_mps) {
+    if (!(std::isfinite(*cmd.at.speed_mps) && *cmd.at.speed_mps > 0)) throw InputError("--speed: must be > 0");
+    op.speed_mps = *cmd.at.speed_mps;
+  }
+  if (cmd.at.steer_rad) {
+    if (!(std::isfinite(*cmd.at.steer_rad) && std::abs(*cmd.at.steer_rad) < 1.5)) {
+      throw InputError("--steer: |δ_d| must be below 1.5 rad");
+    }
+    op.steer_rad = *cmd.at.steer_rad;
+  }
+  BarrierSolver solver;
+  const LmiSolution s = SolveLmiAt(scenario, op, solver);
+  nlohmann::json j = LmiSolutionJson(s);
+  j["phi_rad"] = op.heading_rad;
+  j["speed_mps"] = op.speed_mps;
+  j["steer_rad"] = op.steer_rad;
+  j["objective"] = ToString(scenario.lmi.objective);
+  j["multiplier"] = ToString(scenario.lmi.multiplier);
+  std::cout << j.dump(2) << "\n";
+  return s.status == LmiStatus::kFeasible ? kExitOk : kExitInfeasible;
+}
+
 }  // namespace
 
 void RegisterLmi(CLI::App& app) {
-  auto cmd = std::make_shared<LmiCommand>();
-  CLI::App* sub = app.add_subcommand("lmi", "Solve LMI (19) at one operating point and print the solution as JSON");
-  sub->add_option("--config", cmd->config, "scenario file (JSON)")->required();
+  auto [cmd, sub] = AddSubcommand<LmiCommand>(
+      app, "lmi", "Solve LMI (19) at one operating point and print the solution as JSON", RunLmi);
+  AddConfigOption(sub, &cmd->config);
   AddPointOptions(sub, &cmd->at, "the reference's at φ_d");
   sub->add_option("--objective", cmd->objective, "analytic-center | max-margin | min-alpha (default: scenario's)");
   sub->add_option("--multiplier", cmd->multiplier, "identity | scalar (default: scenario's)");
-  Runners()["lmi"] = [cmd]() {
-    Scenario scenario = LoadScenario(cmd->config);
-    if (cmd->objective) scenario.lmi.objective = ParseLmiObjective(*cmd->objective);
-    if (cmd->multiplier) scenario.lmi.multiplier = ParseMultiplier(*cmd->multiplier);
-    if (!std::isfinite(cmd->at.phi_rad)) throw InputError("--phi: must be finite");
-    OperatingPoint<double> op = scenario.DefaultOperatingPoint(cmd->at.phi_rad);
-    if (cmd->at.speed_mps) {
-      if (!(std::isfinite(*cmd->at.speed_mps) && *cmd->at.speed_mps > 0)) throw InputError("--speed: must be > 0");
-      op.speed_mps = *cmd->at.speed_mps;
-    }
-    if (cmd->at.steer_rad) {
-      if (!(std::isfinite(*cmd->at.steer_rad) && std::abs(*cmd->at.steer_rad) < 1.5)) {
-        throw InputError("--steer: |δ_d| must be below 1.5 rad");
-      }
-      op.steer_rad = *cmd->at.steer_rad;
-    }
-    BarrierSolver solver;
-    const LmiSolution s = SolveLmiAt(scenario, op, solver);
-    nlohmann::json j = LmiSolutionJson(s);
-    j["phi_rad"] = op.heading_rad;
-    j["speed_mps"] = op.speed_mps;
-    j["steer_rad"] = op.steer_rad;
-    j["objective"] = ToString(scenario.lmi.objective);
-    j["multiplier"] = ToString(scenario.lmi.multiplier);
-    std::cout << j.dump(2) << "\n";
-    return s.status == LmiStatus::kFeasible ? kExitOk : kExitInfeasible;
-  };
 }
 
 }  // namespace almmpc::cli

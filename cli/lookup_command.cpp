@@ -31,53 +31,52 @@ nlohmann::json RowMajor(const double* v) {
   return MatrixToJson(Eigen::Map<const Eigen::Matrix<double, Rows, Cols, Eigen::RowMajor>>(v));
 }
 
+int RunLookup(const LookupCommand& cmd) {
+  const Table table = LoadTable(cmd.table);
+  if (table.shard) throw InputError(cmd.table + ": is one shard of a grid; merge the shards first");
+  const Interpolation interpolation = cmd.interp ? ParseInterpolation(*cmd.interp) : table.CertifiedInterpolation();
+  const bool certified = table.CertifiedFor(interpolation);
+  const std::vector<double> values = table.InterpolationValues();
+  const std::vector<std::uint8_t> feasible = table.FeasibleFlags();
+  const std::vector<double>* cells = certified ? &table.certification->cell_max_eig : nullptr;
+  const double speed = cmd.at.speed_mps.value_or(table.speed.min), steer = cmd.at.steer_rad.value_or(table.steer.min);
+  for (const auto& [name, value] :
+       {std::pair<const char*, double>{"--phi", cmd.at.phi_rad}, {"--speed", speed}, {"--steer", steer}}) {
+    if (!std::isfinite(value)) throw InputError(std::string(name) + ": must be a finite number");
+  }
+  const TableLookupResult<double> r =
+      LookupTable(table.View(values, feasible, cells, interpolation), cmd.at.phi_rad, speed, steer);
+  nlohmann::json out;
+  out["table"] = cmd.table;
+  out["heading"] = ToString(table.heading);
+  out["interp"] = ToString(interpolation);
+  out["certified"] = certified;
+  out["at"] = {{"phi_rad", cmd.at.phi_rad}, {"speed_mps", speed}, {"steer_rad", steer}};
+  const double wbar[9] = {r.x[0], r.x[1], r.x[2], r.x[1], r.x[3], r.x[4], r.x[2], r.x[4], r.x[5]};
+  out["Wbar"] = RowMajor<3, 3>(wbar);
+  out["Sbar"] = RowMajor<2, 3>(r.x + kValueSbar);
+  out["nu"] = r.x[kValueNu];
+  out["multiplier_m"] = r.x[kValueM];
+  if (r.valid) {
+    out["W"] = RowMajor<3, 3>(r.W);
+    out["K"] = RowMajor<2, 3>(r.K);
+    out["alpha_u"] = r.alpha_u;
+    out["max_eig"] = r.max_eig;
+  }
+  out["clamped"] = r.clamped;
+  out["valid"] = r.valid && certified;
+  std::cout << out.dump(2) << "\n";
+  return r.valid && certified ? kExitOk : kExitNotCertified;
+}
+
 }  // namespace
 
 void RegisterLookup(CLI::App& app) {
-  auto cmd = std::make_shared<LookupCommand>();
-  CLI::App* sub =
-      app.add_subcommand("lookup", "Print, as JSON, what the controller reads from a table at one operating point");
-  sub->add_option("--table", cmd->table, "table file")->required();
+  auto [cmd, sub] = AddSubcommand<LookupCommand>(
+      app, "lookup", "Print, as JSON, what the controller reads from a table at one operating point", RunLookup);
+  AddTableOption(sub, &cmd->table);
   AddPointOptions(sub, &cmd->at, "the table's lowest");
   sub->add_option("--interp", cmd->interp, "linear | cubic (default: the table's certified interpolation)");
-  Runners()["lookup"] = [cmd]() {
-    const Table table = LoadTable(cmd->table);
-    if (table.shard) throw InputError(cmd->table + ": is one shard of a grid; merge the shards first");
-    const Interpolation interpolation = cmd->interp ? ParseInterpolation(*cmd->interp) : table.CertifiedInterpolation();
-    const bool certified = table.CertifiedFor(interpolation);
-    const std::vector<double> values = table.InterpolationValues();
-    const std::vector<std::uint8_t> feasible = table.FeasibleFlags();
-    const std::vector<double>* cells = certified ? &table.certification->cell_max_eig : nullptr;
-    const double speed = cmd->at.speed_mps.value_or(table.speed.min),
-                 steer = cmd->at.steer_rad.value_or(table.steer.min);
-    for (const auto& [name, value] :
-         {std::pair<const char*, double>{"--phi", cmd->at.phi_rad}, {"--speed", speed}, {"--steer", steer}}) {
-      if (!std::isfinite(value)) throw InputError(std::string(name) + ": must be a finite number");
-    }
-    const TableLookupResult<double> r =
-        LookupTable(table.View(values, feasible, cells, interpolation), cmd->at.phi_rad, speed, steer);
-    nlohmann::json out;
-    out["table"] = cmd->table;
-    out["heading"] = ToString(table.heading);
-    out["interp"] = ToString(interpolation);
-    out["certified"] = certified;
-    out["at"] = {{"phi_rad", cmd->at.phi_rad}, {"speed_mps", speed}, {"steer_rad", steer}};
-    const double wbar[9] = {r.x[0], r.x[1], r.x[2], r.x[1], r.x[3], r.x[4], r.x[2], r.x[4], r.x[5]};
-    out["Wbar"] = RowMajor<3, 3>(wbar);
-    out["Sbar"] = RowMajor<2, 3>(r.x + kValueSbar);
-    out["nu"] = r.x[kValueNu];
-    out["multiplier_m"] = r.x[kValueM];
-    if (r.valid) {
-      out["W"] = RowMajor<3, 3>(r.W);
-      out["K"] = RowMajor<2, 3>(r.K);
-      out["alpha_u"] = r.alpha_u;
-      out["max_eig"] = r.max_eig;
-    }
-    out["clamped"] = r.clamped;
-    out["valid"] = r.valid && certified;
-    std::cout << out.dump(2) << "\n";
-    return r.valid && certified ? kExitOk : kExitNotCertified;
-  };
 }
 
 }  // namespace almmpc::cli

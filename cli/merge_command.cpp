@@ -25,29 +25,29 @@ struct MergeCommand {
   CertifyFlags certify;
 };
 
+int RunMerge(const MergeCommand& cmd) {
+  CheckOutputFile(cmd.out);
+  std::vector<Table> tables;
+  for (const auto& path : cmd.shards) tables.push_back(LoadTable(path));
+  Table merged = MergeTables(tables, cmd.shards);
+  merged.certification = CertifyTable(merged, ParseCertifyFlags(cmd.certify, AllCores()));
+  SaveTable(merged, cmd.out);
+  nlohmann::json summary = CertificationJson(*merged.certification);
+  summary["table"] = cmd.out;
+  summary["points"] = merged.points.size();
+  std::cout << summary.dump(2) << "\n";
+  return merged.certification->certified ? kExitOk : kExitNotCertified;
+}
+
 }  // namespace
 
 void RegisterMerge(CLI::App& app) {
-  auto cmd = std::make_shared<MergeCommand>();
-  CLI::App* sub =
-      app.add_subcommand("merge", "Combine shard tables into the full table (the bytes of the unsharded run)");
+  auto [cmd, sub] = AddSubcommand<MergeCommand>(
+      app, "merge", "Combine shard tables into the full table (the bytes of the unsharded run)", RunMerge);
   sub->add_option("shards", cmd->shards, "shard table files")->required();
   sub->add_option("--out", cmd->out, "merged table file")->required();
   AddCertifyOptions(sub, &cmd->certify, "certification sub-points (as given to grid; default 4)",
                     "interpolation certified (as given to grid; default linear)");
-  Runners()["merge"] = [cmd]() {
-    CheckOutputFile(cmd->out);
-    std::vector<Table> tables;
-    for (const auto& path : cmd->shards) tables.push_back(LoadTable(path));
-    Table merged = MergeTables(tables, cmd->shards);
-    merged.certification = CertifyTable(merged, ParseCertifyFlags(cmd->certify, AllCores()));
-    SaveTable(merged, cmd->out);
-    nlohmann::json summary = CertificationJson(*merged.certification);
-    summary["table"] = cmd->out;
-    summary["points"] = merged.points.size();
-    std::cout << summary.dump(2) << "\n";
-    return merged.certification->certified ? kExitOk : kExitNotCertified;
-  };
 }
 
 }  // namespace almmpc::cli

@@ -52,12 +52,91 @@ ActuatorModel<double> ParseActuator(const std::string& flag, const std::string& 
   return m;
 }
 
+// The scenario with the command's overrides of its controller, reference input and actuators.
+Scenario ScenarioFor(const SimulateCommand& cmd) {
+  Scenario s = LoadScenarioWith(cmd.config, cmd.solver);
+  if (cmd.slip_compensation) s.slip_compensation = ParseSlipCompensation(*cmd.slip_compensation);
+  if (cmd.observer_time_constant_s) {
+    const double tau = *cmd.observer_time_constant_s;
+    if (!(tau > 0 && tau <= ObserverSettings<double>::kMaxTimeConstantS))
+      throw InputError("--observer-time-constant: must be > 0 and <= " +
+                       std::to_string(static_cast<int>(ObserverSettings<double>::kMaxTimeConstantS)) + " s");
+    s.observer_time_constant_s = tau;
+  }
+  if (cmd.reference_input) s.reference_input = ParseReferenceInput(*cmd.reference_input);
+  if (cmd.dropout_rule && !EnumFromName(*cmd.dropout_rule, kDropoutRuleNames, &s.dropout_rule))
+    throw InputError("--dropout-rule: \"" + *cmd.dropout_rule + "\" is not one of zero, predict, plan");
+  if (cmd.actuator) s.actuator = ParseActuator("--actuator", *cmd.actuator, s.vehicle.sample_time_s);
+  if (cmd.plant_actuator) {
+    const ActuatorModel<double> m = ParseActuator("--plant-actuator", *cmd.plant_actuator, s.vehicle.sample_time_s);
+    s.simulation.input_delay_s = m.input_delay_s;
+    s.simulation.steer_time_constant_s = m.steer_time_constant_s;
+  }
+  return s;
+}
+
+// The run's options: the scenario's, with the command's plant, controller, channel and gains.
+SimulationOptions SimulationOptionsFor(const SimulateCommand& cmd, const Scenario& scenario) {
+  SimulationOptions o = OptionsFor(scenario, cmd.solver.solver, cmd.plant, cmd.seed, cmd.duration_s);
+  o.controller = ParseControllerKind(cmd.controller);
+  if (const auto& p = cmd.channel_success_probability) {
+    if (!(std::isfinite(*p) && *p >= 0 && *p <= 1)) throw InputError("--success-probability: must be in [0, 1]");
+    o.channel_success_probability = *p;
+  }
+  for (const std::string& g : cmd.gains) SetBaselineGain(g, &o.baseline_gains);
+  CheckBaselineGains(o.baseline_gains);
+  if (!cmd.gains.empty() && o.controller == ControllerKind::kMpc)
+    throw InputError("--gain: sets a baseline's gains; the mpc's are the scenario's weights");
+  return o;
+}
+
+int RunSimulate(const SimulateCommand& cmd) {
+  const Scenario scenario = ScenarioFor(cmd);
+  const SimulationOptions options = SimulationOptionsFor(cmd, scenario);
+  std::string name;
+  const CoverageCheck coverage{!cmd.allow_outside_table, options.duration_s};
+  auto schedule = MakeSchedule(scenario, cmd.schedule, &name, coverage);
+  MakeOutDir(cmd.out_dir);
+  const SimulationResult r = Simulate(scenario, *schedule, options);
+  nlohmann::json summary = r.summary;
+  summary["schedule"] = name;
+  summary["scenario"] = scenario.name;
+  summary["reference_input"] = ToString(scenario.reference_input);
+  summary["slip_compensation"] =
+      ToString(options.controller == ControllerKind::kMpc ? scenario.slip_compensation : SlipCompensation::kNone);
+  const bool compensates = options.controller == ControllerKind::kMpc;
+  summary["controller_actuator"] = {
+      {"input_delay_s", compensates ? scenario.actuator.input_delay_s : 0.0},
+      {"steer_time_constant_s", compensates ? scenario.actuator.steer_time_constant_s : 0.0}};
+  ReportOnlineLmi(*schedule, &summary);
+  WriteFileAtomically((std::filesystem::path(cmd.out_dir) / "trace.csv").string(), TraceCsv(r.trace));
+  if (!cmd.no_plot) {
+    summary["figures"] = PlotSimulation(
+        r, cmd.out_dir,
+        scenario.name + " (" + name + ", " +
+            (options.controller == ControllerKind::kMpc ? std::string(SolverName(options.solver))
+                                                        : std::string(ControllerName(options.controller))) +
+            ")",
+        scenario.vehicle.wheelbase_m);
+  }
+  WriteFileAtomically((std::filesystem::path(cmd.out_dir) / "summary.json").string(), summary.dump(2) + "\n");
+  std::cout << summary.dump(2) << "\n";
+  if (!summary["failed"].get<bool>()) return kExitOk;
+  std::cerr << "almmpc: simulate: the run failed (" << summary["end"].get<std::string>() << "): "
+            << (summary["aborted"].is_object()
+                    ? summary["aborted"]["reason"].get<std::string>() +
+                          " at t = " + std::to_string(summary["aborted"]["t_s"].get<double>()) + " s"
+                    : "the vehicle did not reach the track's end or a lap within the run's duration")
+            << (cmd.allow_failure ? " (--allow-failure: exit 0)" : "") << "\n";
+  return cmd.allow_failure ? kExitOk : kExitRunFailed;
+}
+
 }  // namespace
 
 void RegisterSimulate(CLI::App& app) {
-  auto cmd = std::make_shared<SimulateCommand>();
-  CLI::App* sub = app.add_subcommand("simulate", "Closed-loop simulation; writes trace.csv, summary.json, figure.png");
-  sub->add_option("--config", cmd->config, "scenario file (JSON)")->required();
+  auto [cmd, sub] = AddSubcommand<SimulateCommand>(
+      app, "simulate", "Closed-loop simulation; writes trace.csv, summary.json, figure.png", RunSimulate);
+  AddConfigOption(sub, &cmd->config);
   AddScheduleOptions(sub, &cmd->schedule, true);
   AddSolverOptions(sub, &cmd->solver);
   sub->add_option("--plant", cmd->plant, "linear | kinematic | dynamic (default: scenario's)");
@@ -95,78 +174,6 @@ void RegisterSimulate(CLI::App& app) {
       "zero | predict | plan: the mpc's dropout.rule on a lost measurement (default: scenario's, else zero, "
       "the paper's)");
   sub->add_option("--gain", cmd->gains, "a baseline gain NAME=VALUE (repeatable; docs/benchmark.md lists the names)");
-  Runners()["simulate"] = [cmd]() {
-    const Scenario scenario = [&] {
-      Scenario s = LoadScenarioWith(cmd->config, cmd->solver);
-      if (cmd->slip_compensation) s.slip_compensation = ParseSlipCompensation(*cmd->slip_compensation);
-      if (cmd->observer_time_constant_s) {
-        const double tau = *cmd->observer_time_constant_s;
-        if (!(tau > 0 && tau <= ObserverSettings<double>::kMaxTimeConstantS))
-          throw InputError("--observer-time-constant: must be > 0 and <= 60 s");
-        s.observer_time_constant_s = tau;
-      }
-      if (cmd->reference_input) s.reference_input = ParseReferenceInput(*cmd->reference_input);
-      if (cmd->dropout_rule && !EnumFromName(*cmd->dropout_rule, kDropoutRuleNames, &s.dropout_rule))
-        throw InputError("--dropout-rule: \"" + *cmd->dropout_rule + "\" is not one of zero, predict, plan");
-      if (cmd->actuator) s.actuator = ParseActuator("--actuator", *cmd->actuator, s.vehicle.sample_time_s);
-      if (cmd->plant_actuator) {
-        const ActuatorModel<double> m =
-            ParseActuator("--plant-actuator", *cmd->plant_actuator, s.vehicle.sample_time_s);
-        s.simulation.input_delay_s = m.input_delay_s;
-        s.simulation.steer_time_constant_s = m.steer_time_constant_s;
-      }
-      return s;
-    }();
-    const SimulationOptions options = [&] {
-      SimulationOptions o = OptionsFor(scenario, cmd->solver.solver, cmd->plant, cmd->seed, cmd->duration_s);
-      o.controller = ParseControllerKind(cmd->controller);
-      if (const auto& p = cmd->channel_success_probability) {
-        if (!(std::isfinite(*p) && *p >= 0 && *p <= 1)) throw InputError("--success-probability: must be in [0, 1]");
-        o.channel_success_probability = *p;
-      }
-      for (const std::string& g : cmd->gains) SetBaselineGain(g, &o.baseline_gains);
-      CheckBaselineGains(o.baseline_gains);
-      if (!cmd->gains.empty() && o.controller == ControllerKind::kMpc)
-        throw InputError("--gain: sets a baseline's gains; the mpc's are the scenario's weights");
-      return o;
-    }();
-    std::string name;
-    const CoverageCheck coverage{!cmd->allow_outside_table, options.duration_s};
-    auto schedule = MakeSchedule(scenario, cmd->schedule, &name, coverage);
-    MakeOutDir(cmd->out_dir);
-    const SimulationResult r = Simulate(scenario, *schedule, options);
-    nlohmann::json summary = r.summary;
-    summary["schedule"] = name;
-    summary["scenario"] = scenario.name;
-    summary["reference_input"] = ToString(scenario.reference_input);
-    summary["slip_compensation"] =
-        ToString(options.controller == ControllerKind::kMpc ? scenario.slip_compensation : SlipCompensation::kNone);
-    const bool compensates = options.controller == ControllerKind::kMpc;
-    summary["controller_actuator"] = {
-        {"input_delay_s", compensates ? scenario.actuator.input_delay_s : 0.0},
-        {"steer_time_constant_s", compensates ? scenario.actuator.steer_time_constant_s : 0.0}};
-    ReportOnlineLmi(*schedule, &summary);
-    WriteFileAtomically((std::filesystem::path(cmd->out_dir) / "trace.csv").string(), TraceCsv(r.trace));
-    if (!cmd->no_plot) {
-      summary["figures"] = PlotSimulation(
-          r, cmd->out_dir,
-          scenario.name + " (" + name + ", " +
-              (options.controller == ControllerKind::kMpc ? std::string(SolverName(options.solver))
-                                                          : std::string(ControllerName(options.controller))) +
-              ")",
-          scenario.vehicle.wheelbase_m);
-    }
-    WriteFileAtomically((std::filesystem::path(cmd->out_dir) / "summary.json").string(), summary.dump(2) + "\n");
-    std::cout << summary.dump(2) << "\n";
-    if (!summary["failed"].get<bool>()) return kExitOk;
-    std::cerr << "almmpc: simulate: the run failed (" << summary["end"].get<std::string>() << "): "
-              << (summary["aborted"].is_object()
-                      ? summary["aborted"]["reason"].get<std::string>() +
-                            " at t = " + std::to_string(summary["aborted"]["t_s"].get<double>()) + " s"
-                      : "the vehicle did not reach the track's end or a lap within the run's duration")
-              << (cmd->allow_failure ? " (--allow-failure: exit 0)" : "") << "\n";
-    return cmd->allow_failure ? kExitOk : kExitRunFailed;
-  };
 }
 
 }  // namespace almmpc::cli

@@ -47,30 +47,31 @@ struct StepCommand {
   SolverChoice solver;
 };
 
+int RunStep(const StepCommand& cmd) {
+  const Scenario scenario = LoadScenarioWith(cmd.config, cmd.solver);
+  const SolverKind solver = cmd.solver.solver ? ParseSolverKind(*cmd.solver.solver) : scenario.solver;
+  const std::array<double, 3> error = ParseError(cmd.error);
+  if (!std::isfinite(cmd.phi_rad)) throw InputError("--phi: must be finite");
+  std::string name;
+  auto schedule = MakeSchedule(scenario, cmd.schedule, &name);
+  nlohmann::json j = StepReport(scenario, *schedule, solver, cmd.phi_rad, error);
+  j["schedule"] = name;
+  ReportOnlineLmi(*schedule, &j);
+  std::cout << j.dump(2) << "\n";
+  return j["status"] == "ok" ? kExitOk : kExitStepNotOk;
+}
+
 }  // namespace
 
 void RegisterStep(CLI::App& app) {
-  auto cmd = std::make_shared<StepCommand>();
-  CLI::App* sub = app.add_subcommand("step", "One controller step at heading phi and error x; prints JSON");
-  sub->add_option("--config", cmd->config, "scenario file (JSON)")->required();
+  auto [cmd, sub] =
+      AddSubcommand<StepCommand>(app, "step", "One controller step at heading phi and error x; prints JSON", RunStep);
+  AddConfigOption(sub, &cmd->config);
   AddScheduleOptions(sub, &cmd->schedule, true);
   sub->add_option("--phi", cmd->phi_rad, "reference heading φ_d (rad)")->required();
   sub->add_option("--error", cmd->error, "tracking error x,y,theta (use --error=-0.1,-0.2,0.2 for negatives)")
       ->required();
   AddSolverOptions(sub, &cmd->solver);
-  Runners()["step"] = [cmd]() {
-    const Scenario scenario = LoadScenarioWith(cmd->config, cmd->solver);
-    const SolverKind solver = cmd->solver.solver ? ParseSolverKind(*cmd->solver.solver) : scenario.solver;
-    const std::array<double, 3> error = ParseError(cmd->error);
-    if (!std::isfinite(cmd->phi_rad)) throw InputError("--phi: must be finite");
-    std::string name;
-    auto schedule = MakeSchedule(scenario, cmd->schedule, &name);
-    nlohmann::json j = StepReport(scenario, *schedule, solver, cmd->phi_rad, error);
-    j["schedule"] = name;
-    ReportOnlineLmi(*schedule, &j);
-    std::cout << j.dump(2) << "\n";
-    return j["status"] == "ok" ? kExitOk : kExitStepNotOk;
-  };
 }
 
 }  // namespace almmpc::cli

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <initializer_list>
 #include <limits>
 
 #include <Eigen/Core>
@@ -94,15 +95,12 @@ int EigenvaluesBelow(const Diagonal& a, const OffDiagonal& b, int n, Scalar x) {
 template <typename Scalar>
 class NormEstimator {
  public:
-  using Vector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
-  explicit NormEstimator(int horizon)
-      : horizon_(horizon),
-        n_(kInputDim * horizon),
-        basis_(n_, n_),
-        alpha_(n_),
-        beta_(n_),
-        w_(n_),
-        z_(kStateDim * (horizon + 1)) {}
+  using Vector = Eigen::VectorX<Scalar>;
+  explicit NormEstimator(int horizon) : horizon_(horizon), n_(kInputDim * horizon) {
+    basis_.resize(n_, n_);  // the Krylov basis, 2p vectors at most
+    for (Vector* v : {&alpha_, &beta_, &w_}) v->resize(n_);
+    z_.resize(kStateDim * (horizon + 1));
+  }
 
   int horizon() const { return horizon_; }
 
@@ -162,7 +160,7 @@ class NormEstimator {
   }
 
   int horizon_, n_;
-  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> basis_;
+  Eigen::MatrixX<Scalar> basis_;
   Vector alpha_, beta_, w_, z_;
 };
 

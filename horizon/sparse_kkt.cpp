@@ -22,7 +22,13 @@ SparseHorizonAlm::SparseHorizonAlm(int horizon)
     : horizon_(horizon), nu_(kInputDim * horizon), nx_(kStateDim * horizon), n_(nu_ + 2 * nx_) {
   if (horizon < 1)
     throw std::invalid_argument("SparseHorizonAlm: the horizon must be at least 1, got " + std::to_string(horizon));
-  // Upper triangle of K, column by column, rows ascending (u block, then x, then ν).
+  BuildUpperPattern();
+  BuildFullPattern();
+  AnalyseAndAllocate();
+}
+
+// Upper triangle of K, column by column, rows ascending (u block, then x, then ν).
+void SparseHorizonAlm::BuildUpperPattern() {
   ap_.assign(n_ + 1, 0);
   ai_.clear();
   auto entry = [&](int row) { ai_.push_back(row); };
@@ -60,8 +66,11 @@ SparseHorizonAlm::SparseHorizonAlm(int horizon)
   ap_[n_] = static_cast<int>(ai_.size());
   ax_.assign(ai_.size(), 0.0);
   ax0_.assign(ai_.size(), 0.0);
-  // The full symmetric pattern (LDL with a permutation reads the upper triangle of PKPᵀ, which
-  // draws on both triangles of K); rows come out sorted because columns are visited in order.
+}
+
+// The full symmetric pattern (LDL with a permutation reads the upper triangle of PKPᵀ, which
+// draws on both triangles of K); rows come out sorted because columns are visited in order.
+void SparseHorizonAlm::BuildFullPattern() {
   std::vector<std::vector<int>> rows(n_), sources(n_);
   for (int j = 0; j < n_; ++j) {
     for (int p = ap_[j]; p < ap_[j + 1]; ++p) {
@@ -82,7 +91,10 @@ SparseHorizonAlm::SparseHorizonAlm(int horizon)
   }
   kp_[n_] = static_cast<int>(ki_.size());
   kx_.assign(ki_.size(), 0.0);
-  // AMD ordering and the symbolic factorisation, once.
+}
+
+// AMD ordering and the symbolic factorisation, once; then the buffers of the step.
+void SparseHorizonAlm::AnalyseAndAllocate() {
   perm_.assign(n_, 0);
   perm_inv_.assign(n_, 0);
   double control[AMD_CONTROL], info[AMD_INFO];

@@ -48,6 +48,12 @@ class SparseHorizonAlm {
   int XIndex(int step) const { return nu_ + kStateDim * (step - 1); }         // x_step, step 1…p
   int NuIndex(int step) const { return nu_ + nx_ + kStateDim * (step - 1); }  // ν_step, step 1…p
   void Multiply(const double* in, double* out) const;                         // K₀ in (the unregularised matrix)
+  // The constructor's three parts: the upper triangle of K's pattern (ap_, ai_, and where R and W
+  // enter it), the full symmetric pattern (kp_, ki_, k_source_), and AMD with LDL's symbolic
+  // factorisation and every buffer of the step.
+  void BuildUpperPattern();
+  void BuildFullPattern();
+  void AnalyseAndAllocate();
   bool Prepare(const StateVector<double>& x);
 
   int horizon_, nu_, nx_, n_;

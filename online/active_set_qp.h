@@ -33,6 +33,54 @@ struct QpResult {
   int iterations{0};        ///< active-set changes.
 };
 
+namespace internal {
+
+/// The direction of adding row p, from w = G⁻¹c_p: r = −(C_A G⁻¹C_Aᵀ)⁻¹C_A w (in `s`, formed and
+/// factorised here) and z = w + G⁻¹C_Aᵀ r (z = w on entry). False when C_A G⁻¹C_Aᵀ is not positive
+/// definite.
+template <int N, typename Scalar, typename Rows>
+bool DualStepDirection(const Rows& rows, const QpResult<N, Scalar>& result, const Eigen::Matrix<Scalar, N, N>& g_inv_c,
+                       const Eigen::Matrix<Scalar, N, 1>& w, Eigen::Matrix<Scalar, N, N>* s,
+                       Eigen::Matrix<Scalar, N, 1>* r, Eigen::Matrix<Scalar, N, 1>* z) {
+  const int q = result.active_count;
+  if (q == 0) return true;
+  for (int k = 0; k < q; ++k)
+    for (int l = 0; l <= k; ++l) (*s)(k, l) = rows.Apply(result.active[k], g_inv_c.col(l));
+  if (!CholeskyInPlace(*s, q)) return false;
+  for (int k = 0; k < q; ++k) (*r)(k) = -rows.Apply(result.active[k], w);
+  CholeskySolveInPlace(*s, *r, q);
+  for (int k = 0; k < q; ++k) z->noalias() += (*r)(k)*g_inv_c.col(k);
+  return true;
+}
+
+/// The partial step t₁ = min_{r_j<0} μ_j/(−r_j) (+∞ when no multiplier falls) and the row j that
+/// leaves at it.
+template <int N, typename Scalar>
+Scalar PartialStep(const QpResult<N, Scalar>& result, const Eigen::Matrix<Scalar, N, 1>& r, int* leaving) {
+  Scalar partial_step = std::numeric_limits<Scalar>::infinity();
+  for (int k = 0; k < result.active_count; ++k) {
+    if (r(k) < Scalar(0)) {
+      const Scalar t = result.multipliers[k] / -r(k);
+      if (t < partial_step) partial_step = t, *leaving = k;
+    }
+  }
+  return partial_step;
+}
+
+/// Removes active row k, with its multiplier and its column of G⁻¹C_Aᵀ.
+template <int N, typename Scalar>
+void DropActiveRow(int k, QpResult<N, Scalar>* result, Eigen::Matrix<Scalar, N, N>* g_inv_c) {
+  int& q = result->active_count;
+  for (; k + 1 < q; ++k) {
+    result->active[k] = result->active[k + 1];
+    result->multipliers[k] = result->multipliers[k + 1];
+    g_inv_c->col(k) = g_inv_c->col(k + 1);
+  }
+  --q;
+}
+
+}  // namespace internal
+
 /// min ½UᵀGU + aᵀU subject to c_iᵀU ≥ b_i (the rows of `rows`), G ≻ 0 (N×N).
 /// On entry *u is the unconstrained minimiser −G⁻¹a; `solve_g(v)` overwrites an N-vector v with
 /// G⁻¹v (the caller's factorisation). The dual method keeps the KKT stationarity
@@ -83,30 +131,17 @@ QpResult<N, Scalar> RefineWithConstraints(const Rows& rows, SolveG&& solve_g, Ei
     const Vector c_p = w;
     solve_g(w);
     Vector r = Vector::Zero(), z = w;
-    if (q > 0) {
-      for (int k = 0; k < q; ++k)
-        for (int l = 0; l <= k; ++l) s(k, l) = rows.Apply(result.active[k], g_inv_c.col(l));
-      if (!internal::CholeskyInPlace(s, q)) {  // cannot happen for independent rows
-        result.status = QpStatus::kIterationLimit;
-        return result;
-      }
-      for (int k = 0; k < q; ++k) r(k) = -rows.Apply(result.active[k], w);
-      internal::CholeskySolveInPlace(s, r, q);
-      for (int k = 0; k < q; ++k) z.noalias() += r(k) * g_inv_c.col(k);
+    if (!internal::DualStepDirection(rows, result, g_inv_c, w, &s, &r, &z)) {  // cannot happen for independent rows
+      result.status = QpStatus::kIterationLimit;
+      return result;
     }
     // c_pᵀz = c_pᵀG⁻¹c_p − (C_A w)ᵀ(C_A G⁻¹C_Aᵀ)⁻¹(C_A w) ≥ 0, zero when c_p ∈ span C_A.
     const Scalar curvature = c_p.dot(z);
     const bool dependent = !(curvature > Scalar(1e3) * eps * c_p.dot(w));
     const Scalar inf = std::numeric_limits<Scalar>::infinity();
     const Scalar full_step = dependent ? inf : (rows.rows[p].bound - rows.Apply(p, *u)) / curvature;
-    Scalar partial_step = inf;
     int leaving = -1;
-    for (int k = 0; k < q; ++k) {
-      if (r(k) < Scalar(0)) {
-        const Scalar t = result.multipliers[k] / -r(k);
-        if (t < partial_step) partial_step = t, leaving = k;
-      }
-    }
+    const Scalar partial_step = internal::PartialStep(result, r, &leaving);
     const Scalar step = std::min(full_step, partial_step);
     if (!(step < inf)) {
       result.status = QpStatus::kInfeasible;
@@ -127,12 +162,7 @@ QpResult<N, Scalar> RefineWithConstraints(const Rows& rows, SolveG&& solve_g, Ei
       mu_p = 0;
       p = most_violated();
     } else {
-      for (int k = leaving; k + 1 < q; ++k) {
-        result.active[k] = result.active[k + 1];
-        result.multipliers[k] = result.multipliers[k + 1];
-        g_inv_c.col(k) = g_inv_c.col(k + 1);
-      }
-      --q;
+      internal::DropActiveRow(leaving, &result, &g_inv_c);
     }
   }
   return result;

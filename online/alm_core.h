@@ -73,6 +73,37 @@ void StateCosts(const HValues& h, const Coordinates& beta, int count, Scalar lam
   *worst_case_squared = y2;
 }
 
+namespace internal {
+
+/// One iterate of the ALM loop at λ = λ_low + t: the kernel factorised and solved there, the
+/// Lagrangian L = f²λ‖U‖² + ‖U‖²_Q + (the state cost) into `cost` and c = ‖Y‖² − f²‖U‖² into
+/// `constraint`.
+template <typename Scalar, typename Kernel>
+SolverStatus EvaluateAlmIterate(Kernel& kernel, Scalar lambda_low, Scalar f2, Scalar t, Scalar* cost,
+                                Scalar* constraint) {
+  const Scalar lambda = lambda_low + t;
+  if (!kernel.Factor(t, lambda * f2)) return SolverStatus::kSingular;
+  if (!kernel.Solve()) return SolverStatus::kLimitsFailed;
+  const Scalar u2 = kernel.InputSquaredNorm();
+  Scalar y2 = 0;
+  *cost = f2 * lambda * u2 + kernel.InputWeightCost() + kernel.StateCost(t, &y2);
+  *constraint = y2 - f2 * u2;
+  if (!kernel.Finite() || !std::isfinite(*cost) || !std::isfinite(*constraint)) return SolverStatus::kNonFinite;
+  return SolverStatus::kOk;
+}
+
+/// Inside the bracket (lo, hi) of the offset: its geometric midpoint, or a factor 16 towards an
+/// open end.
+template <typename Scalar>
+Scalar BracketMidpoint(Scalar lo, Scalar hi) {
+  using std::sqrt;
+  if (lo > 0 && std::isfinite(hi)) return sqrt(lo * hi);
+  if (std::isfinite(hi)) return hi / Scalar(16);
+  return lo * Scalar(16);
+}
+
+}  // namespace internal
+
 /// Algorithm 1, faithful mode. With λ₁ = γ̄‖Q_w‖(1 + lambda_start_offset), σ₁ = σ₀ and c = 0 before
 /// the first Y, iteration h = 1, 2, … computes
 ///   U_h from (36): (Q + [λ_h − σ_h c]f²I + Fᵀω(λ_h)F) U_h = −Fᵀω(λ_h)Φx,
@@ -116,15 +147,7 @@ AlmLoopResult<Scalar> RunBracketedAlmLoop(Kernel& kernel, Scalar lambda_low, Sca
   Scalar best_offset = offset, best_cost = inf;
   bool evaluated_best = false;  // the kernel holds the best iterate
   auto evaluate = [&](Scalar t, Scalar* cost, Scalar* constraint) {
-    const Scalar lambda = lambda_low + t;
-    if (!kernel.Factor(t, lambda * f2)) return SolverStatus::kSingular;
-    if (!kernel.Solve()) return SolverStatus::kLimitsFailed;
-    const Scalar u2 = kernel.InputSquaredNorm();
-    Scalar y2 = 0;
-    *cost = f2 * lambda * u2 + kernel.InputWeightCost() + kernel.StateCost(t, &y2);
-    *constraint = y2 - f2 * u2;
-    if (!kernel.Finite() || !std::isfinite(*cost) || !std::isfinite(*constraint)) return SolverStatus::kNonFinite;
-    return SolverStatus::kOk;
+    return internal::EvaluateAlmIterate(kernel, lambda_low, f2, t, cost, constraint);
   };
   result.status = SolverStatus::kMaxIterations;
   for (int h = 1; h <= options.max_iterations; ++h) {
@@ -165,12 +188,7 @@ AlmLoopResult<Scalar> RunBracketedAlmLoop(Kernel& kernel, Scalar lambda_low, Sca
     Scalar next = accepted ? offset + sigma * constraint : sqrt(best_offset * offset);
     if (!(next > lo && next < hi)) {
       result.clamped = true;
-      if (lo > 0 && std::isfinite(hi))
-        next = sqrt(lo * hi);
-      else if (std::isfinite(hi))
-        next = hi / Scalar(16);
-      else
-        next = lo * Scalar(16);
+      next = internal::BracketMidpoint(lo, hi);
     }
     if (!std::isfinite(next) || !(next > 0)) {
       result.status = SolverStatus::kNonFinite;

@@ -188,6 +188,22 @@ class ExactLagrangian {
     ftf_ = f_rot_.transpose() * lambda_f_;        // F̃ᵀΛF̃
   }
 
+  /// SolveOverLambda's opening: BeginLambdaSolve (f = 0 is the nominal problem, λ* = ∞).
+  static bool Begin(const Prediction<P, Scalar>& prediction, const StateVector<Scalar>& x, bool options_valid,
+                    const InputConstraints<P, Scalar>* constraints, UnitProblem<P, Scalar>* problem,
+                    SolverResult<P, Scalar>* result) {
+    return BeginLambdaSolve(prediction, x, options_valid, constraints, problem, result);
+  }
+
+  /// γ̄‖Q_w‖, the lower end of λ.
+  Scalar lambda_low() const { return prediction_.lambda_low; }
+
+  /// The scale of λ* (the search's upper end before its margin): where λf² outweighs Q and F̃ᵀΛF̃.
+  Scalar Asymptotic() const {
+    const Scalar low = prediction_.lambda_low;
+    return std::max(low, (InputWeightScale(prediction_) + low * prediction_.norm_F * prediction_.norm_F) / f2_);
+  }
+
   LambdaPoint<Scalar> operator()(Scalar offset, Inputs* u_out) const {
     const Scalar lambda = prediction_.lambda_low + offset;
     LambdaPoint<Scalar> point;
@@ -242,6 +258,22 @@ class ExactLagrangian {
   System ftf_;
 };
 
+/// The solvers over λ (exact, structured): `Lagrangian::Begin` checks and scales the problem and
+/// answers its special cases; the Lagrangian built on Φx and the scaled rows gives L(λ), its lower
+/// end lambda_low() and the upper end Asymptotic() of the search; SearchLambda minimises it.
+template <typename Lagrangian, int P, typename Scalar>
+SolverResult<P, Scalar> SolveOverLambda(const Prediction<P, Scalar>& prediction, const StateVector<Scalar>& x,
+                                        const ExactOptions<Scalar>& options,
+                                        const InputConstraints<P, Scalar>* constraints) {
+  SolverResult<P, Scalar> result;
+  UnitProblem<P, Scalar> problem;
+  if (!Lagrangian::Begin(prediction, x, options.IsValid(), constraints, &problem, &result)) return result;
+  const StackedState<P, Scalar> phi_x = prediction.Phi * problem.unit;
+  const Lagrangian lagrangian(prediction, phi_x, problem.rows());
+  return SearchLambda(lagrangian, prediction, lagrangian.lambda_low(), lagrangian.Asymptotic(),
+                      prediction.QwNormSquared(phi_x), problem, options.search);
+}
+
 }  // namespace internal
 
 /// Exact solution of (30). For fixed λ > λ_low = γ̄‖Q_w‖ (36 without the σc term)
@@ -263,17 +295,7 @@ template <int P, typename Scalar>
 SolverResult<P, Scalar> SolveExact(const Prediction<P, Scalar>& prediction, const StateVector<Scalar>& x,
                                    const ExactOptions<Scalar>& options = {},
                                    const InputConstraints<P, Scalar>* constraints = nullptr) {
-  SolverResult<P, Scalar> result;
-  internal::UnitProblem<P, Scalar> problem;
-  if (!internal::BeginLambdaSolve(prediction, x, options.IsValid(), constraints, &problem, &result)) return result;
-  const StackedState<P, Scalar> phi_x = prediction.Phi * problem.unit;
-  const Scalar f2 = prediction.f * prediction.f;
-  const internal::ExactLagrangian<P, Scalar> lagrangian(prediction, phi_x, problem.rows());
-  const Scalar lambda_low = prediction.lambda_low;
-  const Scalar asymptotic = std::max(
-      lambda_low, (internal::InputWeightScale(prediction) + lambda_low * prediction.norm_F * prediction.norm_F) / f2);
-  return internal::SearchLambda(lagrangian, prediction, lambda_low, asymptotic, prediction.QwNormSquared(phi_x),
-                                problem, options.search);
+  return internal::SolveOverLambda<internal::ExactLagrangian<P, Scalar>>(prediction, x, options, constraints);
 }
 
 }  // namespace almmpc

@@ -130,6 +130,95 @@ void RefineStationaryPoint(const Evaluate& evaluate, Scalar lambda_low, Scalar s
   *value_out = value_b;
 }
 
+/// The candidates of MinimizeOverLambda in s = log t: the smallest L found, where, and how;
+/// Refine runs Brent's zero finder on a bracket of the slope and considers its answer.
+template <typename Scalar, typename Evaluate>
+class LambdaCandidates {
+ public:
+  LambdaCandidates(const Evaluate& evaluate, Scalar lambda_low, const LambdaSearchOptions<Scalar>& options,
+                   Scalar first_s, int* evaluations)
+      : evaluate_(evaluate), lambda_low_(lambda_low), options_(options), evaluations_(evaluations), best_s_(first_s) {}
+
+  /// L and dL/dλ at s (one evaluation).
+  LambdaPoint<Scalar> At(Scalar s) const {
+    using std::exp;
+    const LambdaPoint<Scalar> point = evaluate_(exp(s));
+    ++*evaluations_;
+    return point;
+  }
+
+  void Consider(Scalar s, Scalar value, LambdaOutcome outcome) {
+    if (value < best_value_) {
+      best_value_ = value;
+      best_s_ = s;
+      best_outcome_ = outcome;
+    }
+  }
+
+  void Refine(Scalar s_a, const LambdaPoint<Scalar>& a, Scalar s_b, const LambdaPoint<Scalar>& b) {
+    Scalar s = s_b, value = b.value;
+    RefineStationaryPoint(evaluate_, lambda_low_, s_a, a, s_b, b, options_, evaluations_, &s, &value);
+    Consider(s, value, LambdaOutcome::kInterior);
+  }
+
+  /// L increasing at the scan's first point (s, point) ⇒ the minimiser is closer to λ_low: steps
+  /// down by the extension factor until the slope turns negative (then refines), the offset falls
+  /// below `tiny_offset`, or L stops being finite.
+  void ExtendDown(Scalar s, LambdaPoint<Scalar> point, Scalar tiny_offset) {
+    using std::exp;
+    using std::log;
+    for (int e = 0; e < options_.max_extensions; ++e) {
+      const Scalar s_new = s - log(options_.extension_factor);
+      if (exp(s_new) < tiny_offset) break;
+      const LambdaPoint<Scalar> lower = At(s_new);
+      if (!std::isfinite(lower.value)) break;  // too close to λ_low for the arithmetic
+      if (lower.slope < Scalar(0)) {
+        Refine(s_new, lower, s, point);
+        return;
+      }
+      s = s_new;
+      point = lower;
+    }
+    Consider(s, point.value, LambdaOutcome::kAtLowerBound);
+  }
+
+  /// L decreasing at the scan's last point (s, point) and below `limit_value` ⇒ a minimiser
+  /// further out: steps up until the slope turns (then refines), L reaches the limit or stops
+  /// being finite. Returns the largest s evaluated.
+  Scalar ExtendUp(Scalar s, LambdaPoint<Scalar> point, Scalar limit_value) {
+    using std::log;
+    Scalar largest_s = s;
+    for (int e = 0; e < options_.max_extensions; ++e) {
+      const Scalar s_new = s + log(options_.extension_factor);
+      const LambdaPoint<Scalar> upper = At(s_new);
+      largest_s = s_new;
+      if (!std::isfinite(upper.value)) break;
+      if (upper.slope >= Scalar(0)) {
+        Refine(s, point, s_new, upper);
+        break;
+      }
+      Consider(s_new, upper.value, LambdaOutcome::kInterior);
+      if (upper.value >= limit_value) break;
+      s = s_new;
+      point = upper;
+    }
+    return largest_s;
+  }
+
+  Scalar best_value() const { return best_value_; }
+  Scalar best_s() const { return best_s_; }
+  LambdaOutcome best_outcome() const { return best_outcome_; }
+
+ private:
+  const Evaluate& evaluate_;
+  Scalar lambda_low_;
+  const LambdaSearchOptions<Scalar>& options_;
+  int* evaluations_;
+  Scalar best_value_ = std::numeric_limits<Scalar>::infinity();
+  Scalar best_s_;
+  LambdaOutcome best_outcome_ = LambdaOutcome::kInterior;
+};
+
 }  // namespace internal
 
 /// Minimises L(λ) over λ ∈ (λ_low, ∞), (37), given `evaluate(t)` → {L, dL/dλ} at λ = λ_low + t.
@@ -164,74 +253,24 @@ LambdaSearchResult<Scalar> MinimizeOverLambda(const Evaluate& evaluate, Scalar l
     scan[i] = evaluate(exp(s_scan[i]));
     ++result.evaluations;
   }
-  Scalar best_value = std::numeric_limits<Scalar>::infinity();
-  Scalar best_s = s_scan[0];
-  LambdaOutcome best_outcome = LambdaOutcome::kInterior;
-  Scalar largest_s = s_scan[n - 1];
-  auto consider = [&](Scalar s, Scalar value, LambdaOutcome outcome) {
-    if (value < best_value) {
-      best_value = value;
-      best_s = s;
-      best_outcome = outcome;
-    }
-  };
-  auto refine = [&](Scalar s_a, const LambdaPoint<Scalar>& a, Scalar s_b, const LambdaPoint<Scalar>& b) {
-    Scalar s = s_b, value = b.value;
-    internal::RefineStationaryPoint(evaluate, lambda_low, s_a, a, s_b, b, options, &result.evaluations, &s, &value);
-    consider(s, value, LambdaOutcome::kInterior);
-  };
+  internal::LambdaCandidates<Scalar, Evaluate> candidates(evaluate, lambda_low, options, s_scan[0],
+                                                          &result.evaluations);
   // Interior sign changes of the slope.
   int brackets = 0;
   for (int i = 0; i + 1 < n && brackets < options.max_brackets; ++i) {
     if (scan[i].slope < Scalar(0) && scan[i + 1].slope >= Scalar(0)) {
-      refine(s_scan[i], scan[i], s_scan[i + 1], scan[i + 1]);
+      candidates.Refine(s_scan[i], scan[i], s_scan[i + 1], scan[i + 1]);
       ++brackets;
     }
   }
-  for (int i = 0; i < n; ++i) consider(s_scan[i], scan[i].value, LambdaOutcome::kInterior);
-  // Lower end: L increasing at the first point ⇒ the minimiser is closer to λ_low.
-  if (scan[0].slope >= Scalar(0)) {
-    Scalar s = s_scan[0];
-    LambdaPoint<Scalar> point = scan[0];
-    bool bracketed = false;
-    for (int e = 0; e < options.max_extensions; ++e) {
-      const Scalar s_new = s - log(options.extension_factor);
-      if (exp(s_new) < tiny_offset) break;
-      const LambdaPoint<Scalar> lower = evaluate(exp(s_new));
-      ++result.evaluations;
-      if (!std::isfinite(lower.value)) break;  // too close to λ_low for the arithmetic
-      if (lower.slope < Scalar(0)) {
-        refine(s_new, lower, s, point);
-        bracketed = true;
-        break;
-      }
-      s = s_new;
-      point = lower;
-    }
-    if (!bracketed) consider(s, point.value, LambdaOutcome::kAtLowerBound);
-  }
-  // Upper end: L decreasing at the last point and below its limit ⇒ a minimiser further out.
-  if (scan[n - 1].slope < Scalar(0) && scan[n - 1].value < limit_value) {
-    Scalar s = s_scan[n - 1];
-    LambdaPoint<Scalar> point = scan[n - 1];
-    for (int e = 0; e < options.max_extensions; ++e) {
-      const Scalar s_new = s + log(options.extension_factor);
-      const LambdaPoint<Scalar> upper = evaluate(exp(s_new));
-      ++result.evaluations;
-      largest_s = s_new;
-      if (!std::isfinite(upper.value)) break;
-      if (upper.slope >= Scalar(0)) {
-        refine(s, point, s_new, upper);
-        break;
-      }
-      consider(s_new, upper.value, LambdaOutcome::kInterior);
-      if (upper.value >= limit_value) break;
-      s = s_new;
-      point = upper;
-    }
-  }
+  for (int i = 0; i < n; ++i) candidates.Consider(s_scan[i], scan[i].value, LambdaOutcome::kInterior);
+  if (scan[0].slope >= Scalar(0)) candidates.ExtendDown(s_scan[0], scan[0], tiny_offset);
+  Scalar largest_s = s_scan[n - 1];
+  if (scan[n - 1].slope < Scalar(0) && scan[n - 1].value < limit_value)
+    largest_s = candidates.ExtendUp(s_scan[n - 1], scan[n - 1], limit_value);
   // The limit λ → ∞ competes with every finite candidate; ties (within rounding) go to the limit.
   // An infinite limit (input limits that exclude U = 0) never wins.
+  const Scalar best_value = candidates.best_value();
   const Scalar tie =
       Scalar(8) * std::numeric_limits<Scalar>::epsilon() * (limit_value > 0 ? limit_value : -limit_value);
   if (std::isfinite(limit_value) && limit_value <= best_value + tie) {
@@ -239,9 +278,9 @@ LambdaSearchResult<Scalar> MinimizeOverLambda(const Evaluate& evaluate, Scalar l
     result.value = limit_value;
     result.outcome = LambdaOutcome::kAtInfinity;
   } else {
-    result.offset = exp(best_s);
+    result.offset = exp(candidates.best_s());
     result.value = best_value;
-    result.outcome = best_outcome;
+    result.outcome = candidates.best_outcome();
   }
   return result;
 }

@@ -109,4 +109,17 @@ Scalar UnwrapNear(Scalar angle_rad, Scalar hint_rad) {
   return hint_rad + WrapAngle(angle_rad - hint_rad);
 }
 
+namespace internal {
+
+/// True when every entry of the matrix or vector is finite.
+template <typename Matrix>
+bool AllFinite(const Matrix& m) {
+  for (int j = 0; j < m.cols(); ++j)
+    for (int i = 0; i < m.rows(); ++i)
+      if (!std::isfinite(m(i, j))) return false;
+  return true;
+}
+
+}  // namespace internal
+
 }  // namespace almmpc

@@ -131,7 +131,7 @@ class DisturbanceObserver {
   void Remember(const StateVector<Scalar>& model_error, const InputVector<Scalar>& input,
                 const OperatingPoint<Scalar>& op, Scalar centre_steer_rad) {
     using std::isfinite;
-    has_previous_ = AllFiniteValues(model_error) && isfinite(input(0)) && isfinite(input(1)) &&
+    has_previous_ = internal::AllFinite(model_error) && isfinite(input(0)) && isfinite(input(1)) &&
                     isfinite(op.heading_rad) && isfinite(op.speed_mps) && isfinite(op.steer_rad) &&
                     isfinite(centre_steer_rad);
     if (!has_previous_) return;
@@ -143,10 +143,6 @@ class DisturbanceObserver {
 
  private:
   static Scalar Clamp(Scalar v, Scalar bound) { return v < -bound ? -bound : (v > bound ? bound : v); }
-  static bool AllFiniteValues(const StateVector<Scalar>& v) {
-    using std::isfinite;
-    return isfinite(v(0)) && isfinite(v(1)) && isfinite(v(2));
-  }
 
   Scalar steer_{0};
   Scalar heading_{0};

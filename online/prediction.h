@@ -125,14 +125,6 @@ struct Prediction {
 
 namespace internal {
 
-template <typename Matrix>
-bool AllFinite(const Matrix& m) {
-  for (int j = 0; j < m.cols(); ++j)
-    for (int i = 0; i < m.rows(); ++i)
-      if (!std::isfinite(m(i, j))) return false;
-  return true;
-}
-
 /// ‖v‖ computed without overflow for huge entries (scaled by the largest magnitude).
 template <typename Vector>
 typename Vector::Scalar SafeNorm(const Vector& v) {

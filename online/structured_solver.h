@@ -38,8 +38,26 @@ class StructuredLagrangian {
     q_rot_ = vectors_.transpose() * prediction.Q * vectors_;
   }
 
+  /// SolveOverLambda's opening: PrepareUnitProblem (as in SolveExact); g = 0 or F = 0 is the nominal
+  /// problem, λ* = ∞.
+  static bool Begin(const Prediction<P, Scalar>& prediction, const StateVector<Scalar>& x, bool options_valid,
+                    const InputConstraints<P, Scalar>* constraints, UnitProblem<P, Scalar>* problem,
+                    SolverResult<P, Scalar>* result) {
+    if (!PrepareUnitProblem(prediction, x, options_valid, constraints, problem, result)) return false;
+    if (prediction.g > Scalar(0) && prediction.norm_F > Scalar(0)) return true;
+    *result = NominalAtInfinity(prediction, *problem);
+    FinishScaled(problem->s, result);
+    return false;
+  }
+
   /// ‖H‖, the lower end of λ.
   Scalar lambda_low() const { return lambda_low_; }
+
+  /// The scale of λ* (the search's upper end before its margin).
+  Scalar Asymptotic() const {
+    const Scalar scale = lambda_low_ > Scalar(0) ? lambda_low_ : Scalar(1);
+    return std::max(scale, (InputWeightScale(prediction_) + lambda_low_) / g2_);
+  }
 
   LambdaPoint<Scalar> operator()(Scalar offset, Inputs* u_out) const {
     const Scalar lambda = lambda_low_ + offset;
@@ -120,22 +138,7 @@ template <int P, typename Scalar>
 SolverResult<P, Scalar> SolveStructured(const Prediction<P, Scalar>& prediction, const StateVector<Scalar>& x,
                                         const ExactOptions<Scalar>& options = {},
                                         const InputConstraints<P, Scalar>* constraints = nullptr) {
-  SolverResult<P, Scalar> result;
-  internal::UnitProblem<P, Scalar> problem;  // as in SolveExact
-  if (!internal::PrepareUnitProblem(prediction, x, options.IsValid(), constraints, &problem, &result)) return result;
-  if (!(prediction.g > Scalar(0)) || !(prediction.norm_F > Scalar(0))) {
-    result = internal::NominalAtInfinity(prediction, problem);
-    internal::FinishScaled(problem.s, &result);
-    return result;
-  }
-  const StackedState<P, Scalar> phi_x = prediction.Phi * problem.unit;
-  const internal::StructuredLagrangian<P, Scalar> lagrangian(prediction, phi_x, problem.rows());
-  const Scalar lambda_low = lagrangian.lambda_low();
-  const Scalar g2 = prediction.g * prediction.g;
-  const Scalar lambda_scale = lambda_low > Scalar(0) ? lambda_low : Scalar(1);
-  const Scalar asymptotic = std::max(lambda_scale, (internal::InputWeightScale(prediction) + lambda_low) / g2);
-  return internal::SearchLambda(lagrangian, prediction, lambda_low, asymptotic, prediction.QwNormSquared(phi_x),
-                                problem, options.search);
+  return internal::SolveOverLambda<internal::StructuredLagrangian<P, Scalar>>(prediction, x, options, constraints);
 }
 
 }  // namespace almmpc

@@ -212,6 +212,64 @@ bool LinearObjectivePath(const LmiProblem& p, const Eigen::VectorXd& c, const Ei
   return false;
 }
 
+// min α_u from the analytic centre x (kMinAlpha), into x. nullptr when the path converged, else why not.
+const char* MinimizeAlphaU(const LmiProblem& problem, const LmiOptions& options, BarrierSolver& solver, LmiSolution* s,
+                           Eigen::VectorXd* x) {
+  const int n = problem.NumVariables();
+  const int nu = 12;
+  Eigen::VectorXd c = Eigen::VectorXd::Zero(n);
+  c[nu] = 1;
+  if (problem.multiplier == Multiplier::kIdentity) {
+    const Eigen::VectorXd start = *x;
+    return LinearObjectivePath(problem, c, start, options, options.relative_gap, solver, s, x)
+               ? nullptr
+               : "min-alpha path did not converge";
+  }
+  // α_u ∝ ν′/m is linear-fractional: Dinkelbach's method, min ν′ − a·m with a updated
+  // to the ratio at the minimiser, converges to min ν′/m (superlinearly). The inner
+  // problems are ill-conditioned near their optimum (Ipopt stalls below a relative gap
+  // of about 1e-7 there), so they are solved to kDinkelbachGap; the outer ratio is then
+  // accurate to about the same relative size.
+  constexpr double kDinkelbachGap = 1e-7;
+  const Eigen::VectorXd start = *x;
+  double ratio = (*x)[nu] / (*x)[13];
+  for (int k = 0; k < 30; ++k) {
+    c[13] = -ratio;
+    Eigen::VectorXd xk;
+    if (!LinearObjectivePath(problem, c, start, options, kDinkelbachGap, solver, s, &xk)) break;
+    *x = xk;
+    const double next = xk[nu] / xk[13];
+    const bool done = std::abs(next - ratio) <= 1e-9 * ratio;
+    ratio = next;
+    if (done) return nullptr;
+  }
+  return "min-alpha (Dinkelbach) did not converge";
+}
+
+// The solution at x and its status: feasible only when the certificate holds (max_eig ≤ −margin,
+// the scalar bound, 0 < α_u < 1) and the solve converged.
+void CertifySolution(const LmiProblem& problem, const LmiOptions& options, const Eigen::VectorXd& x,
+                     bool solve_converged, LmiSolution* s) {
+  s->variables = UnpackLmiVariables(x, problem.multiplier);
+  s->max_eig = LmiMaxEigenvalue(problem.params, problem.op, s->variables);
+  s->alpha_u = s->variables.AlphaU(problem.params);
+  if (options.objective == LmiObjective::kMinAlpha) s->objective_value = s->alpha_u;
+  s->tau = s->variables.Tau();
+  const bool certified = s->max_eig <= -options.margin && ScalarBoundSlack(problem.params, s->variables) > 0 &&
+                         s->alpha_u > 0 && s->alpha_u < 1;
+  if (certified && solve_converged) {
+    s->status = LmiStatus::kFeasible;
+    s->W = s->variables.W();
+    s->K = s->variables.K();
+  } else if (options.objective == LmiObjective::kMaxMargin && s->max_eig > -options.margin) {
+    s->status = LmiStatus::kInfeasible;
+    if (s->detail.empty()) s->detail = "max-margin optimum is above -margin";
+  } else {
+    s->status = LmiStatus::kFailed;
+    if (s->detail.empty()) s->detail = "solution failed its certificate";
+  }
+}
+
 }  // namespace
 
 std::string ToString(LmiStatus status) {
@@ -288,59 +346,10 @@ LmiSolution SolveLmi(const LmiProblem& problem, const LmiOptions& options, Barri
     if (!center.converged)
       not_converged("analytic center: Ipopt " + center.ipopt_status + ", Newton decrement too large");
     if (options.objective == LmiObjective::kMinAlpha && center.converged) {
-      const int n = problem.NumVariables();
-      const int nu = 12;
-      Eigen::VectorXd c = Eigen::VectorXd::Zero(n);
-      c[nu] = 1;
-      if (problem.multiplier == Multiplier::kIdentity) {
-        if (!LinearObjectivePath(problem, c, x, options, options.relative_gap, solver, &s, &x)) {
-          not_converged("min-alpha path did not converge");
-        }
-      } else {
-        // α_u ∝ ν′/m is linear-fractional: Dinkelbach's method, min ν′ − a·m with a updated
-        // to the ratio at the minimiser, converges to min ν′/m (superlinearly). The inner
-        // problems are ill-conditioned near their optimum (Ipopt stalls below a relative gap
-        // of about 1e-7 there), so they are solved to kDinkelbachGap; the outer ratio is then
-        // accurate to about the same relative size.
-        constexpr double kDinkelbachGap = 1e-7;
-        const Eigen::VectorXd start = x;
-        double ratio = x[nu] / x[13];
-        bool ok = false;
-        for (int k = 0; k < 30; ++k) {
-          c[13] = -ratio;
-          Eigen::VectorXd xk;
-          if (!LinearObjectivePath(problem, c, start, options, kDinkelbachGap, solver, &s, &xk)) break;
-          x = xk;
-          const double next = xk[nu] / xk[13];
-          const bool done = std::abs(next - ratio) <= 1e-9 * ratio;
-          ratio = next;
-          if (done) {
-            ok = true;
-            break;
-          }
-        }
-        if (!ok) not_converged("min-alpha (Dinkelbach) did not converge");
-      }
+      if (const char* why = MinimizeAlphaU(problem, options, solver, &s, &x)) not_converged(why);
     }
   }
-  s.variables = UnpackLmiVariables(x, problem.multiplier);
-  s.max_eig = LmiMaxEigenvalue(problem.params, problem.op, s.variables);
-  s.alpha_u = s.variables.AlphaU(problem.params);
-  if (options.objective == LmiObjective::kMinAlpha) s.objective_value = s.alpha_u;
-  s.tau = s.variables.Tau();
-  const bool certified = s.max_eig <= -options.margin && ScalarBoundSlack(problem.params, s.variables) > 0 &&
-                         s.alpha_u > 0 && s.alpha_u < 1;
-  if (certified && solve_converged) {
-    s.status = LmiStatus::kFeasible;
-    s.W = s.variables.W();
-    s.K = s.variables.K();
-  } else if (options.objective == LmiObjective::kMaxMargin && s.max_eig > -options.margin) {
-    s.status = LmiStatus::kInfeasible;
-    if (s.detail.empty()) s.detail = "max-margin optimum is above -margin";
-  } else {
-    s.status = LmiStatus::kFailed;
-    if (s.detail.empty()) s.detail = "solution failed its certificate";
-  }
+  CertifySolution(problem, options, x, solve_converged, &s);
   s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   return s;
 }

@@ -254,6 +254,55 @@ void PathReference::CheckWaypoints(std::vector<Waypoint>* waypoints, const PathO
   }
 }
 
+namespace {
+
+// The spline parameter t in a's segment where s(t) = target: linear between the dense samples a
+// and b (they lie in one segment; a knot repeats s with zero length), then one Newton step on
+// s(t) = target (s by Simpson's rule from a).
+double ParameterAt(const Spline& sx, const Spline& sy, const std::vector<double>& h, const DenseArc& a,
+                   const DenseArc& b, double target) {
+  const std::size_t segment = a.segment;
+  const double t = a.t + std::clamp((target - a.s) / (b.s - a.s), 0.0, 1.0) * (b.t - a.t);
+  const double s_left = Speed(Eval(sx, sy, segment, h[segment], a.t));
+  const double s_mid = Speed(Eval(sx, sy, segment, h[segment], 0.5 * (a.t + t)));
+  const double s_right = Speed(Eval(sx, sy, segment, h[segment], t));
+  const double s_t = a.s + (t - a.t) / 6 * (s_left + 4 * s_mid + s_right);
+  return std::clamp(t + (target - s_t) / s_right, a.t, b.t);
+}
+
+// The reference speed at fraction `along` of `segment`: the path's constant speed, or linear in s
+// between the segment's waypoints; capped by the lateral acceleration limit at curvature κ.
+double SpeedAt(const std::vector<Waypoint>& w, const PathOptions& options, std::size_t segment, double along,
+               double curvature_per_m) {
+  const std::size_t next = (segment + 1) % w.size();
+  double v = options.speed_mps ? *options.speed_mps
+                               : *w[segment].speed_mps + along * (*w[next].speed_mps - *w[segment].speed_mps);
+  if (options.max_lateral_accel_mps2 && curvature_per_m != 0) {
+    v = std::min(v, std::sqrt(*options.max_lateral_accel_mps2 / std::abs(curvature_per_m)));
+  }
+  return v;
+}
+
+// Closes a lap (the last sample is the first again; the lap's turn is exactly 2πk) and times the
+// samples (trapezoidal in 1/v over Δs). Returns the turn from the first sample to the last.
+double FinishSamples(std::vector<PathReference::PathSample>* samples, bool closed, double ds) {
+  std::vector<PathReference::PathSample>& p = *samples;
+  const std::size_t count = p.size() - 1;
+  double lap_turn_rad = p[count].heading_rad - p[0].heading_rad;
+  if (closed) {
+    lap_turn_rad = 2 * kPi * std::round(lap_turn_rad / (2 * kPi));
+    p[count].x_m = p[0].x_m;
+    p[count].y_m = p[0].y_m;
+    p[count].heading_rad = p[0].heading_rad + lap_turn_rad;
+  }
+  for (std::size_t k = 1; k <= count; ++k) {
+    p[k].t_s = p[k - 1].t_s + 0.5 * ds * (1 / p[k - 1].speed_mps + 1 / p[k].speed_mps);
+  }
+  return lap_turn_rad;
+}
+
+}  // namespace
+
 void PathReference::Build(std::vector<Waypoint> w, const PathOptions& options, const WaypointNames& names) {
   closed_ = options.closed;
   CheckWaypoints(&w, options, names);
@@ -295,18 +344,8 @@ void PathReference::Build(std::vector<Waypoint> w, const PathOptions& options, c
     while (d + 2 < dense.size() && dense[d + 1].s <= target) ++d;
     // dense[d] and dense[d+1] lie in one segment (a knot repeats s with zero length): take
     // the parameter by linear interpolation, then one Newton step on s(t) = target.
-    const DenseArc& a = dense[d];
-    const DenseArc& b = dense[d + 1];
-    const std::size_t segment = a.segment;
-    double t = a.t + std::clamp((target - a.s) / (b.s - a.s), 0.0, 1.0) * (b.t - a.t);
-    {
-      const double s_left = Speed(Eval(sx, sy, segment, h[segment], a.t));
-      const double s_mid = Speed(Eval(sx, sy, segment, h[segment], 0.5 * (a.t + t)));
-      const double s_right = Speed(Eval(sx, sy, segment, h[segment], t));
-      const double s_t = a.s + (t - a.t) / 6 * (s_left + 4 * s_mid + s_right);
-      t = std::clamp(t + (target - s_t) / s_right, a.t, b.t);
-    }
-    const SplinePoint p = Eval(sx, sy, segment, h[segment], t);
+    const std::size_t segment = dense[d].segment;
+    const SplinePoint p = Eval(sx, sy, segment, h[segment], ParameterAt(sx, sy, h, dense[d], dense[d + 1], target));
     PathSample& out = samples_[k];
     out.s_m = target;
     out.x_m = p.x;
@@ -328,27 +367,9 @@ void PathReference::Build(std::vector<Waypoint> w, const PathOptions& options, c
                        Format(std::atan(options.wheelbase_m * std::abs(out.curvature_per_m))) +
                        " rad > 1.5 rad for wheelbase " + Format(options.wheelbase_m) + " m");
     }
-    double v = options.speed_mps
-                   ? *options.speed_mps
-                   : *w[segment].speed_mps + along * (*w[(segment + 1) % n].speed_mps - *w[segment].speed_mps);
-    if (options.max_lateral_accel_mps2 && out.curvature_per_m != 0) {
-      v = std::min(v, std::sqrt(*options.max_lateral_accel_mps2 / std::abs(out.curvature_per_m)));
-    }
-    out.speed_mps = v;
+    out.speed_mps = SpeedAt(w, options, segment, along, out.curvature_per_m);
   }
-  if (closed_) {
-    // The last sample is the first again; the lap's turn is exactly 2πk.
-    const double turn = samples_[count].heading_rad - samples_[0].heading_rad;
-    lap_turn_rad_ = 2 * kPi * std::round(turn / (2 * kPi));
-    samples_[count].x_m = samples_[0].x_m;
-    samples_[count].y_m = samples_[0].y_m;
-    samples_[count].heading_rad = samples_[0].heading_rad + lap_turn_rad_;
-  } else {
-    lap_turn_rad_ = samples_[count].heading_rad - samples_[0].heading_rad;
-  }
-  for (std::size_t k = 1; k <= count; ++k) {
-    samples_[k].t_s = samples_[k - 1].t_s + 0.5 * ds * (1 / samples_[k - 1].speed_mps + 1 / samples_[k].speed_mps);
-  }
+  lap_turn_rad_ = FinishSamples(&samples_, closed_, ds);
 }
 
 PathReference::PathSample PathReference::At(std::size_t i, double f) const {

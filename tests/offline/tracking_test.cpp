@@ -462,19 +462,33 @@ TEST_CASE("axes from the reference cover it with the margins", "[tracking]") {
   REQUIRE(s.grid.axes_from_reference);
   REQUIRE(s.grid.speed_mps);
   REQUIRE(s.grid.steer_rad);
-  const ReferenceRange range = s.Range();
-  CHECK(s.grid.speed_mps->min == Approx(range.speed_min_mps - s.grid.speed_margin_mps));
-  CHECK(s.grid.speed_mps->max == Approx(range.speed_max_mps + s.grid.speed_margin_mps));
-  CHECK(s.grid.steer_rad->min == Approx(range.steer_min_rad - s.grid.steer_margin_rad));
-  CHECK(s.grid.steer_rad->max == Approx(range.steer_max_rad + s.grid.steer_margin_rad));
-  // The range is the reference's: every sample of a lap lies in it.
-  for (int i = 0; i <= 1000; ++i) {
-    const ReferenceSample<double> r = s.Sample(s.path->duration_s() * i / 1000);
-    CHECK(r.speed_mps >= range.speed_min_mps - 1e-12);
-    CHECK(r.speed_mps <= range.speed_max_mps + 1e-12);
-    CHECK(r.steer_rad >= range.steer_min_rad - 1e-9);
-    CHECK(r.steer_rad <= range.steer_max_rad + 1e-9);
+  // The reference's extremes, sampled densely here (10,000 samples of a lap), not taken from Range().
+  double v_lo = 1e300, v_hi = -1e300, d_lo = 1e300, d_hi = -1e300;
+  for (int i = 0; i <= 10000; ++i) {
+    const ReferenceSample<double> r = s.Sample(s.path->duration_s() * i / 10000);
+    v_lo = std::min(v_lo, r.speed_mps), v_hi = std::max(v_hi, r.speed_mps);
+    d_lo = std::min(d_lo, r.steer_rad), d_hi = std::max(d_hi, r.steer_rad);
   }
+  REQUIRE(v_hi > v_lo);  // car-loop changes speed and turns both ways
+  REQUIRE(d_lo < 0);
+  REQUIRE(d_hi > 0);
+  // Range() is tight: it holds every sample and no more than the sampling resolution beyond them
+  // (a range that were merely wide, or the nominal point's, would fail here).
+  const ReferenceRange range = s.Range();
+  CHECK(range.speed_min_mps <= v_lo + 1e-12);
+  CHECK(range.speed_max_mps >= v_hi - 1e-12);
+  CHECK(range.steer_min_rad <= d_lo + 1e-9);
+  CHECK(range.steer_max_rad >= d_hi - 1e-9);
+  CHECK(range.speed_min_mps == Approx(v_lo).margin(0.01));
+  CHECK(range.speed_max_mps == Approx(v_hi).margin(0.01));
+  CHECK(range.steer_min_rad == Approx(d_lo).margin(2e-3));
+  CHECK(range.steer_max_rad == Approx(d_hi).margin(2e-3));
+  // The axes are the range widened by the documented default margins (docs/tracking.md:
+  // grid.speed_margin_mps 0.5 m/s, grid.steer_margin_rad 0.02 rad; car-loop sets neither).
+  CHECK(s.grid.speed_mps->min == Approx(range.speed_min_mps - 0.5));
+  CHECK(s.grid.speed_mps->max == Approx(range.speed_max_mps + 0.5));
+  CHECK(s.grid.steer_rad->min == Approx(range.steer_min_rad - 0.02));
+  CHECK(s.grid.steer_rad->max == Approx(range.steer_max_rad + 0.02));
 }
 
 TEST_CASE("simulate: a table outside the reference is refused, or run and counted as clamped", "[tracking]") {
