@@ -20,6 +20,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt>=3.11)
 
 set(ALMMPC_FUZZ_SANITIZERS -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+# Coverage that is not the same from process to process is left out (coverage-ignore.txt).
+set(ALMMPC_FUZZ_COVERAGE -fsanitize-coverage-ignorelist=${CMAKE_CURRENT_SOURCE_DIR}/coverage-ignore.txt)
 
 add_library(almmpc_fuzz_offline STATIC
   ${ALMMPC_ROOT}/offline/scenario/json_output.cpp
@@ -35,12 +37,12 @@ add_library(almmpc_fuzz_offline STATIC
 target_include_directories(almmpc_fuzz_offline PUBLIC ${ALMMPC_ROOT})
 target_link_libraries(almmpc_fuzz_offline PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE PkgConfig::IPOPT)
 target_compile_options(almmpc_fuzz_offline PUBLIC -g -O1 -Wall -Wextra ${ALMMPC_FUZZ_SANITIZERS}
-  PRIVATE -fsanitize=fuzzer-no-link)
+  PRIVATE -fsanitize=fuzzer-no-link ${ALMMPC_FUZZ_COVERAGE})
 
 foreach(target fuzz_scenario fuzz_table fuzz_step)
   add_executable(${target} ${target}.cpp)
   target_link_libraries(${target} PRIVATE almmpc_fuzz_offline)
-  target_compile_options(${target} PRIVATE -fsanitize=fuzzer)
+  target_compile_options(${target} PRIVATE -fsanitize=fuzzer ${ALMMPC_FUZZ_COVERAGE})
   target_link_options(${target} PRIVATE -fsanitize=fuzzer ${ALMMPC_FUZZ_SANITIZERS})
 endforeach()
 target_include_directories(fuzz_step PRIVATE ${ALMMPC_ROOT}/generated)

@@ -25,19 +25,21 @@ fuzz_replay_regressions() {
 }
 
 # Fuzzes one target from fuzz/corpus/<target>/ into build-fuzz/corpus/<target>/; extra libFuzzer
-# flags (the seed and the budget) follow the target's name.
+# flags (the seed, the budget, the memory limit) follow the target's name.
 fuzz_run() {
   local target=$1
   shift
   mkdir -p "$FUZZ_BUILD/corpus/$target" "$FUZZ_BUILD/findings"
   local log="$FUZZ_BUILD/$target.log"
-  if "$FUZZ_BUILD/$target" "$@" -max_len=8192 -timeout=10 -rss_limit_mb=2048 \
+  if "$FUZZ_BUILD/$target" "$@" -max_len=8192 -timeout=10 \
       -artifact_prefix="$FUZZ_BUILD/findings/$target-" -print_final_stats=1 \
       "$FUZZ_BUILD/corpus/$target" "$root/fuzz/corpus/$target" >"$log" 2>&1; then
-    local done_line inputs
+    local done_line inputs digest
     done_line=$(sed -n 's/^Done \([0-9]*\) runs in \([0-9]*\) second.*/\1 executions in \2 s/p' "$log")
     inputs=$(find "$FUZZ_BUILD/corpus/$target" -type f | wc -l)
-    echo "fuzz: $target ($*): ${done_line:-? executions}, corpus $inputs inputs, no finding"
+    # libFuzzer names each kept input by the SHA-1 of its bytes: the sorted names digest the corpus.
+    digest=$(find "$FUZZ_BUILD/corpus/$target" -type f -printf '%f\n' | LC_ALL=C sort | sha1sum | cut -c1-12)
+    echo "fuzz: $target ($*): ${done_line:-? executions}, corpus $inputs inputs (digest $digest), no finding"
   else
     echo "fuzz: $target: FINDING (input in $FUZZ_BUILD/findings/; log $log):" >&2
     grep -E "ERROR|finding|SUMMARY|runtime error|Test unit written" "$log" | head -20 >&2

@@ -13,6 +13,6 @@ fuzz_build
 status=0
 for target in "${FUZZ_TARGETS[@]}"; do
   fuzz_replay_regressions "$target" || status=1
-  fuzz_run "$target" -max_total_time="$seconds" || status=1
+  fuzz_run "$target" -max_total_time="$seconds" -rss_limit_mb=2048 || status=1
 done
 exit $status
