@@ -22,6 +22,13 @@ struct CertifyCommand {
   std::string config;
   std::string table;
   CertifyFlags certify;
+
+  // The subcommand's options, bound to the fields above.
+  void Bind(CLI::App* sub) {
+    AddConfigOption(sub, &config, "scenario file (JSON) the table must match");
+    AddTableOption(sub, &table);
+    AddCertifyOptions(sub, &certify, "sub-points per cell and axis (default 4)", "linear | cubic (default linear)");
+  }
 };
 
 int RunCertify(const CertifyCommand& cmd) {
@@ -36,11 +43,8 @@ int RunCertify(const CertifyCommand& cmd) {
 }  // namespace
 
 void RegisterCertify(CLI::App& app) {
-  auto [cmd, sub] = AddSubcommand<CertifyCommand>(
-      app, "certify", "Check LMI (19) between grid points with interpolated decision variables", RunCertify);
-  AddConfigOption(sub, &cmd->config, "scenario file (JSON) the table must match");
-  AddTableOption(sub, &cmd->table);
-  AddCertifyOptions(sub, &cmd->certify, "sub-points per cell and axis (default 4)", "linear | cubic (default linear)");
+  AddSubcommand<CertifyCommand>(app, "certify",
+                                "Check LMI (19) between grid points with interpolated decision variables", RunCertify);
 }
 
 }  // namespace almmpc::cli

@@ -25,6 +25,15 @@ struct CodegenCommand {
   std::string out_dir;
   std::optional<std::string> interp;
   std::string scalar = "double";
+
+  // The subcommand's options, bound to the fields above.
+  void Bind(CLI::App* sub) {
+    AddTableOption(sub, &table, "certified table file");
+    sub->add_option("--name", name, "C++ identifier of the generated struct (file NAME.hpp)")->required();
+    sub->add_option("--out-dir", out_dir, "directory to write NAME.hpp into")->required();
+    sub->add_option("--interp", interp, "linear | cubic (default: the table's certified interpolation)");
+    sub->add_option("--scalar", scalar, "double | float (default double)");
+  }
 };
 
 int RunCodegen(const CodegenCommand& cmd) {
@@ -50,13 +59,8 @@ int RunCodegen(const CodegenCommand& cmd) {
 }  // namespace
 
 void RegisterCodegen(CLI::App& app) {
-  auto [cmd, sub] = AddSubcommand<CodegenCommand>(
-      app, "codegen", "Emit a dependency-free C++ header with the table and its lookup", RunCodegen);
-  AddTableOption(sub, &cmd->table, "certified table file");
-  sub->add_option("--name", cmd->name, "C++ identifier of the generated struct (file NAME.hpp)")->required();
-  sub->add_option("--out-dir", cmd->out_dir, "directory to write NAME.hpp into")->required();
-  sub->add_option("--interp", cmd->interp, "linear | cubic (default: the table's certified interpolation)");
-  sub->add_option("--scalar", cmd->scalar, "double | float (default double)");
+  AddSubcommand<CodegenCommand>(app, "codegen", "Emit a dependency-free C++ header with the table and its lookup",
+                                RunCodegen);
 }
 
 }  // namespace almmpc::cli

@@ -10,7 +10,6 @@
 #include <memory>
 #include <optional>
 #include <string>
-#include <utility>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -26,16 +25,14 @@ namespace almmpc::cli {
 /// The runner of each registered subcommand, by name (filled by the Register* functions).
 std::map<std::string, std::function<int()>>& Runners();
 
-/// Adds subcommand `name` to `app`: one `Command`, bound to the subcommand's options and handed to
-/// `run` (registered in Runners() under the same name) once they are parsed. Returns the command,
-/// for its options, and the subcommand.
+/// Adds subcommand `name` to `app`: one `Command`, whose Bind(sub) binds its fields to the
+/// subcommand's options, handed to `run` (registered in Runners() under the same name) once they
+/// are parsed.
 template <typename Command>
-std::pair<std::shared_ptr<Command>, CLI::App*> AddSubcommand(CLI::App& app, const std::string& name,
-                                                             const std::string& about, int (*run)(const Command&)) {
+void AddSubcommand(CLI::App& app, const std::string& name, const std::string& about, int (*run)(const Command&)) {
   auto cmd = std::make_shared<Command>();
-  CLI::App* sub = app.add_subcommand(name, about);
+  cmd->Bind(app.add_subcommand(name, about));
   Runners()[name] = [cmd, run]() { return run(*cmd); };
-  return {cmd, sub};
 }
 
 /// The required input files, named alike by every subcommand: --config, a scenario, and --table.

@@ -26,6 +26,17 @@ struct CompareCommand {
   std::optional<double> duration_s;
   std::string out_dir;
   bool no_plot = false;
+
+  // The subcommand's options, bound to the fields above.
+  void Bind(CLI::App* sub) {
+    AddConfigOption(sub, &config);
+    AddTableOption(sub, &table, "certified table file");
+    AddSolverOptions(sub, &solver);
+    sub->add_option("--seed", seed, "dropout sequence seed (default: scenario's)");
+    sub->add_option("--duration", duration_s, "simulated time in s (default: scenario's)");
+    sub->add_option("--out-dir", out_dir, "output directory")->required();
+    sub->add_flag("--no-plot", no_plot, "skip the figures (gnuplot)");
+  }
 };
 
 int RunCompare(const CompareCommand& cmd) {
@@ -51,15 +62,8 @@ int RunCompare(const CompareCommand& cmd) {
 }  // namespace
 
 void RegisterCompare(CLI::App& app) {
-  auto [cmd, sub] = AddSubcommand<CompareCommand>(
-      app, "compare", "Closed loop with the table vs LMI (19) solved online, same dropouts", RunCompare);
-  AddConfigOption(sub, &cmd->config);
-  AddTableOption(sub, &cmd->table, "certified table file");
-  AddSolverOptions(sub, &cmd->solver);
-  sub->add_option("--seed", cmd->seed, "dropout sequence seed (default: scenario's)");
-  sub->add_option("--duration", cmd->duration_s, "simulated time in s (default: scenario's)");
-  sub->add_option("--out-dir", cmd->out_dir, "output directory")->required();
-  sub->add_flag("--no-plot", cmd->no_plot, "skip the figures (gnuplot)");
+  AddSubcommand<CompareCommand>(app, "compare", "Closed loop with the table vs LMI (19) solved online, same dropouts",
+                                RunCompare);
 }
 
 }  // namespace almmpc::cli

@@ -55,6 +55,26 @@ struct GridCommand {
   bool refine = false;
   std::optional<std::string> heading;
   CertifyFlags certify;
+
+  // The subcommand's options, bound to the fields above.
+  void Bind(CLI::App* sub) {
+    AddConfigOption(sub, &config);
+    sub->add_option("--out", out, "table file to write (atomically)")->required();
+    sub->add_option("--phi-points", phi_points,
+                    "number of φ_d grid points on [0, 2π) (default: scenario's grid.phi_points)");
+    sub->add_option("--threads", threads, "worker processes (default: number of cores)");
+    sub->add_option("--shard", shard, "solve only shard i of n (i/n); combine the shards with almmpc merge");
+    sub->add_flag("--allow-infeasible", allow_infeasible,
+                  "record infeasible points in the table instead of failing (exit 3)");
+    sub->add_flag("--refine", refine,
+                  "refine until the table certifies (at most 6 times): double the φ grid (gridded) or halve the cells "
+                  "of the speed and steering axes (reduced)");
+    sub->add_option("--heading", heading,
+                    "auto (reduced when Q1 commutes with the heading rotation) | reduced | gridded (default: the "
+                    "scenario's grid.heading, auto)");
+    AddCertifyOptions(sub, &certify, "sampled certification: sub-points per cell and axis (default 4)",
+                      "interpolation certified: linear | cubic (default linear)");
+  }
 };
 
 // One --refine step after a table did not certify: doubles the φ grid (gridded) or halves every
@@ -139,24 +159,8 @@ int RunGrid(const GridCommand& cmd) {
 }  // namespace
 
 void RegisterGrid(CLI::App& app) {
-  auto [cmd, sub] = AddSubcommand<GridCommand>(
-      app, "grid", "Solve LMI (19) on the scenario's grid, certify it, and write a table file", RunGrid);
-  AddConfigOption(sub, &cmd->config);
-  sub->add_option("--out", cmd->out, "table file to write (atomically)")->required();
-  sub->add_option("--phi-points", cmd->phi_points,
-                  "number of φ_d grid points on [0, 2π) (default: scenario's grid.phi_points)");
-  sub->add_option("--threads", cmd->threads, "worker processes (default: number of cores)");
-  sub->add_option("--shard", cmd->shard, "solve only shard i of n (i/n); combine the shards with almmpc merge");
-  sub->add_flag("--allow-infeasible", cmd->allow_infeasible,
-                "record infeasible points in the table instead of failing (exit 3)");
-  sub->add_flag("--refine", cmd->refine,
-                "refine until the table certifies (at most 6 times): double the φ grid (gridded) or halve the cells "
-                "of the speed and steering axes (reduced)");
-  sub->add_option("--heading", cmd->heading,
-                  "auto (reduced when Q1 commutes with the heading rotation) | reduced | gridded (default: the "
-                  "scenario's grid.heading, auto)");
-  AddCertifyOptions(sub, &cmd->certify, "sampled certification: sub-points per cell and axis (default 4)",
-                    "interpolation certified: linear | cubic (default linear)");
+  AddSubcommand<GridCommand>(app, "grid", "Solve LMI (19) on the scenario's grid, certify it, and write a table file",
+                             RunGrid);
 }
 
 }  // namespace almmpc::cli

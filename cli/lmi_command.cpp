@@ -23,6 +23,14 @@ struct LmiCommand {
   PointFlags at;
   std::optional<std::string> objective;
   std::optional<std::string> multiplier;
+
+  // The subcommand's options, bound to the fields above.
+  void Bind(CLI::App* sub) {
+    AddConfigOption(sub, &config);
+    AddPointOptions(sub, &at, "the reference's at φ_d");
+    sub->add_option("--objective", objective, "analytic-center | max-margin | min-alpha (default: scenario's)");
+    sub->add_option("--multiplier", multiplier, "identity | scalar (default: scenario's)");
+  }
 };
 
 nlohmann::json LmiSolutionJson(const LmiSolution& s) {
@@ -76,12 +84,7 @@ int RunLmi(const LmiCommand& cmd) {
 }  // namespace
 
 void RegisterLmi(CLI::App& app) {
-  auto [cmd, sub] = AddSubcommand<LmiCommand>(
-      app, "lmi", "Solve LMI (19) at one operating point and print the solution as JSON", RunLmi);
-  AddConfigOption(sub, &cmd->config);
-  AddPointOptions(sub, &cmd->at, "the reference's at φ_d");
-  sub->add_option("--objective", cmd->objective, "analytic-center | max-margin | min-alpha (default: scenario's)");
-  sub->add_option("--multiplier", cmd->multiplier, "identity | scalar (default: scenario's)");
+  AddSubcommand<LmiCommand>(app, "lmi", "Solve LMI (19) at one operating point and print the solution as JSON", RunLmi);
 }
 
 }  // namespace almmpc::cli

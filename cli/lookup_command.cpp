@@ -23,6 +23,13 @@ struct LookupCommand {
   std::string table;
   PointFlags at;
   std::optional<std::string> interp;
+
+  // The subcommand's options, bound to the fields above.
+  void Bind(CLI::App* sub) {
+    AddTableOption(sub, &table);
+    AddPointOptions(sub, &at, "the table's lowest");
+    sub->add_option("--interp", interp, "linear | cubic (default: the table's certified interpolation)");
+  }
 };
 
 // A row-major array of rows x cols doubles as JSON rows (MatrixToJson over a map).
@@ -72,11 +79,8 @@ int RunLookup(const LookupCommand& cmd) {
 }  // namespace
 
 void RegisterLookup(CLI::App& app) {
-  auto [cmd, sub] = AddSubcommand<LookupCommand>(
+  AddSubcommand<LookupCommand>(
       app, "lookup", "Print, as JSON, what the controller reads from a table at one operating point", RunLookup);
-  AddTableOption(sub, &cmd->table);
-  AddPointOptions(sub, &cmd->at, "the table's lowest");
-  sub->add_option("--interp", cmd->interp, "linear | cubic (default: the table's certified interpolation)");
 }
 
 }  // namespace almmpc::cli

@@ -23,6 +23,14 @@ struct MergeCommand {
   std::vector<std::string> shards;
   std::string out;
   CertifyFlags certify;
+
+  // The subcommand's options, bound to the fields above.
+  void Bind(CLI::App* sub) {
+    sub->add_option("shards", shards, "shard table files")->required();
+    sub->add_option("--out", out, "merged table file")->required();
+    AddCertifyOptions(sub, &certify, "certification sub-points (as given to grid; default 4)",
+                      "interpolation certified (as given to grid; default linear)");
+  }
 };
 
 int RunMerge(const MergeCommand& cmd) {
@@ -42,12 +50,8 @@ int RunMerge(const MergeCommand& cmd) {
 }  // namespace
 
 void RegisterMerge(CLI::App& app) {
-  auto [cmd, sub] = AddSubcommand<MergeCommand>(
-      app, "merge", "Combine shard tables into the full table (the bytes of the unsharded run)", RunMerge);
-  sub->add_option("shards", cmd->shards, "shard table files")->required();
-  sub->add_option("--out", cmd->out, "merged table file")->required();
-  AddCertifyOptions(sub, &cmd->certify, "certification sub-points (as given to grid; default 4)",
-                    "interpolation certified (as given to grid; default linear)");
+  AddSubcommand<MergeCommand>(app, "merge", "Combine shard tables into the full table (the bytes of the unsharded run)",
+                              RunMerge);
 }
 
 }  // namespace almmpc::cli

@@ -39,6 +39,48 @@ struct SimulateCommand {
   std::optional<std::string> actuator;
   std::optional<std::string> plant_actuator;
   std::optional<std::string> dropout_rule;
+
+  // The subcommand's options, bound to the fields above.
+  void Bind(CLI::App* sub) {
+    AddConfigOption(sub, &config);
+    AddScheduleOptions(sub, &schedule, true);
+    AddSolverOptions(sub, &solver);
+    sub->add_option("--plant", plant, "linear | kinematic | dynamic (default: scenario's)");
+    sub->add_option("--controller", controller,
+                    "mpc | pure-pursuit | stanley | lqr (default mpc; the baselines ignore --solver)");
+    sub->add_option("--seed", seed, "dropout sequence seed (default: scenario's)");
+    sub->add_option("--duration", duration_s, "simulated time in s (default: scenario's)");
+    sub->add_option("--out-dir", out_dir, "output directory")->required();
+    sub->add_flag("--no-plot", no_plot, "skip the figure (gnuplot)");
+    sub->add_flag("--allow-outside-table", allow_outside_table,
+                  "run with a table whose domain misses the reference (lookups clamp to its edge; counted in "
+                  "clamped_lookups)");
+    sub->add_flag("--allow-failure", allow_failure,
+                  "exit 0 when the run failed (aborted, or behind the reference at the end); the default exits 6");
+    // The channel apart from the design, and the baselines' gains (bench/tracking, bench/tune).
+    sub->add_option("--success-probability", channel_success_probability,
+                    "the channel's P(measurement arrives) in [0, 1] (1: no dropouts); the table and the controller "
+                    "keep the scenario's design value");
+    sub->add_option("--slip-compensation", slip_compensation,
+                    "none | feedforward | observer | feedforward+observer: the mpc's vehicle.slip_compensation "
+                    "(default: scenario's)");
+    sub->add_option("--observer-time-constant", observer_time_constant_s,
+                    "the slip observer's time constant in s, vehicle.observer_time_constant_s (default: scenario's)");
+    sub->add_option("--reference-input", reference_input,
+                    "sample | interval: the scenario's reference_input (default: scenario's)");
+    sub->add_option("--actuator", actuator,
+                    "DELAY,TAU: the car's input delay and steering time constant in s, the scenario's "
+                    "vehicle.input_delay_s and vehicle.steer_time_constant_s (the mpc compensates them; the plant has "
+                    "them unless --plant-actuator)");
+    sub->add_option("--plant-actuator", plant_actuator,
+                    "DELAY,TAU: the plant's own, simulation.input_delay_s and simulation.steer_time_constant_s (a "
+                    "mismatch test)");
+    sub->add_option(
+        "--dropout-rule", dropout_rule,
+        "zero | predict | plan: the mpc's dropout.rule on a lost measurement (default: scenario's, else zero, "
+        "the paper's)");
+    sub->add_option("--gain", gains, "a baseline gain NAME=VALUE (repeatable; docs/benchmark.md lists the names)");
+  }
 };
 
 // "D,TAU" of --actuator and --plant-actuator: the input delay and the steering time constant, s.
@@ -134,46 +176,8 @@ int RunSimulate(const SimulateCommand& cmd) {
 }  // namespace
 
 void RegisterSimulate(CLI::App& app) {
-  auto [cmd, sub] = AddSubcommand<SimulateCommand>(
-      app, "simulate", "Closed-loop simulation; writes trace.csv, summary.json, figure.png", RunSimulate);
-  AddConfigOption(sub, &cmd->config);
-  AddScheduleOptions(sub, &cmd->schedule, true);
-  AddSolverOptions(sub, &cmd->solver);
-  sub->add_option("--plant", cmd->plant, "linear | kinematic | dynamic (default: scenario's)");
-  sub->add_option("--controller", cmd->controller,
-                  "mpc | pure-pursuit | stanley | lqr (default mpc; the baselines ignore --solver)");
-  sub->add_option("--seed", cmd->seed, "dropout sequence seed (default: scenario's)");
-  sub->add_option("--duration", cmd->duration_s, "simulated time in s (default: scenario's)");
-  sub->add_option("--out-dir", cmd->out_dir, "output directory")->required();
-  sub->add_flag("--no-plot", cmd->no_plot, "skip the figure (gnuplot)");
-  sub->add_flag("--allow-outside-table", cmd->allow_outside_table,
-                "run with a table whose domain misses the reference (lookups clamp to its edge; counted in "
-                "clamped_lookups)");
-  sub->add_flag("--allow-failure", cmd->allow_failure,
-                "exit 0 when the run failed (aborted, or behind the reference at the end); the default exits 6");
-  // The channel apart from the design, and the baselines' gains (bench/tracking, bench/tune).
-  sub->add_option("--success-probability", cmd->channel_success_probability,
-                  "the channel's P(measurement arrives) in [0, 1] (1: no dropouts); the table and the controller "
-                  "keep the scenario's design value");
-  sub->add_option("--slip-compensation", cmd->slip_compensation,
-                  "none | feedforward | observer | feedforward+observer: the mpc's vehicle.slip_compensation "
-                  "(default: scenario's)");
-  sub->add_option("--observer-time-constant", cmd->observer_time_constant_s,
-                  "the slip observer's time constant in s, vehicle.observer_time_constant_s (default: scenario's)");
-  sub->add_option("--reference-input", cmd->reference_input,
-                  "sample | interval: the scenario's reference_input (default: scenario's)");
-  sub->add_option("--actuator", cmd->actuator,
-                  "DELAY,TAU: the car's input delay and steering time constant in s, the scenario's "
-                  "vehicle.input_delay_s and vehicle.steer_time_constant_s (the mpc compensates them; the plant has "
-                  "them unless --plant-actuator)");
-  sub->add_option("--plant-actuator", cmd->plant_actuator,
-                  "DELAY,TAU: the plant's own, simulation.input_delay_s and simulation.steer_time_constant_s (a "
-                  "mismatch test)");
-  sub->add_option(
-      "--dropout-rule", cmd->dropout_rule,
-      "zero | predict | plan: the mpc's dropout.rule on a lost measurement (default: scenario's, else zero, "
-      "the paper's)");
-  sub->add_option("--gain", cmd->gains, "a baseline gain NAME=VALUE (repeatable; docs/benchmark.md lists the names)");
+  AddSubcommand<SimulateCommand>(app, "simulate", "Closed-loop simulation; writes trace.csv, summary.json, figure.png",
+                                 RunSimulate);
 }
 
 }  // namespace almmpc::cli

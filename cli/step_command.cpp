@@ -45,6 +45,15 @@ struct StepCommand {
   double phi_rad = 0;
   std::string error;
   SolverChoice solver;
+
+  // The subcommand's options, bound to the fields above.
+  void Bind(CLI::App* sub) {
+    AddConfigOption(sub, &config);
+    AddScheduleOptions(sub, &schedule, true);
+    sub->add_option("--phi", phi_rad, "reference heading φ_d (rad)")->required();
+    sub->add_option("--error", error, "tracking error x,y,theta (use --error=-0.1,-0.2,0.2 for negatives)")->required();
+    AddSolverOptions(sub, &solver);
+  }
 };
 
 int RunStep(const StepCommand& cmd) {
@@ -64,14 +73,7 @@ int RunStep(const StepCommand& cmd) {
 }  // namespace
 
 void RegisterStep(CLI::App& app) {
-  auto [cmd, sub] =
-      AddSubcommand<StepCommand>(app, "step", "One controller step at heading phi and error x; prints JSON", RunStep);
-  AddConfigOption(sub, &cmd->config);
-  AddScheduleOptions(sub, &cmd->schedule, true);
-  sub->add_option("--phi", cmd->phi_rad, "reference heading φ_d (rad)")->required();
-  sub->add_option("--error", cmd->error, "tracking error x,y,theta (use --error=-0.1,-0.2,0.2 for negatives)")
-      ->required();
-  AddSolverOptions(sub, &cmd->solver);
+  AddSubcommand<StepCommand>(app, "step", "One controller step at heading phi and error x; prints JSON", RunStep);
 }
 
 }  // namespace almmpc::cli

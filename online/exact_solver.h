@@ -145,6 +145,21 @@ SolverResult<P, Scalar> SearchLambda(const EvaluateWithU& evaluate_with_u, const
   return result;
 }
 
+/// The point (L, dL/dλ) of a Lagrangian at U, with U written to `u_out` (optional); an unusable
+/// point (both +∞: towards larger λ) when either is not finite.
+template <int P, typename Scalar>
+LambdaPoint<Scalar> FinishPoint(Scalar value, Scalar slope, const StackedInput<P, Scalar>& u,
+                                StackedInput<P, Scalar>* u_out) {
+  LambdaPoint<Scalar> point;
+  point.value = value;
+  point.slope = slope;
+  if (!std::isfinite(point.value) || !std::isfinite(point.slope)) {
+    point.value = point.slope = std::numeric_limits<Scalar>::infinity();
+  }
+  if (u_out != nullptr) *u_out = u;
+  return point;
+}
+
 /// The QP min ½UᵀMU + cᵀU over the rows: U = −M⁻¹c refined by RefineWithConstraints. False when M
 /// is not positive definite or the QP fails.
 template <int P, typename Scalar>
@@ -221,14 +236,9 @@ class ExactLagrangian {
     if (rows_ != nullptr && rows_->MaxViolation(u) > Scalar(0) && !Constrained(offset, &u, &y)) return point;
     const Stack b = phi_rot_ + f_rot_ * u;
     const Scalar u2 = u.squaredNorm();
-    point.value = b.dot(h_values_.cwiseProduct(b)) + y.dot(h_values_.cwiseProduct(b)) + lambda * f2_ * u2 +
-                  u.dot(prediction_.Q * u);
-    point.slope = f2_ * u2 - y.squaredNorm();
-    if (!std::isfinite(point.value) || !std::isfinite(point.slope)) {
-      point.value = point.slope = std::numeric_limits<Scalar>::infinity();
-    }
-    if (u_out != nullptr) *u_out = u;
-    return point;
+    return FinishPoint<P>(b.dot(h_values_.cwiseProduct(b)) + y.dot(h_values_.cwiseProduct(b)) + lambda * f2_ * u2 +
+                              u.dot(prediction_.Q * u),
+                          f2_ * u2 - y.squaredNorm(), u, u_out);
   }
 
  private:

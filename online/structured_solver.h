@@ -82,14 +82,9 @@ class StructuredLagrangian {
     const Stack b = phi_x_ + prediction_.F * u;
     const Inputs z = r_ + values_.cwiseProduct(u_rot);  // γ̄FᵀQ_w b, rotated
     const Scalar u2 = u_rot.squaredNorm();
-    point.value = prediction_.gamma_bar * prediction_.QwNormSquared(b) + hat_u.dot(z) + lambda * g2_ * u2 +
-                  u_rot.dot(q_rot_ * u_rot);
-    point.slope = g2_ * u2 - hat_u.squaredNorm();
-    if (!std::isfinite(point.value) || !std::isfinite(point.slope)) {
-      point.value = point.slope = std::numeric_limits<Scalar>::infinity();
-    }
-    if (u_out != nullptr) *u_out = u;
-    return point;
+    return FinishPoint<P>(prediction_.gamma_bar * prediction_.QwNormSquared(b) + hat_u.dot(z) + lambda * g2_ * u2 +
+                              u_rot.dot(q_rot_ * u_rot),
+                          g2_ * u2 - hat_u.squaredNorm(), u, u_out);
   }
 
  private:
@@ -138,7 +133,8 @@ template <int P, typename Scalar>
 SolverResult<P, Scalar> SolveStructured(const Prediction<P, Scalar>& prediction, const StateVector<Scalar>& x,
                                         const ExactOptions<Scalar>& options = {},
                                         const InputConstraints<P, Scalar>* constraints = nullptr) {
-  return internal::SolveOverLambda<internal::StructuredLagrangian<P, Scalar>>(prediction, x, options, constraints);
+  using Lagrangian = internal::StructuredLagrangian<P, Scalar>;
+  return internal::SolveOverLambda<Lagrangian>(prediction, x, options, constraints);
 }
 
 }  // namespace almmpc

@@ -17,8 +17,13 @@ TIMEFORMAT="sanitizers: %0R s wall, %0U s user + %0S s system"
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only" -DCMAKE_CXX_FLAGS="$sanitize" \
   -DCMAKE_EXE_LINKER_FLAGS="$sanitize" -DALMMPC_BUILD_BENCH=OFF >/dev/null
+# The test executables and the program they run; not the -fno-exceptions step check
+# (online/step_no_exceptions, a compile-time property that the normal suite runs: 100 s of clang
+# under the sanitizers for no code path of its own). The test executables are unity builds
+# (tests/CMakeLists.txt, ALMMPC_UNITY_TESTS): 12 min here for the whole build, against 18 min
+# (1,107 s) file by file (docs/reliability.md).
 echo "sanitizers: building $build"
-time cmake --build "$build" -j"$jobs"
+time cmake --build "$build" -j"$jobs" --target almmpc_online_tests almmpc_horizon_tests almmpc_offline_tests almmpc
 # Every finding stops the test that made it, with a stack trace. LeakSanitizer is on and needs
 # no suppression: it reported no leak, neither ours nor Ipopt's, MUMPS's or libgfortran's.
 export ASAN_OPTIONS="halt_on_error=1:print_stacktrace=1:detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=1"
@@ -26,8 +31,8 @@ export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 cd "$build"
 # Excluded: embedding/* and package/* re-invoke the compilers (native, arm-none-eabi, a fresh
 # CMake consumer project) on the generated sources; they test no code of ours under the
-# sanitizers, and an instrumented arm build is impossible.
-exclude='^(embedding|package)/'
+# sanitizers, and an instrumented arm build is impossible. online/step_no_exceptions is not built.
+exclude='^(embedding|package)/|^online/step_no_exceptions$'
 # Also excluded unless ALMMPC_SANITIZE_ALL=1, for the CI time limit: two tests whose time goes to
 # Ipopt/MUMPS and CSDP under ASan's allocator (MUMPS maps and clears a large workspace at every
 # factorization): the CSDP cross-check (803 s here, 43 s unsanitized) and the regeneration of

@@ -1,22 +1,35 @@
 # A discovered test whose filter matches no test case (a name that CTest splits at ";", say) fails:
 # Catch2 v2 exits 0 when nothing ran.
 include(Catch)
-# One Catch2 executable per module; the test of foo is foo_test.cpp.
+# One Catch2 executable per module; the test of foo is foo_test.cpp. Catch2's main is compiled
+# once for all of them (about 25 s a copy).
+add_library(almmpc_test_main OBJECT main_test.cpp)
+target_link_libraries(almmpc_test_main PUBLIC Catch2::Catch2)
+# ALMMPC_UNITY_TESTS (default ON): each test executable compiled four files to a
+# translation unit, so that the templates they share (Controller<P>, the solvers, Catch2) are
+# instantiated once per batch rather than once per file.
+option(ALMMPC_UNITY_TESTS "Compile the test executables as unity builds" ON)
+function(almmpc_test_executable name)
+  add_executable(${name} $<TARGET_OBJECTS:almmpc_test_main> ${ARGN})
+  if(ALMMPC_UNITY_TESTS)
+    set_target_properties(${name} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 4)
+  endif()
+endfunction()
 file(GLOB ALMMPC_ONLINE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/online/*_test.cpp)
-add_executable(almmpc_online_tests main_test.cpp ${ALMMPC_ONLINE_TESTS})
+almmpc_test_executable(almmpc_online_tests ${ALMMPC_ONLINE_TESTS})
 target_link_libraries(almmpc_online_tests PRIVATE almmpc::online Catch2::Catch2)
 target_compile_options(almmpc_online_tests PRIVATE -Wall -Wextra)
 catch_discover_tests(almmpc_online_tests TEST_PREFIX "online/" PROPERTIES FAIL_REGULAR_EXPRESSION "No tests ran")
 # Runtime-horizon controller (dense and sparse paths); its own executable because the allocation
 # test replaces malloc for the whole process.
 file(GLOB ALMMPC_HORIZON_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/horizon/*_test.cpp)
-add_executable(almmpc_horizon_tests main_test.cpp ${ALMMPC_HORIZON_TESTS})
+almmpc_test_executable(almmpc_horizon_tests ${ALMMPC_HORIZON_TESTS})
 target_link_libraries(almmpc_horizon_tests PRIVATE almmpc::horizon almmpc::generated Catch2::Catch2)
 target_compile_options(almmpc_horizon_tests PRIVATE -Wall -Wextra)
 catch_discover_tests(almmpc_horizon_tests TEST_PREFIX "horizon/" PROPERTIES FAIL_REGULAR_EXPRESSION "No tests ran")
 if(TARGET almmpc_tables)
   file(GLOB ALMMPC_OFFLINE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/offline/*_test.cpp)
-  add_executable(almmpc_offline_tests main_test.cpp ${ALMMPC_OFFLINE_TESTS})
+  almmpc_test_executable(almmpc_offline_tests ${ALMMPC_OFFLINE_TESTS})
   target_link_libraries(almmpc_offline_tests PRIVATE almmpc::tables almmpc::csdp almmpc::codegen almmpc::sim almmpc::generated Catch2::Catch2)
   target_compile_definitions(almmpc_offline_tests PRIVATE
     ALMMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" ALMMPC_CLI="$<TARGET_FILE:almmpc>")

@@ -229,6 +229,12 @@ TEST_CASE("horizons other than 1 and 2 simulate with HorizonController, alm only
       solved += row.status == std::string("ok") || row.status == std::string("iteration-limit") ? 1 : 0;
     }
     CHECK(solved + r.summary["dropouts"].get<int>() == 30);
+    // The inputs steer: the position error at 3 s is below the start's (a finite but wrong input,
+    // zero or of the wrong sign, leaves it where it was or drives it away).
+    auto position_error = [](const TraceRow& row) { return std::hypot(row.error[0], row.error[1]); };
+    INFO("p = " << p << ": position error " << position_error(r.trace.front()) << " m at 0 s, "
+                << position_error(r.trace.back()) << " m at 3 s");
+    CHECK(position_error(r.trace.back()) < 0.5 * position_error(r.trace.front()));
   }
   o.solver = SolverKind::kExact;
   CHECK_THROWS_WITH(Simulate(s, schedule, o), Catch::Contains("runs only with the alm solver"));

@@ -117,7 +117,7 @@ ReferenceRun ReferenceAlgorithm1(const Mat& Phi, const Mat& F, const Mat& Qw, co
 /// Example 1 (Section 4): l = 0.2 m, T = 0.1 s, v = 0.4 m/s, δ = atan(0.25), Q1 = 2I, Q2 = 0.05I,
 /// Δ_u = 1, M_u = 10, γ̄ = 0.9, α_u = 0.5, W from the Riccati equation.
 template <int P>
-Prediction<P, double> ExampleOne(double heading_rad) {
+Prediction<P, double> ExampleOnePrediction(double heading_rad) {
   const VehicleParams<double> vehicle{0.2, 0.1};
   const OperatingPoint<double> op = test::ExampleOneOperatingPoint(heading_rad);
   const StateMatrix<double> a = ErrorModelA(op, vehicle);
@@ -209,10 +209,10 @@ const StateVector<double> kCarScale(1.0, 1.0, 0.1);
 TEST_CASE("alm matches an independent dense Algorithm 1 (sigma0 = 1, rho = 1)", "[alm][reference]") {
   const AlmOptions<double> options;  // H = 100, σ₀ = 1, ρ = 1, η = 0.01, offset 1e-6
   std::printf("\nSolveAlm vs a dense re-implementation of Algorithm 1 (100 seeded states each)\n");
-  Compare<2>("Example 1, P = 2, phi_d = pi/2", ExampleOne<2>(M_PI / 2), kExampleScale, options, 101, 100);
-  Compare<2>("Example 1, P = 2, phi_d = 0.7", ExampleOne<2>(0.7), kExampleScale, options, 102, 100);
+  Compare<2>("Example 1, P = 2, phi_d = pi/2", ExampleOnePrediction<2>(M_PI / 2), kExampleScale, options, 101, 100);
+  Compare<2>("Example 1, P = 2, phi_d = 0.7", ExampleOnePrediction<2>(0.7), kExampleScale, options, 102, 100);
   const Agreement e5 =
-      Compare<5>("Example 1, P = 5, phi_d = pi/2", ExampleOne<5>(M_PI / 2), kExampleScale, options, 103, 100);
+      Compare<5>("Example 1, P = 5, phi_d = pi/2", ExampleOnePrediction<5>(M_PI / 2), kExampleScale, options, 103, 100);
   Compare<2>("car scale, P = 2, phi_d = 0.3", CarScale<2>(0.3), kCarScale, options, 104, 100);
   Compare<5>("car scale, P = 5, phi_d = -1.2", CarScale<5>(-1.2), kCarScale, options, 105, 100);
   // The projection safeguard is compared, not only mirrored: these seeded states take it.
@@ -226,7 +226,7 @@ TEST_CASE("alm matches the dense Algorithm 1 with sigma0 = 0.5, rho = 1.5 (the -
   options.rho = 1.5;
   std::printf("\nSolveAlm vs the dense Algorithm 1 with a growing sigma\n");
   const Agreement e =
-      Compare<2>("Example 1, P = 2, phi_d = pi/2", ExampleOne<2>(M_PI / 2), kExampleScale, options, 201, 30);
+      Compare<2>("Example 1, P = 2, phi_d = pi/2", ExampleOnePrediction<2>(M_PI / 2), kExampleScale, options, 201, 30);
   const Agreement c = Compare<5>("car scale, P = 5, phi_d = 0.3", CarScale<5>(0.3), kCarScale, options, 202, 30);
   // The cases must really take λ steps with c ≠ 0 after the first iteration (otherwise σ and
   // the −σc term never enter): more than one iteration on some state.
@@ -236,7 +236,7 @@ TEST_CASE("alm matches the dense Algorithm 1 with sigma0 = 0.5, rho = 1.5 (the -
   options.sigma0 = 1;
   options.rho = 10;
   const Agreement e10 =
-      Compare<2>("Example 1, P = 2, phi_d = pi/2", ExampleOne<2>(M_PI / 2), kExampleScale, options, 301, 30);
+      Compare<2>("Example 1, P = 2, phi_d = pi/2", ExampleOnePrediction<2>(M_PI / 2), kExampleScale, options, 301, 30);
   const Agreement c10 = Compare<5>("car scale, P = 5, phi_d = 0.3", CarScale<5>(0.3), kCarScale, options, 302, 30);
   // Both safeguards are taken on these seeded states, so both are compared, not only mirrored.
   CHECK(e10.zero_regularisers + c10.zero_regularisers > 0);
