@@ -1,4 +1,4 @@
-// almmpc codegen — Emit a dependency-free C++ header with the table and its lookup (the subcommand's options and runner; shared pieces in cli/command_support.h).
+// almmpc codegen — Emit a dependency-free C++ header: table and lookup (the subcommand's options and runner; shared pieces in cli/command_support.h).
 #include "cli/command_support.h"
 
 #include <filesystem>
@@ -59,8 +59,7 @@ int RunCodegen(const CodegenCommand& cmd) {
 }  // namespace
 
 void RegisterCodegen(CLI::App& app) {
-  AddSubcommand<CodegenCommand>(app, "codegen", "Emit a dependency-free C++ header with the table and its lookup",
-                                RunCodegen);
+  AddSubcommand<CodegenCommand>(app, "codegen", "Emit a dependency-free C++ header: table and lookup", RunCodegen);
 }
 
 }  // namespace almmpc::cli
