@@ -248,13 +248,10 @@ LambdaSearchResult<Scalar> MinimizeOverLambda(const Evaluate& evaluate, Scalar l
   const Scalar s_low = log(options.lowest_offset_ratio * lambda_scale);
   Scalar s_high = log(offset_high);
   if (!(s_high > s_low + Scalar(1))) s_high = s_low + Scalar(1);
-  for (int i = 0; i < n; ++i) {
-    s_scan[i] = s_low + (s_high - s_low) * Scalar(i) / Scalar(n - 1);
-    scan[i] = evaluate(exp(s_scan[i]));
-    ++result.evaluations;
-  }
+  for (int i = 0; i < n; ++i) s_scan[i] = s_low + (s_high - s_low) * Scalar(i) / Scalar(n - 1);
   internal::LambdaCandidates<Scalar, Evaluate> candidates(evaluate, lambda_low, options, s_scan[0],
                                                           &result.evaluations);
+  for (int i = 0; i < n; ++i) scan[i] = candidates.At(s_scan[i]);
   // Interior sign changes of the slope.
   int brackets = 0;
   for (int i = 0; i + 1 < n && brackets < options.max_brackets; ++i) {
