@@ -90,10 +90,10 @@ def variant(name, out, tag, success_probability=None, error_bound=None, q1_posit
 
 
 def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channel=None, solver=None,
-             actuator=None, plant_actuator=None, dropout_rule=None):
+             actuator=None, plant_actuator=None, dropout_rule=None, scalar=None):
     """One closed loop; returns its summary.json (as a dict). actuator and plant_actuator ("DELAY,TAU")
     and dropout_rule (the mpc's), when given, replace BENCH_ACTUATOR, BENCH_PLANT_ACTUATOR and
-    BENCH_DROPOUT_RULE."""
+    BENCH_DROPOUT_RULE; scalar (the mpc's, "double" or "float") is simulate --scalar."""
     actuator = ACTUATOR if actuator is None else actuator
     plant_actuator = PLANT_ACTUATOR if plant_actuator is None else plant_actuator
     dropout_rule = DROPOUT_RULE if dropout_rule is None else dropout_rule
@@ -111,6 +111,8 @@ def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channe
         args += ['--slip-compensation', SLIP_COMPENSATION[plant]]
     if controller == 'mpc' and dropout_rule:
         args += ['--dropout-rule', dropout_rule]
+    if controller == 'mpc' and scalar:
+        args += ['--scalar', scalar]
     if actuator:
         args += ['--actuator', actuator]
     if plant_actuator:

@@ -25,6 +25,8 @@ struct CodegenCommand {
   std::string out_dir;
   std::optional<std::string> interp;
   std::string scalar = "double";
+  std::optional<std::string> config;
+  bool path = false;
 
   // The subcommand's options, bound to the fields above.
   void Bind(CLI::App* sub) {
@@ -33,6 +35,12 @@ struct CodegenCommand {
     sub->add_option("--out-dir", out_dir, "directory to write NAME.hpp into")->required();
     sub->add_option("--interp", interp, "linear | cubic (default: the table's certified interpolation)");
     sub->add_option("--scalar", scalar, "double | float (default double)");
+    sub->add_option("--config", config,
+                    "scenario file: also emit NAMEController.hpp, the firmware's whole controller configuration and "
+                    "a constructor that needs nothing else (the table must be solved for this scenario)");
+    sub->add_flag("--path", path,
+                  "with --config: also emit NAMEPath.hpp, the scenario's path as a fixed-size table with sampling "
+                  "by time and arc length and the projection that gives the lateral error");
   }
 };
 
@@ -50,9 +58,20 @@ int RunCodegen(const CodegenCommand& cmd) {
   const std::string header = GenerateTableHeader(table, options);
   if (!std::filesystem::is_directory(cmd.out_dir))
     throw InputError("--out-dir: " + cmd.out_dir + " is not a directory");
-  const std::string path = (std::filesystem::path(cmd.out_dir) / (cmd.name + ".hpp")).string();
-  WriteFileAtomically(path, header);
-  std::cerr << "almmpc: wrote " << path << "\n";
+  // Every header is made before any is written: a scenario that the table does not belong to, or
+  // without a path, writes nothing.
+  if (cmd.path && !cmd.config) throw InputError("--path: needs --config (the scenario whose path it emits)");
+  std::vector<std::pair<std::string, std::string>> files{{cmd.name + ".hpp", header}};
+  if (cmd.config) {
+    const Scenario scenario = LoadScenario(*cmd.config);
+    files.emplace_back(cmd.name + "Controller.hpp", GenerateControllerHeader(scenario, table, options, *cmd.config));
+    if (cmd.path) files.emplace_back(cmd.name + "Path.hpp", GeneratePathHeader(scenario, options, *cmd.config));
+  }
+  for (const auto& [file, text] : files) {
+    const std::string out = (std::filesystem::path(cmd.out_dir) / file).string();
+    WriteFileAtomically(out, text);
+    std::cerr << "almmpc: wrote " << out << "\n";
+  }
   return kExitOk;
 }
 

@@ -130,6 +130,8 @@ bool GeneratedMatches(const Scenario& s) {
   return Fnv1a64Hex(LmiParametersJson(s).dump()) == Generated::kScenarioHash;
 }
 
+}  // namespace
+
 // A table whose (v_d, δ_d) domain misses the range the reference takes over the run by more than
 // the scenario's grid margins is refused: most lookups would be clamped to its edge, where the
 // certificate says nothing about the operating point.
@@ -149,8 +151,6 @@ void CheckTableCoversReference(const Table& table, const Scenario& scenario, dou
                 range.speed_max_mps, range.steer_min_rad, range.steer_max_rad, dv, dd);
   throw InputError(text);
 }
-
-}  // namespace
 
 std::unique_ptr<Schedule<double>> MakeSchedule(const Scenario& scenario, const ScheduleChoice& choice,
                                                std::string* name, CoverageCheck coverage) {

@@ -49,6 +49,7 @@ void RegisterLookup(CLI::App& app);
 void RegisterStep(CLI::App& app);
 void RegisterSimulate(CLI::App& app);
 void RegisterCompare(CLI::App& app);
+void RegisterTune(CLI::App& app);
 
 // --phi, --speed and --steer of lmi and lookup: an operating point, speed and steering defaulted.
 struct PointFlags {
@@ -96,6 +97,10 @@ struct CoverageCheck {
   bool check = false;
   double span_s = 0;
 };
+/// Throws InputError (naming `path`) when the table's (v_d, δ_d) domain misses the range the
+/// reference takes over [0, duration_s] by more than the scenario's grid margins.
+void CheckTableCoversReference(const Table& table, const Scenario& scenario, double duration_s,
+                               const std::string& path);
 /// The schedule of `choice` ("table", "generated" or "online-lmi" in *name); a table is checked
 /// against the scenario, and against the reference's range when `coverage.check`.
 std::unique_ptr<Schedule<double>> MakeSchedule(const Scenario& scenario, const ScheduleChoice& choice,

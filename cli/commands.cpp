@@ -9,6 +9,7 @@ void RegisterCommands(CLI::App& app) {
   RegisterStep(app);
   RegisterSimulate(app);
   RegisterCompare(app);
+  RegisterTune(app);
   RegisterCodegen(app);
   RegisterLmi(app);
   RegisterGrid(app);

@@ -9,9 +9,11 @@ inline constexpr int kExitOk = 0;
 inline constexpr int kExitInternalError = 1;
 /// Bad input: one line on stderr naming the file, key or option and the rule; nothing written.
 inline constexpr int kExitBadInput = 2;
-/// An LMI (19) point, or a grid point, is not feasible.
+/// An LMI (19) point, or a grid point, is not feasible (tune: of the scenario's own table, which
+/// every controller's channel reads; nothing written).
 inline constexpr int kExitInfeasible = 3;
-/// A table is not certified between its grid points (grid, merge, certify, prove, lookup).
+/// A table is not certified between its grid points (grid, merge, certify, prove, lookup; tune: the
+/// scenario's own table, nothing written).
 inline constexpr int kExitNotCertified = 4;
 /// `almmpc step`: the step ran but its status is not `ok` (e.g. `iteration-limit`, `lmi-failed`).
 inline constexpr int kExitStepNotOk = 5;

@@ -13,6 +13,7 @@
 #include "cli/exit_codes.h"
 #include "offline/scenario/input_error.h"
 #include "offline/scenario/json_output.h"
+#include "offline/tables/table_schedule.h"
 #include "sim/plot.h"
 #include "sim/simulator.h"
 
@@ -39,6 +40,7 @@ struct SimulateCommand {
   std::optional<std::string> actuator;
   std::optional<std::string> plant_actuator;
   std::optional<std::string> dropout_rule;
+  std::string scalar = "double";
 
   // The subcommand's options, bound to the fields above.
   void Bind(CLI::App* sub) {
@@ -79,6 +81,9 @@ struct SimulateCommand {
         "--dropout-rule", dropout_rule,
         "zero | predict | plan: the mpc's dropout.rule on a lost measurement (default: scenario's, else zero, "
         "the paper's)");
+    sub->add_option("--scalar", scalar,
+                    "double | float: the mpc's scalar type (float: as the firmware of codegen --scalar float runs it, "
+                    "with the table's float lookup)");
     sub->add_option("--gain", gains, "a baseline gain NAME=VALUE (repeatable; docs/benchmark.md lists the names)");
   }
 };
@@ -127,6 +132,8 @@ SimulationOptions SimulationOptionsFor(const SimulateCommand& cmd, const Scenari
   }
   for (const std::string& g : cmd.gains) SetBaselineGain(g, &o.baseline_gains);
   CheckBaselineGains(o.baseline_gains);
+  if (!EnumFromName(cmd.scalar, kControllerScalarNames, &o.scalar))
+    throw InputError("--scalar: \"" + cmd.scalar + "\" is not one of " + NamesText(kControllerScalarNames));
   if (!cmd.gains.empty() && o.controller == ControllerKind::kMpc)
     throw InputError("--gain: sets a baseline's gains; the mpc's are the scenario's weights");
   return o;
@@ -139,7 +146,15 @@ int RunSimulate(const SimulateCommand& cmd) {
   const CoverageCheck coverage{!cmd.allow_outside_table, options.duration_s};
   auto schedule = MakeSchedule(scenario, cmd.schedule, &name, coverage);
   MakeOutDir(cmd.out_dir);
-  const SimulationResult r = Simulate(scenario, *schedule, options);
+  // A float run of a table file reads the table's float lookup, the generated float header's.
+  std::optional<BasicTableSchedule<float>> float_table;
+  SimulationOptions run = options;
+  if (const auto* table = dynamic_cast<const TableSchedule*>(schedule.get());
+      table != nullptr && options.scalar == ControllerScalar::kFloat) {
+    float_table.emplace(table->table(), table->interpolation(), true);
+    run.float_schedule = &*float_table;
+  }
+  const SimulationResult r = Simulate(scenario, *schedule, run);
   nlohmann::json summary = r.summary;
   summary["schedule"] = name;
   summary["scenario"] = scenario.name;

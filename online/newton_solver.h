@@ -177,6 +177,10 @@ SolverResult<P, Scalar> SolveNewton(const Prediction<P, Scalar>& prediction, con
   if (warm != nullptr && std::isfinite(warm->offset_ratio) && warm->offset_ratio > Scalar(0))
     t = warm->offset_ratio * scale;
   t = std::min(std::max(t, t_min), t_max);
+  // The tolerance on λ, at least what the scalar resolves: ψ is a sum of terms that cancel near its
+  // zero, so in float a step below ~64 ε of λ is rounding, and waiting for it only exhausts the
+  // evaluations (the double default 1e-7 is near float's ε = 1.2e-7). The double run is unchanged.
+  const Scalar tolerance = std::max(options.relative_tolerance, Scalar(64) * std::numeric_limits<Scalar>::epsilon());
   int evaluations = 0;
   bool converged = false, lower_bound = false;
   Scalar final_step = 0;  // the last Newton step, applied to U to first order
@@ -207,7 +211,7 @@ SolverResult<P, Scalar> SolveNewton(const Prediction<P, Scalar>& prediction, con
     if (point.usable && point.psi_rate > Scalar(0)) {
       const Scalar step = -point.psi / point.psi_rate;
       next = t + step;
-      if (abs(step) <= options.relative_tolerance * (lambda_low + t) && next >= lo && next <= hi) {
+      if (abs(step) <= tolerance * (lambda_low + t) && next >= lo && next <= hi) {
         converged = true;
         final_step = step;
         break;
@@ -235,7 +239,7 @@ SolverResult<P, Scalar> SolveNewton(const Prediction<P, Scalar>& prediction, con
         next = lo * Scalar(16);
       }
     }
-    if (lo > Scalar(0) && std::isfinite(hi) && hi - lo <= options.relative_tolerance * (lambda_low + hi)) {
+    if (lo > Scalar(0) && std::isfinite(hi) && hi - lo <= tolerance * (lambda_low + hi)) {
       converged = hi_point.usable;
       break;  // the kernel's U is re-evaluated at hi below
     }

@@ -24,14 +24,14 @@ ControllerKind ParseControllerKind(const std::string& text, const std::string& o
 
 namespace {
 
-struct PathPoint {
+struct PlanePoint {
   double x_m = 0, y_m = 0;
 };
 
 // The point of the path at arc length s: s taken modulo the length on a closed path, clamped to
 // [0, L] on an open one; linear between the table's rows (Δs ≈ 0.1 m: the chord is within
 // Δs²/(8R) of the spline, 2.5e-5 m at R = 50 m).
-PathPoint PointAtArcLength(const PathReference& path, double s_m) {
+PlanePoint PointAtArcLength(const PathReference& path, double s_m) {
   const auto& table = path.samples();
   const double length = path.length_m();
   if (path.closed()) {
@@ -164,7 +164,7 @@ InputVector<double> BaselineController::Command(const ReferenceSample<double>& r
       rear_hint_m_ = rear.s_m;
       const PurePursuitGains& g = gains_.pure_pursuit;
       const double lookahead = std::clamp(g.lookahead_ratio_s * ref.speed_mps, g.lookahead_min_m, g.lookahead_max_m);
-      const PathPoint target = PointAtArcLength(*path_, rear.s_m + lookahead);
+      const PlanePoint target = PointAtArcLength(*path_, rear.s_m + lookahead);
       const double dx = target.x_m - x_m, dy = target.y_m - y_m, distance = std::hypot(dx, dy);
       // At an open path's end the target reaches the vehicle: keep the path's steering there.
       if (!(distance > 1e-6)) return {ref.speed_mps, ref.steer_rad};

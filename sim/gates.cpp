@@ -20,4 +20,19 @@ double GateIntrusion(const Gate& gate, const std::vector<TraceRow>& trace, doubl
   return worst;
 }
 
+CorridorExtent BodyCorridor(const std::vector<TraceRow>& trace, double wheelbase_m, double width_m) {
+  CorridorExtent extent;
+  for (const TraceRow& r : trace) {
+    const double e = r.lateral_error_m, c = std::cos(r.track_heading_error_rad),
+                 sn = std::sin(r.track_heading_error_rad);
+    for (const double along : {0.0, wheelbase_m}) {
+      for (const double side : {-0.5 * width_m, 0.5 * width_m}) {
+        const double offset = std::abs(e + along * sn + side * c);
+        if (offset > extent.max_edge_offset_m) extent = {offset, r.t_s};
+      }
+    }
+  }
+  return extent;
+}
+
 }  // namespace almmpc

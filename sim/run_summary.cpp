@@ -162,11 +162,15 @@ void AddTrackSummary(const Scenario& s, const SimulationOptions& o, const std::v
   if (s.limits.HasSteerRate()) limits["steer_rate_radps"] = s.limits.steer_rate_max_radps;
   if (s.limits.HasSpeed()) limits["speed_mps"] = {s.limits.speed_min_mps, s.limits.speed_max_mps};
   j["limits"] = limits;
+  if (const std::optional<double> width = s.BodyWidth_m()) {
+    const CorridorExtent corridor = BodyCorridor(trace, s.vehicle.wheelbase_m, *width);
+    j["corridor"] = {{"width_m", *width}, {"max_edge_offset_m", corridor.max_edge_offset_m}, {"t_s", corridor.t_s}};
+  }
   if (s.path && !s.path->gates().empty()) {
     nlohmann::json gates = nlohmann::json::array();
     int hit = 0;
     for (const Gate& g : s.path->gates()) {
-      const double intrusion = GateIntrusion(g, trace, s.vehicle.wheelbase_m, s.path->vehicle_width_m());
+      const double intrusion = GateIntrusion(g, trace, s.vehicle.wheelbase_m, *s.BodyWidth_m());
       hit += intrusion > 0;
       gates.push_back({{"section", g.section},
                        {"x_start_m", g.x_start_m},

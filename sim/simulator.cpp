@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <optional>
 #include <sstream>
@@ -11,6 +12,7 @@
 #include "horizon/horizon_controller.h"
 #include "offline/scenario/input_error.h"
 #include "online/actuator.h"
+#include "online/config_fields.h"
 #include "online/controller.h"
 #include "online/input_limits.h"
 #include "online/prediction.h"
@@ -20,28 +22,6 @@
 #include "sim/run_summary.h"
 
 namespace almmpc {
-
-ControllerConfig<double> ControllerConfigFromScenario(const Scenario& s, SolverKind solver) {
-  ControllerConfig<double> c;
-  c.vehicle = s.vehicle;
-  c.q1_diag = StateVector<double>(s.q1[0], s.q1[1], s.q1[2]);
-  c.q2_diag = InputVector<double>(s.q2[0], s.q2[1]);
-  c.gamma_bar = s.success_probability;
-  c.quantizer_error_bound = s.error_bound;
-  c.quantizer_range = s.range;
-  c.solver = solver;
-  c.alm = s.alm;
-  c.limits = s.limits;
-  if (UsesFeedforward(s.slip_compensation)) {
-    const VehicleDynamics& d = s.dynamics;
-    const double l = s.vehicle.wheelbase_m;
-    c.slip = SlipModel<double>::FromVehicle(d.mass_kg, d.yaw_inertia_kgm2, d.FrontAxle(l), l,
-                                            d.cornering_stiffness_front_npr, d.cornering_stiffness_rear_npr);
-  }
-  c.observer.enabled = UsesObserver(s.slip_compensation);
-  c.observer.time_constant_s = s.observer_time_constant_s;
-  return c;
-}
 
 namespace {
 
@@ -61,11 +41,20 @@ double PredictedCost(const Scenario& s, const StateMatrix<double>& a, const Inpu
   return cost + x.dot(w * x);
 }
 
-// |v| beyond [lo, hi] by more than the slack of the QP's rounding (input_active_set_qp.h).
-bool OutsideBox(const InputVector<double>& v, const InputVector<double>& lo, const InputVector<double>& hi) {
+// The rounding slack of a bound b: the QP's (input_active_set_qp.h), and for a float controller
+// also float's rounding of the box it computed itself (16 ε_float of the bound's magnitude), which
+// the double actuator sees as a violation of ~1e-8 rad that no real actuator could resolve.
+double BoxSlack(const SimulationOptions& o, double bound) {
   constexpr double kSlack = 1e-9;
+  if (o.scalar == ControllerScalar::kDouble) return kSlack;
+  return kSlack + 16.0 * std::numeric_limits<float>::epsilon() * (1.0 + std::abs(bound));
+}
+
+// v beyond [lo, hi] by more than the slack of the rounding.
+bool OutsideBox(const SimulationOptions& o, const InputVector<double>& v, const InputVector<double>& lo,
+                const InputVector<double>& hi) {
   for (int i = 0; i < kInputDim; ++i)
-    if (v(i) < lo(i) - kSlack || v(i) > hi(i) + kSlack) return true;
+    if (v(i) < lo(i) - BoxSlack(o, lo(i)) || v(i) > hi(i) + BoxSlack(o, hi(i))) return true;
   return false;
 }
 
@@ -111,11 +100,10 @@ InputVector<double> Actuate(const Scenario& s, const SimulationOptions& o, const
   InputVector<double> box_lo, box_hi;
   FirstInputBox(s.limits, ref.speed_mps, ref.steer_rad + step.steer_feedforward_rad, s.vehicle.sample_time_s,
                 previous_steer, &box_lo, &box_hi);
-  totals->command_violations += gamma == 1 && OutsideBox(step.u_quantized, box_lo, box_hi);
-  totals->solver_violations += gamma == 1 && OutsideBox(step.u, box_lo, box_hi);
-  const InputVector<double> arrived = applied;
+  totals->command_violations += gamma == 1 && OutsideBox(o, step.u_quantized, box_lo, box_hi);
+  totals->solver_violations += gamma == 1 && OutsideBox(o, step.u, box_lo, box_hi);
+  totals->actuator_clamps += OutsideBox(o, applied, box_lo, box_hi);  // moved by more than rounding
   applied = applied.cwiseMax(box_lo).cwiseMin(box_hi);
-  totals->actuator_clamps += applied != arrived;
   return applied;
 }
 
@@ -282,28 +270,61 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
   return result;
 }
 
-template <int P>
-SimulationResult SimulateFixed(const Scenario& s, Schedule<double>& schedule, const SimulationOptions& o,
+// A double schedule read by a float controller: the entry of the double lookup, rounded to float
+// (a table file's run uses BasicTableSchedule<float> instead, the firmware's own float lookup).
+class RoundedSchedule final : public Schedule<float> {
+ public:
+  explicit RoundedSchedule(Schedule<double>& inner) : inner_(inner) {}
+  ScheduleStatus Lookup(const OperatingPoint<float>& op, ScheduleEntry<float>* entry) override {
+    ScheduleEntry<double> wide;
+    const ScheduleStatus status = inner_.Lookup({op.heading_rad, op.speed_mps, op.steer_rad}, &wide);
+    entry->W = wide.W.cast<float>();
+    entry->alpha_u = static_cast<float>(wide.alpha_u);
+    entry->K = wide.K.cast<float>();
+    entry->max_eig = static_cast<float>(wide.max_eig);
+    return status;
+  }
+
+ private:
+  Schedule<double>& inner_;
+};
+
+// Controller<P, Scalar> in the closed loop: its inputs rounded to Scalar, its result widened to
+// double (both the identity in double).
+template <int P, typename Scalar>
+SimulationResult SimulateFixed(const Scenario& s, Schedule<Scalar>& schedule, const SimulationOptions& o,
                                const ControllerConfig<double>& config) {
-  Controller<P, double> controller(config, schedule);
+  Controller<P, Scalar> controller(CastConfig<Scalar>(config), schedule);
   StepResult<P, double> last;
   ActuatorPredictor<double> predictor(s.actuator, s.vehicle);
   SimulationResult r = SimulateWith(
       s, o,
       [&](const ReferenceSample<double>& ref, const StateVector<double>& x, bool ok, double previous_steer_rad,
           bool measured) {
-        last = controller.Step(ref, x, ok, previous_steer_rad, measured);
+        last = CastStepResult<double>(controller.Step(CastSample<Scalar>(ref), x.cast<Scalar>().eval(), ok,
+                                                      static_cast<Scalar>(previous_steer_rad), measured));
         return last;
       },
       [&]() -> const StackedInput<P, double>& { return last.U; }, true, &predictor, config.slip, s.dropout_rule);
   if (config.observer.enabled) {
-    const DisturbanceObserver<double>& d = controller.observer();
+    const DisturbanceObserver<Scalar>& d = controller.observer();
     r.summary["slip_observer"] = {{"time_constant_s", config.observer.time_constant_s},
-                                  {"steer_rad", d.steer_rad()},
-                                  {"heading_rad", d.heading_rad()},
+                                  {"steer_rad", static_cast<double>(d.steer_rad())},
+                                  {"heading_rad", static_cast<double>(d.heading_rad())},
                                   {"updates", d.updates()}};
   }
+  r.summary["controller_scalar"] = kControllerScalarNames[static_cast<std::size_t>(o.scalar)];
   return r;
+}
+
+// The fixed-size controller of horizon P in the options' scalar.
+template <int P>
+SimulationResult SimulateFixedIn(const Scenario& s, Schedule<double>& schedule, const SimulationOptions& o,
+                                 const ControllerConfig<double>& config) {
+  if (o.scalar == ControllerScalar::kDouble) return SimulateFixed<P, double>(s, schedule, o, config);
+  RoundedSchedule rounded(schedule);
+  Schedule<float>& lookup = o.float_schedule != nullptr ? *o.float_schedule : rounded;
+  return SimulateFixed<P, float>(s, lookup, o, config);
 }
 
 // A baseline (sim/baselines.h) in the same loop, channel and limits as the MPC.
@@ -388,7 +409,11 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
   const Scenario& told = options.controller_knows_limits ? scenario : unconstrained;
   const ControllerConfig<double> config = ControllerConfigFromScenario(told, options.solver);
   if (!config.IsValid()) throw InputError("simulate: the scenario gives an invalid controller configuration");
-  if (options.controller != ControllerKind::kMpc) return SimulateBaseline(scenario, told, schedule, options);
+  if (options.controller != ControllerKind::kMpc) {
+    if (options.scalar != ControllerScalar::kDouble)
+      throw InputError("--scalar: float runs the MPC only (the peer controllers run in double)");
+    return SimulateBaseline(scenario, told, schedule, options);
+  }
   if (!told.actuator.IsValid(told.vehicle.sample_time_s))
     throw InputError("vehicle.input_delay_s: more than " + std::to_string(kMaxDelaySamples) + " samples");
   if (told.actuator.Any() && options.plant == PlantKind::kLinear)
@@ -406,8 +431,11 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
   // p = 1, 2 (the paper's): Controller<P>, fixed size, every solver. Other horizons:
   // HorizonController (dense below p = 16, sparse from 16), Algorithm 1 only. Each fixed-size
   // instantiation costs tens of seconds of compile time, so no others are compiled here.
-  if (scenario.horizon == 1) return SimulateFixed<1>(scenario, schedule, options, config);
-  if (scenario.horizon == 2) return SimulateFixed<2>(scenario, schedule, options, config);
+  if (scenario.horizon == 1) return SimulateFixedIn<1>(scenario, schedule, options, config);
+  if (scenario.horizon == 2) return SimulateFixedIn<2>(scenario, schedule, options, config);
+  if (options.scalar != ControllerScalar::kDouble)
+    throw InputError("--scalar: float runs on horizons 1 and 2 (the fixed-size controller); horizon is " +
+                     std::to_string(scenario.horizon));
   if (options.solver != SolverKind::kAlm)
     throw InputError("horizon: " + std::to_string(scenario.horizon) + " runs only with the alm solver (got " +
                      SolverName(options.solver) + "); the other solvers are compiled for horizons 1 and 2");

@@ -24,6 +24,10 @@ namespace almmpc {
 /// The solver of a name in kSolverNames (online/solver_result.h); throws InputError for --solver.
 SolverKind ParseSolverKind(const std::string& text);
 
+/// The scalar type the MPC runs in: double (the default), or float as firmware runs it.
+enum class ControllerScalar : std::uint8_t { kDouble = 0, kFloat = 1 };
+inline constexpr std::array<const char*, 2> kControllerScalarNames{"double", "float"};
+
 struct SimulationOptions {
   ControllerKind controller = ControllerKind::kMpc;
   SolverKind solver = SolverKind::kAlm;  ///< the MPC's solver (ignored by the baselines)
@@ -50,12 +54,17 @@ struct SimulationOptions {
   /// The controller is built with the scenario's limits (true), or without them (false: it runs
   /// unconstrained while the actuator keeps the box; what the violation counters then see).
   bool controller_knows_limits = true;
+  /// The MPC's scalar (`simulate --scalar`). In float, Controller<P, float> steps on the samples
+  /// and errors rounded to float, with the scenario's configuration rounded field by field
+  /// (CastConfig), and its result is widened for the plant; the plant, the reference and the
+  /// actuator predictor stay in double. Horizons 1 and 2 only.
+  ControllerScalar scalar = ControllerScalar::kDouble;
+  /// The float run's schedule: the float lookup of the same table (BasicTableSchedule<float>, what
+  /// the generated float header computes). Null: the double schedule's entries rounded to float.
+  Schedule<float>* float_schedule = nullptr;
 
   static SimulationOptions FromScenario(const Scenario& scenario);
 };
-
-/// The controller configuration of a scenario (vehicle, weights, γ̄, quantiser, ALM settings).
-ControllerConfig<double> ControllerConfigFromScenario(const Scenario& scenario, SolverKind solver);
 
 /// The summary's `end`: "completed" (a lap of a closed track, an open path's end), "aborted" (a
 /// stop condition), "behind" (the duration covered the track but the vehicle did not reach its

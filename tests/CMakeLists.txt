@@ -29,7 +29,10 @@ target_compile_options(almmpc_horizon_tests PRIVATE -Wall -Wextra)
 catch_discover_tests(almmpc_horizon_tests TEST_PREFIX "horizon/" PROPERTIES FAIL_REGULAR_EXPRESSION "No tests ran")
 if(TARGET almmpc_tables)
   file(GLOB ALMMPC_OFFLINE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/offline/*_test.cpp)
-  almmpc_test_executable(almmpc_offline_tests ${ALMMPC_OFFLINE_TESTS})
+  almmpc_test_executable(almmpc_offline_tests ${ALMMPC_OFFLINE_TESTS} ${PROJECT_SOURCE_DIR}/cli/tune.cpp)
+  # almmpc tune's pass (tests/offline/tune_test.cpp); a translation unit of its own, apart from the
+  # tests' unity batches.
+  set_source_files_properties(${PROJECT_SOURCE_DIR}/cli/tune.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
   target_link_libraries(almmpc_offline_tests PRIVATE almmpc::tables almmpc::csdp almmpc::codegen almmpc::sim almmpc::generated Catch2::Catch2)
   target_compile_definitions(almmpc_offline_tests PRIVATE
     ALMMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" ALMMPC_CLI="$<TARGET_FILE:almmpc>")
@@ -51,6 +54,29 @@ if(TARGET almmpc)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/embedding/run.sh $<TARGET_FILE:almmpc> ${PROJECT_SOURCE_DIR}
                    ${CMAKE_CURRENT_BINARY_DIR}/embedding-work)
   set_tests_properties(embedding/native_and_cortex_m4 PROPERTIES TIMEOUT 900)
+endif()
+# The firmware loop of examples/embedded/ on the headers codegen emits from configs/car-loop.json
+# (grid and codegen at build time, under a second), against simulate --scalar float.
+if(TARGET almmpc_tables AND TARGET almmpc)
+  set(ALMMPC_FW_DIR ${CMAKE_CURRENT_BINARY_DIR}/firmware-headers)
+  add_custom_command(
+    OUTPUT ${ALMMPC_FW_DIR}/car-loop.json ${ALMMPC_FW_DIR}/CarLoopFw.hpp ${ALMMPC_FW_DIR}/CarLoopFwController.hpp
+           ${ALMMPC_FW_DIR}/CarLoopFwPath.hpp
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${ALMMPC_FW_DIR}
+    COMMAND $<TARGET_FILE:almmpc> grid --config ${PROJECT_SOURCE_DIR}/configs/car-loop.json --out
+            ${ALMMPC_FW_DIR}/car-loop.json > ${ALMMPC_FW_DIR}/grid.log
+    COMMAND $<TARGET_FILE:almmpc> codegen --table ${ALMMPC_FW_DIR}/car-loop.json --config
+            ${PROJECT_SOURCE_DIR}/configs/car-loop.json --path --name CarLoopFw --scalar float --out-dir ${ALMMPC_FW_DIR}
+    DEPENDS almmpc ${PROJECT_SOURCE_DIR}/configs/car-loop.json ${PROJECT_SOURCE_DIR}/configs/paths/car-loop.csv
+    COMMENT "Generating the car-loop firmware headers")
+  almmpc_test_executable(almmpc_firmware_loop_test ${CMAKE_CURRENT_SOURCE_DIR}/embedding/firmware_loop_test.cpp
+                         ${ALMMPC_FW_DIR}/CarLoopFw.hpp ${ALMMPC_FW_DIR}/CarLoopFwController.hpp ${ALMMPC_FW_DIR}/CarLoopFwPath.hpp)
+  target_include_directories(almmpc_firmware_loop_test PRIVATE ${ALMMPC_FW_DIR})
+  target_link_libraries(almmpc_firmware_loop_test PRIVATE almmpc::tables almmpc::sim Catch2::Catch2)
+  target_compile_definitions(almmpc_firmware_loop_test PRIVATE ALMMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                             ALMMPC_FIRMWARE_TABLE="${ALMMPC_FW_DIR}/car-loop.json")
+  target_compile_options(almmpc_firmware_loop_test PRIVATE -Wall -Wextra)
+  add_test(NAME embedding/firmware_loop_in_simulate COMMAND almmpc_firmware_loop_test)
 endif()
 add_test(NAME package/install_and_find_package
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}

@@ -76,37 +76,61 @@ bool JsonReader::Has(const std::string& key) const {
 
 namespace {
 
-// The name in `names` closest to `key` by edit distance, when it is below 3 (else empty).
+// Whether `key` looks like a misspelling of `name`: at most two edits, or one contains the other
+// (a name with a suffix, "horizon_steps" for "horizon").
+bool LooksLike(const std::string& key, const std::string& name) {
+  if (EditDistance(key, name) < 3) return true;
+  const bool long_enough = std::min(key.size(), name.size()) >= 4;
+  return long_enough && (key.find(name) != std::string::npos || name.find(key) != std::string::npos);
+}
+
+// The name in `names` closest to `key`: the nearest by edit distance among those that look like
+// a misspelling of it, else the nearest of all (empty when `names` holds no other name).
 template <typename Names>
 std::string Closest(const std::string& key, const Names& names) {
   std::string best;
-  std::size_t best_distance = 3;  // suggest only close matches
+  bool best_looks = false;
+  std::size_t best_distance = 0;
   for (const std::string& name : names) {
     if (name == key) continue;
+    const bool looks = LooksLike(key, name);
     const std::size_t d = EditDistance(key, name);
-    if (d < best_distance) {
-      best_distance = d;
-      best = name;
+    if (best.empty() || (looks && !best_looks) || (looks == best_looks && d < best_distance)) {
+      best = name, best_looks = looks, best_distance = d;
     }
   }
   return best;
 }
 
+std::string Quote(const std::string& text) { return "\"" + text + "\""; }
+
 }  // namespace
+
+void JsonReader::Expect(std::vector<std::string> keys) { expected_ = std::move(keys); }
 
 const nlohmann::json& JsonReader::Get(const std::string& key) {
   read_.insert(key);
   auto it = object_.find(key);
-  if (it == object_.end()) {
-    // A misspelling of it in the file: name both.
-    std::vector<std::string> present;
-    for (const auto& item : object_.items())
-      if (!read_.count(item.key())) present.push_back(item.key());
-    const std::string near = Closest(key, present);
-    Fail(key, "missing required key" +
-                  (near.empty() ? std::string() : " (the file has the unknown key \"" + near + "\": a misspelling?)"));
-  }
+  if (it == object_.end()) Fail(key, "missing required key" + MisspellingHint(key));
   return *it;
+}
+
+// For a missing required key: the file's unknown key that looks like a misspelling of it, else
+// (when Expect gave the object's keys) the file's unknown keys, whatever their spelling. Without
+// Expect, every key not read yet counts as unknown.
+std::string JsonReader::MisspellingHint(const std::string& key) const {
+  std::vector<std::string> unknown;
+  for (const auto& item : object_.items()) {
+    const bool expected = std::find(expected_.begin(), expected_.end(), item.key()) != expected_.end();
+    if (!read_.count(item.key()) && !expected) unknown.push_back(item.key());
+  }
+  const std::string near = Closest(key, unknown);
+  if (!near.empty() && LooksLike(key, near))
+    return " (the file has the unknown key " + Quote(near) + ": a misspelling?)";
+  if (unknown.empty() || expected_.empty()) return "";
+  std::string list;
+  for (const std::string& name : unknown) list += (list.empty() ? "" : ", ") + Quote(name);
+  return " (the file has the unknown key" + std::string(unknown.size() > 1 ? "s " : " ") + list + ")";
 }
 
 const nlohmann::json& JsonReader::Raw(const std::string& key) { return Get(key); }
@@ -224,10 +248,18 @@ std::vector<double> JsonReader::Numbers(const std::string& key, std::size_t size
 void JsonReader::RejectUnknownKeys() const {
   std::set<std::string> known = read_;
   known.insert(asked_.begin(), asked_.end());
+  known.insert(expected_.begin(), expected_.end());
+  // A key read but missing from Expect's list is still known (read_): it only misses from the
+  // suggestions on the branches that do not read it. No exception for it: a parser's input must
+  // never end in anything but an InputError (the fuzz targets hold that).
   for (const auto& [key, value] : object_.items()) {
     if (read_.count(key)) continue;
     const std::string best = Closest(key, known);
-    Fail(key, "unknown key" + (best.empty() ? std::string() : " (did you mean \"" + best + "\"?)"));
+    if (best.empty()) Fail(key, "unknown key");
+    Fail(key,
+         "unknown key (" +
+             (LooksLike(key, best) ? "did you mean " + Quote(best) + "?" : "the closest known key is " + Quote(best)) +
+             ")");
   }
 }
 

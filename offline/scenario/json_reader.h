@@ -43,8 +43,13 @@ class JsonReader {
                               const std::string& rule_text);
   const nlohmann::json& Raw(const std::string& key);
 
-  /// Throws for the first key of this object that was never read, with the closest key that was
-  /// read or asked about (Has) as a did-you-mean.
+  /// Declares every key this object may hold, read or not on this input's branch: an unknown key
+  /// is then matched against all of them, and a missing required key names the file's keys that
+  /// are none of them (a misspelling far from the name).
+  void Expect(std::vector<std::string> keys);
+
+  /// Throws for the first key of this object that was never read, naming the closest key that
+  /// was read, asked about (Has) or expected: "did you mean" when it looks like a misspelling.
   void RejectUnknownKeys() const;
 
   [[noreturn]] void Fail(const std::string& key, const std::string& reason) const;
@@ -53,12 +58,14 @@ class JsonReader {
 
  private:
   const nlohmann::json& Get(const std::string& key);
+  std::string MisspellingHint(const std::string& key) const;
 
   const nlohmann::json& object_;
   std::string source_;
   std::string path_;
   std::set<std::string> read_;
   mutable std::set<std::string> asked_;  ///< keys asked about with Has: known names for the did-you-mean
+  std::vector<std::string> expected_;    ///< Expect's keys: known names as well
 };
 
 /// The bytes of an input file (`what`: "scenario", "table"). Throws InputError naming the path

@@ -47,7 +47,6 @@ constexpr double kMaxSampleTurnRad = 0.05;
 constexpr double kMaxSamples = 1e6;
 // Sub-steps of the arc-length integration per sample interval (Simpson's rule on each).
 constexpr double kSubStepsPerSample = 4;
-constexpr double kProjectWindowM = 5.0;
 
 std::string Format(double value) {
   char text[32];
@@ -283,6 +282,33 @@ double SpeedAt(const std::vector<Waypoint>& w, const PathOptions& options, std::
   return v;
 }
 
+// The signed curvature of the circle through three points (0 when they are collinear).
+double CircleCurvature(const Waypoint& a, const Waypoint& b, const Waypoint& c) {
+  const double cross = (b.x_m - a.x_m) * (c.y_m - a.y_m) - (b.y_m - a.y_m) * (c.x_m - a.x_m);
+  const double ab = std::hypot(b.x_m - a.x_m, b.y_m - a.y_m), bc = std::hypot(c.x_m - b.x_m, c.y_m - b.y_m);
+  return 2 * cross / (ab * bc * std::hypot(c.x_m - a.x_m, c.y_m - a.y_m));
+}
+
+// Per waypoint, the curvature the waypoints show there: the circle through it and its two
+// neighbours (an open path's end waypoints take their neighbour's).
+std::vector<double> WaypointCurvatures(const std::vector<Waypoint>& w, bool closed) {
+  const std::size_t n = w.size();
+  std::vector<double> c(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!closed && (i == 0 || i == n - 1)) continue;
+    c[i] = CircleCurvature(w[(i + n - 1) % n], w[i], w[(i + 1) % n]);
+  }
+  if (!closed) c[0] = c[1], c[n - 1] = c[n - 2];
+  return c;
+}
+
+// kBoundedCurvature: the spline's curvature on `segment` held between the curvatures its two
+// waypoints show, which removes the spline's ringing where an arc meets a straight.
+double BoundedCurvature(double curvature_per_m, const std::vector<double>& waypoint_curvature, std::size_t segment) {
+  const double a = waypoint_curvature[segment], b = waypoint_curvature[(segment + 1) % waypoint_curvature.size()];
+  return std::clamp(curvature_per_m, std::min(a, b), std::max(a, b));
+}
+
 // Closes a lap (the last sample is the first again; the lap's turn is exactly 2πk) and times the
 // samples (trapezoidal in 1/v over Δs). Returns the turn from the first sample to the last.
 double FinishSamples(std::vector<PathReference::PathSample>* samples, bool closed, double ds) {
@@ -337,6 +363,8 @@ void PathReference::Build(std::vector<Waypoint> w, const PathOptions& options, c
   const std::size_t count =
       static_cast<std::size_t>(std::min(kMaxSamples, std::max(kMinSamples, std::ceil(length / spacing))));
   const double ds = length / count;
+  const bool bounded = options.fit == PathFit::kBoundedCurvature;
+  const std::vector<double> waypoint_curvature = bounded ? WaypointCurvatures(w, closed_) : std::vector<double>{};
   samples_.assign(count + 1, PathSample{});
   std::size_t d = 0;
   for (std::size_t k = 0; k <= count; ++k) {
@@ -350,7 +378,7 @@ void PathReference::Build(std::vector<Waypoint> w, const PathOptions& options, c
     out.s_m = target;
     out.x_m = p.x;
     out.y_m = p.y;
-    out.curvature_per_m = Curvature(p);
+    out.curvature_per_m = bounded ? BoundedCurvature(Curvature(p), waypoint_curvature, segment) : Curvature(p);
     const double raw_heading = std::atan2(p.dy, p.dx);
     out.heading_rad =
         k == 0 ? raw_heading
@@ -370,129 +398,28 @@ void PathReference::Build(std::vector<Waypoint> w, const PathOptions& options, c
     out.speed_mps = SpeedAt(w, options, segment, along, out.curvature_per_m);
   }
   lap_turn_rad_ = FinishSamples(&samples_, closed_, ds);
+  points_.clear();
+  for (const PathSample& q : samples_)
+    points_.push_back({q.s_m, q.t_s, q.x_m, q.y_m, q.heading_rad, q.curvature_per_m, q.speed_mps});
 }
 
-PathReference::PathSample PathReference::At(std::size_t i, double f) const {
-  const PathSample& a = samples_[i];
-  const PathSample& b = samples_[i + 1];
-  const double ds = b.s_m - a.s_m;
-  // Cubic Hermite between the two samples with their unit tangents: O(Δs⁴) on the spline.
-  const double f2 = f * f, f3 = f2 * f;
-  const double h00 = 2 * f3 - 3 * f2 + 1, h10 = f3 - 2 * f2 + f, h01 = -2 * f3 + 3 * f2, h11 = f3 - f2;
-  PathSample p;
-  p.s_m = a.s_m + f * ds;
-  p.t_s = a.t_s + f * (b.t_s - a.t_s);
-  p.x_m = h00 * a.x_m + h10 * ds * std::cos(a.heading_rad) + h01 * b.x_m + h11 * ds * std::cos(b.heading_rad);
-  p.y_m = h00 * a.y_m + h10 * ds * std::sin(a.heading_rad) + h01 * b.y_m + h11 * ds * std::sin(b.heading_rad);
-  p.heading_rad = a.heading_rad + f * (b.heading_rad - a.heading_rad);
-  p.curvature_per_m = a.curvature_per_m + f * (b.curvature_per_m - a.curvature_per_m);
-  p.speed_mps = a.speed_mps + f * (b.speed_mps - a.speed_mps);
-  return p;
+PathView<double> PathReference::View() const {
+  return {points_.data(), static_cast<int>(points_.size()), closed_, lap_turn_rad_};
 }
 
 ReferenceSample<double> PathReference::Sample(double t_s, double wheelbase_m) const {
-  const double period = duration_s();
-  double local = t_s, turn = 0;
-  if (closed_) {
-    const double lap = std::floor(t_s / period);
-    local = t_s - lap * period;
-    turn = lap * lap_turn_rad_;
-  }
-  local = std::clamp(local, 0.0, period);  // an open path holds its end (and its start for t < 0)
-  const auto after = std::upper_bound(samples_.begin(), samples_.end(), local,
-                                      [](double t, const PathSample& p) { return t < p.t_s; });
-  const std::size_t i = std::min<std::size_t>(
-      samples_.size() - 2, static_cast<std::size_t>(std::max<std::ptrdiff_t>(0, after - samples_.begin() - 1)));
-  const double dt = samples_[i + 1].t_s - samples_[i].t_s;
-  const PathSample p = At(i, std::clamp((local - samples_[i].t_s) / dt, 0.0, 1.0));
-  ReferenceSample<double> out;
-  out.time_s = t_s;
-  out.x_m = p.x_m;
-  out.y_m = p.y_m;
-  out.heading_rad = p.heading_rad + turn;
-  out.speed_mps = p.speed_mps;
-  out.curvature_per_m = p.curvature_per_m;
-  out.steer_rad = std::atan(wheelbase_m * p.curvature_per_m);
-  out.heading_rate_radps = p.curvature_per_m * p.speed_mps;
-  return out;
+  return ToReferenceSample(PathAtTime(View(), t_s, wheelbase_m));
 }
 
 PathProjection PathReference::Project(double x_m, double y_m, double s_hint_m) const {
-  const std::size_t last = samples_.size() - 1;  // segments 0 .. last − 1
-  const double ds = length_m() / last;
-  auto distance2 = [&](std::size_t k) {
-    const double dx = samples_[k].x_m - x_m, dy = samples_[k].y_m - y_m;
-    return dx * dx + dy * dy;
-  };
-  // Nearest sample: in the window around the hint, or everywhere.
-  const std::ptrdiff_t half = static_cast<std::ptrdiff_t>(std::ceil(kProjectWindowM / ds));
-  const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(last);
-  auto wrap = [&](std::ptrdiff_t k) -> std::size_t {
-    return static_cast<std::size_t>(closed_ ? ((k % n) + n) % n : std::clamp<std::ptrdiff_t>(k, 0, n));
-  };
-  std::size_t best = 0;
-  bool global = !std::isfinite(s_hint_m) || 2 * half + 1 >= n;
-  if (!global) {
-    const double hint = closed_ ? s_hint_m - length_m() * std::floor(s_hint_m / length_m()) : s_hint_m;
-    const std::ptrdiff_t center = static_cast<std::ptrdiff_t>(std::llround(std::clamp(hint, 0.0, length_m()) / ds));
-    const std::ptrdiff_t lo = closed_ ? center - half : std::max<std::ptrdiff_t>(0, center - half);
-    const std::ptrdiff_t hi = closed_ ? center + half : std::min<std::ptrdiff_t>(n, center + half);
-    std::ptrdiff_t best_k = lo;
-    double best_d = std::numeric_limits<double>::infinity();
-    for (std::ptrdiff_t k = lo; k <= hi; ++k) {
-      const double dk = distance2(wrap(k));
-      if (dk < best_d) best_d = dk, best_k = k;
-    }
-    best = wrap(best_k);
-    // A best sample on the window's edge (not a path end) may be a local minimum only.
-    global = (best_k == lo && !(best_k == 0 && !closed_)) || (best_k == hi && !(best_k == n && !closed_));
-  }
-  if (global) {
-    double best_d = std::numeric_limits<double>::infinity();
-    for (std::size_t k = 0; k < (closed_ ? last : last + 1); ++k) {
-      const double dk = distance2(k);
-      if (dk < best_d) best_d = dk, best = k;
-    }
-  }
-  // Refine on the two segments around the nearest sample: the chord's foot, then Newton steps
-  // on (p − c(f)) · τ(f) = 0 along the Hermite curve.
-  std::vector<std::size_t> candidates;
-  if (closed_) {
-    candidates = {wrap(static_cast<std::ptrdiff_t>(best) - 1), best % last};
-  } else {
-    if (best > 0) candidates.push_back(best - 1);
-    if (best < last) candidates.push_back(best);
-  }
+  const PathFoot<double> foot = PathProject(View(), x_m, y_m, s_hint_m, kPathProjectWindowM);
   PathProjection result;
-  double best_d = std::numeric_limits<double>::infinity();
-  for (const std::size_t j : candidates) {
-    const PathSample& a = samples_[j];
-    const PathSample& b = samples_[j + 1];
-    const double cx = b.x_m - a.x_m, cy = b.y_m - a.y_m;
-    double f = std::clamp(((x_m - a.x_m) * cx + (y_m - a.y_m) * cy) / (cx * cx + cy * cy), 0.0, 1.0);
-    for (int iteration = 0; iteration < 3; ++iteration) {
-      const PathSample c = At(j, f);
-      const double along = (x_m - c.x_m) * std::cos(c.heading_rad) + (y_m - c.y_m) * std::sin(c.heading_rad);
-      f = std::clamp(f + along / ds, 0.0, 1.0);
-    }
-    const PathSample c = At(j, f);
-    const double dx = x_m - c.x_m, dy = y_m - c.y_m;
-    const double d2 = dx * dx + dy * dy;
-    if (d2 < best_d) {
-      best_d = d2;
-      result.s_m = c.s_m;
-      result.x_m = c.x_m;
-      result.y_m = c.y_m;
-      result.heading_rad = c.heading_rad;
-      result.lateral_m = -dx * std::sin(c.heading_rad) + dy * std::cos(c.heading_rad);
-      result.beyond_end =
-          !closed_ && j + 1 == last && f == 1.0 && dx * std::cos(c.heading_rad) + dy * std::sin(c.heading_rad) > 0;
-    }
-  }
-  if (closed_ && result.s_m >= length_m()) {
-    result.s_m -= length_m();
-    result.heading_rad -= lap_turn_rad_;
-  }
+  result.s_m = foot.s_m;
+  result.lateral_m = foot.lateral_m;
+  result.heading_rad = foot.heading_rad;
+  result.x_m = foot.x_m;
+  result.y_m = foot.y_m;
+  result.beyond_end = foot.beyond_end;
   return result;
 }
 
@@ -511,7 +438,7 @@ std::pair<double, double> PathReference::steer_range_rad(double wheelbase_m) con
 }
 
 PathReference PathReference::FromCsv(const std::string& path, bool closed, std::optional<double> speed_mps,
-                                     std::optional<double> max_lateral_accel_mps2, double wheelbase_m) {
+                                     std::optional<double> max_lateral_accel_mps2, double wheelbase_m, PathFit fit) {
   const std::string text = ReadInputFile(path, "path");
   std::istringstream in(text);
   std::vector<Waypoint> waypoints;
@@ -570,6 +497,7 @@ PathReference PathReference::FromCsv(const std::string& path, bool closed, std::
   options.speed_mps = speed_mps;
   options.max_lateral_accel_mps2 = max_lateral_accel_mps2;
   options.wheelbase_m = wheelbase_m;
+  options.fit = fit;
   PathReference reference;
   reference.Build(std::move(waypoints), options, names);
   return reference;

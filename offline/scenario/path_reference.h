@@ -8,6 +8,8 @@
 #include <utility>
 #include <vector>
 
+#include "online/path_sample.h"
+#include "online/path_table.h"
 #include "online/reference.h"
 
 namespace almmpc {
@@ -20,6 +22,13 @@ struct Waypoint {
   std::optional<double> speed_mps;
 };
 
+/// How the curvature of a path follows its waypoints (scenario key `reference.fit`).
+/// kSpline: the C² spline's own curvature; where an arc meets a straight it rings, above the arc's
+/// and below the straight's (docs/tracking.md "Fit"). kBoundedCurvature: the same spline (positions
+/// and headings), its curvature bounded on each segment by the three-point-circle curvatures of
+/// the segment's two waypoints, so it stays within what the waypoints show.
+enum class PathFit { kSpline, kBoundedCurvature };
+
 /// How a path is built from its waypoints.
 struct PathOptions {
   /// A closed path joins the last waypoint to the first with a periodic spline and is driven
@@ -31,6 +40,7 @@ struct PathOptions {
   std::optional<double> max_lateral_accel_mps2;
   /// l, to check that the path's steering δ_d = atan(l κ) stays below 1.5 rad.
   double wheelbase_m = 0.2;
+  PathFit fit = PathFit::kSpline;
 };
 
 /// The closest point of a path to a position.
@@ -79,7 +89,8 @@ class PathReference {
   /// path may repeat its first point as its last line: that repeat is dropped. Every problem
   /// is an InputError "<file>:<line>: <rule>".
   static PathReference FromCsv(const std::string& path, bool closed, std::optional<double> speed_mps,
-                               std::optional<double> max_lateral_accel_mps2, double wheelbase_m);
+                               std::optional<double> max_lateral_accel_mps2, double wheelbase_m,
+                               PathFit fit = PathFit::kSpline);
 
   /// The ISO 3888-1 double lane change for a vehicle of width b at constant speed, as an open
   /// path along +x: a straight run-in of `run_in_m` before the first gate (x = 0), the five
@@ -115,6 +126,9 @@ class PathReference {
     std::size_t waypoint = 0;  ///< the nearest waypoint's index (for messages)
   };
   const std::vector<PathSample>& samples() const { return samples_; }
+  /// The arc-length table as online/path_table.h reads it (Sample and Project go through it, as
+  /// the route that `almmpc codegen --path` emits does). Valid while this path lives.
+  PathView<double> View() const;
   /// How messages name waypoint i: "<file>:<line>" for a CSV path, "waypoints[i]" otherwise.
   const std::string& WaypointName(std::size_t i) const { return waypoint_names_.at(i); }
 
@@ -126,10 +140,9 @@ class PathReference {
   static void CheckWaypoints(std::vector<Waypoint>* waypoints, const PathOptions& options, const WaypointNames& names);
   // Validates the waypoints and builds the tables; `names` labels waypoints in messages.
   void Build(std::vector<Waypoint> waypoints, const PathOptions& options, const WaypointNames& names);
-  // The interpolated state at arc length s in [0, L] (index i, fraction f of segment i).
-  PathSample At(std::size_t i, double f) const;
 
   std::vector<PathSample> samples_;
+  std::vector<PathPoint<double>> points_;  ///< samples_ without the waypoint index: View()'s table
   std::vector<std::string> waypoint_names_;
   std::vector<Gate> gates_;
   double vehicle_width_m_ = 0;

@@ -7,6 +7,7 @@
 #include <functional>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -70,6 +71,7 @@ std::string BetweenText(double min, double max) {
 // A speed axis lies in (0, kMaxSpeedMps]; a steering axis may hold any finite values (the
 // caller bounds them).
 Axis ReadAxis(JsonReader reader, bool speed) {
+  reader.Expect({"min", "max", "points"});
   Axis axis;
   axis.min = reader.Number("min", speed ? PositiveUpTo(kMaxSpeedMps) : Any,
                            speed ? PositiveUpToText(kMaxSpeedMps) : "any finite value");
@@ -88,6 +90,9 @@ std::shared_ptr<const PathReference> ReadPathReference(JsonReader& ref, const st
   const std::string file = ref.String("file");
   if (file.empty()) ref.Fail("file", "must name a CSV file");
   const bool closed = ref.Boolean("closed");
+  const PathFit fit = ref.Enum("fit", {"spline", "bounded-curvature"}, "spline") == "spline"
+                          ? PathFit::kSpline
+                          : PathFit::kBoundedCurvature;
   const std::optional<double> speed =
       ref.OptionalNumber("speed_mps", PositiveUpTo(kMaxSpeedMps),
                          PositiveUpToText(kMaxSpeedMps) + " (v_d = 0 makes the error model uncontrollable)");
@@ -97,7 +102,8 @@ std::shared_ptr<const PathReference> ReadPathReference(JsonReader& ref, const st
   const std::string resolved =
       relative.is_absolute() ? file : (std::filesystem::path(source).parent_path() / relative).string();
   try {
-    return std::make_shared<const PathReference>(PathReference::FromCsv(resolved, closed, speed, accel, wheelbase_m));
+    return std::make_shared<const PathReference>(
+        PathReference::FromCsv(resolved, closed, speed, accel, wheelbase_m, fit));
   } catch (const InputError& e) {
     ref.Fail("file", e.what());
   }
@@ -162,8 +168,13 @@ namespace {
 
 // vehicle: the wheelbase, and the dynamic bicycle's parameters (their defaults otherwise).
 void ReadVehicle(JsonReader vehicle, Scenario* s) {
+  vehicle.Expect({"wheelbase_m", "width_m", "mass_kg", "yaw_inertia_kgm2", "front_axle_m",
+                  "cornering_stiffness_front_npr", "cornering_stiffness_rear_npr", "slip_compensation",
+                  "observer_time_constant_s", "input_delay_s", "steer_time_constant_s"});
   s->vehicle.wheelbase_m = vehicle.Number("wheelbase_m", Between(kMinWheelbaseM, kMaxWheelbaseM),
                                           BetweenText(kMinWheelbaseM, kMaxWheelbaseM));
+  s->vehicle_width_m =
+      vehicle.OptionalNumber("width_m", PositiveUpTo(kMaxVehicleWidthM), PositiveUpToText(kMaxVehicleWidthM));
   VehicleDynamics& d = s->dynamics;
   d.mass_kg =
       vehicle.Number("mass_kg", Between(kMinMassKg, kMaxMassKg), BetweenText(kMinMassKg, kMaxMassKg), d.mass_kg);
@@ -191,9 +202,18 @@ void ReadVehicle(JsonReader vehicle, Scenario* s) {
   vehicle.RejectUnknownKeys();
 }
 
+// The keys a reference of `kind` may have.
+std::vector<std::string> ReferenceKeys(const std::string& kind) {
+  if (kind == "circle") return {"kind", "radius_m", "speed_mps", "center_m", "phase_rad"};
+  if (kind == "path") return {"kind", "file", "closed", "fit", "speed_mps", "max_lateral_accel_mps2"};
+  if (kind == "double-lane-change") return {"kind", "speed_mps", "vehicle_width_m", "run_in_m", "run_out_m"};
+  return {"kind", "amplitude_m", "frequency_radps"};
+}
+
 // reference: a circle, a figure-eight, a path of waypoints or a double lane change.
 void ReadReference(JsonReader ref, const std::string& source, Scenario* s) {
   const std::string kind = ref.Enum("kind", {"circle", "figure-eight", "path", "double-lane-change"});
+  ref.Expect(ReferenceKeys(kind));
   if (kind == "circle") {
     s->reference.kind = ReferenceKind::kCircle;
     s->reference.radius_m = ref.Number("radius_m", PositiveUpTo(kMaxLengthM), PositiveUpToText(kMaxLengthM));
@@ -212,8 +232,11 @@ void ReadReference(JsonReader ref, const std::string& source, Scenario* s) {
   } else if (kind == "double-lane-change") {
     const double speed = ref.Number("speed_mps", PositiveUpTo(kMaxSpeedMps),
                                     PositiveUpToText(kMaxSpeedMps) + " (v_d = 0 makes the error model uncontrollable)");
-    const double width =
-        ref.Number("vehicle_width_m", PositiveUpTo(kMaxVehicleWidthM), PositiveUpToText(kMaxVehicleWidthM));
+    // The gates are laid out for vehicle.width_m unless the reference names another width.
+    const auto width_rule = PositiveUpTo(kMaxVehicleWidthM);
+    const std::string width_text = PositiveUpToText(kMaxVehicleWidthM);
+    const double width = s->vehicle_width_m ? ref.Number("vehicle_width_m", width_rule, width_text, *s->vehicle_width_m)
+                                            : ref.Number("vehicle_width_m", width_rule, width_text);
     const double run_in = ref.Number("run_in_m", Between(kMinRunM, kMaxRunM), BetweenText(kMinRunM, kMaxRunM), 20.0);
     const double run_out = ref.Number("run_out_m", Between(kMinRunM, kMaxRunM), BetweenText(kMinRunM, kMaxRunM), 20.0);
     try {
@@ -247,6 +270,7 @@ void ReadReference(JsonReader ref, const std::string& source, Scenario* s) {
 
 // weights: the diagonals of Q1 and Q2.
 void ReadWeights(JsonReader weights, Scenario* s) {
+  weights.Expect({"Q1", "Q2"});
   const auto q1 =
       weights.Numbers("Q1", 3, Between(kMinWeight, kMaxWeight), "weights " + BetweenText(kMinWeight, kMaxWeight));
   const auto q2 =
@@ -258,6 +282,7 @@ void ReadWeights(JsonReader weights, Scenario* s) {
 
 // quantizer: Δ_u and M_u (0 < Δ_u < M_u).
 void ReadQuantizer(JsonReader quantizer, Scenario* s) {
+  quantizer.Expect({"error_bound", "range"});
   s->error_bound =
       quantizer.Number("error_bound", Between(kMinQuantizer, kMaxQuantizer), BetweenText(kMinQuantizer, kMaxQuantizer));
   s->range = quantizer.Number(
@@ -268,6 +293,7 @@ void ReadQuantizer(JsonReader quantizer, Scenario* s) {
 
 // dropout: γ̄ in the open interval (0, 1).
 void ReadDropout(JsonReader dropout, Scenario* s) {
+  dropout.Expect({"success_probability", "rule"});
   s->success_probability =
       dropout.Number("success_probability", GammaBarInRange<double>, "must be in the open interval (0, 1)");
   EnumFromName(dropout.Enum("rule", {kDropoutRuleNames.begin(), kDropoutRuleNames.end()}, "zero"), kDropoutRuleNames,
@@ -303,6 +329,8 @@ void ReadAlm(JsonReader alm, Scenario* s) {
 
 // grid (optional): the φ grid, the heading form and the speed and steering axes.
 void ReadGrid(JsonReader grid, Scenario* s) {
+  grid.Expect({"phi_points", "heading", "axes", "speed_margin_mps", "steer_margin_rad", "speed_points", "steer_points",
+               "speed_mps", "steer_rad"});
   s->grid.phi_points = static_cast<int>(grid.Integer("phi_points", 2, kMaxGridPoints, s->grid.phi_points));
   s->grid.heading = ParseHeadingChoice(grid.Enum("heading", {"auto", "reduced", "gridded"}, "auto"));
   s->grid.axes_from_reference = grid.Enum("axes", {"explicit", "from-reference"}, "explicit") == "from-reference";
@@ -431,6 +459,8 @@ void ReadSimulation(JsonReader sim, Scenario* s) {
 Scenario ParseScenario(const nlohmann::json& document, const std::string& source) {
   Scenario s;
   JsonReader top(document, source, "");
+  top.Expect({"schema", "name", "vehicle", "sample_time_s", "discretization", "reference", "reference_input", "weights",
+              "horizon", "quantizer", "dropout", "lmi", "alm", "solver", "grid", "limits", "simulation"});
   const std::string schema = top.String("schema");
   if (schema != kScenarioSchema) top.Fail("schema", "\"" + schema + "\" is not \"" + kScenarioSchema + "\"");
   s.name = top.String("name", "");
@@ -468,6 +498,12 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
 
 Scenario LoadScenario(const std::string& path) {
   return ParseScenario(ParseJsonText(ReadInputFile(path, "scenario"), path), path);
+}
+
+std::optional<double> Scenario::BodyWidth_m() const {
+  if (vehicle_width_m) return vehicle_width_m;
+  if (path && path->vehicle_width_m() > 0) return path->vehicle_width_m();
+  return std::nullopt;
 }
 
 ReferenceSample<double> Scenario::Sample(double t_s) const {
@@ -603,6 +639,28 @@ std::string Fnv1a64Hex(const std::string& text) {
   char buffer[17];
   std::snprintf(buffer, sizeof buffer, "%016llx", static_cast<unsigned long long>(h));
   return buffer;
+}
+
+ControllerConfig<double> ControllerConfigFromScenario(const Scenario& s, SolverKind solver) {
+  ControllerConfig<double> c;
+  c.vehicle = s.vehicle;
+  c.q1_diag = StateVector<double>(s.q1[0], s.q1[1], s.q1[2]);
+  c.q2_diag = InputVector<double>(s.q2[0], s.q2[1]);
+  c.gamma_bar = s.success_probability;
+  c.quantizer_error_bound = s.error_bound;
+  c.quantizer_range = s.range;
+  c.solver = solver;
+  c.alm = s.alm;
+  c.limits = s.limits;
+  if (UsesFeedforward(s.slip_compensation)) {
+    const VehicleDynamics& d = s.dynamics;
+    const double l = s.vehicle.wheelbase_m;
+    c.slip = SlipModel<double>::FromVehicle(d.mass_kg, d.yaw_inertia_kgm2, d.FrontAxle(l), l,
+                                            d.cornering_stiffness_front_npr, d.cornering_stiffness_rear_npr);
+  }
+  c.observer.enabled = UsesObserver(s.slip_compensation);
+  c.observer.time_constant_s = s.observer_time_constant_s;
+  return c;
 }
 
 }  // namespace almmpc

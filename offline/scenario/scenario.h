@@ -20,6 +20,10 @@
 
 namespace almmpc {
 
+template <typename Scalar>
+struct ControllerConfig;               // online/controller.h
+enum class SolverKind : std::uint8_t;  // online/solver_result.h
+
 inline constexpr const char* kScenarioSchema = "almmpc.scenario/1";
 
 /// The names of the LMI settings (offline/lmi/lmi_settings.h) as scenario files spell them.
@@ -156,6 +160,8 @@ struct Scenario {
   VehicleParams<double> vehicle;
   VehicleDynamics dynamics;  ///< the `dynamic` plant's data, and the slip feedforward's.
   SlipCompensation slip_compensation = SlipCompensation::kNone;  ///< `vehicle.slip_compensation`
+  /// `vehicle.width_m` (optional): the body's width, for the gates and the corridor report.
+  std::optional<double> vehicle_width_m;
   /// `vehicle.observer_time_constant_s`: τ_o of the slip observer (online/observer.h).
   double observer_time_constant_s = ObserverSettings<double>{}.time_constant_s;
   ReferenceInput reference_input = ReferenceInput::kSample;  ///< `reference_input`
@@ -183,6 +189,10 @@ struct Scenario {
   /// The `limits` block: |δ_e| ≤ steer_rad, |δ̇_e| ≤ steer_rate_radps, speed_mps = [v_min, v_max];
   /// each optional, none by default (input_limits.h).
   InputLimits<double> limits;
+
+  /// The body's width: `vehicle.width_m`, else the width a double lane change was laid out for
+  /// (`reference.vehicle_width_m`); none otherwise.
+  std::optional<double> BodyWidth_m() const;
 
   /// The reference at time t: `path->Sample(t, l)` when a path is set, otherwise
   /// `reference.Sample(t, l)`.
@@ -224,5 +234,11 @@ Scenario LoadScenario(const std::string& path);
 nlohmann::json LmiParametersJson(const Scenario& scenario);
 /// FNV-1a 64-bit hash of a string, as 16 hex digits.
 std::string Fnv1a64Hex(const std::string& text);
+
+/// The controller configuration of a scenario: vehicle, weights, γ̄, quantiser, the solver's
+/// settings, limits, slip feedforward (from the vehicle's dynamics) and observer. The one place
+/// that maps a scenario to a controller: the simulator, the baselines' shared parts and the
+/// firmware configuration that `almmpc codegen --config` emits all read it.
+ControllerConfig<double> ControllerConfigFromScenario(const Scenario& scenario, SolverKind solver);
 
 }  // namespace almmpc

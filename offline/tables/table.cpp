@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <map>
+#include <set>
 
 #include <Eigen/Cholesky>
 
@@ -475,12 +477,57 @@ Table LoadTable(const std::string& path) { return ParseTable(ParseJsonText(ReadI
 
 void SaveTable(const Table& table, const std::string& path) { WriteFileAtomically(path, SerializeTable(table)); }
 
-void CheckTableMatchesScenario(const Table& table, const Scenario& scenario, const std::string& source) {
-  const std::string hash = Fnv1a64Hex(LmiParametersJson(scenario).dump());
-  if (hash != table.scenario_hash) {
-    throw InputError(source + ": scenario.hash: table was solved for other LMI parameters (hash " +
-                     table.scenario_hash + ", this scenario's is " + hash + ")");
+namespace {
+
+// A parameter of LmiParametersJson as the scenario file spells its key.
+std::string ScenarioKey(const std::string& parameter) {
+  static const std::map<std::string, std::string> kKeys = {{"wheelbase_m", "vehicle.wheelbase_m"},
+                                                           {"Q1", "weights.Q1"},
+                                                           {"Q2", "weights.Q2"},
+                                                           {"error_bound", "quantizer.error_bound"},
+                                                           {"range", "quantizer.range"},
+                                                           {"success_probability", "dropout.success_probability"},
+                                                           {"multiplier", "lmi.multiplier"},
+                                                           {"objective", "lmi.objective"},
+                                                           {"margin", "lmi.margin"}};
+  const auto it = kKeys.find(parameter);
+  return it == kKeys.end() ? parameter : it->second;
+}
+
+// A parameter's value in LmiParametersJson, with the default an omitted one stands for.
+std::string ParameterValue(const nlohmann::json& parameters, const std::string& key) {
+  if (parameters.contains(key)) return parameters[key].dump();
+  return key == "discretization" ? "\"euler\"" : "absent";
+}
+
+// "weights.Q1 [1.0,1.0,1.0] in the table, [1.0,2.0,1.0] in the scenario; …" for each parameter
+// whose value differs (empty when none does).
+std::string ParameterDifferences(const nlohmann::json& table, const nlohmann::json& scenario) {
+  std::set<std::string> keys;
+  for (const auto& item : table.items()) keys.insert(item.key());
+  for (const auto& item : scenario.items()) keys.insert(item.key());
+  std::string list;
+  for (const std::string& key : keys) {
+    const std::string in_table = ParameterValue(table, key), in_scenario = ParameterValue(scenario, key);
+    if (in_table == in_scenario) continue;
+    list += (list.empty() ? "" : "; ") + ScenarioKey(key) + " " + in_table + " in the table, " + in_scenario +
+            " in the scenario";
   }
+  return list;
+}
+
+}  // namespace
+
+void CheckTableMatchesScenario(const Table& table, const Scenario& scenario, const std::string& source) {
+  const nlohmann::json parameters = LmiParametersJson(scenario);
+  const std::string hash = Fnv1a64Hex(parameters.dump());
+  if (hash == table.scenario_hash) return;
+  // The hash is the check; the table's stored parameters say which of them differ.
+  const std::string differences = ParameterDifferences(table.parameters, parameters);
+  if (!differences.empty())
+    throw InputError(source + ": scenario.hash: table was solved for other LMI parameters: " + differences);
+  throw InputError(source + ": scenario.hash: table was solved for other LMI parameters (hash " + table.scenario_hash +
+                   ", this scenario's is " + hash + ")");
 }
 
 }  // namespace almmpc

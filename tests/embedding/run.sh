@@ -27,4 +27,15 @@ arm-none-eabi-g++ -std=c++17 -Os -Wall -Wextra -Werror -fno-exceptions -fno-rtti
   -DALMMPC_TABLE=Example1CircleTableFloat -DALMMPC_TABLE_HEADER='"Example1CircleTableFloat.hpp"' \
   "$src/examples/embedded/controller_example.cpp" --specs=nosys.specs -Wl,--gc-sections -o "$work/example_m4.elf"
 arm-none-eabi-size "$work/example_m4.elf"
-echo "embedding: 1 passed, 0 failed"
+
+echo "== the firmware loop from the scenario alone (configs/car-loop.json: table, configuration, route; float)"
+"$cli" grid --config "$src/configs/car-loop.json" --out "$work/car-loop.json" >/dev/null
+"$cli" codegen --table "$work/car-loop.json" --config "$src/configs/car-loop.json" --path --name CarLoopFw \
+  --scalar float --out-dir "$work" 2>/dev/null
+g++ $flags -I"$work" -DALMMPC_HOSTED "$src/examples/embedded/firmware_example.cpp" -o "$work/firmware_host"
+"$work/firmware_host"
+arm-none-eabi-g++ -std=c++17 -O2 -Wall -Wextra -Werror -fno-exceptions -fno-rtti -mcpu=cortex-m4 -mthumb \
+  -mfloat-abi=hard -mfpu=fpv4-sp-d16 -ffunction-sections -fdata-sections $eigen -I"$src" -I"$work" \
+  "$src/examples/embedded/firmware_example.cpp" --specs=nosys.specs -Wl,--gc-sections -o "$work/firmware_m4.elf"
+arm-none-eabi-size "$work/firmware_m4.elf"
+echo "embedding: 2 passed, 0 failed"

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <stdexcept>
 #include <string>
 
 #include <unistd.h>
@@ -147,7 +148,8 @@ TEST_CASE("json reader: a key never read is unknown, with a did-you-mean for a n
     const json doc = {{"range", 10.0}, {"colour", "red"}};
     JsonReader r(doc, "s.json", "");
     r.Number("range", Positive, "must be > 0");
-    CHECK(Refusal([&] { r.RejectUnknownKeys(); }) == "s.json: colour: unknown key");
+    CHECK(Refusal([&] { r.RejectUnknownKeys(); }) ==
+          "s.json: colour: unknown key (the closest known key is \"range\")");
   }
   {
     // A defaulted or optional key that was asked for counts as known, and suggests itself.
@@ -162,6 +164,41 @@ TEST_CASE("json reader: a key never read is unknown, with a did-you-mean for a n
     const json doc = {{"bad\nkey", 1}};
     JsonReader r(doc, "s.json", "");
     CHECK(Refusal([&] { r.RejectUnknownKeys(); }) == "s.json: bad\\u000akey: unknown key");
+  }
+}
+
+TEST_CASE("json reader: Expect's keys name unknown keys beside a missing one, and the closest", "[json_reader]") {
+  {
+    // The missing key and an unknown key unlike it: both named; the expected "range" is not.
+    const json doc = {{"range", 10.0}, {"delta", 1.0}};
+    JsonReader r(doc, "s.json", "quantizer");
+    r.Expect({"error_bound", "range"});
+    CHECK(Refusal([&] { r.Number("error_bound", Positive, "must be > 0"); }) ==
+          "s.json: quantizer.error_bound: missing required key (the file has the unknown key \"delta\")");
+  }
+  {
+    // Without Expect the unread keys are not known to be unknown: only a near one is named.
+    const json doc = {{"range", 10.0}, {"delta", 1.0}};
+    JsonReader r(doc, "s.json", "quantizer");
+    CHECK(Refusal([&] { r.Number("error_bound", Positive, "must be > 0"); }) ==
+          "s.json: quantizer.error_bound: missing required key");
+  }
+  {
+    // An expected key never asked about is a did-you-mean.
+    const json doc = {{"speed_point", 3}};
+    JsonReader r(doc, "s.json", "grid");
+    r.Expect({"speed_points", "steer_points"});
+    CHECK(Refusal([&] { r.RejectUnknownKeys(); }) ==
+          "s.json: grid.speed_point: unknown key (did you mean \"speed_points\"?)");
+  }
+  {
+    // A key read but missing from Expect's list is still known: no refusal, no other exception
+    // (a parser's input ends in a scenario or an InputError, never anything else).
+    const json doc = {{"a", 1.0}};
+    JsonReader r(doc, "s.json", "");
+    r.Expect({"b"});
+    r.Number("a", Positive, "must be > 0");
+    CHECK_NOTHROW(r.RejectUnknownKeys());
   }
 }
 

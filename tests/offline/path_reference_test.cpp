@@ -81,7 +81,86 @@ std::string ErrorOf(const std::function<void()>& build) {
   return "";
 }
 
+// Straight 30 m along +x, a left arc of radius r through 90°, straight 30 m along +y, as waypoints
+// every `spacing_m` of arc length from `offset_m` (0: a waypoint on each junction), both ends
+// included.
+std::vector<Waypoint> ArcBetweenStraights(double radius_m, double spacing_m, double offset_m) {
+  const double straight = 30, arc = radius_m * kPi / 2, total = 2 * straight + arc;
+  auto at = [&](double s) -> Waypoint {
+    if (s <= straight) return {s, 0, std::nullopt};
+    if (s <= straight + arc) {
+      const double theta = (s - straight) / radius_m;
+      return {straight + radius_m * std::sin(theta), radius_m * (1 - std::cos(theta)), std::nullopt};
+    }
+    return {straight + radius_m, radius_m + (s - straight - arc), std::nullopt};
+  };
+  std::vector<Waypoint> w{at(0)};
+  for (double s = offset_m > 0 ? offset_m : spacing_m; s < total - 0.25 * spacing_m; s += spacing_m) w.push_back(at(s));
+  w.push_back(at(total));
+  return w;
+}
+
+// How far δ_d = atan(l κ) leaves [0, atan(l/r)], the range the exact path takes (straights 0, arc
+// atan(l/r)): the spline's overshoot at the junctions.
+double SteerOvershoot(const PathReference& path, double wheelbase_m, double radius_m) {
+  const double arc_steer = std::atan(wheelbase_m / radius_m);
+  double worst = 0;
+  for (const auto& p : path.samples()) {
+    const double steer = std::atan(wheelbase_m * p.curvature_per_m);
+    worst = std::max({worst, steer - arc_steer, -steer});
+  }
+  return worst;
+}
+
 }  // namespace
+
+TEST_CASE("arc meets straight: the spline's δ_d overshoots, the bounded-curvature fit does not", "[path][overshoot]") {
+  // The car of issue 24 (l = 2.9 m) on arcs of 10 and 25 m, waypoints every 1 to 2 m, with and
+  // without a waypoint on the junctions. The spline rings beyond [0, atan(l/r)] by more than
+  // kRinging; the bounded fit stays within kBounded of it, on the same positions and headings.
+  constexpr double kWheelbaseM = 2.9, kRinging = 0.01, kBounded = 1e-3;
+  for (const double radius : {10.0, 25.0}) {
+    for (const double spacing : {1.0, 1.5, 2.0}) {
+      for (const double offset : {0.0, 0.4 * spacing}) {
+        const std::vector<Waypoint> w = ArcBetweenStraights(radius, spacing, offset);
+        PathOptions options = Options(false, 5.0, kWheelbaseM);
+        const PathReference spline(w, options);
+        options.fit = PathFit::kBoundedCurvature;
+        const PathReference bounded(w, options);
+        const double spline_overshoot = SteerOvershoot(spline, kWheelbaseM, radius);
+        const double bounded_overshoot = SteerOvershoot(bounded, kWheelbaseM, radius);
+        INFO("r " << radius << " m, spacing " << spacing << " m, offset " << offset << " m: overshoot "
+                  << spline_overshoot << " rad (spline), " << bounded_overshoot << " rad (bounded)");
+        CHECK(spline_overshoot > kRinging);
+        CHECK(bounded_overshoot < kBounded);
+        REQUIRE(bounded.samples().size() == spline.samples().size());
+        // The same curve: positions to the bit, headings to rounding (their unwrapping predicts
+        // from the curvature).
+        double moved = 0, turned = 0;
+        for (std::size_t k = 0; k < spline.samples().size(); ++k) {
+          const auto &a = spline.samples()[k], &b = bounded.samples()[k];
+          moved = std::max({moved, std::abs(a.x_m - b.x_m), std::abs(a.y_m - b.y_m)});
+          turned = std::max(turned, std::abs(a.heading_rad - b.heading_rad));
+        }
+        CHECK(moved == 0);
+        CHECK(turned < 1e-12);
+        // The price: the bounded κ no longer integrates exactly to the heading (the spline's). Its
+        // drift from φ(s) − φ(0) stays below 0.02 rad (measured 0.003 to 0.016).
+        double drift = 0, integral = 0;
+        const auto& p = bounded.samples();
+        for (std::size_t k = 1; k < p.size(); ++k) {
+          integral += 0.5 * (p[k - 1].curvature_per_m + p[k].curvature_per_m) * (p[k].s_m - p[k - 1].s_m);
+          drift = std::max(drift, std::abs(integral - (p[k].heading_rad - p[0].heading_rad)));
+        }
+        INFO("heading drift of the bounded curvature " << drift << " rad");
+        CHECK(drift < 0.02);
+        // On the arc, away from the junctions, the bounded curvature is the arc's.
+        const auto& mid = bounded.samples()[bounded.samples().size() / 2];
+        CHECK(mid.curvature_per_m == Approx(1 / radius).epsilon(1e-9));
+      }
+    }
+  }
+}
 
 TEST_CASE("a circle given as waypoints has curvature 1/r, length 2πr and turns 2π a lap", "[path]") {
   const double radius = 20;

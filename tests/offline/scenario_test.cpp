@@ -6,6 +6,7 @@
 #include <fstream>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
@@ -209,6 +210,131 @@ TEST_CASE("unknown keys are refused with a did-you-mean", "[scenario][validation
   doc = Example1Json();
   doc["simulation"]["stop_lateral_error"] = 1.0;
   CHECK(ErrorOf(doc).find("did you mean \"stop_lateral_error_m\"") != std::string::npos);
+}
+
+namespace {
+
+// The scenario `doc` with `key` of the object at `pointer` renamed to `renamed`.
+nlohmann::json Renamed(nlohmann::json doc, const nlohmann::json::json_pointer& pointer, const std::string& key,
+                       const std::string& renamed) {
+  nlohmann::json& object = doc[pointer];
+  object[renamed] = object[key];
+  object.erase(key);
+  return doc;
+}
+
+std::string ErrorOf(const nlohmann::json& doc, const std::string& source) {
+  try {
+    ParseScenario(doc, source);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST_CASE("top-level unknown keys and missing keys name the closest known key", "[scenario][validation]") {
+  nlohmann::json doc = Renamed(Example1Json(), ""_json_pointer, "horizon", "horizn");
+  CHECK(ErrorOf(doc) ==
+        "s.json: horizon: missing required key (the file has the unknown key \"horizn\": a misspelling?)");
+  doc = Example1Json();
+  doc["simulaton"] = {{"seed", 3}};
+  CHECK(ErrorOf(doc) == "s.json: simulaton: unknown key (did you mean \"simulation\"?)");
+  // A name with a suffix looks like the key it extends.
+  doc = Renamed(Example1Json(), ""_json_pointer, "horizon", "horizon_steps");
+  CHECK(ErrorOf(doc) ==
+        "s.json: horizon: missing required key (the file has the unknown key \"horizon_steps\": a misspelling?)");
+  // A missing key beside an unknown key unlike it: both are named.
+  doc = Renamed(Example1Json(), ""_json_pointer, "horizon", "steps");
+  CHECK(ErrorOf(doc) == "s.json: horizon: missing required key (the file has the unknown key \"steps\")");
+  doc = Renamed(Example1Json(), "/weights"_json_pointer, "Q1", "state");
+  CHECK(ErrorOf(doc) == "s.json: weights.Q1: missing required key (the file has the unknown key \"state\")");
+  // A key of a branch the file did not take is still known (grid.speed_points with explicit axes).
+  doc = Example1Json();
+  doc["grid"]["speed_point"] = 3;
+  CHECK(ErrorOf(doc) == "s.json: grid.speed_point: unknown key (did you mean \"speed_points\"?)");
+  // An unknown key like no known one still names the closest.
+  doc = Example1Json();
+  doc["vehicle"]["colour"] = "red";
+  CHECK(ErrorOf(doc).find("s.json: vehicle.colour: unknown key (the closest known key is \"") == 0);
+}
+
+TEST_CASE("every key of the shipped scenarios, misspelled, is named in the message", "[scenario][validation]") {
+  // For each key of each object of each shipped scenario: with one letter appended the parse
+  // fails, naming the key (a required one as missing beside its misspelling, an optional one as the
+  // did-you-mean of the misspelling); and an unknown key unlike any names the closest known key.
+  for (const char* name :
+       {"example1-circle", "example2-figure-eight", "car-circle", "car-loop", "car-double-lane-change"}) {
+    const std::string path = test::SourcePath(std::string("configs/") + name + ".json");
+    std::ifstream in(path);
+    const nlohmann::json original = nlohmann::json::parse(in);
+    REQUIRE(ErrorOf(original, path).empty());
+    std::vector<nlohmann::json::json_pointer> objects{""_json_pointer};
+    for (const auto& [key, value] : original.items())
+      if (value.is_object()) objects.push_back(nlohmann::json::json_pointer("/" + key));
+    for (const auto& pointer : objects) {
+      const std::string prefix = pointer.empty() ? "" : pointer.to_string().substr(1) + ".";
+      for (const auto& [key, value] : original[pointer].items()) {
+        const std::string message = ErrorOf(Renamed(original, pointer, key, key + "q"), path);
+        INFO(name << ": " << prefix << key << ": " << message);
+        const bool as_missing = message == path + ": " + prefix + key +
+                                               ": missing required key (the file has the unknown key \"" + key +
+                                               "q\": a misspelling?)";
+        const bool as_unknown =
+            message == path + ": " + prefix + key + "q: unknown key (did you mean \"" + key + "\"?)";
+        CHECK((as_missing || as_unknown));
+      }
+      nlohmann::json odd = original;
+      odd[pointer]["zzzzzzzz"] = 1;
+      const std::string message = ErrorOf(odd, path);
+      INFO(message);
+      CHECK(message.find(path + ": " + prefix + "zzzzzzzz: unknown key (the closest known key is \"") == 0);
+    }
+  }
+}
+
+TEST_CASE("reference.fit: bounded-curvature narrows the shipped loop's steering range", "[scenario][path]") {
+  const std::string path = test::SourcePath("configs/car-loop.json");
+  std::ifstream in(path);
+  nlohmann::json doc = nlohmann::json::parse(in);
+  const ReferenceRange spline = ParseScenario(doc, path).Range();
+  doc["reference"]["fit"] = "bounded-curvature";
+  const ReferenceRange bounded = ParseScenario(doc, path).Range();
+  INFO("δ_d in [" << spline.steer_min_rad << ", " << spline.steer_max_rad << "] (spline), [" << bounded.steer_min_rad
+                  << ", " << bounded.steer_max_rad << "] (bounded)");
+  CHECK(bounded.steer_min_rad >= spline.steer_min_rad);
+  CHECK(bounded.steer_max_rad <= spline.steer_max_rad);
+  CHECK(bounded.steer_max_rad - bounded.steer_min_rad < spline.steer_max_rad - spline.steer_min_rad);
+  doc["reference"]["fit"] = "smooth";
+  CHECK(ErrorOf(doc, path) == path + ": reference.fit: \"smooth\" is not one of \"spline\", \"bounded-curvature\"");
+}
+
+TEST_CASE("vehicle.width_m: optional, positive, at most 10 m, the gates' body", "[scenario][validation]") {
+  nlohmann::json doc = Example1Json();
+  CHECK_FALSE(ParseScenario(doc, "s.json").BodyWidth_m().has_value());
+  doc["vehicle"]["width_m"] = 0.15;
+  CHECK(ParseScenario(doc, "s.json").BodyWidth_m() == 0.15);
+  for (const double bad : {0.0, -1.0, 10.5}) {
+    doc["vehicle"]["width_m"] = bad;
+    CHECK(ErrorOf(doc).find("s.json: vehicle.width_m: ") == 0);
+    CHECK(ErrorOf(doc).find("violates the rule: must be > 0 and <= 10") != std::string::npos);
+  }
+  // The double lane change: laid out for vehicle.width_m when the reference names no width;
+  // a reference width lays the gates out for it, the body stays the vehicle's.
+  std::ifstream in(test::SourcePath("configs/car-double-lane-change.json"));
+  doc = nlohmann::json::parse(in);
+  doc["reference"].erase("vehicle_width_m");
+  CHECK(ErrorOf(doc) == "s.json: reference.vehicle_width_m: missing required key");
+  doc["vehicle"]["width_m"] = 2.0;
+  const Scenario wide = ParseScenario(doc, "s.json");
+  CHECK(wide.BodyWidth_m() == 2.0);
+  CHECK(wide.path->vehicle_width_m() == 2.0);
+  CHECK(wide.path->gates()[0].width_m == Approx(1.1 * 2.0 + 0.25));
+  doc["reference"]["vehicle_width_m"] = 1.8;
+  const Scenario narrow_gates = ParseScenario(doc, "s.json");
+  CHECK(narrow_gates.BodyWidth_m() == 2.0);
+  CHECK(narrow_gates.path->gates()[0].width_m == Approx(1.1 * 1.8 + 0.25));
 }
 
 }  // namespace almmpc

@@ -5,8 +5,12 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include <catch2/catch.hpp>
 
@@ -173,6 +177,60 @@ TEST_CASE("a table is refused for a scenario with other LMI parameters", "[table
   other = LoadScenario(test::Example1());
   other.success_probability = 0.8;
   CHECK_THROWS_AS(CheckTableMatchesScenario(t, other, "t.json"), InputError);
+}
+
+namespace {
+
+std::string MismatchOf(const Table& table, const Scenario& scenario) {
+  try {
+    CheckTableMatchesScenario(table, scenario, "t.json");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST_CASE("a table/scenario mismatch names each differing parameter with both values", "[table][validation]") {
+  const Table t = SmallTable(8);
+  const Scenario example = LoadScenario(test::Example1());
+  const std::string prefix = "t.json: scenario.hash: table was solved for other LMI parameters: ";
+  Scenario other = example;
+  other.q1 = {2, 3, 2};
+  other.vehicle.sample_time_s = 0.05;
+  CHECK(MismatchOf(t, other) == prefix +
+                                    "weights.Q1 [2.0,2.0,2.0] in the table, [2.0,3.0,2.0] in the scenario; "
+                                    "sample_time_s 0.1 in the table, 0.05 in the scenario");
+  // The paper's Euler tables omit the discretisation; the default is named.
+  other = example;
+  other.vehicle.discretization = Discretization::kZeroOrderHold;
+  CHECK(MismatchOf(t, other) == prefix + "discretization \"euler\" in the table, \"zoh\" in the scenario");
+  // Each parameter alone: one difference, under its scenario key.
+  const std::vector<std::pair<std::string, std::function<void(Scenario&)>>> changes = {
+      {"vehicle.wheelbase_m", [](Scenario& s) { s.vehicle.wheelbase_m = 0.3; }},
+      {"weights.Q2", [](Scenario& s) { s.q2[1] = 1; }},
+      {"quantizer.error_bound", [](Scenario& s) { s.error_bound = 0.5; }},
+      {"quantizer.range", [](Scenario& s) { s.range = 20; }},
+      {"dropout.success_probability", [](Scenario& s) { s.success_probability = 0.8; }},
+      {"lmi.multiplier", [](Scenario& s) { s.lmi.multiplier = Multiplier::kScalar; }},
+      {"lmi.objective", [](Scenario& s) { s.lmi.objective = LmiObjective::kMaxMargin; }},
+      {"lmi.margin", [](Scenario& s) { s.lmi.margin = 0.25; }}};
+  for (const auto& [key, change] : changes) {
+    other = example;
+    change(other);
+    const std::string message = MismatchOf(t, other);
+    INFO(message);
+    CHECK(message.rfind(prefix + key + " ", 0) == 0);
+    CHECK(message.find(';') == std::string::npos);
+    CHECK(message.find(" in the table, ") != std::string::npos);
+  }
+  // Without stored parameters to compare (an equal set under another hash) the hash is named.
+  Table edited = t;
+  edited.scenario_hash = "0123456789abcdef";
+  CHECK(MismatchOf(edited, example) ==
+        "t.json: scenario.hash: table was solved for other LMI parameters (hash 0123456789abcdef, this scenario's is " +
+            t.scenario_hash + ")");
 }
 
 }  // namespace almmpc

@@ -457,6 +457,42 @@ TEST_CASE("gate intrusion of a body driven along a gate: zero inside, the overla
   CHECK(GateIntrusion(gate, before, kWheelbase, kWidth) == 0.0);
 }
 
+TEST_CASE("body corridor: the largest offset of the body's corners from the centre line", "[tracking]") {
+  constexpr double kWheelbase = 2.7, kWidth = 1.8;
+  std::vector<TraceRow> trace(3);
+  trace[0].t_s = 0, trace[0].lateral_error_m = 0.1;
+  trace[1].t_s = 0.05, trace[1].lateral_error_m = -0.3;  // the right corners: 0.3 + b/2
+  trace[2].t_s = 0.1, trace[2].lateral_error_m = 0.2;
+  CorridorExtent extent = BodyCorridor(trace, kWheelbase, kWidth);
+  CHECK(extent.max_edge_offset_m == Approx(0.3 + kWidth / 2).margin(1e-15));
+  CHECK(extent.t_s == 0.05);
+  // Turned by ψ: the front-left corner lies e + l sin ψ + (b/2) cos ψ to the left.
+  trace[2].track_heading_error_rad = 0.2;
+  extent = BodyCorridor(trace, kWheelbase, kWidth);
+  CHECK(extent.max_edge_offset_m == Approx(0.2 + kWheelbase * std::sin(0.2) + kWidth / 2 * std::cos(0.2)));
+  CHECK(extent.t_s == 0.1);
+}
+
+TEST_CASE("vehicle.width_m gives the summary a corridor, measured on the run's trace", "[tracking]") {
+  Scenario s = LoadScenario(test::Example1());
+  GeneratedSchedule<Example1CircleTable> schedule;
+  SimulationOptions o = SimulationOptions::FromScenario(s);
+  o.time_steps = false;
+  CHECK_FALSE(Simulate(s, schedule, o).summary.contains("corridor"));
+  s.vehicle_width_m = 0.15;
+  const SimulationResult r = Simulate(s, schedule, o);
+  REQUIRE(r.summary.contains("corridor"));
+  const nlohmann::json& corridor = r.summary["corridor"];
+  CHECK(corridor["width_m"] == 0.15);
+  CHECK(corridor["max_edge_offset_m"].get<double>() ==
+        Approx(BodyCorridor(r.trace, s.vehicle.wheelbase_m, 0.15).max_edge_offset_m).margin(1e-15));
+  // At least the lateral error plus the body's half width turned by the heading error.
+  const double lateral = r.summary["lateral_error_m"]["max"], heading = r.summary["heading_error_rad"]["max"];
+  CHECK(corridor["max_edge_offset_m"].get<double>() >= 0.075 * std::cos(heading));
+  CHECK(corridor["max_edge_offset_m"].get<double>() <=
+        lateral + s.vehicle.wheelbase_m * std::sin(heading) + 0.075 + 1e-12);
+}
+
 TEST_CASE("axes from the reference cover it with the margins", "[tracking]") {
   const Scenario s = LoadScenario(test::SourcePath("configs/car-loop.json"));
   REQUIRE(s.grid.axes_from_reference);
@@ -542,6 +578,42 @@ TEST_CASE("the summary's settled lateral error starts at the first sample within
   CHECK(lateral["rms"].get<double>() == Approx(std::sqrt(all / static_cast<double>(r.trace.size()))).epsilon(1e-12));
   CHECK(lateral["settled_rms"].get<double>() < 0.5 * lateral["rms"].get<double>());
   CHECK(lateral["settled_band_m"].get<double>() == kSettledBandM);
+}
+
+TEST_CASE("the float controller in the loop: the car configs run in float as in double", "[tracking][float]") {
+  // simulate --scalar float: Controller<2, float> on the table's float lookup (the generated float
+  // header's). On these cars it must not behave differently: same completion, no violation, the
+  // same error to float's resolution, no more fallbacks and no longer solves.
+  for (const char* name : {"car-loop", "car-double-lane-change"}) {
+    const Scenario s = LoadScenario(test::SourcePath(std::string("configs/") + name + ".json"));
+    TableSchedule schedule = CertifiedSchedule(s);
+    BasicTableSchedule<float> float_schedule(schedule.table(), schedule.interpolation());
+    for (PlantKind plant : {PlantKind::kKinematic, PlantKind::kDynamic}) {
+      SimulationOptions o = SimulationOptions::FromScenario(s);
+      o.plant = plant;
+      o.time_steps = false;
+      const SimulationResult wide = Simulate(s, schedule, o);
+      o.scalar = ControllerScalar::kFloat;
+      o.float_schedule = &float_schedule;
+      const SimulationResult narrow = Simulate(s, schedule, o);
+      INFO(name << " on plant " << static_cast<int>(plant));
+      CHECK(narrow.summary["controller_scalar"] == "float");
+      CHECK(wide.summary["controller_scalar"] == "double");
+      CHECK(narrow.summary["end"] == wide.summary["end"]);
+      CHECK(narrow.summary["command_violations"] == 0);
+      CHECK(narrow.summary["actuator_clamps"] == wide.summary["actuator_clamps"]);
+      CHECK(narrow.summary["fallbacks"] == wide.summary["fallbacks"]);
+      CHECK(narrow.summary["iterations"]["max"].get<double>() <= wide.summary["iterations"]["max"].get<double>() + 2);
+      const double a = wide.summary["lateral_error_m"]["settled_rms"],
+                   b = narrow.summary["lateral_error_m"]["settled_rms"];
+      CHECK(std::abs(a - b) <= 1e-3 * a + 1e-6);
+      // The steps differ only by float's rounding: the largest steering difference is tiny.
+      double largest = 0;
+      for (std::size_t k = 0; k < std::min(wide.trace.size(), narrow.trace.size()); ++k)
+        largest = std::max(largest, std::abs(wide.trace[k].steer_rad - narrow.trace[k].steer_rad));
+      CHECK(largest < 1e-4);
+    }
+  }
 }
 
 }  // namespace almmpc

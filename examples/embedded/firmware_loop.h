@@ -1,0 +1,111 @@
+// almmpc embedding example: the firmware's control loop on headers that `almmpc codegen` emits
+// from the scenario alone (docs/embedding.md, "Firmware from the scenario"):
+//
+//   almmpc grid --config car.json --out table.json
+//   almmpc codegen --table table.json --config car.json --path --name Car --scalar float --out-dir fw/
+//
+// gives fw/Car.hpp (the table), fw/CarController.hpp (the whole configuration and a constructor
+// that needs nothing else) and fw/CarPath.hpp (the route). Every sample the firmware measures the
+// rear axle's pose, steps, and transmits (v, δ), passing the steering it sent on to the next step.
+// On a lost measurement it acts as the scenario's dropout rule says (`predict`: on the pose
+// carried through the commands sent since the last measurement). No heap, no exceptions.
+#pragma once
+
+#include "online/actuator.h"
+#include "online/controller.h"
+#include "online/path_sample.h"
+
+namespace example {
+
+/// What the firmware sends to the actuators.
+template <typename Scalar>
+struct Command {
+  Scalar speed_mps{0};
+  Scalar steer_rad{0};
+};
+
+/// The loop of one car: `Firmware` is a generated `<name>Controller`, `Route` a generated
+/// `<name>Path`.
+template <typename Firmware, typename Route>
+class FirmwareLoop {
+ public:
+  using Scalar = typename Firmware::Scalar;
+
+  /// At start: the car stands on the route's first sample with its command (the steering it had
+  /// before the first sample is the reference's).
+  FirmwareLoop() {
+    const almmpc::ReferenceSample<Scalar> start = almmpc::ToReferenceSample(Route::AtTime(Scalar(0)));
+    previous_steer_ = start.steer_rad;
+    firmware_.predictor.Reset(start.speed_mps, start.steer_rad);
+  }
+
+  /// Sample k (t = k T): the pose measured at the rear axle, or measured = false when the
+  /// measurement was lost. Returns the command to transmit; never throws, never allocates.
+  Command<Scalar> Step(long k, Scalar x_m, Scalar y_m, Scalar heading_rad, bool measured) {
+    const Scalar t = static_cast<Scalar>(k) * Firmware::kSampleTimeS;
+    // With an input delay or a steering lag, the controller steps at the sample the command acts
+    // at (t + d + τ) on the error predicted to then (docs/tracking.md, "Delay and lag").
+    const Scalar lead = firmware_.predictor.lead_s();
+    const almmpc::ReferenceSample<Scalar> now = Sample(t), ref = lead > Scalar(0) ? Sample(t + lead) : now;
+    almmpc::StateVector<Scalar> error = almmpc::StateVector<Scalar>::Zero();
+    const bool known = Estimate(now, x_m, y_m, heading_rad, measured, &error);
+    error = almmpc::PredictedError(firmware_.predictor, config_.slip, Route::kWheelbaseM, now, ref, error,
+                                   observer_heading_);
+    const auto step = firmware_.controller.Step(ref, error, known, previous_steer_, measured);
+    observer_heading_ = step.observer_heading_rad;
+    Command<Scalar> command;
+    command.speed_mps = ref.speed_mps + step.u_quantized(0);
+    command.steer_rad = ref.steer_rad + step.steer_feedforward_rad + step.u_quantized(1);
+    previous_steer_ = command.steer_rad;  // the rate limit of the next step starts from it
+    firmware_.predictor.Commit(command.speed_mps, command.steer_rad - step.steer_feedforward_rad);
+    last_status_ = step.status;
+    return command;
+  }
+
+  /// The lateral error of a pose to the route (the projection near the last one).
+  Scalar LateralError(Scalar x_m, Scalar y_m) {
+    const almmpc::PathFoot<Scalar> foot = Route::Project(x_m, y_m, s_hint_);
+    s_hint_ = foot.s_m;
+    return foot.lateral_m;
+  }
+
+  almmpc::StepStatus last_status() const { return last_status_; }
+
+ private:
+  static almmpc::ReferenceSample<Scalar> Sample(Scalar t) {
+    return almmpc::PathControlSample(Route::View(), t, Firmware::kSampleTimeS, Route::kWheelbaseM,
+                                     Route::kIntervalInput);
+  }
+
+  // The error the controller steps on: the measured one; on a loss under the `predict` rule, the
+  // one of the last measured pose carried through the commands sent since. Returns whether there
+  // is one (false: the controller applies its dropout input).
+  bool Estimate(const almmpc::ReferenceSample<Scalar>& ref, Scalar x_m, Scalar y_m, Scalar heading_rad, bool measured,
+                almmpc::StateVector<Scalar>* error) {
+    const Scalar slip =
+        almmpc::SlipFeedforwardAt(config_.slip, ref, Route::kWheelbaseM).heading_rad + observer_heading_;
+    if (measured) {
+      *error =
+          almmpc::StateVector<Scalar>(x_m - ref.x_m, y_m - ref.y_m, almmpc::WrapAngle(heading_rad - ref.heading_rad));
+      estimate_ = {x_m, y_m, heading_rad - slip, Scalar(0)};
+      has_estimate_ = true;
+      return true;
+    }
+    if (Firmware::kDropoutRule != almmpc::DropoutRule::kPredict || !has_estimate_) return false;
+    estimate_ = firmware_.predictor.PropagateSample(estimate_.x_m, estimate_.y_m, estimate_.heading_rad);
+    *error = almmpc::StateVector<Scalar>(estimate_.x_m - ref.x_m, estimate_.y_m - ref.y_m,
+                                         almmpc::WrapAngle(estimate_.heading_rad - ref.heading_rad) + slip);
+    return true;
+  }
+
+  Firmware firmware_;
+  const almmpc::ControllerConfig<Scalar> config_ = Firmware::Config();
+  Scalar previous_steer_{0};
+  Scalar observer_heading_{0};
+  Scalar s_hint_{Scalar(NAN)};
+  almmpc::PredictedPose<Scalar> estimate_{};
+  bool has_estimate_ = false;
+  almmpc::StepStatus last_status_ = almmpc::StepStatus::kInvalidConfig;
+};
+
+}  // namespace example
