@@ -37,6 +37,7 @@ struct SimulateCommand {
   std::optional<std::string> slip_compensation;
   std::optional<double> observer_time_constant_s;
   std::optional<std::string> reference_input;
+  std::optional<std::string> reference_index;
   std::optional<std::string> actuator;
   std::optional<std::string> plant_actuator;
   std::optional<std::string> dropout_rule;
@@ -70,6 +71,9 @@ struct SimulateCommand {
                     "the slip observer's time constant in s, vehicle.observer_time_constant_s (default: scenario's)");
     sub->add_option("--reference-input", reference_input,
                     "sample | interval: the scenario's reference_input (default: scenario's)");
+    sub->add_option("--reference-index", reference_index,
+                    "time | arc: the scenario's reference_index, the reference at the time or at the vehicle's foot "
+                    "on the track (default: scenario's)");
     sub->add_option("--actuator", actuator,
                     "DELAY,TAU: the car's input delay and steering time constant in s, the scenario's "
                     "vehicle.input_delay_s and vehicle.steer_time_constant_s (the mpc compensates them; the plant has "
@@ -93,9 +97,13 @@ ActuatorModel<double> ParseActuator(const std::string& flag, const std::string& 
   ActuatorModel<double> m;
   char tail = 0;
   if (std::sscanf(text.c_str(), "%lf,%lf%c", &m.input_delay_s, &m.steer_time_constant_s, &tail) != 2 ||
-      !m.IsValid(sample_time_s) || m.input_delay_s > 2)
-    throw InputError(flag + ": \"" + text + "\" is not DELAY,TAU with the delay in [0, 2] s (at most " +
-                     std::to_string(kMaxDelaySamples) + " samples) and the steering time constant in [0, 5] s");
+      !m.IsValid(sample_time_s) || m.input_delay_s > kMaxInputDelaySeconds) {
+    char bounds[160];
+    std::snprintf(bounds, sizeof bounds,
+                  "the delay in [0, %g] s (at most %d samples) and the steering time constant in [0, %g] s",
+                  kMaxInputDelaySeconds, kMaxDelaySamples, kMaxSteerTimeConstantSeconds);
+    throw InputError(flag + ": \"" + text + "\" is not DELAY,TAU with " + bounds);
+  }
   return m;
 }
 
@@ -111,8 +119,8 @@ Scenario ScenarioFor(const SimulateCommand& cmd) {
     s.observer_time_constant_s = tau;
   }
   if (cmd.reference_input) s.reference_input = ParseReferenceInput(*cmd.reference_input);
-  if (cmd.dropout_rule && !EnumFromName(*cmd.dropout_rule, kDropoutRuleNames, &s.dropout_rule))
-    throw InputError("--dropout-rule: \"" + *cmd.dropout_rule + "\" is not one of zero, predict, plan");
+  if (cmd.reference_index) s.reference_index = ParseReferenceIndex(*cmd.reference_index, "--reference-index");
+  if (cmd.dropout_rule) s.dropout_rule = ParseDropoutRule(*cmd.dropout_rule, "--dropout-rule");
   if (cmd.actuator) s.actuator = ParseActuator("--actuator", *cmd.actuator, s.vehicle.sample_time_s);
   if (cmd.plant_actuator) {
     const ActuatorModel<double> m = ParseActuator("--plant-actuator", *cmd.plant_actuator, s.vehicle.sample_time_s);
@@ -159,6 +167,7 @@ int RunSimulate(const SimulateCommand& cmd) {
   summary["schedule"] = name;
   summary["scenario"] = scenario.name;
   summary["reference_input"] = ToString(scenario.reference_input);
+  summary["reference_index"] = ToString(scenario.reference_index);
   summary["slip_compensation"] =
       ToString(options.controller == ControllerKind::kMpc ? scenario.slip_compensation : SlipCompensation::kNone);
   const bool compensates = options.controller == ControllerKind::kMpc;

@@ -1,22 +1,20 @@
 # almmpc::codegen — table file → dependency-free C++ header. Depends on almmpc::tables.
-# The generated headers contain online/table_interpolation.h verbatim: embed its text.
-set(ALMMPC_LOOKUP_HEADER ${PROJECT_SOURCE_DIR}/online/table_interpolation.h)
-set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${ALMMPC_LOOKUP_HEADER})
-file(READ ${ALMMPC_LOOKUP_HEADER} ALMMPC_LOOKUP_SOURCE)
-string(FIND "${ALMMPC_LOOKUP_SOURCE}" ")ALMMPCLOOKUP" ALMMPC_DELIMITER_AT)
-if(NOT ALMMPC_DELIMITER_AT EQUAL -1)
-  message(FATAL_ERROR "online/table_interpolation.h contains the raw-string delimiter )ALMMPCLOOKUP")
-endif()
-configure_file(lookup_source.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/codegen/lookup_source.h @ONLY)
-# The generated routes (codegen --path) contain online/path_table.h verbatim, the same way.
-set(ALMMPC_PATH_HEADER ${PROJECT_SOURCE_DIR}/online/path_table.h)
-set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${ALMMPC_PATH_HEADER})
-file(READ ${ALMMPC_PATH_HEADER} ALMMPC_PATH_SOURCE)
-string(FIND "${ALMMPC_PATH_SOURCE}" ")ALMMPCPATH" ALMMPC_PATH_DELIMITER_AT)
-if(NOT ALMMPC_PATH_DELIMITER_AT EQUAL -1)
-  message(FATAL_ERROR "online/path_table.h contains the raw-string delimiter )ALMMPCPATH")
-endif()
-configure_file(path_source.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/codegen/path_source.h @ONLY)
+# The generated headers contain online headers verbatim: each is embedded as a raw string, whose
+# delimiter it must not contain. HEADER: the online header; DELIMITER: the raw string's; VARIABLE:
+# the template's @VARIABLE@; TEMPLATE → include/codegen/OUTPUT.
+function(almmpc_embed_source header delimiter variable template output)
+  set(path ${PROJECT_SOURCE_DIR}/${header})
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${path})
+  file(READ ${path} ${variable})
+  string(FIND "${${variable}}" ")${delimiter}" delimiter_at)
+  if(NOT delimiter_at EQUAL -1)
+    message(FATAL_ERROR "${header} contains the raw-string delimiter )${delimiter}")
+  endif()
+  configure_file(${template} ${CMAKE_CURRENT_BINARY_DIR}/include/codegen/${output} @ONLY)
+endfunction()
+# The table lookup (every generated table) and the route lookup (codegen --path).
+almmpc_embed_source(online/table_interpolation.h ALMMPCLOOKUP ALMMPC_LOOKUP_SOURCE lookup_source.h.in lookup_source.h)
+almmpc_embed_source(online/path_table.h ALMMPCPATH ALMMPC_PATH_SOURCE path_source.h.in path_source.h)
 add_library(almmpc_codegen STATIC codegen.cpp)
 add_library(almmpc::codegen ALIAS almmpc_codegen)
 target_include_directories(almmpc_codegen PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/include)

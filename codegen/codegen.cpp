@@ -274,6 +274,10 @@ std::string GeneratePathHeader(const Scenario& scenario, const CodegenOptions& o
     << "  /// The scenario's reference_input: the controller steps on IntervalInput over [t, t + T].\n"
     << "  static constexpr bool kIntervalInput = "
     << (scenario.reference_input == ReferenceInput::kInterval ? "true" : "false") << ";\n"
+    << "  /// The scenario's reference_index: true (arc), the controller steps on the reference at the\n"
+    << "  /// car's foot on the path (almmpc::PathClock); false (time), at the time t.\n"
+    << "  static constexpr bool kArcIndex = " << (scenario.reference_index == ReferenceIndex::kArc ? "true" : "false")
+    << ";\n"
     << "  /// Per sample: s, t, x, y, heading (unwrapped), curvature, speed.\n"
     << "  static constexpr std::array<almmpc::PathPoint<Scalar>, " << path.count << "> kPoints = {{\n";
   for (int i = 0; i < path.count; ++i) {

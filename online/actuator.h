@@ -20,6 +20,8 @@ namespace almmpc {
 inline constexpr int kMaxDelaySamples = 254;
 /// The longest steering time constant a controller accepts, s (the scenario's rule too).
 inline constexpr double kMaxSteerTimeConstantSeconds = 5.0;
+/// The longest input delay a scenario accepts, s (vehicle.input_delay_s, simulation.input_delay_s).
+inline constexpr double kMaxInputDelaySeconds = 2.0;
 
 /// What the controller knows of the car's actuator: `vehicle.input_delay_s` and
 /// `vehicle.steer_time_constant_s`. None by default (the paper's: the command acts at once).
@@ -249,5 +251,35 @@ StateVector<Scalar> PredictedError(const ActuatorPredictor<Scalar>& predictor, c
   return StateVector<Scalar>(p.x_m - arrival.x_m, p.y_m - arrival.y_m,
                              WrapAngle(p.heading_rad - arrival.heading_rad) + slip_arrival);
 }
+
+/// The `predict` rule's estimate (DropoutRule::kPredict): the pose of the last measurement, carried
+/// one sample at a time through the commands the car received since (ActuatorPredictor::
+/// PropagateSample). The heading is kept as the kinematic heading (less the slip angle `slip_rad`
+/// that the controller's slip step takes off, the feedforward's α_r plus the observer's d̂_φ), as
+/// in PredictedError. One type for the simulator and the firmware loop.
+template <typename Scalar>
+class DropoutEstimate {
+ public:
+  /// A measured error at the reference sample `now`: the estimate restarts at its pose.
+  void Measure(const ReferenceSample<Scalar>& now, const StateVector<Scalar>& error, Scalar slip_rad) {
+    pose_ = {now.x_m + error(0), now.y_m + error(1), now.heading_rad + error(2) - slip_rad, Scalar(0)};
+    valid_ = true;
+  }
+
+  /// On a lost measurement: the estimate carried one sample on and its error to `now`, with the
+  /// slip angle handed back. False (and `error` untouched) before the first measurement.
+  bool Predict(const ActuatorPredictor<Scalar>& predictor, const ReferenceSample<Scalar>& now, Scalar slip_rad,
+               StateVector<Scalar>* error) {
+    if (!valid_) return false;
+    pose_ = predictor.PropagateSample(pose_.x_m, pose_.y_m, pose_.heading_rad);
+    *error = StateVector<Scalar>(pose_.x_m - now.x_m, pose_.y_m - now.y_m,
+                                 WrapAngle(pose_.heading_rad - now.heading_rad) + slip_rad);
+    return true;
+  }
+
+ private:
+  PredictedPose<Scalar> pose_{};
+  bool valid_ = false;
+};
 
 }  // namespace almmpc

@@ -267,6 +267,49 @@ PathFoot<Scalar> PathProject(const PathView<Scalar>& path, Scalar x_m, Scalar y_
   return result;
 }
 
+/// The reference's clock of a car indexed by where it is (scenario key `reference_index: arc`):
+/// the time at which the reference passes the car's foot on the path (its closest point), laps of
+/// a closed path counted, so that the controller steps on the reference at the car's place
+/// rather than at the time of day. A car that falls behind, or starts off the path, no longer
+/// chases a point that runs away. On a lost measurement the clock runs on by the sample time.
+/// Never allocates.
+template <typename Scalar>
+class PathClock {
+ public:
+  /// A measured position: the clock becomes the time of its foot (projected near the last one).
+  Scalar Measure(const PathView<Scalar>& path, Scalar x_m, Scalar y_m) {
+    const int last = path.count - 1;
+    const Scalar length = path.points[last].s_m;
+    const PathFoot<Scalar> foot = PathProject(path, x_m, y_m, s_hint_, static_cast<Scalar>(kPathProjectWindowM));
+    if (path.closed && started_) {
+      // A foot that moves by more than half a lap has crossed the start line.
+      if (foot.s_m - s_hint_ < -length / 2) ++lap_;
+      if (foot.s_m - s_hint_ > length / 2) --lap_;
+    }
+    s_hint_ = foot.s_m;
+    started_ = true;
+    time_s_ = static_cast<Scalar>(lap_) * path.points[last].t_s + PathAtArc(path, foot.s_m, Scalar(0)).time_s;
+    return time_s_;
+  }
+
+  /// A lost measurement: the clock runs on by `sample_time_s` (it stays at 0 before the first
+  /// measurement, the reference's start).
+  Scalar Coast(Scalar sample_time_s) {
+    if (started_) time_s_ += sample_time_s;
+    return time_s_;
+  }
+
+  Scalar time_s() const { return time_s_; }
+  /// The arc length of the last foot within its lap (NaN before the first measurement).
+  Scalar s_m() const { return s_hint_; }
+
+ private:
+  Scalar s_hint_{Scalar(NAN)};
+  Scalar time_s_{0};
+  long lap_{0};
+  bool started_ = false;
+};
+
 }  // namespace almmpc
 
 #endif  // ALMMPC_ONLINE_PATH_TABLE_H_

@@ -126,12 +126,21 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
                               ActuatorPredictor<double>* predictor = nullptr, const SlipModel<double>& slip = {},
                               DropoutRule rule = DropoutRule::kZero) {
   const double t_sample = s.vehicle.sample_time_s;
-  // An open path ends in a stop at its end point: the run ends there.
-  const double duration = s.EndTime_s() ? std::min(o.duration_s, *s.EndTime_s()) : o.duration_s;
+  // An open path ends in a stop at its end point: the run ends there (with the arc index, when
+  // the vehicle's foot gets there, below).
+  const bool arc_index = s.reference_index == ReferenceIndex::kArc;
+  const double duration = s.EndTime_s() && !arc_index ? std::min(o.duration_s, *s.EndTime_s()) : o.duration_s;
   const long steps = std::max(1L, std::lround(duration / t_sample));
   const double channel_probability = o.channel_success_probability.value_or(s.success_probability);
   if (!(channel_probability >= 0 && channel_probability <= 1)) {
     throw InputError("simulate: the channel's success probability must be in [0, 1]");
+  }
+  // `reference_index: arc` steps on the reference at the vehicle's foot on the track: it needs
+  // the vehicle's pose, which the linear plant (whose state is the time-indexed error) has not.
+  if (arc_index && o.plant == PlantKind::kLinear) {
+    throw InputError(
+        "reference_index: arc needs a kinematic or dynamic plant (simulation.plant, --plant); the linear plant's "
+        "state is the time-indexed error");
   }
   SimulationResult result;
   result.trace.reserve(static_cast<std::size_t>(steps));
@@ -145,14 +154,15 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
                   start.speed_mps, start.steer_rad);
   }
   ReferenceTrack track(s, duration);
+  PathClock<double> clock;  // `reference_index: arc`: the reference's time at the vehicle's foot
   TrackTotals totals;
   double previous_steer = start.steer_rad;  // the steering applied before the first sample
   const bool recording = predictor != nullptr && predictor->valid();
   const bool predicting = recording && predictor->active();
   if (recording) predictor->Reset(start.speed_mps, start.steer_rad);
   const double lead_s = predicting ? predictor->lead_s() : 0.0;
-  // `predict`: the estimated pose (heading less the slip angle α_r, the predictor's), once measured.
-  std::optional<PredictedPose<double>> estimate;
+  // `predict`: the estimated pose, once measured (online/actuator.h).
+  DropoutEstimate<double> estimate;
   // `plan`: the last plan that arrived, and the sample it arrived at.
   Eigen::VectorXd plan = Eigen::VectorXd::Zero(kInputDim * std::max(1, s.horizon));
   long plan_sample = -1;
@@ -161,24 +171,29 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
   TrackPosition position;
   for (long k = 0; k < steps; ++k) {
     const double t = static_cast<double>(k) * t_sample;
-    // The reference sample the command acts at: t + d + τ when the controller knows its actuator.
-    const ReferenceSample<double> ref = s.ControlSample(t + lead_s);
     const int gamma = DropoutUniform(o.seed, static_cast<std::uint64_t>(k)) < channel_probability ? 1 : 0;
+    // The reference's time the controller steps at: t, or with `reference_index: arc` the time
+    // of the vehicle's foot (measured; on a loss the clock runs on), and the error against it.
+    double t_index = t;
+    if (arc_index) {
+      t_index = gamma == 1 ? clock.Measure(track.path()->View(), plant->x_m(), plant->y_m()) : clock.Coast(t_sample);
+      const ReferenceSample<double> at = s.Sample(t_index);
+      x = {plant->x_m() - at.x_m, plant->y_m() - at.y_m, WrapAngle(plant->heading_rad() - at.heading_rad)};
+    }
+    // The reference sample the command acts at: t + d + τ when the controller knows its actuator.
+    const ReferenceSample<double> ref = s.ControlSample(t_index + lead_s);
     const StateVector<double> xv(x[0], x[1], x[2]);
     const auto t0 = std::chrono::steady_clock::now();
     // The reference now, for the predictor and the `predict` rule (ref itself without a lead).
     const bool estimating = rule == DropoutRule::kPredict && recording;
-    const ReferenceSample<double> now = predicting || estimating ? s.ControlSample(t) : ref;
+    const ReferenceSample<double> now = predicting || estimating ? s.ControlSample(t_index) : ref;
     StateVector<double> x_known = xv;
     bool known = gamma == 1;
     if (estimating) {
       const double slip_now = SlipFeedforwardAt(slip, now, s.vehicle.wheelbase_m).heading_rad + observer_heading;
       if (known) {
-        estimate = PredictedPose<double>{now.x_m + xv(0), now.y_m + xv(1), now.heading_rad + xv(2) - slip_now, 0.0};
-      } else if (estimate) {
-        *estimate = predictor->PropagateSample(estimate->x_m, estimate->y_m, estimate->heading_rad);
-        x_known = StateVector<double>(estimate->x_m - now.x_m, estimate->y_m - now.y_m,
-                                      WrapAngle(estimate->heading_rad - now.heading_rad) + slip_now);
+        estimate.Measure(now, xv, slip_now);
+      } else if (estimate.Predict(*predictor, now, slip_now, &x_known)) {
         known = true;
         ++estimated_steps;
       }
@@ -245,6 +260,8 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
       const ReferenceSample<double> next = s.Sample(t + t_sample);
       x = {plant->x_m() - next.x_m, plant->y_m() - next.y_m, WrapAngle(plant->heading_rad() - next.heading_rad)};
     }
+    // The arc index on an open path: the run ends when the vehicle's foot has reached the end.
+    if (arc_index && s.EndTime_s() && t_index >= *s.EndTime_s() - 0.5 * t_sample) break;
     const bool finite = std::isfinite(x[0]) && std::isfinite(x[1]) && std::isfinite(x[2]);
     if (!finite || std::abs(position.lateral_m) > o.stop_lateral_error_m) {
       totals.aborted = true;
@@ -259,6 +276,11 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     const ReferenceSample<double> end = s.Sample(t_end);
     position = plant ? track.Locate(plant->x_m(), plant->y_m(), plant->heading_rad())
                      : track.Locate(end.x_m + x[0], end.y_m + x[1], end.heading_rad + x[2]);
+  }
+  if (arc_index && std::isfinite(plant->x_m()) && std::isfinite(plant->y_m())) {
+    // The final error against the reference at the vehicle's foot, as every row's.
+    const ReferenceSample<double> at = s.Sample(clock.Measure(track.path()->View(), plant->x_m(), plant->y_m()));
+    x = {plant->x_m() - at.x_m, plant->y_m() - at.y_m, WrapAngle(plant->heading_rad() - at.heading_rad)};
   }
   result.summary = Summarise(result.trace, x, o, t_sample, s.success_probability);
   AddTrackSummary(s, o, result.trace, totals, track, position, &result.summary);

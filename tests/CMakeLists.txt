@@ -56,25 +56,34 @@ if(TARGET almmpc)
   set_tests_properties(embedding/native_and_cortex_m4 PROPERTIES TIMEOUT 900)
 endif()
 # The firmware loop of examples/embedded/ on the headers codegen emits from configs/car-loop.json
-# (grid and codegen at build time, under a second), against simulate --scalar float.
+# (time index) and configs/car-join.json (arc index; grid and codegen at build time, under a
+# second each), against simulate --scalar float.
 if(TARGET almmpc_tables AND TARGET almmpc)
   set(ALMMPC_FW_DIR ${CMAKE_CURRENT_BINARY_DIR}/firmware-headers)
-  add_custom_command(
-    OUTPUT ${ALMMPC_FW_DIR}/car-loop.json ${ALMMPC_FW_DIR}/CarLoopFw.hpp ${ALMMPC_FW_DIR}/CarLoopFwController.hpp
-           ${ALMMPC_FW_DIR}/CarLoopFwPath.hpp
-    COMMAND ${CMAKE_COMMAND} -E make_directory ${ALMMPC_FW_DIR}
-    COMMAND $<TARGET_FILE:almmpc> grid --config ${PROJECT_SOURCE_DIR}/configs/car-loop.json --out
-            ${ALMMPC_FW_DIR}/car-loop.json > ${ALMMPC_FW_DIR}/grid.log
-    COMMAND $<TARGET_FILE:almmpc> codegen --table ${ALMMPC_FW_DIR}/car-loop.json --config
-            ${PROJECT_SOURCE_DIR}/configs/car-loop.json --path --name CarLoopFw --scalar float --out-dir ${ALMMPC_FW_DIR}
-    DEPENDS almmpc ${PROJECT_SOURCE_DIR}/configs/car-loop.json ${PROJECT_SOURCE_DIR}/configs/paths/car-loop.csv
-    COMMENT "Generating the car-loop firmware headers")
+  set(ALMMPC_FW_HEADERS)
+  foreach(pair "car-loop;CarLoopFw;car-loop.csv" "car-join;CarJoinFw;pythonrobotics-course.csv")
+    list(GET pair 0 config)
+    list(GET pair 1 fw)
+    list(GET pair 2 csv)
+    add_custom_command(
+      OUTPUT ${ALMMPC_FW_DIR}/${config}.json ${ALMMPC_FW_DIR}/${fw}.hpp ${ALMMPC_FW_DIR}/${fw}Controller.hpp
+             ${ALMMPC_FW_DIR}/${fw}Path.hpp
+      COMMAND ${CMAKE_COMMAND} -E make_directory ${ALMMPC_FW_DIR}
+      COMMAND $<TARGET_FILE:almmpc> grid --config ${PROJECT_SOURCE_DIR}/configs/${config}.json --out
+              ${ALMMPC_FW_DIR}/${config}.json > ${ALMMPC_FW_DIR}/${config}-grid.log
+      COMMAND $<TARGET_FILE:almmpc> codegen --table ${ALMMPC_FW_DIR}/${config}.json --config
+              ${PROJECT_SOURCE_DIR}/configs/${config}.json --path --name ${fw} --scalar float --out-dir ${ALMMPC_FW_DIR}
+      DEPENDS almmpc ${PROJECT_SOURCE_DIR}/configs/${config}.json ${PROJECT_SOURCE_DIR}/configs/paths/${csv}
+      COMMENT "Generating the ${config} firmware headers")
+    list(APPEND ALMMPC_FW_HEADERS ${ALMMPC_FW_DIR}/${fw}.hpp ${ALMMPC_FW_DIR}/${fw}Controller.hpp
+         ${ALMMPC_FW_DIR}/${fw}Path.hpp)
+  endforeach()
   almmpc_test_executable(almmpc_firmware_loop_test ${CMAKE_CURRENT_SOURCE_DIR}/embedding/firmware_loop_test.cpp
-                         ${ALMMPC_FW_DIR}/CarLoopFw.hpp ${ALMMPC_FW_DIR}/CarLoopFwController.hpp ${ALMMPC_FW_DIR}/CarLoopFwPath.hpp)
+                         ${ALMMPC_FW_HEADERS})
   target_include_directories(almmpc_firmware_loop_test PRIVATE ${ALMMPC_FW_DIR})
   target_link_libraries(almmpc_firmware_loop_test PRIVATE almmpc::tables almmpc::sim Catch2::Catch2)
   target_compile_definitions(almmpc_firmware_loop_test PRIVATE ALMMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-                             ALMMPC_FIRMWARE_TABLE="${ALMMPC_FW_DIR}/car-loop.json")
+                             ALMMPC_FIRMWARE_DIR="${ALMMPC_FW_DIR}")
   target_compile_options(almmpc_firmware_loop_test PRIVATE -Wall -Wextra)
   add_test(NAME embedding/firmware_loop_in_simulate COMMAND almmpc_firmware_loop_test)
 endif()

@@ -42,7 +42,10 @@ class FirmwareLoop {
   /// Sample k (t = k T): the pose measured at the rear axle, or measured = false when the
   /// measurement was lost. Returns the command to transmit; never throws, never allocates.
   Command<Scalar> Step(long k, Scalar x_m, Scalar y_m, Scalar heading_rad, bool measured) {
-    const Scalar t = static_cast<Scalar>(k) * Firmware::kSampleTimeS;
+    // The reference's time: t, or with the scenario's reference_index arc the time of the car's
+    // foot on the route (on a lost measurement the clock runs on).
+    Scalar t = static_cast<Scalar>(k) * Firmware::kSampleTimeS;
+    if (Route::kArcIndex) t = measured ? clock_.Measure(Route::View(), x_m, y_m) : clock_.Coast(Firmware::kSampleTimeS);
     // With an input delay or a steering lag, the controller steps at the sample the command acts
     // at (t + d + τ) on the error predicted to then (docs/tracking.md, "Delay and lag").
     const Scalar lead = firmware_.predictor.lead_s();
@@ -87,15 +90,11 @@ class FirmwareLoop {
     if (measured) {
       *error =
           almmpc::StateVector<Scalar>(x_m - ref.x_m, y_m - ref.y_m, almmpc::WrapAngle(heading_rad - ref.heading_rad));
-      estimate_ = {x_m, y_m, heading_rad - slip, Scalar(0)};
-      has_estimate_ = true;
+      estimate_.Measure(ref, *error, slip);
       return true;
     }
-    if (Firmware::kDropoutRule != almmpc::DropoutRule::kPredict || !has_estimate_) return false;
-    estimate_ = firmware_.predictor.PropagateSample(estimate_.x_m, estimate_.y_m, estimate_.heading_rad);
-    *error = almmpc::StateVector<Scalar>(estimate_.x_m - ref.x_m, estimate_.y_m - ref.y_m,
-                                         almmpc::WrapAngle(estimate_.heading_rad - ref.heading_rad) + slip);
-    return true;
+    if (Firmware::kDropoutRule != almmpc::DropoutRule::kPredict) return false;
+    return estimate_.Predict(firmware_.predictor, ref, slip, error);
   }
 
   Firmware firmware_;
@@ -103,8 +102,8 @@ class FirmwareLoop {
   Scalar previous_steer_{0};
   Scalar observer_heading_{0};
   Scalar s_hint_{Scalar(NAN)};
-  almmpc::PredictedPose<Scalar> estimate_{};
-  bool has_estimate_ = false;
+  almmpc::DropoutEstimate<Scalar> estimate_;
+  almmpc::PathClock<Scalar> clock_;
   almmpc::StepStatus last_status_ = almmpc::StepStatus::kInvalidConfig;
 };
 

@@ -412,15 +412,7 @@ ReferenceSample<double> PathReference::Sample(double t_s, double wheelbase_m) co
 }
 
 PathProjection PathReference::Project(double x_m, double y_m, double s_hint_m) const {
-  const PathFoot<double> foot = PathProject(View(), x_m, y_m, s_hint_m, kPathProjectWindowM);
-  PathProjection result;
-  result.s_m = foot.s_m;
-  result.lateral_m = foot.lateral_m;
-  result.heading_rad = foot.heading_rad;
-  result.x_m = foot.x_m;
-  result.y_m = foot.y_m;
-  result.beyond_end = foot.beyond_end;
-  return result;
+  return PathProject(View(), x_m, y_m, s_hint_m, kPathProjectWindowM);
 }
 
 std::pair<double, double> PathReference::speed_range_mps() const {

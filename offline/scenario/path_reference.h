@@ -43,15 +43,9 @@ struct PathOptions {
   PathFit fit = PathFit::kSpline;
 };
 
-/// The closest point of a path to a position.
-struct PathProjection {
-  double s_m = 0;           ///< arc length of the closest point (in [0, L) for a closed path).
-  double lateral_m = 0;     ///< signed distance from the path to the position, > 0 to the left.
-  double heading_rad = 0;   ///< path heading φ(s) there (unwrapped, as in the sample table).
-  double x_m = 0, y_m = 0;  ///< the closest point itself.
-  /// Open path only: the closest point is the end point and the position lies past it.
-  bool beyond_end = false;
-};
+/// The closest point of a path to a position (online/path_table.h: one type for the simulator and
+/// the firmware's route table).
+using PathProjection = PathFoot<double>;
 
 /// One gate of a cone track: the vehicle's body must stay inside |y − y_center| ≤ width / 2
 /// for x in [x_start, x_end].

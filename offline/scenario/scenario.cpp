@@ -49,7 +49,7 @@ constexpr double kMinRunM = 1, kMaxRunM = 1000;
 constexpr double kMinMassKg = 1, kMaxMassKg = 1e5;
 constexpr double kMinYawInertiaKgm2 = 1e-3, kMaxYawInertiaKgm2 = 1e7;
 constexpr double kMinStiffnessNpr = 1, kMaxStiffnessNpr = 1e7;
-constexpr double kMaxSteerTimeConstantS = kMaxSteerTimeConstantSeconds, kMaxInputDelayS = 2;
+constexpr double kMaxSteerTimeConstantS = kMaxSteerTimeConstantSeconds, kMaxInputDelayS = kMaxInputDelaySeconds;
 
 std::function<bool(double)> PositiveUpTo(double max) {
   return [max](double v) { return v > 0 && v <= max; };
@@ -123,6 +123,10 @@ constexpr std::array<const char*, 3> kPlantKindNames{"linear", "kinematic", "dyn
 static_assert(NamesEveryValue(kPlantKindNames, PlantKind::kDynamic));
 constexpr std::array<const char*, 4> kSlipCompensationNames{"none", "feedforward", "observer", "feedforward+observer"};
 static_assert(NamesEveryValue(kSlipCompensationNames, SlipCompensation::kFeedforwardObserver));
+constexpr std::array<const char*, 2> kReferenceInputNames{"sample", "interval"};
+static_assert(NamesEveryValue(kReferenceInputNames, ReferenceInput::kInterval));
+constexpr std::array<const char*, 2> kReferenceIndexNames{"time", "arc"};
+static_assert(NamesEveryValue(kReferenceIndexNames, ReferenceIndex::kArc));
 
 // The enumerator `text` names; throws InputError `what: "text" is not one of "a", "b", …`.
 template <typename Enum, std::size_t N>
@@ -150,11 +154,18 @@ SlipCompensation ParseSlipCompensation(const std::string& text) {
   return ParseNamed<SlipCompensation>(text, kSlipCompensationNames, "slip_compensation");
 }
 
-std::string ToString(ReferenceInput input) { return input == ReferenceInput::kInterval ? "interval" : "sample"; }
+std::string ToString(ReferenceInput input) { return EnumName(input, kReferenceInputNames); }
 ReferenceInput ParseReferenceInput(const std::string& text) {
-  if (text == "sample") return ReferenceInput::kSample;
-  if (text == "interval") return ReferenceInput::kInterval;
-  throw InputError("reference_input: \"" + text + "\" is not one of sample, interval");
+  return ParseNamed<ReferenceInput>(text, kReferenceInputNames, "reference_input");
+}
+
+std::string ToString(ReferenceIndex index) { return EnumName(index, kReferenceIndexNames); }
+ReferenceIndex ParseReferenceIndex(const std::string& text, const std::string& what) {
+  return ParseNamed<ReferenceIndex>(text, kReferenceIndexNames, what);
+}
+
+DropoutRule ParseDropoutRule(const std::string& text, const std::string& what) {
+  return ParseNamed<DropoutRule>(text, kDropoutRuleNames, what);
 }
 
 Multiplier ParseMultiplier(const std::string& text) {
@@ -459,8 +470,9 @@ void ReadSimulation(JsonReader sim, Scenario* s) {
 Scenario ParseScenario(const nlohmann::json& document, const std::string& source) {
   Scenario s;
   JsonReader top(document, source, "");
-  top.Expect({"schema", "name", "vehicle", "sample_time_s", "discretization", "reference", "reference_input", "weights",
-              "horizon", "quantizer", "dropout", "lmi", "alm", "solver", "grid", "limits", "simulation"});
+  top.Expect({"schema", "name", "vehicle", "sample_time_s", "discretization", "reference", "reference_input",
+              "reference_index", "weights", "horizon", "quantizer", "dropout", "lmi", "alm", "solver", "grid", "limits",
+              "simulation"});
   const std::string schema = top.String("schema");
   if (schema != kScenarioSchema) top.Fail("schema", "\"" + schema + "\" is not \"" + kScenarioSchema + "\"");
   s.name = top.String("name", "");
@@ -477,7 +489,11 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
     top.Fail("vehicle.input_delay_s", text);
   }
   ReadReference(top.Object("reference"), source, &s);
-  s.reference_input = ParseReferenceInput(top.Enum("reference_input", {"sample", "interval"}, "sample"));
+  s.reference_input = ParseReferenceInput(
+      top.Enum("reference_input", {kReferenceInputNames.begin(), kReferenceInputNames.end()}, "sample"));
+  s.reference_index = ParseReferenceIndex(
+      top.Enum("reference_index", {kReferenceIndexNames.begin(), kReferenceIndexNames.end()}, "time"),
+      "reference_index");
   ReadWeights(top.Object("weights"), &s);
   s.horizon = static_cast<int>(top.Integer("horizon", 1, kMaxHorizon));
   ReadQuantizer(top.Object("quantizer"), &s);
@@ -573,7 +589,11 @@ std::optional<double> Scenario::LapTime_s() const {
 
 double Scenario::DefaultDuration_s() const {
   if (simulation.duration_s) return *simulation.duration_s;
-  if (const auto end = EndTime_s()) return std::min(std::max(*end, vehicle.sample_time_s), kMaxDurationS);
+  // With the arc index the reference's clock is the vehicle's own: an open path's run ends when
+  // the vehicle's foot reaches the end, which a vehicle behind its schedule does later; twice the
+  // path's time bounds it.
+  const double lead = reference_index == ReferenceIndex::kArc ? 2.0 : 1.0;
+  if (const auto end = EndTime_s()) return std::min(std::max(lead * *end, vehicle.sample_time_s), kMaxDurationS);
   return 15.0;
 }
 

@@ -117,6 +117,17 @@ enum class ReferenceInput { kSample, kInterval };
 /// "sample", "interval".
 std::string ToString(ReferenceInput input);
 ReferenceInput ParseReferenceInput(const std::string& text);  ///< throws InputError
+/// Where the closed loop takes the reference sample the controller steps on (`reference_index`,
+/// docs/tracking.md "Reference index"): `time`, the paper's, the reference at the time t; `arc`,
+/// the reference at the vehicle's foot on the track (the time the reference passes its closest
+/// point, PathClock of online/path_table.h), so that a vehicle behind its schedule or off the
+/// path is not pulled towards a point that runs away. Needs a physical plant.
+enum class ReferenceIndex { kTime, kArc };
+/// "time", "arc".
+std::string ToString(ReferenceIndex index);
+ReferenceIndex ParseReferenceIndex(const std::string& text, const std::string& what);  ///< throws InputError
+/// The dropout rule `text` names ("zero", "predict", "plan"); throws InputError naming `what`.
+DropoutRule ParseDropoutRule(const std::string& text, const std::string& what);
 
 /// The most points on one grid axis (grid.phi_points, the gridded speed and steering axes,
 /// grid --phi-points).
@@ -165,6 +176,7 @@ struct Scenario {
   /// `vehicle.observer_time_constant_s`: τ_o of the slip observer (online/observer.h).
   double observer_time_constant_s = ObserverSettings<double>{}.time_constant_s;
   ReferenceInput reference_input = ReferenceInput::kSample;  ///< `reference_input`
+  ReferenceIndex reference_index = ReferenceIndex::kTime;    ///< `reference_index`
   /// `vehicle.input_delay_s` and `vehicle.steer_time_constant_s`: the actuator the controller
   /// compensates (online/actuator.h) and the physical plants have, unless `simulation.*` overrides.
   ActuatorModel<double> actuator;

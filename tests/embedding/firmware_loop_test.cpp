@@ -1,13 +1,18 @@
 // The firmware loop of examples/embedded/firmware_loop.h, on the headers `almmpc codegen` emits
-// from configs/car-loop.json alone (table, controller configuration, route; float), run on the
-// simulator's plant with the simulator's dropout sequence: it must do what `simulate --scalar
-// float` does, to float's resolution.
+// from a scenario alone (table, controller configuration, route; float), run on the simulator's
+// plant with the simulator's dropout sequence: it must do what `simulate --scalar float` does, to
+// float's resolution. configs/car-loop.json steps on the time-indexed reference,
+// configs/car-join.json on the arc index (PathClock) from 5 m off the path.
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include <catch2/catch.hpp>
 
+#include "CarJoinFw.hpp"
+#include "CarJoinFwController.hpp"
+#include "CarJoinFwPath.hpp"
 #include "CarLoopFw.hpp"
 #include "CarLoopFwController.hpp"
 #include "CarLoopFwPath.hpp"
@@ -29,8 +34,8 @@ struct FirmwareRun {
 
 // The closed loop of the firmware: the plant starts where the simulator starts it, each sample
 // is measured unless the dropout sequence loses it, and the command goes to the plant.
-FirmwareRun RunFirmware(const Scenario& s, const SimulationOptions& o, long steps) {
-  static example::FirmwareLoop<CarLoopFwController, CarLoopFwPath> loop;  // static: the table is large
+template <typename Loop>
+FirmwareRun RunFirmware(Loop& loop, const Scenario& s, const SimulationOptions& o, long steps) {
   const ReferenceSample<double> start = s.Sample(0.0);
   const auto& e = o.initial_error;
   Plant plant(o.plant, s.vehicle, o.plant_params, start.x_m + e[0], start.y_m + e[1], start.heading_rad + e[2],
@@ -48,11 +53,15 @@ FirmwareRun RunFirmware(const Scenario& s, const SimulationOptions& o, long step
   return run;
 }
 
-}  // namespace
+struct Agreement {
+  double steer_rad = 0, lateral_m = 0, rms_sim_m = 0, rms_fw_m = 0;
+};
 
-TEST_CASE("the firmware loop on the generated headers does what simulate --scalar float does", "[embedding]") {
-  const Scenario s = LoadScenario(ALMMPC_SOURCE_DIR "/configs/car-loop.json");
-  const Table table = LoadTable(ALMMPC_FIRMWARE_TABLE);
+// `loop` on `config`'s kinematic plant against simulate --scalar float on the same table.
+template <typename Loop>
+Agreement CompareWithSimulate(Loop& loop, const std::string& config) {
+  const Scenario s = LoadScenario(std::string(ALMMPC_SOURCE_DIR "/configs/") + config + ".json");
+  const Table table = LoadTable(std::string(ALMMPC_FIRMWARE_DIR "/") + config + ".json");
   TableSchedule schedule(table);
   BasicTableSchedule<float> float_schedule(table);
   SimulationOptions o = SimulationOptions::FromScenario(s);
@@ -63,27 +72,45 @@ TEST_CASE("the firmware loop on the generated headers does what simulate --scala
   const SimulationResult sim = Simulate(s, schedule, o);
   REQUIRE(sim.summary["end"] == "completed");
   const long steps = static_cast<long>(sim.trace.size());
-  const FirmwareRun fw = RunFirmware(s, o, steps);
+  const FirmwareRun fw = RunFirmware(loop, s, o, steps);
   CHECK(fw.dropouts > 0);  // γ̄ = 0.9: the predict rule ran
-  double steer = 0, lateral = 0, rms_sim = 0, rms_fw = 0;
+  Agreement a;
   for (long k = 0; k < steps; ++k) {
     const TraceRow& row = sim.trace[static_cast<std::size_t>(k)];
-    steer = std::max(steer, std::abs(row.steer_rad - fw.steer_rad[static_cast<std::size_t>(k)]));
-    lateral = std::max(lateral, std::abs(row.lateral_error_m - fw.lateral_m[static_cast<std::size_t>(k)]));
-    rms_sim += row.lateral_error_m * row.lateral_error_m;
-    rms_fw += fw.lateral_m[static_cast<std::size_t>(k)] * fw.lateral_m[static_cast<std::size_t>(k)];
+    const std::size_t i = static_cast<std::size_t>(k);
+    a.steer_rad = std::max(a.steer_rad, std::abs(row.steer_rad - fw.steer_rad[i]));
+    a.lateral_m = std::max(a.lateral_m, std::abs(row.lateral_error_m - fw.lateral_m[i]));
+    a.rms_sim_m += row.lateral_error_m * row.lateral_error_m;
+    a.rms_fw_m += fw.lateral_m[i] * fw.lateral_m[i];
   }
-  rms_sim = std::sqrt(rms_sim / steps), rms_fw = std::sqrt(rms_fw / steps);
-  WARN("firmware vs simulate --scalar float over " << steps << " steps: largest steering difference " << steer
-                                                   << " rad, lateral " << lateral << " m; lateral RMS " << rms_fw
-                                                   << " m vs " << rms_sim << " m");
+  a.rms_sim_m = std::sqrt(a.rms_sim_m / steps), a.rms_fw_m = std::sqrt(a.rms_fw_m / steps);
+  WARN(config << ": firmware vs simulate --scalar float over " << steps << " steps: largest steering difference "
+              << a.steer_rad << " rad, lateral " << a.lateral_m << " m; lateral RMS " << a.rms_fw_m << " m vs "
+              << a.rms_sim_m << " m");
+  return a;
+}
+
+}  // namespace
+
+TEST_CASE("the firmware loop on the generated headers does what simulate --scalar float does", "[embedding]") {
+  static example::FirmwareLoop<CarLoopFwController, CarLoopFwPath> loop;  // static: the table is large
+  STATIC_REQUIRE_FALSE(CarLoopFwPath::kArcIndex);
+  const Agreement a = CompareWithSimulate(loop, "car-loop");
   // Stated tolerance (docs/embedding.md): the firmware's reference and errors are computed in
   // float from float route samples (500 m of route: 3e-5 m resolution), the simulator's in double
   // and rounded: 3e-5 m of position times the controller's position gain (~7 rad/m) is 2e-4 rad.
-  // Measured: 2.2e-4 rad of steering, 8.3e-5 m of lateral error, the RMS equal to 1e-7 m.
-  CHECK(steer < 5e-4);
-  CHECK(lateral < 1e-4);
-  CHECK(std::abs(rms_fw - rms_sim) < 1e-5);
+  CHECK(a.steer_rad < 5e-4);
+  CHECK(a.lateral_m < 1e-4);
+  CHECK(std::abs(a.rms_fw_m - a.rms_sim_m) < 1e-5);
+}
+
+TEST_CASE("the firmware loop with the arc index joins from 5 m off as simulate --scalar float does", "[embedding]") {
+  static example::FirmwareLoop<CarJoinFwController, CarJoinFwPath> loop;
+  STATIC_REQUIRE(CarJoinFwPath::kArcIndex);
+  const Agreement a = CompareWithSimulate(loop, "car-join");
+  CHECK(a.steer_rad < 5e-4);
+  CHECK(a.lateral_m < 1e-4);
+  CHECK(std::abs(a.rms_fw_m - a.rms_sim_m) < 1e-5);
 }
 
 }  // namespace almmpc

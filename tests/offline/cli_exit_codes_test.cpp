@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -136,6 +137,36 @@ TEST_CASE("exit codes: simulate exits kExitRunFailed when a stop condition ends 
   CHECK(ok.code == cli::kExitOk);
   CHECK(ok.output["end"] == "completed");
   CHECK(ok.output["failed"] == false);
+  std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("exit codes: simulate's rule and actuator flags refuse bad values with the names and bounds", "[cli][exit]") {
+  const std::filesystem::path dir = TempDir();
+  // One line on stderr, exit kExitBadInput, nothing written: the message names the flag, the value
+  // and what is allowed (from the tables and constants the parsers read, not a copy of them).
+  const auto refused = [&](const std::string& flags) {
+    const std::filesystem::path out = dir / "refused";
+    const std::string command = std::string(ALMMPC_CLI) + " simulate --generated --no-plot --config " +
+                                test::Example1() + " --out-dir " + out.string() + " " + flags + " >/dev/null 2>" +
+                                (dir / "stderr.txt").string();
+    const int status = std::system(command.c_str());
+    REQUIRE(WIFEXITED(status));
+    CHECK(WEXITSTATUS(status) == cli::kExitBadInput);
+    CHECK_FALSE(std::filesystem::exists(out / "summary.json"));
+    std::ifstream err(dir / "stderr.txt");
+    std::stringstream text;
+    text << err.rdbuf();
+    const std::string message = text.str();
+    CHECK(std::count(message.begin(), message.end(), '\n') == 1);
+    return message;
+  };
+  const std::string rule = refused("--dropout-rule hold");
+  CHECK(rule.find("--dropout-rule: \"hold\" is not one of \"zero\", \"predict\", \"plan\"") != std::string::npos);
+  const std::string delay = refused("--actuator 2.5,0.1");
+  CHECK(delay.find("--actuator: \"2.5,0.1\" is not DELAY,TAU with the delay in [0, 2] s") != std::string::npos);
+  CHECK(delay.find("steering time constant in [0, 5] s") != std::string::npos);
+  const std::string text = refused("--plant-actuator 0.1");
+  CHECK(text.find("--plant-actuator: \"0.1\" is not DELAY,TAU") != std::string::npos);
   std::filesystem::remove_all(dir);
 }
 

@@ -293,6 +293,48 @@ TEST_CASE("Project: signed lateral distance ±d along the normal, and the arc le
   CHECK(loop.Project(loop.samples()[0].x_m, loop.samples()[0].y_m, 10.0).s_m < 1e-6);
 }
 
+TEST_CASE("PathClock: the reference's time at the foot, laps counted, coasting on a loss", "[path][arc-index]") {
+  const PathReference loop(CircleWaypoints(64, 20), Options(true, 5.0));
+  const PathReference open(WigglyWaypoints(true), Options(false, std::nullopt));
+  for (const PathReference* path : {&loop, &open}) {
+    const PathView<double> view = path->View();
+    const double lap_s = view.points[view.count - 1].t_s;
+    PathClock<double> clock;
+    CHECK(clock.Coast(0.05) == 0);  // before the first measurement: the start
+    double previous = -1, worst = 0;
+    const int laps = path->closed() ? 3 : 1;
+    // A car driving along the path 0.7 m to its left (then right): the clock is the time the
+    // reference passes its foot, over three laps of the loop.
+    for (int lap = 0; lap < laps; ++lap) {
+      for (double s = 0.3; s < path->length_m() - 0.3; s += 0.9) {
+        const PathState<double> p = PathAtArc(view, s, 2.5);
+        const double d = lap % 2 == 0 ? 0.7 : -0.7;
+        const double t = clock.Measure(view, p.x_m - d * std::sin(p.heading_rad), p.y_m + d * std::cos(p.heading_rad));
+        worst = std::max(worst, std::abs(t - (lap * lap_s + p.time_s)));
+        CHECK(t > previous);
+        previous = t;
+      }
+    }
+    std::cout << "path: PathClock (" << (path->closed() ? "circle, 3 laps" : "open, speed profile")
+              << "): max |t − t(s)| = " << worst << " s\n";
+    CHECK(worst < 1e-6);
+    // A loss: the clock runs on by the sample time, and the next measurement resets it.
+    const double before = clock.time_s();
+    CHECK(clock.Coast(0.05) == Approx(before + 0.05).margin(1e-12));
+    const PathState<double> back = PathAtArc(view, path->length_m() / 2, 2.5);
+    CHECK(clock.Measure(view, back.x_m, back.y_m) == Approx((laps - 1) * lap_s + back.time_s).margin(1e-6));
+  }
+  // An open path: before its start the clock is 0, past its end the end time.
+  const PathView<double> view = open.View();
+  const PathPoint<double>& first = view.points[0];
+  const PathPoint<double>& end = view.points[view.count - 1];
+  PathClock<double> clock;
+  CHECK(clock.Measure(view, first.x_m - 3 * std::cos(first.heading_rad), first.y_m - 3 * std::sin(first.heading_rad)) ==
+        Approx(0).margin(1e-12));
+  CHECK(clock.Measure(view, end.x_m + 2 * std::cos(end.heading_rad), end.y_m + 2 * std::sin(end.heading_rad)) ==
+        Approx(end.t_s).margin(1e-9));
+}
+
 TEST_CASE("an open path stops at its end: Sample beyond the duration holds the end point", "[path]") {
   const PathReference path(WigglyWaypoints(false), Options(false, 5.0));
   const auto& end = path.samples().back();

@@ -23,6 +23,7 @@
 #include "offline/tables/table.h"
 #include "offline/tables/table_schedule.h"
 #include "online/generated_schedule.h"
+#include "sim/baselines.h"
 #include "sim/gates.h"
 #include "sim/plant.h"
 #include "sim/run_summary.h"
@@ -578,6 +579,54 @@ TEST_CASE("the summary's settled lateral error starts at the first sample within
   CHECK(lateral["rms"].get<double>() == Approx(std::sqrt(all / static_cast<double>(r.trace.size()))).epsilon(1e-12));
   CHECK(lateral["settled_rms"].get<double>() < 0.5 * lateral["rms"].get<double>());
   CHECK(lateral["settled_band_m"].get<double>() == kSettledBandM);
+}
+
+TEST_CASE("reference index arc: car-join joins PythonRobotics' course from 5 m and 20 degrees",
+          "[tracking][arc-index]") {
+  // The course of PythonRobotics' Stanley example at 30 km/h, the car starting 5 m to the side
+  // with 20° of heading error (configs/car-join.json). Indexed by the car's foot on the path the
+  // MPC joins and completes on both plants, with the lowest whole-run lateral RMS of the four
+  // controllers (the peers at their default gains); indexed by time it chases a reference point
+  // that runs on ahead and does worse.
+  Scenario s = LoadScenario(test::SourcePath("configs/car-join.json"));
+  REQUIRE(s.reference_index == ReferenceIndex::kArc);
+  TableSchedule schedule = CertifiedSchedule(s);
+  for (const PlantKind plant : {PlantKind::kKinematic, PlantKind::kDynamic}) {
+    SimulationOptions o = SimulationOptions::FromScenario(s);
+    o.plant = plant;
+    o.time_steps = false;
+    const SimulationResult arc = Simulate(s, schedule, o);
+    const double rms = arc.summary["lateral_error_m"]["rms"].get<double>();
+    CHECK(arc.summary["end"] == "completed");
+    CHECK(arc.summary["command_violations"] == 0);
+    CHECK(arc.summary["solver_violations"] == 0);
+    // Joined: over the last half of the run the car is within 1 cm of the path on the kinematic
+    // plant, 5 cm on the dynamic one (its tyres slip in the course's tight turns).
+    double tail = 0;
+    for (std::size_t k = arc.trace.size() / 2; k < arc.trace.size(); ++k)
+      tail = std::max(tail, std::abs(arc.trace[k].lateral_error_m));
+    CHECK(tail < (plant == PlantKind::kKinematic ? 0.01 : 0.05));
+    for (const ControllerKind peer : {ControllerKind::kPurePursuit, ControllerKind::kStanley, ControllerKind::kLqr}) {
+      SimulationOptions po = o;
+      po.controller = peer;
+      const SimulationResult r = Simulate(s, schedule, po);
+      std::cout << "car-join, " << ToString(plant) << ": " << ControllerName(peer) << " " << r.summary["end"]
+                << ", lateral RMS " << r.summary["lateral_error_m"]["rms"] << " m\n";
+      CHECK(rms < r.summary["lateral_error_m"]["rms"].get<double>());
+    }
+    Scenario by_time = s;
+    by_time.reference_index = ReferenceIndex::kTime;
+    const SimulationResult timed = Simulate(by_time, schedule, o);
+    std::cout << "car-join, " << ToString(plant) << ": mpc arc index " << arc.summary["end"] << ", lateral RMS " << rms
+              << " m, last half within " << tail << " m; time index " << timed.summary["end"] << ", lateral RMS "
+              << timed.summary["lateral_error_m"]["rms"] << " m\n";
+    CHECK(rms < timed.summary["lateral_error_m"]["rms"].get<double>());
+  }
+  // The linear plant's state is the time-indexed error: the arc index is refused with it.
+  SimulationOptions linear = SimulationOptions::FromScenario(s);
+  linear.plant = PlantKind::kLinear;
+  CHECK_THROWS_WITH(Simulate(s, schedule, linear),
+                    Catch::Contains("reference_index: arc needs a kinematic or dynamic plant"));
 }
 
 TEST_CASE("the float controller in the loop: the car configs run in float as in double", "[tracking][float]") {
