@@ -90,10 +90,11 @@ def variant(name, out, tag, success_probability=None, error_bound=None, q1_posit
 
 
 def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channel=None, solver=None,
-             actuator=None, plant_actuator=None, dropout_rule=None, scalar=None):
+             actuator=None, plant_actuator=None, dropout_rule=None, scalar=None, quiet=False):
     """One closed loop; returns its summary.json (as a dict). actuator and plant_actuator ("DELAY,TAU")
     and dropout_rule (the mpc's), when given, replace BENCH_ACTUATOR, BENCH_PLANT_ACTUATOR and
-    BENCH_DROPOUT_RULE; scalar (the mpc's, "double" or "float") is simulate --scalar."""
+    BENCH_DROPOUT_RULE; scalar (the mpc's, "double" or "float") is simulate --scalar. quiet: without
+    simulate's line on stderr for a failed run (the caller reports the summary's end)."""
     actuator = ACTUATOR if actuator is None else actuator
     plant_actuator = PLANT_ACTUATOR if plant_actuator is None else plant_actuator
     dropout_rule = DROPOUT_RULE if dropout_rule is None else dropout_rule
@@ -117,7 +118,7 @@ def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channe
         args += ['--actuator', actuator]
     if plant_actuator:
         args += ['--plant-actuator', plant_actuator]
-    subprocess.check_call(args, stdout=subprocess.DEVNULL)
+    subprocess.check_call(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL if quiet else None)
     with open(os.path.join(run_dir, 'summary.json')) as f:
         return json.load(f)
 

@@ -168,6 +168,7 @@ int RunSimulate(const SimulateCommand& cmd) {
   summary["scenario"] = scenario.name;
   summary["reference_input"] = ToString(scenario.reference_input);
   summary["reference_index"] = ToString(scenario.reference_index);
+  if (scenario.join_distance_m > 0) summary["join_distance_m"] = scenario.join_distance_m;
   summary["slip_compensation"] =
       ToString(options.controller == ControllerKind::kMpc ? scenario.slip_compensation : SlipCompensation::kNone);
   const bool compensates = options.controller == ControllerKind::kMpc;

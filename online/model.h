@@ -109,6 +109,20 @@ Scalar UnwrapNear(Scalar angle_rad, Scalar hint_rad) {
   return hint_rad + WrapAngle(angle_rad - hint_rad);
 }
 
+/// The error the controller steps on far from its reference (scenario key `join_distance_m`,
+/// docs/tracking.md "Joining from off the path"): a position error longer than `join_distance_m`
+/// is scaled to that length, its direction and the heading error kept, so that the controller
+/// approaches as it would from that distance, where its linearisation about the reference still
+/// holds. Off (x unchanged) when join_distance_m is not > 0; a non-finite x passes unchanged.
+template <typename Scalar>
+StateVector<Scalar> JoinError(const StateVector<Scalar>& x, Scalar join_distance_m) {
+  using std::sqrt;
+  const Scalar length = sqrt(x(0) * x(0) + x(1) * x(1));
+  if (!(join_distance_m > Scalar(0)) || !(length > join_distance_m)) return x;
+  const Scalar scale = join_distance_m / length;
+  return StateVector<Scalar>(scale * x(0), scale * x(1), x(2));
+}
+
 namespace internal {
 
 /// True when every entry of the matrix or vector is finite.

@@ -323,7 +323,8 @@ SimulationResult SimulateFixed(const Scenario& s, Schedule<Scalar>& schedule, co
       s, o,
       [&](const ReferenceSample<double>& ref, const StateVector<double>& x, bool ok, double previous_steer_rad,
           bool measured) {
-        last = CastStepResult<double>(controller.Step(CastSample<Scalar>(ref), x.cast<Scalar>().eval(), ok,
+        const StateVector<double> stepped = JoinError(x, s.join_distance_m);
+        last = CastStepResult<double>(controller.Step(CastSample<Scalar>(ref), stepped.cast<Scalar>().eval(), ok,
                                                       static_cast<Scalar>(previous_steer_rad), measured));
         return last;
       },
@@ -476,7 +477,9 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
   }
   return SimulateWith(
       scenario, options,
-      [&](const auto& ref, const auto& x, bool ok, double, bool) { return controller.Step(ref, x, ok); },
+      [&](const auto& ref, const auto& x, bool ok, double, bool) {
+        return controller.Step(ref, JoinError(x, scenario.join_distance_m), ok);
+      },
       [&]() -> const Eigen::VectorXd& { return controller.Sequence(); }, true, &predictor, config.slip,
       scenario.dropout_rule);
 }

@@ -54,6 +54,7 @@ class FirmwareLoop {
     const bool known = Estimate(now, x_m, y_m, heading_rad, measured, &error);
     error = almmpc::PredictedError(firmware_.predictor, config_.slip, Route::kWheelbaseM, now, ref, error,
                                    observer_heading_);
+    error = almmpc::JoinError(error, Firmware::kJoinDistanceM);
     const auto step = firmware_.controller.Step(ref, error, known, previous_steer_, measured);
     observer_heading_ = step.observer_heading_rad;
     Command<Scalar> command;

@@ -50,6 +50,8 @@ constexpr double kMinMassKg = 1, kMaxMassKg = 1e5;
 constexpr double kMinYawInertiaKgm2 = 1e-3, kMaxYawInertiaKgm2 = 1e7;
 constexpr double kMinStiffnessNpr = 1, kMaxStiffnessNpr = 1e7;
 constexpr double kMaxSteerTimeConstantS = kMaxSteerTimeConstantSeconds, kMaxInputDelayS = kMaxInputDelaySeconds;
+// join_distance_m beyond this is no cap at all on a vehicle's error.
+constexpr double kMaxJoinDistanceM = 1000;
 
 std::function<bool(double)> PositiveUpTo(double max) {
   return [max](double v) { return v > 0 && v <= max; };
@@ -494,6 +496,9 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
   s.reference_index = ParseReferenceIndex(
       top.Enum("reference_index", {kReferenceIndexNames.begin(), kReferenceIndexNames.end()}, "time"),
       "reference_index");
+  s.join_distance_m =
+      top.OptionalNumber("join_distance_m", PositiveUpTo(kMaxJoinDistanceM), PositiveUpToText(kMaxJoinDistanceM))
+          .value_or(0.0);
   ReadWeights(top.Object("weights"), &s);
   s.horizon = static_cast<int>(top.Integer("horizon", 1, kMaxHorizon));
   ReadQuantizer(top.Object("quantizer"), &s);

@@ -177,6 +177,9 @@ struct Scenario {
   double observer_time_constant_s = ObserverSettings<double>{}.time_constant_s;
   ReferenceInput reference_input = ReferenceInput::kSample;  ///< `reference_input`
   ReferenceIndex reference_index = ReferenceIndex::kTime;    ///< `reference_index`
+  /// `join_distance_m` (optional): the MPC steps on its position error capped at this length
+  /// (JoinError, online/model.h); 0: none (the paper's).
+  double join_distance_m = 0;
   /// `vehicle.input_delay_s` and `vehicle.steer_time_constant_s`: the actuator the controller
   /// compensates (online/actuator.h) and the physical plants have, unless `simulation.*` overrides.
   ActuatorModel<double> actuator;

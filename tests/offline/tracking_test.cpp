@@ -587,7 +587,7 @@ TEST_CASE("reference index arc: car-join joins PythonRobotics' course from 5 m a
   // with 20° of heading error (configs/car-join.json). Indexed by the car's foot on the path the
   // MPC joins and completes on both plants, with the lowest whole-run lateral RMS of the four
   // controllers (the peers at their default gains); indexed by time it chases a reference point
-  // that runs on ahead and does worse.
+  // that runs on ahead and does worse. The scenario caps the error at join_distance_m = 4 m.
   Scenario s = LoadScenario(test::SourcePath("configs/car-join.json"));
   REQUIRE(s.reference_index == ReferenceIndex::kArc);
   TableSchedule schedule = CertifiedSchedule(s);

@@ -4,6 +4,8 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 
 #include <Eigen/Dense>
@@ -60,6 +62,33 @@ TEST_CASE("zero-order hold keeps the heading symmetry B(φ) = P(φ) B(0)", "[mod
     const InputMatrix<double> b = ErrorModelB(OperatingPoint<double>{phi, 12.0, 0.1}, vehicle);
     CHECK((b - p * b0).norm() <= 1e-15 * b.norm() * 16);
   }
+}
+
+TEST_CASE("JoinError caps the position error's length, keeps its direction and the heading error", "[model][join]") {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> position(-20, 20), heading(-3, 3), cap(0.1, 10);
+  for (int trial = 0; trial < 2000; ++trial) {
+    const StateVector<double> x(position(rng), position(rng), heading(rng));
+    const double d = cap(rng);
+    const StateVector<double> j = JoinError(x, d);
+    const double length = std::hypot(x(0), x(1)), joined = std::hypot(j(0), j(1));
+    CHECK(j(2) == x(2));
+    CHECK(joined == Approx(std::min(length, d)).epsilon(1e-12));
+    CHECK(j(0) * x(1) - j(1) * x(0) == Approx(0).margin(1e-9 * length * length));  // same direction
+    CHECK(j(0) * x(0) + j(1) * x(1) >= 0);
+    if (length <= d) CHECK(j == x);  // inside the cap: unchanged, bit for bit
+  }
+  // Off: a cap that is not > 0 (the scenario's 0, a NaN) leaves the error unchanged; so does a
+  // non-finite error (the controller reports it as such).
+  const StateVector<double> far(30, -40, 0.5);
+  CHECK(JoinError(far, 0.0) == far);
+  CHECK(JoinError(far, -1.0) == far);
+  CHECK(JoinError(far, std::nan("")) == far);
+  const StateVector<double> bad(std::nan(""), 1, 0);
+  CHECK(std::isnan(JoinError(bad, 1.0)(0)));
+  const StateVector<float> f = JoinError(StateVector<float>(3, 4, 0.25f), 1.0f);
+  CHECK(f(0) == Approx(0.6f));
+  CHECK(f(1) == Approx(0.8f));
 }
 
 }  // namespace
