@@ -29,6 +29,9 @@ PLANT_ACTUATOR = os.environ.get('BENCH_PLANT_ACTUATOR')
 # The mpc's dropout.rule (docs/tracking.md "Dropout rules"): BENCH_DROPOUT_RULE=zero|predict|plan
 # overrides the scenario's.
 DROPOUT_RULE = os.environ.get('BENCH_DROPOUT_RULE')
+# BENCH_REFERENCE_INDEX=time|arc: the loop's reference index (simulate --reference-index; every
+# controller's, since the index is the closed loop's), in place of the scenario's.
+REFERENCE_INDEX = os.environ.get('BENCH_REFERENCE_INDEX')
 # BENCH_CHANNEL: the channel's success probability of the runs that do not set their own (the
 # routes; the tables keep the scenario's design value).
 CHANNEL = os.environ.get('BENCH_CHANNEL')
@@ -114,6 +117,8 @@ def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channe
         args += ['--dropout-rule', dropout_rule]
     if controller == 'mpc' and scalar:
         args += ['--scalar', scalar]
+    if REFERENCE_INDEX:
+        args += ['--reference-index', REFERENCE_INDEX]
     if actuator:
         args += ['--actuator', actuator]
     if plant_actuator:
