@@ -32,6 +32,10 @@ DROPOUT_RULE = os.environ.get('BENCH_DROPOUT_RULE')
 # BENCH_REFERENCE_INDEX=time|arc: the loop's reference index (simulate --reference-index; every
 # controller's, since the index is the closed loop's), in place of the scenario's.
 REFERENCE_INDEX = os.environ.get('BENCH_REFERENCE_INDEX')
+# BENCH_HORIZON=p and BENCH_PREVIEW=on|off: the mpc's horizon and preview (simulate --horizon,
+# --preview; docs/tracking.md "Preview"), in place of the scenario's.
+HORIZON = os.environ.get('BENCH_HORIZON')
+PREVIEW = os.environ.get('BENCH_PREVIEW')
 # BENCH_CHANNEL: the channel's success probability of the runs that do not set their own (the
 # routes; the tables keep the scenario's design value).
 CHANNEL = os.environ.get('BENCH_CHANNEL')
@@ -117,6 +121,10 @@ def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channe
         args += ['--dropout-rule', dropout_rule]
     if controller == 'mpc' and scalar:
         args += ['--scalar', scalar]
+    if controller == 'mpc' and HORIZON:
+        args += ['--horizon', HORIZON]
+    if controller == 'mpc' and PREVIEW:
+        args += ['--preview', PREVIEW]
     if REFERENCE_INDEX:
         args += ['--reference-index', REFERENCE_INDEX]
     if actuator:

@@ -344,9 +344,14 @@ class Controller {
   ///    last measured step (online/observer.h) and steps on it; `measured` false (the error is an
   ///    estimate, e.g. a dropout rule's prediction), a dropout, or a step whose plan meets a steering
   ///    limit holds the estimate and is not compared with the next.
+  ///  - with `preview` (P samples of the reference at k+1, …, k+P; null: none), the prediction runs
+  ///    along the path (MakePrediction of StageModels): stage i's A_i, B_i and limit rows at the
+  ///    reference's sample k+i, W at the sample k+P (the current entry's W where the schedule has
+  ///    none there); α_u, K and the quantiser stay the current entry's (PreviewStages). A
+  ///    non-finite preview sample is kInvalidReference.
   StepResult<P, Scalar> Step(const ReferenceSample<Scalar>& ref, const StateVector<Scalar>& measured_error,
                              bool measurement_ok, Scalar previous_steer_rad = std::numeric_limits<Scalar>::quiet_NaN(),
-                             bool measured = true) {
+                             bool measured = true, const ReferenceSample<Scalar>* preview = nullptr) {
     StepResult<P, Scalar> result;
     StateVector<Scalar> error = measured_error;
     SlipFeedforward<Scalar> ff = internal::ApplySlip(config_, config_valid_, ref, &error);
@@ -366,7 +371,7 @@ class Controller {
     }
     result.steer_feedforward_rad = ff.steer_rad;
     result.heading_offset_rad = ff.heading_rad;
-    SolveStep(ref, error, measurement_ok, previous_steer_rad, ff.steer_rad, &result);
+    SolveStep(ref, error, measurement_ok, previous_steer_rad, ff.steer_rad, preview, &result);
     internal::KeepWithinLimits(config_, internal::CommandPoint(ref, ff), previous_steer_rad, &result);
     // A step whose plan meets a steering limit is a saturated manoeuvre (a join, a rate-limited
     // swing): a physical car's transient there is not a constant disturbance, so it is not compared.
@@ -388,20 +393,33 @@ class Controller {
   // `measured_error` is the model's (x₃ against the course with config.slip); `steer_feedforward`
   // the Δδ the limits are taken about.
   void SolveStep(const ReferenceSample<Scalar>& ref, const StateVector<Scalar>& measured_error, bool measurement_ok,
-                 Scalar previous_steer_rad, Scalar steer_feedforward, StepResult<P, Scalar>* out) {
+                 Scalar previous_steer_rad, Scalar steer_feedforward, const ReferenceSample<Scalar>* preview,
+                 StepResult<P, Scalar>* out) {
     StepResult<P, Scalar>& result = *out;
     internal::StepFrame<Scalar> frame;
     if (!internal::BeginStep(config_, config_valid_, *schedule_, ref, measured_error, measurement_ok, &result, &frame))
       return;
-    const Prediction<P, Scalar> prediction = MakePrediction<P, Scalar>(frame.A, frame.B, frame.weights);
+    std::array<Scalar, P> speeds{}, steers{};
+    speeds.fill(frame.op.speed_mps);
+    steers.fill(frame.op.steer_rad + steer_feedforward);
+    Prediction<P, Scalar> prediction;
+    if (preview == nullptr) {
+      prediction = MakePrediction<P, Scalar>(frame.A, frame.B, frame.weights);
+    } else {
+      StageModels<P, Scalar> stages;
+      if (!PreviewStages(ref, preview, steer_feedforward, &frame.weights, &stages, &speeds, &steers)) {
+        result.status = StepStatus::kInvalidReference;
+        return;
+      }
+      prediction = MakePrediction<P, Scalar>(stages, frame.weights);
+    }
     result.solver.lambda_lower = std::isfinite(prediction.lambda_low) ? prediction.lambda_low : Scalar(0);
     result.solver.f = std::isfinite(prediction.f) ? prediction.f : Scalar(0);
     if (prediction.valid) {
       InputConstraints<P, Scalar> rows;
       if (config_.limits.Any())
-        rows =
-            MakeInputConstraints<P, Scalar>(config_.limits, frame.op.speed_mps, frame.op.steer_rad + steer_feedforward,
-                                            config_.vehicle.sample_time_s, previous_steer_rad);
+        rows = MakeInputConstraints<P, Scalar>(config_.limits, speeds, steers, config_.vehicle.sample_time_s,
+                                               previous_steer_rad);
       const SolverResult<P, Scalar> solve =
           SolveMinMax(config_.solver, prediction, measured_error, options_, rows.Empty() ? nullptr : &rows, &warm_);
       if (internal::AcceptSolve(config_, solve.status, solve.iterations, solve.clamped, internal::AllFinite(solve.U),
@@ -412,6 +430,34 @@ class Controller {
       }
     }
     if (internal::FallBack(config_, measured_error, &result)) result.U.template head<kInputDim>() = result.u;
+  }
+
+  // The stages of a prediction along the path: A_i, B_i at the reference's samples k (ref) and
+  // k+1…k+P−1 (preview), each stage's limit centre (v_d,i, δ_d,i plus the slip feedforward at that
+  // sample and the observer's d̂_δ, which is held), and W at the sample k+P where the schedule
+  // has an entry there. α_u stays the current entry's: it is the one the transmitted input is
+  // quantised with, so g of (16) bounds that input's error. False on a non-finite sample.
+  bool PreviewStages(const ReferenceSample<Scalar>& ref, const ReferenceSample<Scalar>* preview,
+                     Scalar steer_feedforward, PredictionWeights<Scalar>* weights, StageModels<P, Scalar>* stages,
+                     std::array<Scalar, P>* speeds, std::array<Scalar, P>* steers) {
+    const Scalar l = config_.vehicle.wheelbase_m;
+    const Scalar held = steer_feedforward - SlipFeedforwardAt(config_.slip, ref, l).steer_rad;
+    for (int i = 0; i <= P; ++i) {
+      const ReferenceSample<Scalar>& sample = i == 0 ? ref : preview[i - 1];
+      const OperatingPoint<Scalar> op = sample.Operating();
+      if (!std::isfinite(op.heading_rad) || !std::isfinite(op.speed_mps) || !std::isfinite(op.steer_rad)) return false;
+      if (i == P) break;
+      stages->A[i] = ErrorModelA(op, config_.vehicle);
+      stages->B[i] = ErrorModelB(op, config_.vehicle);
+      (*speeds)[i] = op.speed_mps;
+      (*steers)[i] = op.steer_rad + SlipFeedforwardAt(config_.slip, sample, l).steer_rad + held;
+    }
+    ScheduleEntry<Scalar> end;
+    const ScheduleStatus status = schedule_->Lookup(preview[P - 1].Operating(), &end);
+    const bool usable = status != ScheduleStatus::kUnavailable && std::isfinite(end.alpha_u) &&
+                        end.alpha_u > Scalar(0) && end.alpha_u < Scalar(1) && internal::AllFinite(end.W);
+    if (usable) weights->W = end.W;
+    return true;
   }
 
   ControllerConfig<Scalar> config_;

@@ -2,6 +2,7 @@
 // steering rate and speed bounds on the absolute inputs, written once for every solver.
 #pragma once
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -42,7 +43,8 @@ enum LimitFlag : std::uint8_t {
 };
 
 /// The limits at one step as rows c_iᵀU ≥ b_i on the stacked input U (2P) of (18). With the
-/// operating point's v_d, δ_d held over the horizon (as the prediction (18) holds it) and δ_{−1} the
+/// operating point's v_d, δ_d held over the horizon (as the prediction (18) holds it; a prediction
+/// along the path takes each stage's own, MakeInputConstraints of per-stage inputs) and δ_{−1} the
 /// previously applied steering, for i = 0 … P−1:
 ///   speed:  U_{2i} ≥ v_min − v_d,  −U_{2i} ≥ v_d − v_max;
 ///   steer:  U_{2i+1} ≥ −δ_max − δ_d,  −U_{2i+1} ≥ δ_d − δ_max;
@@ -140,20 +142,27 @@ bool FirstRateInterval(const InputLimits<Scalar>& limits, Scalar sample_time_s, 
   return !limits.HasSteer() || (*lo <= limits.steer_max_rad && *hi >= -limits.steer_max_rad);
 }
 
-/// The constraints of `limits` at the operating point (v_d, δ_d), sample time T and previously
-/// applied steering δ_{−1} (NaN: unknown). Never throws; non-finite data gives no rows for it.
+/// The constraints of `limits` with each stage's own reference input (v_d,i, δ_d,i), i = 0…P−1 (a
+/// prediction along the path, or the held operating point repeated), sample time T and previously
+/// applied steering δ_{−1} (NaN: unknown). The speed and steering rows of stage i are taken about
+/// stage i's input; the rate rows between stages i−1 and i carry the reference's own change:
+///   U_{2i+1} − U_{2i−1} ≥ −rT − (δ_d,i − δ_d,i−1),  U_{2i−1} − U_{2i+1} ≥ −rT + (δ_d,i − δ_d,i−1).
+/// With every stage equal the change is exactly 0: the rows of the held operating point.
+/// Never throws; non-finite data gives no rows for it.
 template <int P, typename Scalar>
-InputConstraints<P, Scalar> MakeInputConstraints(const InputLimits<Scalar>& limits, Scalar speed_mps, Scalar steer_rad,
-                                                 Scalar sample_time_s, Scalar previous_steer_rad) {
+InputConstraints<P, Scalar> MakeInputConstraints(const InputLimits<Scalar>& limits,
+                                                 const std::array<Scalar, P>& speed_mps,
+                                                 const std::array<Scalar, P>& steer_rad, Scalar sample_time_s,
+                                                 Scalar previous_steer_rad) {
   InputConstraints<P, Scalar> c;
   const Scalar rate_step = limits.steer_rate_max_radps * sample_time_s;
   for (int i = 0; i < P; ++i) {
     const int v = kInputDim * i, d = kInputDim * i + 1;
-    if (std::isfinite(limits.speed_min_mps)) c.Add(v, Scalar(1), limits.speed_min_mps - speed_mps, kLimitSpeed);
-    if (std::isfinite(limits.speed_max_mps)) c.Add(v, Scalar(-1), speed_mps - limits.speed_max_mps, kLimitSpeed);
+    if (std::isfinite(limits.speed_min_mps)) c.Add(v, Scalar(1), limits.speed_min_mps - speed_mps[i], kLimitSpeed);
+    if (std::isfinite(limits.speed_max_mps)) c.Add(v, Scalar(-1), speed_mps[i] - limits.speed_max_mps, kLimitSpeed);
     if (limits.HasSteer()) {
-      c.Add(d, Scalar(1), -limits.steer_max_rad - steer_rad, kLimitSteer);
-      c.Add(d, Scalar(-1), steer_rad - limits.steer_max_rad, kLimitSteer);
+      c.Add(d, Scalar(1), -limits.steer_max_rad - steer_rad[i], kLimitSteer);
+      c.Add(d, Scalar(-1), steer_rad[i] - limits.steer_max_rad, kLimitSteer);
     }
     if (!limits.HasSteerRate()) continue;
     if (i == 0) {
@@ -161,15 +170,28 @@ InputConstraints<P, Scalar> MakeInputConstraints(const InputLimits<Scalar>& limi
       // limit wins, as in FirstInputBox, and the set stays non-empty.
       Scalar rate_lo = 0, rate_hi = 0;
       if (FirstRateInterval(limits, sample_time_s, previous_steer_rad, &rate_lo, &rate_hi)) {
-        c.Add(d, Scalar(1), rate_lo - steer_rad, kLimitSteerRate);
-        c.Add(d, Scalar(-1), steer_rad - previous_steer_rad - rate_step, kLimitSteerRate);
+        c.Add(d, Scalar(1), rate_lo - steer_rad[0], kLimitSteerRate);
+        c.Add(d, Scalar(-1), steer_rad[0] - previous_steer_rad - rate_step, kLimitSteerRate);
       }
     } else {
-      c.Add2(d, Scalar(1), d - kInputDim, Scalar(-1), -rate_step, kLimitSteerRate);
-      c.Add2(d, Scalar(-1), d - kInputDim, Scalar(1), -rate_step, kLimitSteerRate);
+      const Scalar change = steer_rad[i] - steer_rad[i - 1];
+      c.Add2(d, Scalar(1), d - kInputDim, Scalar(-1), -rate_step - change, kLimitSteerRate);
+      c.Add2(d, Scalar(-1), d - kInputDim, Scalar(1), -rate_step + change, kLimitSteerRate);
     }
   }
   return c;
+}
+
+/// The constraints of `limits` at the operating point (v_d, δ_d) held over the horizon (as the
+/// prediction (18) holds it), sample time T and previously applied steering δ_{−1} (NaN: unknown).
+/// Never throws; non-finite data gives no rows for it.
+template <int P, typename Scalar>
+InputConstraints<P, Scalar> MakeInputConstraints(const InputLimits<Scalar>& limits, Scalar speed_mps, Scalar steer_rad,
+                                                 Scalar sample_time_s, Scalar previous_steer_rad) {
+  std::array<Scalar, P> speeds{}, steers{};
+  speeds.fill(speed_mps);
+  steers.fill(steer_rad);
+  return MakeInputConstraints<P, Scalar>(limits, speeds, steers, sample_time_s, previous_steer_rad);
 }
 
 /// The box [lo, hi] of the first input u = U_{0:2} alone under `limits` (the rows of

@@ -168,28 +168,16 @@ bool DecomposeBlock(const StateMatrix<Scalar>& symmetric, Scalar gamma_bar, Stat
 
 }  // namespace internal
 
-/// Builds Φ, F, Q_w, Q, ‖F‖₂, f and λ_low of (18), (26), (37) from A_k, B_k (4) and the weights.
-/// Never throws; `valid` is false if an input is non-finite, γ̄ ∉ (0, 1], α_u ∉ (0, 1), Δ_u < 0,
-/// M_u ≤ 0, Q2 is not positive definite, Q1 or W not positive semidefinite, or Q1 = W = 0.
+namespace internal {
+
+/// Q_w, Q, their eigen-decompositions, ‖F‖₂, f and λ_low of a prediction whose Φ and F are set
+/// (MakePrediction of the held operating point and of the stages along the path).
 template <int P, typename Scalar>
-Prediction<P, Scalar> MakePrediction(const StateMatrix<Scalar>& A, const InputMatrix<Scalar>& B,
-                                     const PredictionWeights<Scalar>& weights) {
+void CompletePrediction(const PredictionWeights<Scalar>& weights, Prediction<P, Scalar>* out) {
   using std::sqrt;
   constexpr int kNu = Prediction<P, Scalar>::kNu;
-  Prediction<P, Scalar> p;
-  if (!internal::InputsUsable(A, B, weights)) return p;
+  Prediction<P, Scalar>& p = *out;
   p.gamma_bar = weights.gamma_bar;
-  // Φ and F of (18).
-  StateMatrix<Scalar> power = StateMatrix<Scalar>::Identity();  // A^i
-  std::array<StateMatrix<Scalar>, P + 1> powers{};
-  for (int i = 0; i <= P; ++i) {
-    powers[i] = power;
-    p.Phi.template block<kStateDim, kStateDim>(kStateDim * i, 0) = power;
-    power = A * power;
-  }
-  for (int i = 1; i <= P; ++i)
-    for (int j = 0; j < i; ++j)
-      p.F.template block<kStateDim, kInputDim>(kStateDim * i, kInputDim * j) = powers[i - 1 - j] * B;
   // Q_w and Q; symmetrised so that the eigen-decompositions see symmetric data.
   const StateMatrix<Scalar> q1 = Scalar(0.5) * (weights.Q1 + weights.Q1.transpose());
   const StateMatrix<Scalar> w = Scalar(0.5) * (weights.W + weights.W.transpose());
@@ -198,7 +186,7 @@ Prediction<P, Scalar> MakePrediction(const StateMatrix<Scalar>& A, const InputMa
     p.Qw.template block<kStateDim, kStateDim>(kStateDim * i, kStateDim * i) = (i < P) ? q1 : w;
   for (int i = 0; i < P; ++i) p.Q.template block<kInputDim, kInputDim>(kInputDim * i, kInputDim * i) = q2;
   Eigen::LLT<InputWeight<Scalar>> q2_llt(q2);
-  if (q2_llt.info() != Eigen::Success) return p;
+  if (q2_llt.info() != Eigen::Success) return;
   // Blocks of γ̄Q_w, eigen-decomposed once; ‖Q_w‖ = max over blocks.
   StateMatrix<Scalar> q1_vectors, w_vectors;
   StateVector<Scalar> q1_values, w_values;
@@ -210,7 +198,7 @@ Prediction<P, Scalar> MakePrediction(const StateMatrix<Scalar>& A, const InputMa
     p.block_values[b] = (b < P) ? q1_values : w_values;
   }
   const Scalar largest = std::max(q1_values.maxCoeff(), w_values.maxCoeff());
-  if (!psd || !(largest > Scalar(0))) return p;
+  if (!psd || !(largest > Scalar(0))) return;
   p.lambda_low = largest;
   // ‖F‖₂ = √(largest eigenvalue of FᵀF), by Laguerre's method (small_eigen.h).
   const Eigen::Matrix<Scalar, kNu, kNu> ftf = p.F.transpose() * p.F;
@@ -220,6 +208,65 @@ Prediction<P, Scalar> MakePrediction(const StateMatrix<Scalar>& A, const InputMa
   p.g = weights.error_bound / (sqrt(weights.alpha_u) * weights.range);
   p.f = p.g * p.norm_F;
   p.valid = std::isfinite(p.f) && std::isfinite(p.lambda_low) && internal::AllFinite(p.F);
+}
+
+}  // namespace internal
+
+/// Builds Φ, F, Q_w, Q, ‖F‖₂, f and λ_low of (18), (26), (37) from A_k, B_k (4) and the weights.
+/// Never throws; `valid` is false if an input is non-finite, γ̄ ∉ (0, 1], α_u ∉ (0, 1), Δ_u < 0,
+/// M_u ≤ 0, Q2 is not positive definite, Q1 or W not positive semidefinite, or Q1 = W = 0.
+template <int P, typename Scalar>
+Prediction<P, Scalar> MakePrediction(const StateMatrix<Scalar>& A, const InputMatrix<Scalar>& B,
+                                     const PredictionWeights<Scalar>& weights) {
+  Prediction<P, Scalar> p;
+  if (!internal::InputsUsable(A, B, weights)) return p;
+  // Φ and F of (18).
+  StateMatrix<Scalar> power = StateMatrix<Scalar>::Identity();  // A^i
+  std::array<StateMatrix<Scalar>, P + 1> powers{};
+  for (int i = 0; i <= P; ++i) {
+    powers[i] = power;
+    p.Phi.template block<kStateDim, kStateDim>(kStateDim * i, 0) = power;
+    power = A * power;
+  }
+  for (int i = 1; i <= P; ++i)
+    for (int j = 0; j < i; ++j)
+      p.F.template block<kStateDim, kInputDim>(kStateDim * i, kInputDim * j) = powers[i - 1 - j] * B;
+  internal::CompletePrediction(weights, &p);
+  return p;
+}
+
+/// A_i and B_i of every stage i = 0…P−1 of a prediction along the path (preview): the error model
+/// (4) at the reference's own sample k+i, x(k+i+1) = A_i x(k+i) + B_i u(k+i).
+template <int P, typename Scalar>
+struct StageModels {
+  std::array<StateMatrix<Scalar>, P> A{};
+  std::array<InputMatrix<Scalar>, P> B{};
+};
+
+/// The prediction (18) along the path (linear time-varying): Φ = [I; A_0; A_1A_0; …; A_{P−1}⋯A_0],
+/// F block (i, j) = A_{i−1}⋯A_{j+1}B_j for i > j (B_j when i = j + 1), the weights as MakePrediction.
+/// With every stage equal it is the held prediction (18) up to the rounding of the products' order.
+/// Never throws; `valid` false under the conditions of MakePrediction, for any stage.
+template <int P, typename Scalar>
+Prediction<P, Scalar> MakePrediction(const StageModels<P, Scalar>& stages, const PredictionWeights<Scalar>& weights) {
+  Prediction<P, Scalar> p;
+  for (int i = 0; i < P; ++i)
+    if (!internal::InputsUsable(stages.A[i], stages.B[i], weights)) return p;
+  StateMatrix<Scalar> chain = StateMatrix<Scalar>::Identity();  // A_{i−1}⋯A_0
+  p.Phi.template block<kStateDim, kStateDim>(0, 0) = chain;
+  for (int i = 0; i < P; ++i) {
+    chain = stages.A[i] * chain;
+    p.Phi.template block<kStateDim, kStateDim>(kStateDim * (i + 1), 0) = chain;
+  }
+  for (int j = 0; j < P; ++j) {  // block column j: B_j at row j + 1, then A_i times the row above
+    InputMatrix<Scalar> column = stages.B[j];
+    p.F.template block<kStateDim, kInputDim>(kStateDim * (j + 1), kInputDim * j) = column;
+    for (int i = j + 1; i < P; ++i) {
+      column = stages.A[i] * column;
+      p.F.template block<kStateDim, kInputDim>(kStateDim * (i + 1), kInputDim * j) = column;
+    }
+  }
+  internal::CompletePrediction(weights, &p);
   return p;
 }
 

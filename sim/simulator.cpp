@@ -27,16 +27,20 @@ namespace {
 
 // ‖X‖²_{Q_w} + ‖U‖²_Q of the nominal prediction X = Φx + FU (Y = 0), the trace's cost_J, by
 // simulating x_{i+1} = A x_i + B u_i (any horizon; Q1 on x_0…x_{p−1}, W on x_p).
+// With `preview` the stages run along the path (A_i, B_i at the reference's sample k+i, as the
+// controller predicts), W the current entry's.
 template <typename Sequence>
-double PredictedCost(const Scenario& s, const StateMatrix<double>& a, const InputMatrix<double>& b,
-                     const StateMatrix<double>& w, StateVector<double> x, const Sequence& u_sequence, int horizon) {
+double PredictedCost(const Scenario& s, const ReferenceSample<double>& ref, const StateMatrix<double>& w,
+                     StateVector<double> x, const Sequence& u_sequence, int horizon) {
   const StateMatrix<double> q1 = StateVector<double>(s.q1[0], s.q1[1], s.q1[2]).asDiagonal();
   const InputVector<double> q2(s.q2[0], s.q2[1]);
   double cost = 0;
   for (int i = 0; i < horizon; ++i) {
+    const OperatingPoint<double> op =
+        s.preview && i > 0 ? s.ControlSample(ref.time_s + i * s.vehicle.sample_time_s).Operating() : ref.Operating();
     const InputVector<double> ui = u_sequence.template segment<kInputDim>(kInputDim * i);
     cost += x.dot(q1 * x) + ui.dot(q2.cwiseProduct(ui));
-    x = a * x + b * ui;
+    x = ErrorModelA(op, s.vehicle) * x + ErrorModelB(op, s.vehicle) * ui;
   }
   return cost + x.dot(w * x);
 }
@@ -241,7 +245,7 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     const StateMatrix<double> a = ErrorModelA(ref.Operating(), s.vehicle);
     const InputMatrix<double> b = ErrorModelB(ref.Operating(), s.vehicle);
     if (AppliedSolverInput(step.status)) {
-      row.cost = PredictedCost(s, a, b, step.entry.W, x_step, sequence(), s.horizon);
+      row.cost = PredictedCost(s, ref, step.entry.W, x_step, sequence(), s.horizon);
       if (rule == DropoutRule::kPlan && gamma == 1) {
         const auto& u_sequence = sequence();
         const Eigen::Index n = std::min<Eigen::Index>(plan.size(), u_sequence.size());
@@ -319,13 +323,19 @@ SimulationResult SimulateFixed(const Scenario& s, Schedule<Scalar>& schedule, co
   Controller<P, Scalar> controller(CastConfig<Scalar>(config), schedule);
   StepResult<P, double> last;
   ActuatorPredictor<double> predictor(s.actuator, s.vehicle);
+  // `preview`: the reference at the P samples after the step's own (its time plus i T).
+  std::array<ReferenceSample<Scalar>, P> preview{};
   SimulationResult r = SimulateWith(
       s, o,
       [&](const ReferenceSample<double>& ref, const StateVector<double>& x, bool ok, double previous_steer_rad,
           bool measured) {
         const StateVector<double> stepped = JoinError(x, s.join_distance_m);
+        if (s.preview)
+          for (int i = 0; i < P; ++i)
+            preview[i] = CastSample<Scalar>(s.ControlSample(ref.time_s + (i + 1) * s.vehicle.sample_time_s));
         last = CastStepResult<double>(controller.Step(CastSample<Scalar>(ref), stepped.cast<Scalar>().eval(), ok,
-                                                      static_cast<Scalar>(previous_steer_rad), measured));
+                                                      static_cast<Scalar>(previous_steer_rad), measured,
+                                                      s.preview ? preview.data() : nullptr));
         return last;
       },
       [&]() -> const StackedInput<P, double>& { return last.U; }, true, &predictor, config.slip, s.dropout_rule);
@@ -412,6 +422,12 @@ SimulationOptions SimulationOptions::FromScenario(const Scenario& s) {
   return o;
 }
 
+std::string PreviewHorizonsText() {
+  std::string text;
+  for (int h : kPreviewHorizons) text += (text.empty() ? "" : ", ") + std::to_string(h);
+  return text;
+}
+
 double DropoutUniform(std::uint64_t seed, std::uint64_t k) {
   std::uint64_t z = seed * 0x9E3779B97F4A7C15ull + (k + 1) * 0xBF58476D1CE4E5B9ull;
   z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
@@ -456,6 +472,18 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
   // instantiation costs tens of seconds of compile time, so no others are compiled here.
   if (scenario.horizon == 1) return SimulateFixedIn<1>(scenario, schedule, options, config);
   if (scenario.horizon == 2) return SimulateFixedIn<2>(scenario, schedule, options, config);
+  // The horizons of `preview` (Controller<P> in double, every solver and the limits): kPreviewHorizons.
+  static_assert(kPreviewHorizons.size() == 3);
+  if (scenario.horizon == kPreviewHorizons[0] && options.scalar == ControllerScalar::kDouble)
+    return SimulateFixed<kPreviewHorizons[0], double>(scenario, schedule, options, config);
+  if (scenario.horizon == kPreviewHorizons[1] && options.scalar == ControllerScalar::kDouble)
+    return SimulateFixed<kPreviewHorizons[1], double>(scenario, schedule, options, config);
+  if (scenario.horizon == kPreviewHorizons[2] && options.scalar == ControllerScalar::kDouble)
+    return SimulateFixed<kPreviewHorizons[2], double>(scenario, schedule, options, config);
+  if (scenario.preview)
+    throw InputError("preview: runs on horizons 1, 2, " + PreviewHorizonsText() +
+                     " (the fixed-size controller, the float one on 1 and 2 only); horizon is " +
+                     std::to_string(scenario.horizon));
   if (options.scalar != ControllerScalar::kDouble)
     throw InputError("--scalar: float runs on horizons 1 and 2 (the fixed-size controller); horizon is " +
                      std::to_string(scenario.horizon));

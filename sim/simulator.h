@@ -69,10 +69,18 @@ struct SimulationOptions {
 /// The summary's `end`: "completed" (a lap of a closed track, an open path's end), "aborted" (a
 /// stop condition), "behind" (the duration covered the track but the vehicle did not reach its
 /// end or a lap) or "duration" (the run was shorter than the track); `failed` is aborted or behind.
-/// Runs the closed loop for the scenario's horizon: 1 and 2 on Controller<P> (every solver, input
-/// limits); any other horizon in [1, kMaxHorizon] on HorizonController (the alm solver only,
-/// no input limits). Throws InputError for another solver or limits at such a horizon, and for
-/// a duration outside (0, kMaxDurationS]. Deterministic for a given seed.
+/// The horizons besides 1 and 2 compiled for Controller<P> (double): the scenario's `preview`
+/// runs on these (and on 1 and 2), with every solver and the limits. Each fixed-size
+/// instantiation costs tens of seconds of compile time.
+inline constexpr std::array<int, 3> kPreviewHorizons{5, 10, 20};
+/// "5, 10, 20": kPreviewHorizons for messages and docs.
+std::string PreviewHorizonsText();
+
+/// Runs the closed loop for the scenario's horizon: 1, 2 and kPreviewHorizons on Controller<P>
+/// (every solver, input limits, `preview`; float on 1 and 2 only); any other horizon in
+/// [1, kMaxHorizon] on HorizonController (the alm solver only, no input limits, no preview).
+/// Throws InputError for another solver, limits or preview at such a horizon, and for a duration
+/// outside (0, kMaxDurationS]. Deterministic for a given seed.
 SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, const SimulationOptions& options);
 
 /// The uniform [0, 1) variate of the dropout sequence: splitmix64, portable across compilers.

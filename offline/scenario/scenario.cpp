@@ -473,8 +473,8 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
   Scenario s;
   JsonReader top(document, source, "");
   top.Expect({"schema", "name", "vehicle", "sample_time_s", "discretization", "reference", "reference_input",
-              "reference_index", "weights", "horizon", "quantizer", "dropout", "lmi", "alm", "solver", "grid", "limits",
-              "simulation"});
+              "reference_index", "weights", "horizon", "preview", "quantizer", "dropout", "lmi", "alm", "solver",
+              "grid", "limits", "simulation"});
   const std::string schema = top.String("schema");
   if (schema != kScenarioSchema) top.Fail("schema", "\"" + schema + "\" is not \"" + kScenarioSchema + "\"");
   s.name = top.String("name", "");
@@ -501,6 +501,7 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
           .value_or(0.0);
   ReadWeights(top.Object("weights"), &s);
   s.horizon = static_cast<int>(top.Integer("horizon", 1, kMaxHorizon));
+  if (top.Has("preview")) s.preview = top.Boolean("preview");
   ReadQuantizer(top.Object("quantizer"), &s);
   ReadDropout(top.Object("dropout"), &s);
   if (top.Has("lmi")) ReadLmi(top.Object("lmi"), &s);

@@ -187,9 +187,12 @@ struct Scenario {
   Reference<double> reference;
   /// The path reference (kinds `path`, `double-lane-change`); null for the analytic kinds.
   std::shared_ptr<const PathReference> path;
-  std::array<double, 3> q1{2, 2, 2};              ///< diagonal of Q₁ (state weight).
-  std::array<double, 2> q2{0.05, 0.05};           ///< diagonal of Q₂ (input weight).
-  int horizon = 2;                                ///< p.
+  std::array<double, 3> q1{2, 2, 2};     ///< diagonal of Q₁ (state weight).
+  std::array<double, 2> q2{0.05, 0.05};  ///< diagonal of Q₂ (input weight).
+  int horizon = 2;                       ///< p.
+  /// `preview` (default false, the paper's held operating point (17)): the prediction runs along
+  /// the path, each stage at the reference's own sample (Controller::Step's preview).
+  bool preview = false;
   double error_bound = 1.0;                       ///< Δ_u.
   double range = 10.0;                            ///< M_u.
   double success_probability = 0.9;               ///< γ̄ = E{γ(k)}.

@@ -211,13 +211,14 @@ TEST_CASE("the online LMI counts its failed lookups and keeps why the first fail
 
 namespace almmpc {
 
-TEST_CASE("horizons other than 1 and 2 simulate with HorizonController, alm only", "[sim][horizon]") {
+TEST_CASE("horizons other than 1, 2 and the preview horizons simulate with HorizonController, alm only",
+          "[sim][horizon]") {
   Scenario s = LoadScenario(test::Example1());
   GeneratedSchedule<Example1CircleTable> schedule;
   SimulationOptions o = SimulationOptions::FromScenario(s);
   o.time_steps = false;
   o.duration_s = 3.0;
-  for (int p : {3, 20}) {  // the dense path, then the sparse path
+  for (int p : {3, 24}) {  // the dense path, then the sparse path (neither is in kPreviewHorizons)
     s.horizon = p;
     const SimulationResult r = Simulate(s, schedule, o);
     REQUIRE(r.trace.size() == 30);
@@ -238,6 +239,37 @@ TEST_CASE("horizons other than 1 and 2 simulate with HorizonController, alm only
   }
   o.solver = SolverKind::kExact;
   CHECK_THROWS_WITH(Simulate(s, schedule, o), Catch::Contains("runs only with the alm solver"));
+  o.solver = SolverKind::kAlm;
+  s.preview = true;
+  CHECK_THROWS_WITH(Simulate(s, schedule, o),
+                    Catch::Contains("preview: runs on horizons 1, 2, " + PreviewHorizonsText()));
+}
+
+TEST_CASE("the preview horizons run Controller<P> with every solver, the limits and the prediction along the path",
+          "[sim][horizon][preview]") {
+  Scenario s = LoadScenario(test::Example1());
+  for (double& e : s.simulation.initial_error) e *= 0.25;  // on the kinematic plant, as the plant test
+  GeneratedSchedule<Example1CircleTable> schedule;
+  SimulationOptions o = SimulationOptions::FromScenario(s);
+  o.time_steps = false;
+  o.duration_s = 3.0;
+  s.limits.steer_max_rad = 1.2;
+  s.limits.steer_rate_max_radps = 4.0;
+  o.plant = PlantKind::kKinematic;
+  s.horizon = kPreviewHorizons[0];
+  for (bool preview : {false, true}) {
+    for (SolverKind solver : {SolverKind::kAlm, SolverKind::kExact, SolverKind::kNewton}) {
+      s.preview = preview;
+      o.solver = solver;
+      const SimulationResult r = Simulate(s, schedule, o);
+      REQUIRE(r.trace.size() == 30);
+      INFO("preview " << preview << ", solver " << SolverName(solver));
+      CHECK(r.summary["command_violations"].get<int>() == 0);
+      auto position_error = [](const TraceRow& row) { return std::hypot(row.error[0], row.error[1]); };
+      CHECK(position_error(r.trace.back()) < 0.5 * position_error(r.trace.front()));
+      for (const TraceRow& row : r.trace) REQUIRE(std::isfinite(row.cost));
+    }
+  }
 }
 
 }  // namespace almmpc
