@@ -36,6 +36,8 @@ REFERENCE_INDEX = os.environ.get('BENCH_REFERENCE_INDEX')
 # --preview; docs/tracking.md "Preview"), in place of the scenario's.
 HORIZON = os.environ.get('BENCH_HORIZON')
 PREVIEW = os.environ.get('BENCH_PREVIEW')
+# BENCH_UNCERTAINTY=sequence|first: the mpc's quantizer.uncertainty (simulate --quantizer-uncertainty).
+UNCERTAINTY = os.environ.get('BENCH_UNCERTAINTY')
 # BENCH_CHANNEL: the channel's success probability of the runs that do not set their own (the
 # routes; the tables keep the scenario's design value).
 CHANNEL = os.environ.get('BENCH_CHANNEL')
@@ -125,6 +127,8 @@ def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channe
         args += ['--horizon', HORIZON]
     if controller == 'mpc' and PREVIEW:
         args += ['--preview', PREVIEW]
+    if controller == 'mpc' and UNCERTAINTY:
+        args += ['--quantizer-uncertainty', UNCERTAINTY]
     if REFERENCE_INDEX:
         args += ['--reference-index', REFERENCE_INDEX]
     if actuator:

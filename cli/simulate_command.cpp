@@ -43,6 +43,7 @@ struct SimulateCommand {
   std::optional<std::string> dropout_rule;
   std::optional<int> horizon;
   std::optional<std::string> preview;
+  std::optional<std::string> uncertainty;
   std::string scalar = "double";
 
   // The subcommand's options, bound to the fields above.
@@ -94,6 +95,9 @@ struct SimulateCommand {
     sub->add_option("--preview", preview,
                     "on | off: the scenario's preview, the prediction along the path (on) or at the held operating "
                     "point (off, the paper's) (default: scenario's)");
+    sub->add_option("--quantizer-uncertainty", uncertainty,
+                    "sequence | first: the scenario's quantizer.uncertainty, the min-max against every input's "
+                    "quantisation (sequence, the paper's (26)) or the transmitted first input's (default: scenario's)");
     sub->add_option("--scalar", scalar,
                     "double | float: the mpc's scalar type (float: as the firmware of codegen --scalar float runs it, "
                     "with the table's float lookup)");
@@ -139,6 +143,11 @@ Scenario ScenarioFor(const SimulateCommand& cmd) {
     if (*cmd.preview != "on" && *cmd.preview != "off")
       throw InputError("--preview: \"" + *cmd.preview + "\" is not on or off");
     s.preview = *cmd.preview == "on";
+  }
+  if (cmd.uncertainty) {
+    if (*cmd.uncertainty != "sequence" && *cmd.uncertainty != "first")
+      throw InputError("--quantizer-uncertainty: \"" + *cmd.uncertainty + "\" is not sequence or first");
+    s.first_input_uncertainty = *cmd.uncertainty == "first";
   }
   if (cmd.actuator) s.actuator = ParseActuator("--actuator", *cmd.actuator, s.vehicle.sample_time_s);
   if (cmd.plant_actuator) {
@@ -189,6 +198,7 @@ int RunSimulate(const SimulateCommand& cmd) {
   summary["reference_index"] = ToString(scenario.reference_index);
   summary["horizon"] = scenario.horizon;
   summary["preview"] = scenario.preview;
+  summary["quantizer_uncertainty"] = scenario.first_input_uncertainty ? "first" : "sequence";
   if (scenario.join_distance_m > 0) summary["join_distance_m"] = scenario.join_distance_m;
   summary["slip_compensation"] =
       ToString(options.controller == ControllerKind::kMpc ? scenario.slip_compensation : SlipCompensation::kNone);

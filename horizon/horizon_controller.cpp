@@ -16,7 +16,7 @@ HorizonController::HorizonController(const ControllerConfig<double>& config, Sch
       // Input limits and the slip observer run only on the fixed-size path (Controller<P>):
       // kInvalidConfig here.
       config_valid_(config.IsValid() && config.solver == SolverKind::kAlm && !config.limits.Any() &&
-                    !config.observer.enabled),
+                    !config.observer.enabled && !config.first_input_uncertainty),
       status_(!HorizonInRange(horizon) ? HorizonControllerStatus::kHorizonOutOfRange
               : config_valid_          ? HorizonControllerStatus::kOk
                                        : HorizonControllerStatus::kInvalidConfig),

@@ -38,6 +38,10 @@ struct ControllerConfig {
   Scalar quantizer_error_bound{1};                               ///< Δ_u (units of u).
   Scalar quantizer_range{10};                                    ///< M_u (units of u).
   SolverKind solver{SolverKind::kAlm};
+  /// The min-max guards against the quantisation of the transmitted first input only
+  /// (PredictionWeights::first_input_only; the scenario's quantizer.uncertainty "first"); false by
+  /// default, the paper's (26). Controller<P> only: HorizonController refuses it.
+  bool first_input_uncertainty{false};
   AlmOptions<Scalar> alm{};
   ExactOptions<Scalar> exact{};    ///< λ search of the exact and structured solvers (and newton's fallback).
   NewtonOptions<Scalar> newton{};  ///< the newton solver's bounds.
@@ -219,6 +223,7 @@ bool BeginStep(const ControllerConfig<Scalar>& config, bool config_valid, Schedu
   weights.error_bound = config.quantizer_error_bound;
   weights.range = config.quantizer_range;
   weights.alpha_u = entry.alpha_u;
+  weights.first_input_only = config.first_input_uncertainty;
   return true;
 }
 

@@ -44,6 +44,12 @@ struct PredictionWeights {
   Scalar error_bound{1};  ///< Δ_u, quantization error bound of (5).
   Scalar range{10};       ///< M_u, quantization range of (5)–(6).
   Scalar alpha_u{0.5};    ///< α_u of (15), 0 < α_u < 1.
+  /// The quantisation error the min-max guards against: false (the paper's (26)), every input of
+  /// U quantised, ‖FÛ‖ ≤ g‖F‖₂‖U‖, so f = g‖F‖₂; true, only the transmitted first input u(k|k),
+  /// ‖F_0 û_0‖ ≤ g‖F_0‖₂‖u_0‖ ≤ g‖F_0‖₂‖U‖ with F_0 = F's first block column, so f = g‖F_0‖₂.
+  /// Both bound the perturbation they model; the first is what a receding horizon transmits and
+  /// grows far more slowly with P (docs/tracking.md "Preview").
+  bool first_input_only{false};
 };
 
 /// The data of the min-max problem (27) at one operating point, eq. (18):
@@ -73,7 +79,7 @@ struct Prediction {
   Scalar gamma_bar{0};
   Scalar norm_F{0};      ///< ‖F‖₂, largest singular value.
   Scalar g{0};           ///< Δ_u / (√α_u M_u), eq. (16).
-  Scalar f{0};           ///< Δ_u ‖F‖₂ / (√α_u M_u), eq. (26) corrected.
+  Scalar f{0};           ///< Δ_u ‖F‖₂ / (√α_u M_u), eq. (26) corrected (‖F_0‖₂ with first_input_only).
   Scalar lambda_low{0};  ///< γ̄ ‖Q_w‖.
   bool valid{false};     ///< false if an input was non-finite or a weight not positive (semi)definite.
 
@@ -207,6 +213,14 @@ void CompletePrediction(const PredictionWeights<Scalar>& weights, Prediction<P, 
   p.norm_F = ftf_max > Scalar(0) ? sqrt(ftf_max) : (std::isnan(ftf_max) ? ftf_max : Scalar(0));
   p.g = weights.error_bound / (sqrt(weights.alpha_u) * weights.range);
   p.f = p.g * p.norm_F;
+  if (weights.first_input_only) {
+    // ‖F_0‖₂ of the 3(P+1)×2 first block column: the largest eigenvalue of the 2×2 F_0ᵀF_0.
+    const InputWeight<Scalar> g0 = p.F.template leftCols<kInputDim>().transpose() * p.F.template leftCols<kInputDim>();
+    const Scalar half_trace = Scalar(0.5) * (g0(0, 0) + g0(1, 1));
+    const Scalar half_gap = Scalar(0.5) * (g0(0, 0) - g0(1, 1));
+    const Scalar largest0 = half_trace + sqrt(half_gap * half_gap + g0(0, 1) * g0(1, 0));
+    p.f = p.g * (largest0 > Scalar(0) ? sqrt(largest0) : Scalar(0));
+  }
   p.valid = std::isfinite(p.f) && std::isfinite(p.lambda_low) && internal::AllFinite(p.F);
 }
 

@@ -489,13 +489,17 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
                      std::to_string(scenario.horizon));
   if (options.solver != SolverKind::kAlm)
     throw InputError("horizon: " + std::to_string(scenario.horizon) + " runs only with the alm solver (got " +
-                     SolverName(options.solver) + "); the other solvers are compiled for horizons 1 and 2");
+                     SolverName(options.solver) + "); the other solvers are compiled for horizons 1, 2, " +
+                     PreviewHorizonsText());
   if (scenario.limits.Any())
-    throw InputError("limits: input limits run on horizons 1 and 2 (the fixed-size controller); horizon is " +
-                     std::to_string(scenario.horizon));
+    throw InputError("limits: input limits run on horizons 1, 2, " + PreviewHorizonsText() +
+                     " (the fixed-size controller); horizon is " + std::to_string(scenario.horizon));
+  if (config.first_input_uncertainty)
+    throw InputError("quantizer.uncertainty: first runs on horizons 1, 2, " + PreviewHorizonsText() +
+                     " (the fixed-size controller); horizon is " + std::to_string(scenario.horizon));
   if (config.observer.enabled)
-    throw InputError("vehicle.slip_compensation: " + ToString(scenario.slip_compensation) +
-                     " runs on horizons 1 and 2 (the fixed-size controller); horizon is " +
+    throw InputError("vehicle.slip_compensation: " + ToString(scenario.slip_compensation) + " runs on horizons 1, 2, " +
+                     PreviewHorizonsText() + " (the fixed-size controller); horizon is " +
                      std::to_string(scenario.horizon));
   HorizonController controller(config, schedule, scenario.horizon);
   ActuatorPredictor<double> predictor(scenario.actuator, scenario.vehicle);

@@ -295,12 +295,13 @@ void ReadWeights(JsonReader weights, Scenario* s) {
 
 // quantizer: Δ_u and M_u (0 < Δ_u < M_u).
 void ReadQuantizer(JsonReader quantizer, Scenario* s) {
-  quantizer.Expect({"error_bound", "range"});
+  quantizer.Expect({"error_bound", "range", "uncertainty"});
   s->error_bound =
       quantizer.Number("error_bound", Between(kMinQuantizer, kMaxQuantizer), BetweenText(kMinQuantizer, kMaxQuantizer));
   s->range = quantizer.Number(
       "range", [&](double v) { return v > s->error_bound && v <= kMaxQuantizer; },
       "must be > quantizer.error_bound (0 < Δ_u < M_u) and <= 1e+06");
+  s->first_input_uncertainty = quantizer.Enum("uncertainty", {"sequence", "first"}, "sequence") == "first";
   quantizer.RejectUnknownKeys();
 }
 
@@ -678,6 +679,7 @@ ControllerConfig<double> ControllerConfigFromScenario(const Scenario& s, SolverK
   c.solver = solver;
   c.alm = s.alm;
   c.limits = s.limits;
+  c.first_input_uncertainty = s.first_input_uncertainty;
   if (UsesFeedforward(s.slip_compensation)) {
     const VehicleDynamics& d = s.dynamics;
     const double l = s.vehicle.wheelbase_m;

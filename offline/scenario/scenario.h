@@ -193,8 +193,11 @@ struct Scenario {
   /// `preview` (default false, the paper's held operating point (17)): the prediction runs along
   /// the path, each stage at the reference's own sample (Controller::Step's preview).
   bool preview = false;
-  double error_bound = 1.0;                       ///< Δ_u.
-  double range = 10.0;                            ///< M_u.
+  double error_bound = 1.0;  ///< Δ_u.
+  double range = 10.0;       ///< M_u.
+  /// `quantizer.uncertainty`: "sequence" (false, default, the paper's (26)) or "first" (true): the
+  /// min-max guards against the first input's quantisation only (PredictionWeights::first_input_only).
+  bool first_input_uncertainty = false;
   double success_probability = 0.9;               ///< γ̄ = E{γ(k)}.
   DropoutRule dropout_rule = DropoutRule::kZero;  ///< `dropout.rule`: what a lost measurement does.
   LmiSettings lmi;

@@ -44,6 +44,8 @@ TEST_CASE("the example scenarios carry the paper's Section 4 parameters", "[scen
   CHECK(e1.q1 == std::array<double, 3>{2, 2, 2});
   CHECK(e1.q2 == std::array<double, 2>{0.05, 0.05});
   CHECK(e1.horizon == 2);
+  CHECK_FALSE(e1.preview);                  // the paper's held operating point
+  CHECK_FALSE(e1.first_input_uncertainty);  // the paper's (26)
   CHECK(e1.error_bound == 1);
   CHECK(e1.range == 10);
   CHECK(e1.success_probability == 0.9);
@@ -79,6 +81,8 @@ TEST_CASE("invalid scenarios are refused naming the key", "[scenario][validation
       {"/horizon", 0, "horizon"},
       {"/horizon", 1000000, "horizon"},
       {"/horizon", 2.5, "expected an integer"},
+      {"/preview", "yes", "preview"},
+      {"/quantizer/uncertainty", "all", "quantizer.uncertainty: \"all\" is not one of \"sequence\", \"first\""},
       {"/reference/speed_mps", 0.0, "reference.speed_mps"},
       {"/reference/kind", "spiral", "reference.kind"},
       {"/grid/phi_points", 1, "grid.phi_points"},

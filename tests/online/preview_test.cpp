@@ -84,6 +84,33 @@ TEST_CASE("the prediction along the path with every stage equal is the held pred
   }
 }
 
+TEST_CASE("first_input_only bounds the first input's quantisation: f = g‖F_0‖₂, at most the sequence's f",
+          "[prediction][preview]") {
+  std::mt19937 rng(45);
+  for (int trial = 0; trial < 25; ++trial) {
+    test::RandomInstance instance = test::MakeRandomInstance(rng);
+    std::array<OperatingPoint<double>, kPreviewP> ops{};
+    const StageModels<kPreviewP, double> stages = DrawStages(rng, instance, &ops);
+    const Prediction<kPreviewP, double> sequence = MakePrediction<kPreviewP, double>(stages, instance.weights);
+    instance.weights.first_input_only = true;
+    const Prediction<kPreviewP, double> first = MakePrediction<kPreviewP, double>(stages, instance.weights);
+    REQUIRE(first.valid);
+    const Eigen::JacobiSVD<test::Mat> svd(test::Mat(first.F.leftCols<2>()));
+    CHECK(first.f == Approx(first.g * svd.singularValues()(0)).epsilon(1e-10));
+    CHECK(first.f <= sequence.f * (1 + 1e-12));
+    CHECK(first.norm_F == sequence.norm_F);  // ‖F‖₂ itself is unchanged (the solvers' scales use it)
+    // The bound holds: ‖F_0 û‖ ≤ f ‖U‖ for every û with ‖û‖ ≤ g‖u_0‖.
+    std::normal_distribution<double> normal(0, 1);
+    for (int k = 0; k < 20; ++k) {
+      StackedInput<kPreviewP, double> u;
+      for (int i = 0; i < u.size(); ++i) u(i) = normal(rng);
+      Eigen::Vector2d q(normal(rng), normal(rng));
+      q *= first.g * u.head<2>().norm() / q.norm();
+      CHECK((first.F.leftCols<2>() * q).norm() <= first.f * u.norm() * (1 + 1e-12));
+    }
+  }
+}
+
 TEST_CASE("the prediction along the path is invalid when any stage is not finite", "[prediction][preview]") {
   std::mt19937 rng(43);
   const test::RandomInstance instance = test::MakeRandomInstance(rng);
@@ -115,8 +142,7 @@ TEST_CASE("per-stage limit rows bound each stage's absolute input and its change
     bool within = true;
     const double slack = 1e-12;
     double rate_lo = 0, rate_hi = 0;
-    const bool first_rate =
-        FirstRateInterval(limits, sample_time, drawn.previous_steer_rad, &rate_lo, &rate_hi);
+    const bool first_rate = FirstRateInterval(limits, sample_time, drawn.previous_steer_rad, &rate_lo, &rate_hi);
     for (int i = 0; i < kPreviewP; ++i) {
       const double v = speeds[i] + u(2 * i), d = steers[i] + u(2 * i + 1);
       if (v < limits.speed_min_mps - slack || v > limits.speed_max_mps + slack) within = false;
@@ -166,8 +192,7 @@ struct PreviewCircle {
   }
 };
 
-TEST_CASE("Controller::Step with a preview of the held operating point steps as without one",
-          "[controller][preview]") {
+TEST_CASE("Controller::Step with a preview of the held operating point steps as without one", "[controller][preview]") {
   PreviewCircle example;
   const ReferenceSample<double> ref = example.circle.Sample(1.0, example.config.vehicle.wheelbase_m);
   std::array<ReferenceSample<double>, kPreviewP> same{};
