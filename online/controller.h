@@ -181,6 +181,19 @@ struct StepFrame {
   PredictionWeights<Scalar> weights{};
 };
 
+/// Every coordinate of the operating point finite: the step's reference, and each preview sample.
+template <typename Scalar>
+bool FiniteOperatingPoint(const OperatingPoint<Scalar>& op) {
+  return std::isfinite(op.heading_rad) && std::isfinite(op.speed_mps) && std::isfinite(op.steer_rad);
+}
+
+/// A schedule entry the step can use: the lookup gave one, 0 < α_u < 1 and W finite.
+template <typename Scalar>
+bool UsableEntry(ScheduleStatus status, const ScheduleEntry<Scalar>& entry) {
+  return status != ScheduleStatus::kUnavailable && std::isfinite(entry.alpha_u) && entry.alpha_u > Scalar(0) &&
+         entry.alpha_u < Scalar(1) && AllFinite(entry.W);
+}
+
 /// The checks and the schedule lookup that open every step (Controller and HorizonController).
 /// Returns false, with result->status set and the zero correction in place, if no solve runs.
 template <typename Scalar, typename Result>
@@ -201,15 +214,13 @@ bool BeginStep(const ControllerConfig<Scalar>& config, bool config_valid, Schedu
   }
   frame->op = ref.Operating();
   const OperatingPoint<Scalar>& op = frame->op;
-  if (!std::isfinite(op.heading_rad) || !std::isfinite(op.speed_mps) || !std::isfinite(op.steer_rad)) {
+  if (!FiniteOperatingPoint(op)) {
     result->status = StepStatus::kInvalidReference;
     return false;
   }
   result->schedule_status = schedule.Lookup(op, &result->entry);
   const ScheduleEntry<Scalar>& entry = result->entry;
-  const bool usable =
-      std::isfinite(entry.alpha_u) && entry.alpha_u > Scalar(0) && entry.alpha_u < Scalar(1) && AllFinite(entry.W);
-  if (result->schedule_status == ScheduleStatus::kUnavailable || !usable) {
+  if (!UsableEntry(result->schedule_status, entry)) {
     result->status = StepStatus::kScheduleUnavailable;
     return false;
   }
@@ -407,17 +418,14 @@ class Controller {
     std::array<Scalar, P> speeds{}, steers{};
     speeds.fill(frame.op.speed_mps);
     steers.fill(frame.op.steer_rad + steer_feedforward);
-    Prediction<P, Scalar> prediction;
-    if (preview == nullptr) {
-      prediction = MakePrediction<P, Scalar>(frame.A, frame.B, frame.weights);
-    } else {
-      StageModels<P, Scalar> stages;
-      if (!PreviewStages(ref, preview, steer_feedforward, &frame.weights, &stages, &speeds, &steers)) {
-        result.status = StepStatus::kInvalidReference;
-        return;
-      }
-      prediction = MakePrediction<P, Scalar>(stages, frame.weights);
+    StageModels<P, Scalar> stages;
+    if (preview != nullptr && !PreviewStages(ref, frame, preview, steer_feedforward, &stages, &speeds, &steers)) {
+      result.status = StepStatus::kInvalidReference;
+      return;
     }
+    const Prediction<P, Scalar> prediction = preview != nullptr
+                                                 ? MakePrediction<P, Scalar>(stages, frame.weights)
+                                                 : MakePrediction<P, Scalar>(frame.A, frame.B, frame.weights);
     result.solver.lambda_lower = std::isfinite(prediction.lambda_low) ? prediction.lambda_low : Scalar(0);
     result.solver.f = std::isfinite(prediction.f) ? prediction.f : Scalar(0);
     if (prediction.valid) {
@@ -437,31 +445,31 @@ class Controller {
     if (internal::FallBack(config_, measured_error, &result)) result.U.template head<kInputDim>() = result.u;
   }
 
-  // The stages of a prediction along the path: A_i, B_i at the reference's samples k (ref) and
-  // k+1…k+P−1 (preview), each stage's limit centre (v_d,i, δ_d,i plus the slip feedforward at that
-  // sample and the observer's d̂_δ, which is held), and W at the sample k+P where the schedule
-  // has an entry there. α_u stays the current entry's: it is the one the transmitted input is
-  // quantised with, so g of (16) bounds that input's error. False on a non-finite sample.
-  bool PreviewStages(const ReferenceSample<Scalar>& ref, const ReferenceSample<Scalar>* preview,
-                     Scalar steer_feedforward, PredictionWeights<Scalar>* weights, StageModels<P, Scalar>* stages,
+  // The stages of a prediction along the path: stage 0 is the frame's (the step's reference, checked
+  // and modelled by BeginStep), stages 1…P−1 the preview's samples k+1…k+P−1, each with its limit
+  // centre (v_d,i, δ_d,i plus the slip feedforward at that sample and the observer's d̂_δ, which
+  // is held; stage 0's are the caller's), and W at the sample k+P where the schedule has an entry
+  // there. α_u stays the current entry's: it is the one the transmitted input is quantised with, so
+  // g of (16) bounds that input's error. False on a non-finite preview sample.
+  bool PreviewStages(const ReferenceSample<Scalar>& ref, internal::StepFrame<Scalar>& frame,
+                     const ReferenceSample<Scalar>* preview, Scalar steer_feedforward, StageModels<P, Scalar>* stages,
                      std::array<Scalar, P>* speeds, std::array<Scalar, P>* steers) {
+    for (int i = 0; i < P; ++i)
+      if (!internal::FiniteOperatingPoint(preview[i].Operating())) return false;
     const Scalar l = config_.vehicle.wheelbase_m;
     const Scalar held = steer_feedforward - SlipFeedforwardAt(config_.slip, ref, l).steer_rad;
-    for (int i = 0; i <= P; ++i) {
-      const ReferenceSample<Scalar>& sample = i == 0 ? ref : preview[i - 1];
+    stages->A[0] = frame.A;
+    stages->B[0] = frame.B;
+    for (int i = 1; i < P; ++i) {
+      const ReferenceSample<Scalar>& sample = preview[i - 1];
       const OperatingPoint<Scalar> op = sample.Operating();
-      if (!std::isfinite(op.heading_rad) || !std::isfinite(op.speed_mps) || !std::isfinite(op.steer_rad)) return false;
-      if (i == P) break;
       stages->A[i] = ErrorModelA(op, config_.vehicle);
       stages->B[i] = ErrorModelB(op, config_.vehicle);
       (*speeds)[i] = op.speed_mps;
       (*steers)[i] = op.steer_rad + SlipFeedforwardAt(config_.slip, sample, l).steer_rad + held;
     }
     ScheduleEntry<Scalar> end;
-    const ScheduleStatus status = schedule_->Lookup(preview[P - 1].Operating(), &end);
-    const bool usable = status != ScheduleStatus::kUnavailable && std::isfinite(end.alpha_u) &&
-                        end.alpha_u > Scalar(0) && end.alpha_u < Scalar(1) && internal::AllFinite(end.W);
-    if (usable) weights->W = end.W;
+    if (internal::UsableEntry(schedule_->Lookup(preview[P - 1].Operating(), &end), end)) frame.weights.W = end.W;
     return true;
   }
 
