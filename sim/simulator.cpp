@@ -27,20 +27,24 @@ namespace {
 
 // ‖X‖²_{Q_w} + ‖U‖²_Q of the nominal prediction X = Φx + FU (Y = 0), the trace's cost_J, by
 // simulating x_{i+1} = A x_i + B u_i (any horizon; Q1 on x_0…x_{p−1}, W on x_p).
-// With `preview` the stages run along the path (A_i, B_i at the reference's sample k+i, as the
-// controller predicts), W the current entry's.
+// A and B are the step's (those of `ref`); with `preview` the later stages run along the path
+// (A_i, B_i at the reference's sample k+i, as the controller predicts), W the current entry's.
 template <typename Sequence>
-double PredictedCost(const Scenario& s, const ReferenceSample<double>& ref, const StateMatrix<double>& w,
-                     StateVector<double> x, const Sequence& u_sequence, int horizon) {
+double PredictedCost(const Scenario& s, const ReferenceSample<double>& ref, const StateMatrix<double>& a,
+                     const InputMatrix<double>& b, const StateMatrix<double>& w, StateVector<double> x,
+                     const Sequence& u_sequence, int horizon) {
   const StateMatrix<double> q1 = StateVector<double>(s.q1[0], s.q1[1], s.q1[2]).asDiagonal();
   const InputVector<double> q2(s.q2[0], s.q2[1]);
   double cost = 0;
   for (int i = 0; i < horizon; ++i) {
-    const OperatingPoint<double> op =
-        s.preview && i > 0 ? s.ControlSample(ref.time_s + i * s.vehicle.sample_time_s).Operating() : ref.Operating();
     const InputVector<double> ui = u_sequence.template segment<kInputDim>(kInputDim * i);
     cost += x.dot(q1 * x) + ui.dot(q2.cwiseProduct(ui));
-    x = ErrorModelA(op, s.vehicle) * x + ErrorModelB(op, s.vehicle) * ui;
+    if (s.preview && i > 0) {
+      const OperatingPoint<double> op = s.ControlSample(ref.time_s + i * s.vehicle.sample_time_s).Operating();
+      x = ErrorModelA(op, s.vehicle) * x + ErrorModelB(op, s.vehicle) * ui;
+    } else {
+      x = a * x + b * ui;
+    }
   }
   return cost + x.dot(w * x);
 }
@@ -245,7 +249,7 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     const StateMatrix<double> a = ErrorModelA(ref.Operating(), s.vehicle);
     const InputMatrix<double> b = ErrorModelB(ref.Operating(), s.vehicle);
     if (AppliedSolverInput(step.status)) {
-      row.cost = PredictedCost(s, ref, step.entry.W, x_step, sequence(), s.horizon);
+      row.cost = PredictedCost(s, ref, a, b, step.entry.W, x_step, sequence(), s.horizon);
       if (rule == DropoutRule::kPlan && gamma == 1) {
         const auto& u_sequence = sequence();
         const Eigen::Index n = std::min<Eigen::Index>(plan.size(), u_sequence.size());
@@ -491,16 +495,15 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
     throw InputError("horizon: " + std::to_string(scenario.horizon) + " runs only with the alm solver (got " +
                      SolverName(options.solver) + "); the other solvers are compiled for horizons 1, 2, " +
                      PreviewHorizonsText());
-  if (scenario.limits.Any())
-    throw InputError("limits: input limits run on horizons 1, 2, " + PreviewHorizonsText() +
-                     " (the fixed-size controller); horizon is " + std::to_string(scenario.horizon));
-  if (config.first_input_uncertainty)
-    throw InputError("quantizer.uncertainty: first runs on horizons 1, 2, " + PreviewHorizonsText() +
-                     " (the fixed-size controller); horizon is " + std::to_string(scenario.horizon));
+  // What runs on the fixed-size controller only: "WHAT on horizons 1, 2, 5, 10, 20 (...); horizon is p".
+  const auto fixed_size_only = [&](const std::string& what) {
+    return InputError(what + " on horizons 1, 2, " + PreviewHorizonsText() +
+                      " (the fixed-size controller); horizon is " + std::to_string(scenario.horizon));
+  };
+  if (scenario.limits.Any()) throw fixed_size_only("limits: input limits run");
+  if (config.first_input_uncertainty) throw fixed_size_only("quantizer.uncertainty: first runs");
   if (config.observer.enabled)
-    throw InputError("vehicle.slip_compensation: " + ToString(scenario.slip_compensation) + " runs on horizons 1, 2, " +
-                     PreviewHorizonsText() + " (the fixed-size controller); horizon is " +
-                     std::to_string(scenario.horizon));
+    throw fixed_size_only("vehicle.slip_compensation: " + ToString(scenario.slip_compensation) + " runs");
   HorizonController controller(config, schedule, scenario.horizon);
   ActuatorPredictor<double> predictor(scenario.actuator, scenario.vehicle);
   if (!controller.ok()) {

@@ -66,9 +66,6 @@ struct SimulationOptions {
   static SimulationOptions FromScenario(const Scenario& scenario);
 };
 
-/// The summary's `end`: "completed" (a lap of a closed track, an open path's end), "aborted" (a
-/// stop condition), "behind" (the duration covered the track but the vehicle did not reach its
-/// end or a lap) or "duration" (the run was shorter than the track); `failed` is aborted or behind.
 /// The horizons besides 1 and 2 compiled for Controller<P> (double): the scenario's `preview`
 /// runs on these (and on 1 and 2), with every solver and the limits. Each fixed-size
 /// instantiation costs tens of seconds of compile time.
@@ -76,6 +73,9 @@ inline constexpr std::array<int, 3> kPreviewHorizons{5, 10, 20};
 /// "5, 10, 20": kPreviewHorizons for messages and docs.
 std::string PreviewHorizonsText();
 
+/// The summary's `end`: "completed" (a lap of a closed track, an open path's end), "aborted" (a
+/// stop condition), "behind" (the duration covered the track but the vehicle did not reach its
+/// end or a lap) or "duration" (the run was shorter than the track); `failed` is aborted or behind.
 /// Runs the closed loop for the scenario's horizon: 1, 2 and kPreviewHorizons on Controller<P>
 /// (every solver, input limits, `preview`; float on 1 and 2 only); any other horizon in
 /// [1, kMaxHorizon] on HorizonController (the alm solver only, no input limits, no preview).
