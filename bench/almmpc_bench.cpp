@@ -169,6 +169,44 @@ void BM_CarStep(benchmark::State& state, const std::string& key, SolverKind solv
   });
 }
 
+// The step at a long horizon with the limits on every stage: HorizonController (alm with the
+// bracket; without the slip observer, which runs on Controller<P> only) on car-loop's
+// states, as the closed loop met them (`offset` 0) or pushed off the path by up to `offset` m and
+// offset/2 rad (the limits active on most steps).
+std::map<std::string, int> car_qp_changes;  // per benchmark: the QP's active-set changes, summed
+void BM_CarHorizon(benchmark::State& state, const std::string& key, double offset) {
+  const int p = static_cast<int>(state.range(0));
+  Scenario s = car->scenario;
+  s.alm.safeguard = AlmSafeguard::kBracket;
+  s.slip_compensation = SlipCompensation::kNone;  // the observer runs on Controller<P> only
+  const ControllerConfig<double> config = ControllerConfigFromScenario(s, SolverKind::kAlm);
+  HorizonController controller(config, *car->schedule, p);
+  if (!controller.ok()) {
+    state.SkipWithError(("HorizonController refuses car-loop's configuration: " +
+                         std::string(HorizonControllerStatusName(controller.status())))
+                            .c_str());
+    return;
+  }
+  const int n = static_cast<int>(car->errors.size());
+  std::mt19937 rng(29);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  std::vector<StateVector<double>> errors = car->errors;
+  for (StateVector<double>& e : errors)
+    e += StateVector<double>(offset * unit(rng), offset * unit(rng), 0.5 * offset * unit(rng));
+  std::vector<int>& evaluations = car_evaluations[key];
+  int& limited = car_limited_steps[key];
+  int& changes = car_qp_changes[key];
+  int k = 0;
+  TimedLoop(state, key, [&](int) {
+    const HorizonStepResult r = controller.Step(car->refs[k], errors[k], true, car->previous_steer[k]);
+    evaluations.push_back(r.solver.iterations);
+    limited += r.limits_active != 0;
+    if (controller.limits() != nullptr) changes += controller.limits()->step_changes();
+    k = (k + 1) % n;
+    return r.u_quantized(0);
+  });
+}
+
 // The step's shared part, without a solve: the table lookup alone, and the lookup with A_k, B_k,
 // the prediction (18) and the limit rows (every solver pays these).
 void BM_CarLookup(benchmark::State& state, const std::string& key) {
@@ -317,6 +355,7 @@ void BM_Horizon(benchmark::State& state, const std::string& key, HorizonPath pat
 }
 
 const std::vector<int> kHorizons = {1, 2, 4, 8, 16, 32, 64, 128};
+const std::vector<int> kLimitedHorizons = {10, 20, 40, 60};  // the N sweep with limits (car-loop)
 
 // Registers `fn` under `name`; the function receives the name as the key of its figures.
 template <typename Function, typename... Args>
@@ -336,6 +375,11 @@ void Register() {
     Add("car_step/exact", BM_CarStep, SolverKind::kExact, AlmSafeguard::kNone)->Iterations(car_steps);
     Add("car_part/lookup", BM_CarLookup)->Iterations(car_steps);
     Add("car_part/prediction", BM_CarPrediction)->Iterations(car_steps);
+    for (int p : kLimitedHorizons) {
+      const int steps = static_cast<int>(car->errors.size()) * (quick ? 1 : 2);
+      Add("car_horizon/loop/" + std::to_string(p), BM_CarHorizon, 0.0)->Arg(p)->Iterations(steps);
+      Add("car_horizon/off/" + std::to_string(p), BM_CarHorizon, 0.5)->Arg(p)->Iterations(steps);
+    }
   }
   Add("step_p2/forced_h", BM_StepForcedH)->Iterations(quick ? 500 : 3000);
   Add("alm_iteration/double", BM_AlmIteration<double, CondensedAlmKernel<2, double>>)->Iterations(quick ? 500 : 3000);
@@ -495,6 +539,34 @@ void PrintCarReport() {
     std::printf("%-30s %8.2f us %8.2f us   %s\n", (std::string("(shared) ") + name).c_str(), p.median_ns * 1e-3,
                 p.p99_ns * 1e-3, what);
   }
+  std::printf(
+      "\nstep against the horizon N with the limits on every stage, car-loop (HorizonController, alm with the "
+      "bracket; dense below N = %d, sparse from it):\n",
+      HorizonController::kSparseFrom);
+  std::printf("%-26s %11s %11s %8s %8s %8s %10s   %s\n", "states, N", "median", "p99", "iter med", "iter p99",
+              "limited", "QP changes", "target (N = 40)");
+  for (const char* states : {"loop", "off"}) {
+    for (int n : kLimitedHorizons) {
+      const std::string key = std::string("car_horizon/") + states + "/" + std::to_string(n);
+      const Percentiles p = r(key);
+      std::vector<int> e = car_evaluations[key];
+      if (e.empty()) continue;
+      std::sort(e.begin(), e.end());
+      const int med = e[e.size() / 2], p99 = e[std::min(e.size() - 1, static_cast<std::size_t>(0.99 * e.size()))];
+      const std::string target = n == 40 ? std::string("median <= 100 us: ") + Verdict(p.median_ns <= 100e3) +
+                                               "; p99 <= 300 us: " + Verdict(p.p99_ns <= 300e3)
+                                         : std::string();
+      std::printf(
+          "%-26s %8.1f us %8.1f us %8d %8d %7.1f%% %10.2f   %s\n",
+          (std::string(states == std::string("loop") ? "closed loop" : "off the path") + ", N = " + std::to_string(n))
+              .c_str(),
+          p.median_ns * 1e-3, p.p99_ns * 1e-3, med, p99, 100.0 * car_limited_steps[key] / static_cast<double>(e.size()),
+          car_qp_changes[key] / static_cast<double>(e.size()), target.c_str());
+    }
+  }
+  std::printf(
+      "(off the path: each closed-loop state plus up to 0.5 m, 0.5 m and 0.25 rad; QP changes: active-set "
+      "changes per step, summed over its ALM iterations)\n");
   std::printf(
       "(eval: evaluations of L(lambda) per step for newton and exact, iterations for alm; newton's bound: "
       "%d evaluations, past it the exact scan)\n",

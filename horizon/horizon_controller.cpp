@@ -13,10 +13,8 @@ HorizonController::HorizonController(const ControllerConfig<double>& config, Sch
       schedule_(&schedule),
       horizon_(horizon),
       path_(path == HorizonPath::kAuto ? (horizon < kSparseFrom ? HorizonPath::kDense : HorizonPath::kSparse) : path),
-      // Input limits and the slip observer run only on the fixed-size path (Controller<P>):
-      // kInvalidConfig here.
-      config_valid_(config.IsValid() && config.solver == SolverKind::kAlm && !config.limits.Any() &&
-                    !config.observer.enabled && !config.first_input_uncertainty),
+      // The slip observer runs only on the fixed-size path (Controller<P>): kInvalidConfig here.
+      config_valid_(config.IsValid() && config.solver == SolverKind::kAlm && !config.observer.enabled),
       status_(!HorizonInRange(horizon) ? HorizonControllerStatus::kHorizonOutOfRange
               : config_valid_          ? HorizonControllerStatus::kOk
                                        : HorizonControllerStatus::kInvalidConfig),
@@ -28,35 +26,89 @@ HorizonController::HorizonController(const ControllerConfig<double>& config, Sch
     dense_ = std::make_unique<DenseHorizonAlm<double>>(horizon);
   else
     sparse_ = std::make_unique<SparseHorizonAlm>(horizon);
+  if (config.limits.Any()) limits_ = std::make_unique<HorizonLimits>(horizon);
+  stage_speeds_ = Eigen::VectorXd::Zero(horizon);
+  stage_steers_ = Eigen::VectorXd::Zero(horizon);
+  stage_A_.assign(horizon, StateMatrix<double>::Identity());
+  stage_B_.assign(horizon, InputMatrix<double>::Zero());
 }
 
 HorizonStepResult HorizonController::Step(const ReferenceSample<double>& ref, const StateVector<double>& measured_error,
-                                          bool measurement_ok) {
+                                          bool measurement_ok, double previous_steer_rad,
+                                          const ReferenceSample<double>* preview) {
   HorizonStepResult result;
+  Solve(ref, measured_error, measurement_ok, previous_steer_rad, preview, &result);
+  // The slip feedforward's Δδ is part of the limits' centre (as in Controller::Step).
+  SlipFeedforward<double> ff;
+  ff.steer_rad = result.steer_feedforward_rad;
+  internal::KeepWithinLimits(config_, internal::CommandPoint(ref, ff), previous_steer_rad, &result);
+  return result;
+}
+
+bool HorizonController::PreviewStages(const ReferenceSample<double>* preview, double steer_feedforward,
+                                      internal::StepFrame<double>* frame) {
+  for (int i = 0; i < horizon_; ++i)
+    if (!internal::FiniteOperatingPoint(preview[i].Operating())) return false;
+  const double l = config_.vehicle.wheelbase_m;
+  stage_A_[0] = frame->A;
+  stage_B_[0] = frame->B;
+  stage_speeds_(0) = frame->op.speed_mps;
+  stage_steers_(0) = frame->op.steer_rad + steer_feedforward;
+  for (int i = 1; i < horizon_; ++i) {
+    const ReferenceSample<double>& sample = preview[i - 1];
+    const OperatingPoint<double> op = sample.Operating();
+    stage_A_[i] = ErrorModelA(op, config_.vehicle);
+    stage_B_[i] = ErrorModelB(op, config_.vehicle);
+    stage_speeds_(i) = op.speed_mps;
+    stage_steers_(i) = op.steer_rad + SlipFeedforwardAt(config_.slip, sample, l).steer_rad;
+  }
+  ScheduleEntry<double> end;
+  if (internal::UsableEntry(schedule_->Lookup(preview[horizon_ - 1].Operating(), &end), end)) frame->weights.W = end.W;
+  return true;
+}
+
+void HorizonController::Solve(const ReferenceSample<double>& ref, const StateVector<double>& measured_error,
+                              bool measurement_ok, double previous_steer_rad, const ReferenceSample<double>* preview,
+                              HorizonStepResult* out) {
+  HorizonStepResult& result = *out;
   sequence_.setZero();
   StateVector<double> error = measured_error;
   const SlipFeedforward<double> ff = internal::ApplySlip(config_, ok(), ref, &error);
   result.steer_feedforward_rad = ff.steer_rad;
   result.heading_offset_rad = ff.heading_rad;
   internal::StepFrame<double> frame;
-  if (!internal::BeginStep(config_, ok(), *schedule_, ref, error, measurement_ok, &result, &frame)) return result;
-  model_ = MakeHorizonModel(frame.A, frame.B, frame.weights, norm_, horizon_);
+  if (!internal::BeginStep(config_, ok(), *schedule_, ref, error, measurement_ok, &result, &frame)) return;
+  if (preview != nullptr) {
+    if (!PreviewStages(preview, ff.steer_rad, &frame)) {
+      result.status = StepStatus::kInvalidReference;
+      return;
+    }
+  } else {  // the operating point held over the horizon, as the prediction holds it
+    stage_speeds_.setConstant(frame.op.speed_mps);
+    stage_steers_.setConstant(frame.op.steer_rad + ff.steer_rad);
+  }
+  if (limits_)
+    limits_->BeginStep(config_.limits, stage_speeds_, stage_steers_, config_.vehicle.sample_time_s, previous_steer_rad);
+  model_ = preview != nullptr
+               ? MakeHorizonModel(frame.A, frame.B, frame.weights, norm_, horizon_, stage_A_.data(), stage_B_.data())
+               : MakeHorizonModel(frame.A, frame.B, frame.weights, norm_, horizon_);
   result.solver.lambda_lower = std::isfinite(model_.lambda_low) ? model_.lambda_low : 0.0;
   result.solver.f = std::isfinite(model_.f) ? model_.f : 0.0;
   if (model_.valid) {
+    HorizonLimits* limits = limits_ && !limits_->Empty() ? limits_.get() : nullptr;
     const HorizonSolve<double> solve =
-        dense_ ? dense_->Solve(model_, error, config_.alm) : sparse_->Solve(model_, error, config_.alm);
+        dense_ ? dense_->Solve(model_, error, config_.alm, limits) : sparse_->Solve(model_, error, config_.alm, limits);
     const Eigen::VectorXd& u = dense_ ? dense_->U() : sparse_->U();
     const bool zero = solve.status == SolverStatus::kZeroState;  // U = 0, the kernel's U is stale
     const InputVector<double> u0 = zero ? InputVector<double>::Zero() : InputVector<double>(u.head<kInputDim>());
     if (internal::AcceptSolve(config_, solve.status, solve.iterations, solve.clamped, zero || internal::AllFinite(u),
                               u0, solve.lambda, solve.cost, &result)) {
       if (!zero) sequence_ = u;
-      return result;
+      if (limits != nullptr) result.limits_active = limits->ActiveFlags(sequence_);
+      return;
     }
   }
   if (internal::FallBack(config_, error, &result)) sequence_.head<kInputDim>() = result.u;
-  return result;
 }
 
 }  // namespace almmpc

@@ -5,9 +5,12 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
+#include <vector>
 
 #include "horizon/horizon_dense.h"
+#include "horizon/horizon_limits.h"
 #include "horizon/sparse_kkt.h"
 #include "online/controller.h"
 
@@ -28,7 +31,7 @@ inline const char* HorizonPathName(HorizonPath path) { return EnumName(path, kHo
 enum class HorizonControllerStatus : std::uint8_t {
   kOk = 0,
   kHorizonOutOfRange = 1,  ///< the horizon is outside [1, kMaxHorizon]: nothing was allocated.
-  kInvalidConfig = 2,  ///< IsValid() fails, or another solver, input limits, the observer or first_input_uncertainty.
+  kInvalidConfig = 2,      ///< IsValid() fails, or another solver than alm, or the observer.
 };
 
 inline constexpr std::array<const char*, 3> kHorizonControllerStatusNames{"ok", "horizon-out-of-range",
@@ -47,9 +50,12 @@ using HorizonStepResult = StepOutcome<double>;
 /// status() says whether the controller can step (a horizon out of range allocates nothing and
 /// is kHorizonOutOfRange). Step never throws, never allocates and never returns NaN (statuses
 /// and fallbacks as Controller::Step; a controller that is not ok() steps kInvalidConfig with the
-/// zero correction). Only the `alm` solver runs here: a configuration with another solver, or
-/// with input limits, is kInvalidConfig (the exact, structured and nominal solvers and the
-/// limits are in Controller<P>).
+/// zero correction). Only the `alm` solver runs here (either safeguard; `bracket` is the one that
+/// an active limit cannot trap): a configuration with another solver, or with the slip observer, is
+/// kInvalidConfig (the exact, newton, structured and nominal solvers and the observer are in
+/// Controller<P>). With config.limits every stage carries the limits' rows (HorizonLimits, the QP
+/// warm-started from the last solve's active set), as in Controller<P>, and the transmitted input
+/// is kept in the first input's box. first_input_uncertainty takes f = g‖F_0‖₂ as Controller<P>.
 class HorizonController {
  public:
   static constexpr int kSparseFrom = 16;  ///< kAuto: the horizon from which the sparse path runs.
@@ -58,8 +64,15 @@ class HorizonController {
   HorizonController(const ControllerConfig<double>& config, Schedule<double>& schedule, int horizon,
                     HorizonPath path = HorizonPath::kAuto);
 
+  /// One step, as Controller::Step without `measured`: `previous_steer_rad` is the steering
+  /// applied at the previous sample (NaN: unknown, no rate row on the first input); `preview`
+  /// (p samples of the reference at k+1, …, k+p; null: none) runs the prediction along the path
+  /// as Controller<P> does: stage i's A_i, B_i and limit rows at the sample k+i, W at k+p (the
+  /// current entry's where the schedule has none there), α_u, K and the quantiser the current
+  /// entry's. A non-finite preview sample is kInvalidReference.
   HorizonStepResult Step(const ReferenceSample<double>& ref, const StateVector<double>& measured_error,
-                         bool measurement_ok);
+                         bool measurement_ok, double previous_steer_rad = std::numeric_limits<double>::quiet_NaN(),
+                         const ReferenceSample<double>* preview = nullptr);
 
   int horizon() const { return horizon_; }
   HorizonPath path() const { return path_; }  ///< kDense or kSparse (kAuto resolved).
@@ -69,6 +82,8 @@ class HorizonController {
   /// U of the last step (2p; empty when not ok()): the solver's sequence after kOk, [u; 0] after
   /// a fallback.
   const Eigen::VectorXd& Sequence() const { return sequence_; }
+  /// The limits' rows and the last QP (empty without config.limits).
+  const HorizonLimits* limits() const { return limits_.get(); }
 
  private:
   ControllerConfig<double> config_;
@@ -80,6 +95,18 @@ class HorizonController {
   NormEstimator<double> norm_;
   std::unique_ptr<DenseHorizonAlm<double>> dense_;
   std::unique_ptr<SparseHorizonAlm> sparse_;
+  std::unique_ptr<HorizonLimits> limits_;
+  Eigen::VectorXd stage_speeds_, stage_steers_;  // the limits' centres, p each
+  std::vector<StateMatrix<double>> stage_A_;     // the preview's stages, p each
+  std::vector<InputMatrix<double>> stage_B_;
+  // The step without the first-input box: the checks, the model, the solve or its fallback.
+  void Solve(const ReferenceSample<double>& ref, const StateVector<double>& measured_error, bool measurement_ok,
+             double previous_steer_rad, const ReferenceSample<double>* preview, HorizonStepResult* out);
+  // The stages of the preview (stage 0 the frame's) with their limit centres, and W at its end;
+  // false on a non-finite sample.
+  bool PreviewStages(const ReferenceSample<double>* preview, double steer_feedforward,
+                     internal::StepFrame<double>* frame);
+
   HorizonModel<double> model_{};
   Eigen::VectorXd sequence_;
 };

@@ -9,10 +9,12 @@
 #include <cstdint>
 #include <initializer_list>
 #include <limits>
+#include <type_traits>
 
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 
+#include "horizon/horizon_limits.h"
 #include "online/alm_core.h"
 #include "online/cholesky.h"
 #include "online/prediction.h"
@@ -21,11 +23,15 @@ namespace almmpc {
 
 /// A_k, B_k and the weights of (27) for horizon p, with the eigen-decompositions of γ̄Q1 and γ̄W
 /// (the blocks of γ̄Q_w: blocks 0…p−1 are γ̄Q1, block p is γ̄W). f and λ_low as in Prediction.
+/// With `stage_A`, `stage_B` (p entries each, owned by the caller; a prediction along the path)
+/// stage i is x_{i+1} = A_i x_i + B_i u_i; without them every stage is A, B (the held point (17)).
 template <typename Scalar>
 struct HorizonModel {
   int horizon{0};
   StateMatrix<Scalar> A = StateMatrix<Scalar>::Identity();
   InputMatrix<Scalar> B = InputMatrix<Scalar>::Zero();
+  const StateMatrix<Scalar>* stage_A{nullptr};
+  const InputMatrix<Scalar>* stage_B{nullptr};
   InputWeight<Scalar> Q2 = InputWeight<Scalar>::Identity();
   StateMatrix<Scalar> q1_vectors = StateMatrix<Scalar>::Identity();  ///< eigenvectors of Q1 (columns)
   StateVector<Scalar> q1_values = StateVector<Scalar>::Zero();       ///< eigenvalues of γ̄Q1, ≥ 0
@@ -38,35 +44,51 @@ struct HorizonModel {
   Scalar lambda_low{0};
   bool valid{false};
 
+  const StateMatrix<Scalar>& StageA(int i) const { return stage_A != nullptr ? stage_A[i] : A; }
+  const InputMatrix<Scalar>& StageB(int i) const { return stage_B != nullptr ? stage_B[i] : B; }
   const StateMatrix<Scalar>& BlockVectors(int block) const { return block < horizon ? q1_vectors : w_vectors; }
   const StateVector<Scalar>& BlockValues(int block) const { return block < horizon ? q1_values : w_values; }
 };
 
 /// Products with F of (18) by simulation, for a horizon p: F v is the state sequence
-/// [0; z_1; …; z_p] of z_{i+1} = A z_i + B v_i from z_0 = 0, and (Fᵀz)_j = Bᵀμ_{j+1} with
-/// μ_p = z_p, μ_i = z_i + Aᵀμ_{i+1}. O(p) each; F is never formed.
+/// [0; z_1; …; z_p] of z_{i+1} = A_i z_i + B_i v_i from z_0 = 0, and (Fᵀz)_j = B_jᵀμ_{j+1} with
+/// μ_p = z_p, μ_i = z_i + A_iᵀμ_{i+1}. Stage i's matrices are A[i·stride], B[i·stride]: stride 0
+/// holds one pair over the horizon, stride 1 runs along arrays of p. O(p) each; F is never formed.
 template <typename Scalar>
 struct PredictionOperator {
   const StateMatrix<Scalar>* A;
   const InputMatrix<Scalar>* B;
   int horizon;
+  int stride{0};
 
   template <typename In, typename Out>
   void Apply(const In& v, Out& z) const {  // z (3(p+1)) = F v (2p)
     z.template head<kStateDim>().setZero();
     for (int i = 0; i < horizon; ++i)
       z.template segment<kStateDim>(kStateDim * (i + 1)).noalias() =
-          (*A) * z.template segment<kStateDim>(kStateDim * i) + (*B) * v.template segment<kInputDim>(kInputDim * i);
+          A[i * stride] * z.template segment<kStateDim>(kStateDim * i) +
+          B[i * stride] * v.template segment<kInputDim>(kInputDim * i);
   }
   template <typename In, typename Out>
   void ApplyTranspose(const In& z, Out& v) const {  // v (2p) = Fᵀ z (3(p+1))
     StateVector<Scalar> mu = StateVector<Scalar>::Zero();
     for (int i = horizon; i >= 1; --i) {
-      mu = z.template segment<kStateDim>(kStateDim * i) + A->transpose() * mu;
-      v.template segment<kInputDim>(kInputDim * (i - 1)).noalias() = B->transpose() * mu;
+      // μ_{p+1} = 0: A_p is not a stage (and not read when the arrays have p entries).
+      if (i == horizon)
+        mu = z.template segment<kStateDim>(kStateDim * i);
+      else
+        mu = z.template segment<kStateDim>(kStateDim * i) + A[i * stride].transpose() * mu;
+      v.template segment<kInputDim>(kInputDim * (i - 1)).noalias() = B[(i - 1) * stride].transpose() * mu;
     }
   }
 };
+
+/// The operator of a model: its stages when it has them, else A, B held.
+template <typename Scalar>
+PredictionOperator<Scalar> OperatorOf(const HorizonModel<Scalar>& m) {
+  if (m.stage_A != nullptr && m.stage_B != nullptr) return {m.stage_A, m.stage_B, m.horizon, 1};
+  return {&m.A, &m.B, m.horizon, 0};
+}
 
 namespace internal {
 
@@ -104,9 +126,12 @@ class NormEstimator {
 
   int horizon() const { return horizon_; }
 
-  /// ‖F‖₂ for A, B; `steps` (optional) receives the number of Lanczos steps.
+  /// ‖F‖₂ for A, B held over the horizon; `steps` (optional) receives the number of Lanczos steps.
   Scalar Compute(const StateMatrix<Scalar>& a, const InputMatrix<Scalar>& b, int* steps = nullptr) {
-    const PredictionOperator<Scalar> op{&a, &b, horizon_};
+    return Compute(PredictionOperator<Scalar>{&a, &b, horizon_}, steps);
+  }
+  /// ‖F‖₂ of any operator of this horizon (stage by stage).
+  Scalar Compute(const PredictionOperator<Scalar>& op, int* steps = nullptr) {
     // A fixed, deterministic start vector with no special structure (a linear congruential sequence).
     std::uint32_t state = 12345u;
     for (int i = 0; i < n_; ++i) {
@@ -164,17 +189,47 @@ class NormEstimator {
   Vector alpha_, beta_, w_, z_;
 };
 
+namespace internal {
+
+/// ‖F_0‖₂ of F's first block column (the response to u_0 alone, PredictionWeights::first_input_only):
+/// the largest eigenvalue of the 2×2 F_0ᵀF_0, F_0 by simulation. Never allocates.
+template <typename Scalar>
+Scalar FirstColumnNorm(const PredictionOperator<Scalar>& op) {
+  using std::sqrt;
+  InputWeight<Scalar> g0 = InputWeight<Scalar>::Zero();
+  InputMatrix<Scalar> z = op.B[0];  // x_1, x_2, … of u_0 = e_0 and e_1, column by column
+  for (int i = 1; i <= op.horizon; ++i) {
+    g0.noalias() += z.transpose() * z;
+    if (i < op.horizon) z = op.A[i * op.stride] * z;
+  }
+  const Scalar half_trace = Scalar(0.5) * (g0(0, 0) + g0(1, 1));
+  const Scalar half_gap = Scalar(0.5) * (g0(0, 0) - g0(1, 1));
+  const Scalar largest = half_trace + sqrt(half_gap * half_gap + g0(0, 1) * g0(1, 0));
+  return largest > Scalar(0) ? sqrt(largest) : Scalar(0);
+}
+
+}  // namespace internal
+
 /// Builds the HorizonModel: checks the weights as MakePrediction does, eigen-decomposes γ̄Q1 and
-/// γ̄W, and computes ‖F‖₂ with `norm` (whose horizon is the model's). Never allocates.
+/// γ̄W, and computes ‖F‖₂ with `norm` (whose horizon is the model's). With `stage_A`, `stage_B`
+/// (p entries each, kept alive by the caller while the model is used; stage 0 is A, B) the
+/// prediction runs along them. Never allocates.
 template <typename Scalar>
 HorizonModel<Scalar> MakeHorizonModel(const StateMatrix<Scalar>& A, const InputMatrix<Scalar>& B,
                                       const PredictionWeights<Scalar>& weights, NormEstimator<Scalar>& norm,
-                                      int horizon) {
+                                      int horizon, const StateMatrix<Scalar>* stage_A = nullptr,
+                                      const InputMatrix<Scalar>* stage_B = nullptr) {
   HorizonModel<Scalar> m;
   m.horizon = horizon;
   if (horizon < 1 || norm.horizon() != horizon || !internal::InputsUsable(A, B, weights)) return m;
   m.A = A;
   m.B = B;
+  if (stage_A != nullptr && stage_B != nullptr) {
+    for (int i = 0; i < horizon; ++i)
+      if (!internal::AllFinite(stage_A[i]) || !internal::AllFinite(stage_B[i])) return m;
+    m.stage_A = stage_A;
+    m.stage_B = stage_B;
+  }
   m.gamma_bar = weights.gamma_bar;
   m.Q2 = Scalar(0.5) * (weights.Q2 + weights.Q2.transpose());
   Eigen::LLT<InputWeight<Scalar>> q2_llt(m.Q2);
@@ -186,7 +241,8 @@ HorizonModel<Scalar> MakeHorizonModel(const StateMatrix<Scalar>& A, const InputM
   const bool psd = q1_psd && w_psd;
   m.lambda_low = std::max(m.q1_values.maxCoeff(), m.w_values.maxCoeff());
   if (!psd || !(m.lambda_low > Scalar(0))) return m;
-  m.norm_F = norm.Compute(A, B);
+  const PredictionOperator<Scalar> op = OperatorOf(m);
+  m.norm_F = weights.first_input_only ? internal::FirstColumnNorm(op) : norm.Compute(op);
   m.g = weights.error_bound / (std::sqrt(weights.alpha_u) * weights.range);
   m.f = m.g * m.norm_F;
   m.valid = std::isfinite(m.f) && std::isfinite(m.lambda_low);
@@ -215,19 +271,21 @@ Scalar FreeResponseCost(const HorizonModel<Scalar>& m, const StateVector<Scalar>
   for (int b = 0; b <= m.horizon; ++b) {
     const StateVector<Scalar> c = m.BlockVectors(b).transpose() * z;
     sum += c.dot(m.BlockValues(b).cwiseProduct(c));
-    z = m.A * z;
+    if (b < m.horizon) z = m.StageA(b) * z;
   }
   return sum / m.gamma_bar;
 }
 
 /// The common frame of the runtime-horizon solvers: validity, x = 0, the loop and the result.
+/// With limits (`limits` non-null and not empty) x = 0 is solved unless U = 0 meets every row.
 template <typename Scalar, typename Kernel, typename Prepare>
 HorizonSolve<Scalar> SolveHorizonAlm(Kernel& kernel, const HorizonModel<Scalar>& model, const StateVector<Scalar>& x,
-                                     const AlmOptions<Scalar>& options, const Prepare& prepare) {
+                                     const AlmOptions<Scalar>& options, const HorizonLimits* limits,
+                                     const Prepare& prepare) {
   HorizonSolve<Scalar> result;
   if (!model.valid || !AllFinite(x) || !options.IsValid()) return result;
   result.lambda = model.lambda_low * (Scalar(1) + options.lambda_start_offset);
-  if (x.isZero(Scalar(0))) {
+  if (x.isZero(Scalar(0)) && (limits == nullptr || limits->rows().AdmitsZero())) {
     result.status = SolverStatus::kZeroState;
     return result;
   }
@@ -274,11 +332,16 @@ class DenseHorizonAlm {
 
   int horizon() const { return horizon_; }
 
-  /// Solves (27) with Algorithm 1 for the model (whose horizon must be this solver's) and x.
+  /// Solves (27) with Algorithm 1 for the model (whose horizon must be this solver's) and x; with
+  /// `limits` (null or empty: none; its horizon must be this solver's) every iteration's (36) is
+  /// the QP over its rows. double only, as HorizonLimits.
   HorizonSolve<Scalar> Solve(const HorizonModel<Scalar>& model, const StateVector<Scalar>& x,
-                             const AlmOptions<Scalar>& options) {
+                             const AlmOptions<Scalar>& options, HorizonLimits* limits = nullptr) {
     model_ = &model;
-    return internal::SolveHorizonAlm(*this, model, x, options, [&] { return model.horizon == horizon_ && Prepare(x); });
+    limits_ = limits != nullptr && !limits->Empty() && limits->horizon() == horizon_ ? limits : nullptr;
+    if (limits != nullptr && !limits->Empty() && (limits_ == nullptr || !std::is_same_v<Scalar, double>)) return {};
+    return internal::SolveHorizonAlm(*this, model, x, options, limits_,
+                                     [&] { return model.horizon == horizon_ && Prepare(x); });
   }
 
   const Vector& U() const { return u_; }
@@ -304,9 +367,16 @@ class DenseHorizonAlm {
     }
     return internal::CholeskyInPlace(factor_);
   }
-  bool Solve() {  // no input limits on this path: always true
+  bool Solve() {  // false when the limits' QP fails
     u_ = -rhs_;
     internal::CholeskySolveInPlace(factor_, u_);
+    if (limits_ != nullptr) {
+      if constexpr (std::is_same_v<Scalar, double>) {
+        const HorizonQpResult& qp =
+            limits_->Refine([&](Vector& v) { internal::CholeskySolveInPlace(factor_, v); }, &u_);
+        if (!QpSolved(qp.status)) return false;
+      }
+    }
     beta_ = s_;
     for (int c = 0; c < nu_; ++c) beta_ += r_.col(c) * u_(c);
     return true;
@@ -331,7 +401,7 @@ class DenseHorizonAlm {
   // R, s, h and the group sums M_g, n_g for this model and x.
   bool Prepare(const StateVector<Scalar>& x) {
     const HorizonModel<Scalar>& m = *model_;
-    const PredictionOperator<Scalar> op{&m.A, &m.B, horizon_};
+    const PredictionOperator<Scalar> op = OperatorOf(m);
     for (int c = 0; c < nu_; ++c) {  // column c of F, then of R = blockwise Vᵀ F
       column_.setZero();
       column_(c) = Scalar(1);
@@ -344,7 +414,7 @@ class DenseHorizonAlm {
     for (int b = 0; b <= horizon_; ++b) {
       s_.template segment<kStateDim>(kStateDim * b).noalias() = m.BlockVectors(b).transpose() * z;
       h_.template segment<kStateDim>(kStateDim * b) = m.BlockValues(b);
-      z = m.A * z;
+      if (b < horizon_) z = m.StageA(b) * z;
     }
     for (int g = 0; g < kGroups; ++g) {
       m_[g].setZero();
@@ -367,6 +437,7 @@ class DenseHorizonAlm {
 
   int horizon_, nu_, nc_;
   const HorizonModel<Scalar>* model_{nullptr};
+  HorizonLimits* limits_{nullptr};
   Matrix r_;
   Vector s_, h_, beta_, rhs_, u_, column_, state_;
   std::array<Matrix, kGroups> m_;

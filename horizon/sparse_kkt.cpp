@@ -117,6 +117,8 @@ void SparseHorizonAlm::AnalyseAndAllocate() {
   res_.assign(n_, 0.0);
   corr_.assign(n_, 0.0);
   work_.assign(n_, 0.0);
+  qp_rhs_.assign(n_, 0.0);
+  qp_sol_.assign(n_, 0.0);
   u_ = Vector::Zero(nu_);
   beta_ = Vector::Zero(kStateDim * (horizon_ + 1));
   h_ = Vector::Zero(kStateDim * (horizon_ + 1));
@@ -128,9 +130,9 @@ bool SparseHorizonAlm::Prepare(const StateVector<double>& x) {
   for (int k = 1; k <= horizon_; ++k) {
     for (int c = 0; c < kStateDim; ++c) {
       int pos = ap_[NuIndex(k) + c];
-      for (int r = 0; r < kInputDim; ++r, ++pos) ax_[pos] = ax0_[pos] = -m.B(c, r);
+      for (int r = 0; r < kInputDim; ++r, ++pos) ax_[pos] = ax0_[pos] = -m.StageB(k - 1)(c, r);
       if (k >= 2)
-        for (int r = 0; r < kStateDim; ++r, ++pos) ax_[pos] = ax0_[pos] = -m.A(c, r);
+        for (int r = 0; r < kStateDim; ++r, ++pos) ax_[pos] = ax0_[pos] = -m.StageA(k - 1)(c, r);
       ax_[pos] = ax0_[pos] = 1.0;
       ++pos;
       ax_[pos] = -regularization_;
@@ -138,7 +140,7 @@ bool SparseHorizonAlm::Prepare(const StateVector<double>& x) {
     }
   }
   std::fill(rhs_.begin(), rhs_.end(), 0.0);
-  const StateVector<double> ax = m.A * x;
+  const StateVector<double> ax = m.StageA(0) * x;
   for (int c = 0; c < kStateDim; ++c) rhs_[NuIndex(1) + c] = ax(c);
   x0_ = x;
   for (int b = 0; b <= horizon_; ++b) h_.segment<kStateDim>(kStateDim * b) = m.BlockValues(b);
@@ -205,37 +207,57 @@ void SparseHorizonAlm::Multiply(const double* in, double* out) const {
   }
 }
 
-bool SparseHorizonAlm::Solve() {
-  auto solve_in_place = [&](std::vector<double>& b, std::vector<double>& x) {
-    ldl_perm(n_, work_.data(), b.data(), perm_.data());
+void SparseHorizonAlm::SolveRefined(const std::vector<double>& rhs, std::vector<double>& sol) {
+  auto solve_in_place = [&](const std::vector<double>& b, std::vector<double>& x) {
+    ldl_perm(n_, work_.data(), const_cast<double*>(b.data()), perm_.data());  // LDL reads B only
     ldl_lsolve(n_, work_.data(), lp_.data(), li_.data(), lx_.data());
     ldl_dsolve(n_, work_.data(), d_.data());
     ldl_ltsolve(n_, work_.data(), lp_.data(), li_.data(), lx_.data());
     ldl_permt(n_, x.data(), work_.data(), perm_.data());
   };
-  solve_in_place(rhs_, sol_);
+  solve_in_place(rhs, sol);
   // Refinement against K₀ for as long as the residual shrinks: the KKT matrix can be far worse
   // conditioned than (36) (ω(λ₁) ~ 1e6 γ̄Q_w, powers of A), so a small backward error alone does
   // not give U to 1e-9; refining to stagnation does (tests/horizon: ≤ 1e-11 against long double).
   int steps = 0;
   double previous = std::numeric_limits<double>::infinity();
   for (; steps < kMaxRefinementSteps; ++steps) {
-    Multiply(sol_.data(), res_.data());
+    Multiply(sol.data(), res_.data());
     double res_norm = 0;
     for (int i = 0; i < n_; ++i) {
-      res_[i] = rhs_[i] - res_[i];
+      res_[i] = rhs[i] - res_[i];
       res_norm = std::max(res_norm, std::abs(res_[i]));
     }
     if (!(res_norm > 0.0) || !(res_norm < previous)) break;  // also stops on NaN
     previous = res_norm;
     solve_in_place(res_, corr_);
-    for (int i = 0; i < n_; ++i) sol_[i] += corr_[i];
+    for (int i = 0; i < n_; ++i) sol[i] += corr_[i];
   }
   refinement_steps_ = std::max(refinement_steps_, steps);
+}
+
+void SparseHorizonAlm::SolveInputs(Vector& v) {
+  for (int i = 0; i < nu_; ++i) qp_rhs_[i] = v(i);
+  SolveRefined(qp_rhs_, qp_sol_);
+  for (int i = 0; i < nu_; ++i) v(i) = qp_sol_[i];
+}
+
+bool SparseHorizonAlm::Solve() {
+  SolveRefined(rhs_, sol_);
   for (int i = 0; i < nu_; ++i) u_(i) = sol_[i];
   const HorizonModel<double>& m = *model_;
+  bool moved = false;  // the limits' QP moved U off the unconstrained minimiser
+  if (limits_ != nullptr) {
+    const HorizonQpResult& qp = limits_->Refine([&](Vector& v) { SolveInputs(v); }, &u_);
+    if (!QpSolved(qp.status)) return false;
+    moved = qp.status == QpStatus::kSolved;
+  }
+  StateVector<double> xk = x0_;  // the states of U by simulation when the QP moved U
   for (int k = 1; k <= horizon_; ++k) {
-    const Eigen::Map<const StateVector<double>> xk(&sol_[XIndex(k)]);
+    if (moved)
+      xk = m.StageA(k - 1) * xk + m.StageB(k - 1) * u_.segment<kInputDim>(UIndex(k - 1));
+    else
+      xk = Eigen::Map<const StateVector<double>>(&sol_[XIndex(k)]);
     beta_.segment<kStateDim>(kStateDim * k).noalias() = m.BlockVectors(k).transpose() * xk;
   }
   return true;
@@ -257,10 +279,13 @@ double SparseHorizonAlm::StateCost(double offset, double* worst_case_squared) co
 }
 
 HorizonSolve<double> SparseHorizonAlm::Solve(const HorizonModel<double>& model, const StateVector<double>& x,
-                                             const AlmOptions<double>& options) {
+                                             const AlmOptions<double>& options, HorizonLimits* limits) {
   model_ = &model;
   refinement_steps_ = 0;
-  return internal::SolveHorizonAlm(*this, model, x, options, [&] { return model.horizon == horizon_ && Prepare(x); });
+  limits_ = limits != nullptr && !limits->Empty() && limits->horizon() == horizon_ ? limits : nullptr;
+  if (limits != nullptr && !limits->Empty() && limits_ == nullptr) return {};
+  return internal::SolveHorizonAlm(*this, model, x, options, limits_,
+                                   [&] { return model.horizon == horizon_ && Prepare(x); });
 }
 
 }  // namespace almmpc

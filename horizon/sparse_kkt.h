@@ -26,9 +26,11 @@ class SparseHorizonAlm {
   explicit SparseHorizonAlm(int horizon);
 
   int horizon() const { return horizon_; }
-  /// Solves (27) with Algorithm 1 for the model (whose horizon must be this solver's) and x.
+  /// Solves (27) with Algorithm 1 for the model (whose horizon must be this solver's) and x; with
+  /// `limits` (null or empty: none; its horizon must be this solver's) every iteration's (36) is
+  /// the QP over its rows, G⁻¹v by the same factor (the KKT system with right-hand side [v; 0; 0]).
   HorizonSolve<double> Solve(const HorizonModel<double>& model, const StateVector<double>& x,
-                             const AlmOptions<double>& options);
+                             const AlmOptions<double>& options, HorizonLimits* limits = nullptr);
   const Vector& U() const { return u_; }
   /// Entries of the factor L (fill), for the benchmark report.
   int FactorNonzeros() const { return lp_.empty() ? 0 : lp_.back(); }
@@ -37,7 +39,7 @@ class SparseHorizonAlm {
 
   // --- the kernel of RunAlmLoop ---
   bool Factor(double offset, double diagonal);
-  bool Solve();  ///< no input limits on this path: always true
+  bool Solve();  ///< false when the limits' QP fails
   double InputSquaredNorm() const { return u_.squaredNorm(); }
   double InputWeightCost() const;
   double StateCost(double offset, double* worst_case_squared) const;
@@ -48,6 +50,9 @@ class SparseHorizonAlm {
   int XIndex(int step) const { return nu_ + kStateDim * (step - 1); }         // x_step, step 1…p
   int NuIndex(int step) const { return nu_ + nx_ + kStateDim * (step - 1); }  // ν_step, step 1…p
   void Multiply(const double* in, double* out) const;                         // K₀ in (the unregularised matrix)
+  // sol = K₀⁻¹ rhs: the factor of K_δ, refined against K₀ for as long as the residual shrinks.
+  void SolveRefined(const std::vector<double>& rhs, std::vector<double>& sol);
+  void SolveInputs(Vector& v);  // v ← (36)⁻¹v
   // The constructor's three parts: the upper triangle of K's pattern (ap_, ai_, and where R and W
   // enter it), the full symmetric pattern (kp_, ki_, k_source_), and AMD with LDL's symbolic
   // factorisation and every buffer of the step.
@@ -70,6 +75,8 @@ class SparseHorizonAlm {
   std::vector<double> lx_, d_, y_;
   // Right-hand side, solution, refinement work.
   std::vector<double> rhs_, sol_, res_, corr_, work_;
+  std::vector<double> qp_rhs_, qp_sol_;  // G⁻¹v for the limits' QP
+  HorizonLimits* limits_{nullptr};
   Vector u_, beta_, h_;
   StateVector<double> x0_ = StateVector<double>::Zero();
   double regularization_{1e-10};

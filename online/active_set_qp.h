@@ -38,10 +38,9 @@ namespace internal {
 /// The direction of adding row p, from w = G⁻¹c_p: r = −(C_A G⁻¹C_Aᵀ)⁻¹C_A w (in `s`, formed and
 /// factorised here) and z = w + G⁻¹C_Aᵀ r (z = w on entry). False when C_A G⁻¹C_Aᵀ is not positive
 /// definite.
-template <int N, typename Scalar, typename Rows>
-bool DualStepDirection(const Rows& rows, const QpResult<N, Scalar>& result, const Eigen::Matrix<Scalar, N, N>& g_inv_c,
-                       const Eigen::Matrix<Scalar, N, 1>& w, Eigen::Matrix<Scalar, N, N>* s,
-                       Eigen::Matrix<Scalar, N, 1>* r, Eigen::Matrix<Scalar, N, 1>* z) {
+template <typename Rows, typename Result, typename Matrix, typename Vector>
+bool DualStepDirection(const Rows& rows, const Result& result, const Matrix& g_inv_c, const Vector& w, Matrix* s,
+                       Vector* r, Vector* z) {
   const int q = result.active_count;
   if (q == 0) return true;
   for (int k = 0; k < q; ++k)
@@ -55,8 +54,8 @@ bool DualStepDirection(const Rows& rows, const QpResult<N, Scalar>& result, cons
 
 /// The partial step t₁ = min_{r_j<0} μ_j/(−r_j) (+∞ when no multiplier falls) and the row j that
 /// leaves at it.
-template <int N, typename Scalar>
-Scalar PartialStep(const QpResult<N, Scalar>& result, const Eigen::Matrix<Scalar, N, 1>& r, int* leaving) {
+template <typename Scalar, typename Result, typename Vector>
+Scalar PartialStep(const Result& result, const Vector& r, int* leaving) {
   Scalar partial_step = std::numeric_limits<Scalar>::infinity();
   for (int k = 0; k < result.active_count; ++k) {
     if (r(k) < Scalar(0)) {
@@ -68,8 +67,8 @@ Scalar PartialStep(const QpResult<N, Scalar>& result, const Eigen::Matrix<Scalar
 }
 
 /// Removes active row k, with its multiplier and its column of G⁻¹C_Aᵀ.
-template <int N, typename Scalar>
-void DropActiveRow(int k, QpResult<N, Scalar>* result, Eigen::Matrix<Scalar, N, N>* g_inv_c) {
+template <typename Result, typename Matrix>
+void DropActiveRow(int k, Result* result, Matrix* g_inv_c) {
   int& q = result->active_count;
   for (; k + 1 < q; ++k) {
     result->active[k] = result->active[k + 1];
@@ -77,6 +76,91 @@ void DropActiveRow(int k, QpResult<N, Scalar>* result, Eigen::Matrix<Scalar, N, 
     g_inv_c->col(k) = g_inv_c->col(k + 1);
   }
   --q;
+}
+
+/// The storage of the dual active-set method: G⁻¹C_Aᵀ (column k: G⁻¹c_{A_k}), C_A G⁻¹C_Aᵀ and its
+/// factor, and the vectors of one change. Fixed-size on the stack (RefineWithConstraints), or
+/// allocated once for a horizon chosen at run time (horizon/).
+template <typename Vector, typename Matrix>
+struct DualWorkspace {
+  Matrix g_inv_c;
+  Matrix s;
+  Vector w, c_p, r, z;
+};
+
+/// The iteration of RefineWithConstraints from the state in *result: its active set A (rows held
+/// with equality, multipliers μ_A ≥ 0, their columns G⁻¹c in work->g_inv_c) with *u the minimiser
+/// on it. At most `max_active` rows are active at once and `max_changes` changes are taken.
+template <typename Scalar, typename Rows, typename SolveG, typename Vector, typename Matrix, typename Result>
+void RunDualActiveSet(const Rows& rows, SolveG&& solve_g, int max_active, int max_changes, Vector* u,
+                      DualWorkspace<Vector, Matrix>* work, Result* result) {
+  const Scalar eps = std::numeric_limits<Scalar>::epsilon();
+  // A row is met when b_i − c_iᵀU ≤ tolerance_i; scaled by the size of the terms compared.
+  auto tolerance = [&](int i) {
+    return Scalar(64) * eps * (Scalar(1) + std::abs(rows.rows[i].bound) + u->template lpNorm<Eigen::Infinity>());
+  };
+  auto most_violated = [&]() {
+    int worst = -1;
+    Scalar worst_violation = 0;
+    for (int i = 0; i < rows.count; ++i) {
+      const Scalar violation = rows.rows[i].bound - rows.Apply(i, *u);
+      if (violation > tolerance(i) && violation > worst_violation) worst = i, worst_violation = violation;
+    }
+    return worst;
+  };
+  int p = most_violated();
+  if (p < 0) return;
+  result->status = QpStatus::kSolved;
+  Vector& w = work->w;  // G⁻¹c_p
+  Vector& r = work->r;
+  Vector& z = work->z;
+  int& q = result->active_count;
+  Scalar mu_p = 0;  // multiplier of the row being added
+  while (p >= 0) {
+    if (++result->iterations > max_changes) {
+      result->status = QpStatus::kIterationLimit;
+      return;
+    }
+    w.setZero();
+    rows.AddRow(p, Scalar(1), w);
+    work->c_p = w;
+    solve_g(w);
+    r.setZero();
+    z = w;
+    if (!DualStepDirection(rows, *result, work->g_inv_c, w, &work->s, &r, &z)) {  // cannot happen for independent rows
+      result->status = QpStatus::kIterationLimit;
+      return;
+    }
+    // c_pᵀz = c_pᵀG⁻¹c_p − (C_A w)ᵀ(C_A G⁻¹C_Aᵀ)⁻¹(C_A w) ≥ 0, zero when c_p ∈ span C_A.
+    const Scalar curvature = work->c_p.dot(z);
+    const bool dependent = !(curvature > Scalar(1e3) * eps * work->c_p.dot(w));
+    const Scalar inf = std::numeric_limits<Scalar>::infinity();
+    const Scalar full_step = dependent ? inf : (rows.rows[p].bound - rows.Apply(p, *u)) / curvature;
+    int leaving = -1;
+    const Scalar partial_step = PartialStep<Scalar>(*result, r, &leaving);
+    const Scalar step = std::min(full_step, partial_step);
+    if (!(step < inf)) {
+      result->status = QpStatus::kInfeasible;
+      return;
+    }
+    if (!dependent) u->noalias() += step * z;
+    for (int k = 0; k < q; ++k) result->multipliers[k] += step * r(k);
+    mu_p += step;
+    if (full_step <= partial_step) {
+      if (q >= max_active) {  // as many independent rows as unknowns are already active
+        result->status = QpStatus::kIterationLimit;
+        return;
+      }
+      result->active[q] = p;
+      result->multipliers[q] = mu_p;
+      work->g_inv_c.col(q) = w;
+      ++q;
+      mu_p = 0;
+      p = most_violated();
+    } else {
+      DropActiveRow(leaving, result, &work->g_inv_c);
+    }
+  }
 }
 
 }  // namespace internal
@@ -94,77 +178,10 @@ void DropActiveRow(int k, QpResult<N, Scalar>* result, Eigen::Matrix<Scalar, N, 
 /// small); no heap, no exceptions.
 template <int N, typename Scalar, typename Rows, typename SolveG>
 QpResult<N, Scalar> RefineWithConstraints(const Rows& rows, SolveG&& solve_g, Eigen::Matrix<Scalar, N, 1>* u) {
-  using Vector = Eigen::Matrix<Scalar, N, 1>;
-  using Matrix = Eigen::Matrix<Scalar, N, N>;
   QpResult<N, Scalar> result;
   if (rows.count == 0) return result;
-  const Scalar eps = std::numeric_limits<Scalar>::epsilon();
-  // A row is met when b_i − c_iᵀU ≤ tolerance_i; scaled by the size of the terms compared.
-  auto tolerance = [&](int i) {
-    return Scalar(64) * eps * (Scalar(1) + std::abs(rows.rows[i].bound) + u->template lpNorm<Eigen::Infinity>());
-  };
-  auto most_violated = [&]() {
-    int worst = -1;
-    Scalar worst_violation = 0;
-    for (int i = 0; i < rows.count; ++i) {
-      const Scalar violation = rows.rows[i].bound - rows.Apply(i, *u);
-      if (violation > tolerance(i) && violation > worst_violation) worst = i, worst_violation = violation;
-    }
-    return worst;
-  };
-  int p = most_violated();
-  if (p < 0) return result;
-  result.status = QpStatus::kSolved;
-  Matrix g_inv_c;  // column k: G⁻¹c_{A_k}
-  Vector w;        // G⁻¹c_p
-  Matrix s;        // C_A G⁻¹C_Aᵀ, then its Cholesky factor
-  const int max_changes = 4 * Rows::kMaxRows + 2 * N;
-  int& q = result.active_count;
-  Scalar mu_p = 0;  // multiplier of the row being added
-  while (p >= 0) {
-    if (++result.iterations > max_changes) {
-      result.status = QpStatus::kIterationLimit;
-      return result;
-    }
-    w.setZero();
-    rows.AddRow(p, Scalar(1), w);
-    const Vector c_p = w;
-    solve_g(w);
-    Vector r = Vector::Zero(), z = w;
-    if (!internal::DualStepDirection(rows, result, g_inv_c, w, &s, &r, &z)) {  // cannot happen for independent rows
-      result.status = QpStatus::kIterationLimit;
-      return result;
-    }
-    // c_pᵀz = c_pᵀG⁻¹c_p − (C_A w)ᵀ(C_A G⁻¹C_Aᵀ)⁻¹(C_A w) ≥ 0, zero when c_p ∈ span C_A.
-    const Scalar curvature = c_p.dot(z);
-    const bool dependent = !(curvature > Scalar(1e3) * eps * c_p.dot(w));
-    const Scalar inf = std::numeric_limits<Scalar>::infinity();
-    const Scalar full_step = dependent ? inf : (rows.rows[p].bound - rows.Apply(p, *u)) / curvature;
-    int leaving = -1;
-    const Scalar partial_step = internal::PartialStep(result, r, &leaving);
-    const Scalar step = std::min(full_step, partial_step);
-    if (!(step < inf)) {
-      result.status = QpStatus::kInfeasible;
-      return result;
-    }
-    if (!dependent) u->noalias() += step * z;
-    for (int k = 0; k < q; ++k) result.multipliers[k] += step * r(k);
-    mu_p += step;
-    if (full_step <= partial_step) {
-      if (q >= N) {  // N independent rows are already active: cannot add another
-        result.status = QpStatus::kIterationLimit;
-        return result;
-      }
-      result.active[q] = p;
-      result.multipliers[q] = mu_p;
-      g_inv_c.col(q) = w;
-      ++q;
-      mu_p = 0;
-      p = most_violated();
-    } else {
-      internal::DropActiveRow(leaving, &result, &g_inv_c);
-    }
-  }
+  internal::DualWorkspace<Eigen::Matrix<Scalar, N, 1>, Eigen::Matrix<Scalar, N, N>> work;
+  internal::RunDualActiveSet<Scalar>(rows, solve_g, N, 4 * Rows::kMaxRows + 2 * N, u, &work, &result);
   return result;
 }
 

@@ -40,7 +40,7 @@ struct ControllerConfig {
   SolverKind solver{SolverKind::kAlm};
   /// The min-max guards against the quantisation of the transmitted first input only
   /// (PredictionWeights::first_input_only; the scenario's quantizer.uncertainty "first"); false by
-  /// default, the paper's (26). Controller<P> only: HorizonController refuses it.
+  /// default, the paper's (26).
   bool first_input_uncertainty{false};
   AlmOptions<Scalar> alm{};
   ExactOptions<Scalar> exact{};    ///< λ search of the exact and structured solvers (and newton's fallback).
@@ -145,11 +145,10 @@ struct StepOutcome {
   ScheduleEntry<Scalar> entry{};  ///< the schedule entry used (W, α_u, K).
   /// LimitFlag bits: the limits the solver's U meets with equality, and those of the first-input
   /// box that moved the transmitted input (quantised, fallback or dropout input; see `projected`).
-  /// Always 0 on HorizonController, which runs no input limits.
   std::uint8_t limits_active{0};
   /// The transmitted input was moved into the box of the first input (FirstInputBox): the
   /// quantiser's output (quantising within the box), or a fallback or dropout input u = K x, u = 0
-  /// that broke a limit. Always false on HorizonController.
+  /// that broke a limit.
   bool projected{false};
   /// Δδ of the slip feedforward (online/slip.h) at this sample, 0 without config.slip: the vehicle
   /// applies δ_d + Δδ + u on every step, a dropout's included (it is part of the reference input

@@ -2,6 +2,7 @@
 // steering rate and speed bounds on the absolute inputs, written once for every solver.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -42,28 +43,22 @@ enum LimitFlag : std::uint8_t {
   kLimitSpeed = 4,      ///< v_e = v_min or v_max somewhere in U.
 };
 
-/// The limits at one step as rows c_iᵀU ≥ b_i on the stacked input U (2P) of (18). With the
-/// operating point's v_d, δ_d held over the horizon (as the prediction (18) holds it; a prediction
-/// along the path takes each stage's own, MakeInputConstraints of per-stage inputs) and δ_{−1} the
-/// previously applied steering, for i = 0 … P−1:
-///   speed:  U_{2i} ≥ v_min − v_d,  −U_{2i} ≥ v_d − v_max;
-///   steer:  U_{2i+1} ≥ −δ_max − δ_d,  −U_{2i+1} ≥ δ_d − δ_max;
-///   rate:   i = 0: U_1 ≥ δ_{−1} − rT − δ_d,  −U_1 ≥ δ_d − δ_{−1} − rT;
-///           i ≥ 1: U_{2i+1} − U_{2i−1} ≥ −rT,  U_{2i−1} − U_{2i+1} ≥ −rT.
-/// Rows of absent limits are left out; the first rate row is left out when δ_{−1} is not finite
-/// (no previous steering, e.g. the first step). Each row has at most two non-zero entries, so a row
-/// is stored as (index, coefficient) pairs.
-template <int P, typename Scalar>
-struct InputConstraints {
-  static constexpr int kNu = kInputDim * P;
-  static constexpr int kMaxRows = 6 * P;
-  struct Row {
-    int index[2]{0, 0};
-    Scalar coefficient[2]{0, 0};  ///< coefficient[1] = 0 for a bound on one component.
-    Scalar bound{0};
-    LimitFlag flag{kLimitNone};
-  };
-  Row rows[kMaxRows]{};
+/// One row c_iᵀU ≥ b_i of the limits: at most two non-zero entries, stored as (index, coefficient)
+/// pairs (coefficient[1] = 0 for a bound on one component).
+template <typename Scalar>
+struct InputRow {
+  int index[2]{0, 0};
+  Scalar coefficient[2]{0, 0};
+  Scalar bound{0};
+  LimitFlag flag{kLimitNone};
+};
+
+/// The operations on a set of rows, whatever holds them: `Storage` is indexable with size() (a
+/// std::array for a fixed horizon, storage allocated once for a horizon chosen at run time).
+template <typename Scalar, typename Storage>
+struct InputRowSet {
+  using Row = InputRow<Scalar>;
+  Storage rows{};
   int count{0};
 
   bool Empty() const { return count == 0; }
@@ -98,13 +93,6 @@ struct InputConstraints {
       if (Apply(i, u) <= rows[i].bound + scale * (Scalar(1) + std::abs(rows[i].bound) + u_max)) flags |= rows[i].flag;
     return flags;
   }
-  /// The same rows for U/s (s > 0): bounds divided by s. The exact, structured and nominal
-  /// solvers work on x/‖x‖; with limits the problem is no longer homogeneous, so its rows scale too.
-  InputConstraints Scaled(Scalar inverse_scale) const {
-    InputConstraints out = *this;
-    for (int i = 0; i < count; ++i) out.rows[i].bound *= inverse_scale;
-    return out;
-  }
   /// True if U = 0 meets every row (then L(λ) → γ̄‖Φx‖²_{Q_w} as λ → ∞, U → 0).
   bool AdmitsZero() const {
     for (int i = 0; i < count; ++i)
@@ -116,7 +104,7 @@ struct InputConstraints {
     Add2(index, coefficient, index, 0, bound, flag);
   }
   void Add2(int i0, Scalar c0, int i1, Scalar c1, Scalar bound, LimitFlag flag) {
-    if (count >= kMaxRows || !std::isfinite(bound)) return;
+    if (count >= static_cast<int>(rows.size()) || !std::isfinite(bound)) return;
     Row& r = rows[count++];
     r.index[0] = i0;
     r.index[1] = i1;
@@ -124,6 +112,30 @@ struct InputConstraints {
     r.coefficient[1] = c1;
     r.bound = bound;
     r.flag = flag;
+  }
+};
+
+/// The limits at one step as rows c_iᵀU ≥ b_i on the stacked input U (2P) of (18). With the
+/// operating point's v_d, δ_d held over the horizon (as the prediction (18) holds it; a prediction
+/// along the path takes each stage's own, MakeInputConstraints of per-stage inputs) and δ_{−1} the
+/// previously applied steering, for i = 0 … P−1:
+///   speed:  U_{2i} ≥ v_min − v_d,  −U_{2i} ≥ v_d − v_max;
+///   steer:  U_{2i+1} ≥ −δ_max − δ_d,  −U_{2i+1} ≥ δ_d − δ_max;
+///   rate:   i = 0: U_1 ≥ δ_{−1} − rT − δ_d,  −U_1 ≥ δ_d − δ_{−1} − rT;
+///           i ≥ 1: U_{2i+1} − U_{2i−1} ≥ −rT,  U_{2i−1} − U_{2i+1} ≥ −rT.
+/// Rows of absent limits are left out; the first rate row is left out when δ_{−1} is not finite
+/// (no previous steering, e.g. the first step). Each row has at most two non-zero entries.
+template <int P, typename Scalar>
+struct InputConstraints : InputRowSet<Scalar, std::array<InputRow<Scalar>, 6 * P>> {
+  static constexpr int kNu = kInputDim * P;
+  static constexpr int kMaxRows = 6 * P;
+
+  /// The same rows for U/s (s > 0): bounds divided by s. The exact, structured and nominal
+  /// solvers work on x/‖x‖; with limits the problem is no longer homogeneous, so its rows scale too.
+  InputConstraints Scaled(Scalar inverse_scale) const {
+    InputConstraints out = *this;
+    for (int i = 0; i < out.count; ++i) out.rows[i].bound *= inverse_scale;
+    return out;
   }
 };
 
@@ -144,19 +156,18 @@ bool FirstRateInterval(const InputLimits<Scalar>& limits, Scalar sample_time_s, 
 
 /// The constraints of `limits` with each stage's own reference input (v_d,i, δ_d,i), i = 0…P−1 (a
 /// prediction along the path, or the held operating point repeated), sample time T and previously
-/// applied steering δ_{−1} (NaN: unknown). The speed and steering rows of stage i are taken about
-/// stage i's input; the rate rows between stages i−1 and i carry the reference's own change:
+/// applied steering δ_{−1} (NaN: unknown), added to `c` (any InputRowSet with room for 6P rows).
+/// The speed and steering rows of stage i are taken about stage i's input; the rate rows between
+/// stages i−1 and i carry the reference's own change:
 ///   U_{2i+1} − U_{2i−1} ≥ −rT − (δ_d,i − δ_d,i−1),  U_{2i−1} − U_{2i+1} ≥ −rT + (δ_d,i − δ_d,i−1).
 /// With every stage equal the change is exactly 0: the rows of the held operating point.
 /// Never throws; non-finite data gives no rows for it.
-template <int P, typename Scalar>
-InputConstraints<P, Scalar> MakeInputConstraints(const InputLimits<Scalar>& limits,
-                                                 const std::array<Scalar, P>& speed_mps,
-                                                 const std::array<Scalar, P>& steer_rad, Scalar sample_time_s,
-                                                 Scalar previous_steer_rad) {
-  InputConstraints<P, Scalar> c;
+template <typename Scalar, typename RowSet, typename Speeds, typename Steers>
+void AddInputConstraints(const InputLimits<Scalar>& limits, int stages, const Speeds& speed_mps,
+                         const Steers& steer_rad, Scalar sample_time_s, Scalar previous_steer_rad, RowSet* out) {
+  RowSet& c = *out;
   const Scalar rate_step = limits.steer_rate_max_radps * sample_time_s;
-  for (int i = 0; i < P; ++i) {
+  for (int i = 0; i < stages; ++i) {
     const int v = kInputDim * i, d = kInputDim * i + 1;
     if (std::isfinite(limits.speed_min_mps)) c.Add(v, Scalar(1), limits.speed_min_mps - speed_mps[i], kLimitSpeed);
     if (std::isfinite(limits.speed_max_mps)) c.Add(v, Scalar(-1), speed_mps[i] - limits.speed_max_mps, kLimitSpeed);
@@ -179,6 +190,16 @@ InputConstraints<P, Scalar> MakeInputConstraints(const InputLimits<Scalar>& limi
       c.Add2(d, Scalar(-1), d - kInputDim, Scalar(1), -rate_step + change, kLimitSteerRate);
     }
   }
+}
+
+/// AddInputConstraints for a fixed horizon P, into a new set of rows.
+template <int P, typename Scalar>
+InputConstraints<P, Scalar> MakeInputConstraints(const InputLimits<Scalar>& limits,
+                                                 const std::array<Scalar, P>& speed_mps,
+                                                 const std::array<Scalar, P>& steer_rad, Scalar sample_time_s,
+                                                 Scalar previous_steer_rad) {
+  InputConstraints<P, Scalar> c;
+  AddInputConstraints(limits, P, speed_mps, steer_rad, sample_time_s, previous_steer_rad, &c);
   return c;
 }
 

@@ -472,7 +472,7 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
         "vehicle.slip_compensation: feedforward needs a physical plant (the linear plant is the "
         "kinematic error model, which has no slip)");
   // p = 1, 2 (the paper's): Controller<P>, fixed size, every solver. Other horizons:
-  // HorizonController (dense below p = 16, sparse from 16), Algorithm 1 only. Each fixed-size
+  // HorizonController (dense below p = 16, sparse from 16), Algorithm 1 only, with the limits. Each fixed-size
   // instantiation costs tens of seconds of compile time, so no others are compiled here.
   if (scenario.horizon == 1) return SimulateFixedIn<1>(scenario, schedule, options, config);
   if (scenario.horizon == 2) return SimulateFixedIn<2>(scenario, schedule, options, config);
@@ -484,10 +484,6 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
     return SimulateFixed<kPreviewHorizons[1], double>(scenario, schedule, options, config);
   if (scenario.horizon == kPreviewHorizons[2] && options.scalar == ControllerScalar::kDouble)
     return SimulateFixed<kPreviewHorizons[2], double>(scenario, schedule, options, config);
-  if (scenario.preview)
-    throw InputError("preview: runs on horizons 1, 2, " + PreviewHorizonsText() +
-                     " (the fixed-size controller, the float one on 1 and 2 only); horizon is " +
-                     std::to_string(scenario.horizon));
   if (options.scalar != ControllerScalar::kDouble)
     throw InputError("--scalar: float runs on horizons 1 and 2 (the fixed-size controller); horizon is " +
                      std::to_string(scenario.horizon));
@@ -500,8 +496,6 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
     return InputError(what + " on horizons 1, 2, " + PreviewHorizonsText() +
                       " (the fixed-size controller); horizon is " + std::to_string(scenario.horizon));
   };
-  if (scenario.limits.Any()) throw fixed_size_only("limits: input limits run");
-  if (config.first_input_uncertainty) throw fixed_size_only("quantizer.uncertainty: first runs");
   if (config.observer.enabled)
     throw fixed_size_only("vehicle.slip_compensation: " + ToString(scenario.slip_compensation) + " runs");
   HorizonController controller(config, schedule, scenario.horizon);
@@ -510,10 +504,17 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
     throw InputError("horizon: " + std::to_string(scenario.horizon) + ": the runtime-horizon controller refuses it (" +
                      HorizonControllerStatusName(controller.status()) + ")");
   }
+  // `preview`: the reference at the p samples after the step's own (its time plus i T).
+  std::vector<ReferenceSample<double>> preview(static_cast<std::size_t>(scenario.horizon));
   return SimulateWith(
       scenario, options,
-      [&](const auto& ref, const auto& x, bool ok, double, bool) {
-        return controller.Step(ref, JoinError(x, scenario.join_distance_m), ok);
+      [&](const auto& ref, const auto& x, bool ok, double previous_steer_rad, bool) {
+        if (scenario.preview)
+          for (int i = 0; i < scenario.horizon; ++i)
+            preview[static_cast<std::size_t>(i)] =
+                scenario.ControlSample(ref.time_s + (i + 1) * scenario.vehicle.sample_time_s);
+        return controller.Step(ref, JoinError(x, scenario.join_distance_m), ok, previous_steer_rad,
+                               scenario.preview ? preview.data() : nullptr);
       },
       [&]() -> const Eigen::VectorXd& { return controller.Sequence(); }, true, &predictor, config.slip,
       scenario.dropout_rule);

@@ -52,22 +52,33 @@ TEST_CASE("HorizonController::Step does not allocate on the dense or the sparse 
   REQUIRE(malloc_calls.load() > before_probe);
 
   GeneratedSchedule<Example1CircleTable> schedule;
-  const ControllerConfig<double> config;
+  ControllerConfig<double> limited;  // limits tight enough to be active on most steps
+  limited.limits.steer_max_rad = 0.3;
+  limited.limits.steer_rate_max_radps = 0.5;
+  limited.limits.speed_min_mps = 0.1;
+  limited.limits.speed_max_mps = 0.4;
+  limited.alm.safeguard = AlmSafeguard::kBracket;
   const Reference<double> circle;
-  for (int p : {3, 8, 16, 64}) {
-    HorizonController controller(config, schedule, p);
-    double sink = 0;
-    const long before = malloc_calls.load();
-    for (int k = 0; k < 50; ++k) {
-      const ReferenceSample<double> ref = circle.Sample(0.1 * k, config.vehicle.wheelbase_m);
-      const StateVector<double> x(0.05 * (k % 7) - 0.15, 0.02 * (k % 5) - 0.04, 0.1 * (k % 3) - 0.1);
-      const HorizonStepResult r = controller.Step(ref, x, k % 10 != 3);
-      sink += r.u_quantized(0) + r.u_quantized(1);
+  for (const ControllerConfig<double>& config : {ControllerConfig<double>{}, limited}) {
+    for (int p : {3, 8, 16, 64}) {
+      HorizonController controller(config, schedule, p);
+      double sink = 0;
+      int active = 0;
+      const long before = malloc_calls.load();
+      for (int k = 0; k < 50; ++k) {
+        const ReferenceSample<double> ref = circle.Sample(0.1 * k, config.vehicle.wheelbase_m);
+        const StateVector<double> x(0.05 * (k % 7) - 0.15, 0.02 * (k % 5) - 0.04, 0.1 * (k % 3) - 0.1);
+        const HorizonStepResult r = controller.Step(ref, x, k % 10 != 3, ref.steer_rad + 0.01 * (k % 3));
+        sink += r.u_quantized(0) + r.u_quantized(1);
+        active += r.limits_active != 0;
+      }
+      const long calls = malloc_calls.load() - before;
+      INFO("p = " << p << ", path " << HorizonPathName(controller.path()) << ", limits "
+                  << (config.limits.Any() ? "on" : "off"));
+      CHECK(std::isfinite(sink));
+      CHECK(calls == 0);
+      if (config.limits.Any()) CHECK(active > 10);  // the QP did run
     }
-    const long calls = malloc_calls.load() - before;
-    INFO("p = " << p << ", path " << HorizonPathName(controller.path()));
-    CHECK(std::isfinite(sink));
-    CHECK(calls == 0);
   }
 }
 

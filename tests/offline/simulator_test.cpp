@@ -211,8 +211,9 @@ TEST_CASE("the online LMI counts its failed lookups and keeps why the first fail
 
 namespace almmpc {
 
-TEST_CASE("horizons other than 1 and 2 and the preview horizons simulate with HorizonController on alm only",
-          "[sim][horizon]") {
+TEST_CASE(
+    "horizons other than 1 and 2 and the preview horizons simulate with HorizonController on alm, limits and preview",
+    "[sim][horizon]") {
   Scenario s = LoadScenario(test::Example1());
   GeneratedSchedule<Example1CircleTable> schedule;
   SimulationOptions o = SimulationOptions::FromScenario(s);
@@ -240,9 +241,29 @@ TEST_CASE("horizons other than 1 and 2 and the preview horizons simulate with Ho
   o.solver = SolverKind::kExact;
   CHECK_THROWS_WITH(Simulate(s, schedule, o), Catch::Contains("runs only with the alm solver"));
   o.solver = SolverKind::kAlm;
+  // With the limits on every stage and the prediction along the path (HorizonController's QP):
+  // every applied steering meets the limits, and the loop still closes.
   s.preview = true;
-  CHECK_THROWS_WITH(Simulate(s, schedule, o),
-                    Catch::Contains("preview: runs on horizons 1, 2, " + PreviewHorizonsText()));
+  s.limits.steer_max_rad = 1.2;
+  s.limits.steer_rate_max_radps = 4.0;
+  s.alm.safeguard = AlmSafeguard::kBracket;
+  o = SimulationOptions::FromScenario(s);
+  o.time_steps = false;
+  o.duration_s = 3.0;
+  for (double& e : s.simulation.initial_error) e *= 0.25;
+  o.initial_error = s.simulation.initial_error;
+  o.plant = PlantKind::kKinematic;
+  for (int p : {3, 17}) {
+    s.horizon = p;
+    const SimulationResult r = Simulate(s, schedule, o);
+    REQUIRE(r.trace.size() == 30);
+    CHECK(r.summary["command_violations"].get<int>() == 0);
+    CHECK(r.summary["solver_violations"].get<int>() == 0);
+    auto position_error = [](const TraceRow& row) { return std::hypot(row.error[0], row.error[1]); };
+    INFO("p = " << p << " with preview and limits: position error " << position_error(r.trace.front()) << " m at 0 s, "
+                << position_error(r.trace.back()) << " m at 3 s");
+    CHECK(position_error(r.trace.back()) < 0.5 * position_error(r.trace.front()));
+  }
 }
 
 TEST_CASE("the preview horizons run Controller<P> with every solver and the limits and the prediction along the path",

@@ -1,0 +1,314 @@
+// almmpc tests — the limits on a horizon chosen at run time: HorizonLimits' QP against its KKT
+// conditions and against the fixed-size RefineWithConstraints, its warm start (the same answer,
+// fewer changes), and HorizonController with limits against Controller<P> and across its paths.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <catch2/catch.hpp>
+
+#include "Example1CircleTable.hpp"
+#include "horizon/horizon_controller.h"
+#include "online/active_set_qp.h"
+#include "online/generated_schedule.h"
+
+namespace almmpc {
+namespace {
+
+struct QpCase {
+  Eigen::MatrixXd G;
+  Eigen::VectorXd a;
+  InputLimits<double> limits;
+  Eigen::VectorXd speeds, steers;
+  double previous_steer_rad;
+};
+
+// A random SPD G of a (36) scale, a gradient that asks for more than the limits allow, and car
+// limits about per-stage reference inputs that vary along the horizon.
+QpCase RandomQp(std::mt19937_64& rng, int p) {
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  const int n = kInputDim * p;
+  QpCase c;
+  Eigen::MatrixXd m(n, n);
+  for (int i = 0; i < n * n; ++i) m(i) = unit(rng);
+  c.G = m * m.transpose() + Eigen::MatrixXd::Identity(n, n) * (0.05 + 0.5 * (unit(rng) + 1.0));
+  c.a = Eigen::VectorXd(n);
+  for (int i = 0; i < n; ++i) c.a(i) = 2.0 * unit(rng);
+  c.limits.steer_max_rad = 0.2 + 0.3 * (unit(rng) + 1.0);
+  c.limits.steer_rate_max_radps = 0.3 + 0.5 * (unit(rng) + 1.0);
+  c.limits.speed_min_mps = 8.0;
+  c.limits.speed_max_mps = 12.0;
+  c.speeds = Eigen::VectorXd(p);
+  c.steers = Eigen::VectorXd(p);
+  const double steer0 = 0.3 * unit(rng), steer_rate = 0.02 * unit(rng);
+  for (int i = 0; i < p; ++i) {
+    c.speeds(i) = 10.0 + 0.5 * unit(rng);
+    c.steers(i) = steer0 + steer_rate * i;
+  }
+  c.previous_steer_rad = unit(rng) < -0.8 ? std::numeric_limits<double>::quiet_NaN() : steer0 + 0.05 * unit(rng);
+  return c;
+}
+
+// The KKT residuals of U, μ for min ½UᵀGU + aᵀU over rows c_iᵀU ≥ b_i: stationarity (relative to
+// the gradient's size), primal infeasibility, the smallest multiplier and complementarity.
+struct Kkt {
+  double stationarity, infeasibility, min_multiplier, complementarity;
+};
+template <typename Rows, typename Active, typename Multipliers>
+Kkt KktOf(const Rows& rows, const Eigen::MatrixXd& G, const Eigen::VectorXd& a, const Eigen::VectorXd& u,
+          const Active& active, const Multipliers& mu, int q) {
+  Eigen::VectorXd grad = G * u + a;
+  Kkt k{0, rows.MaxViolation(u), 0, 0};
+  for (int j = 0; j < q; ++j) {
+    rows.AddRow(active[j], -mu[j], grad);
+    k.min_multiplier = std::min(k.min_multiplier, static_cast<double>(mu[j]));
+    k.complementarity = std::max(k.complementarity, std::abs(rows.rows[active[j]].bound - rows.Apply(active[j], u)));
+  }
+  k.stationarity = grad.lpNorm<Eigen::Infinity>() / (1.0 + a.lpNorm<Eigen::Infinity>());
+  return k;
+}
+
+TEST_CASE("HorizonLimits solves the QP over the limits: KKT holds, cold and warm", "[horizon][limits][qp]") {
+  std::mt19937_64 rng(21);
+  for (int p : {1, 3, 8, 20, 40, 60}) {
+    HorizonLimits limits(p);
+    double worst_stationarity = 0, worst_infeasibility = 0, worst_complementarity = 0, lowest_mu = 0;
+    int active_cases = 0, cold_changes = 0, warm_changes = 0, warm_started = 0;
+    const int trials = p <= 8 ? 200 : 40;
+    for (int t = 0; t < trials; ++t) {
+      const QpCase c = RandomQp(rng, p);
+      const Eigen::LLT<Eigen::MatrixXd> llt(c.G);
+      auto solve_g = [&](Eigen::VectorXd& v) { v = llt.solve(v).eval(); };
+      // A new step with the last step's rows dropped: a cold start, then the same rows again with a
+      // perturbed gradient (the next λ of an ALM loop): a warm start.
+      HorizonLimits fresh(p);
+      fresh.BeginStep(c.limits, c.speeds, c.steers, 0.05, c.previous_steer_rad);
+      for (int pass = 0; pass < 2; ++pass) {
+        const Eigen::VectorXd a = pass == 0 ? c.a : Eigen::VectorXd(c.a * 1.1 + Eigen::VectorXd::Constant(2 * p, 0.01));
+        Eigen::VectorXd u = -llt.solve(a);
+        const HorizonQpResult& r = fresh.Refine(solve_g, &u);
+        REQUIRE(QpSolved(r.status));
+        const Kkt k = KktOf(fresh.rows(), c.G, a, u, r.active, r.multipliers, r.active_count);
+        worst_stationarity = std::max(worst_stationarity, k.stationarity);
+        worst_infeasibility = std::max(worst_infeasibility, k.infeasibility);
+        worst_complementarity = std::max(worst_complementarity, k.complementarity);
+        lowest_mu = std::min(lowest_mu, k.min_multiplier);
+        if (r.active_count > 0) ++active_cases;
+        (pass == 0 ? cold_changes : warm_changes) += r.iterations + r.warm_rows;
+        if (pass == 1 && r.warm_rows > 0) ++warm_started;
+        if (pass == 0) CHECK(r.warm_rows == 0);
+      }
+      // The same QP through the long-lived solver (its warm start is whatever the last case left).
+      limits.BeginStep(c.limits, c.speeds, c.steers, 0.05, c.previous_steer_rad);
+      Eigen::VectorXd u = -llt.solve(c.a);
+      const HorizonQpResult& r = limits.Refine(solve_g, &u);
+      REQUIRE(QpSolved(r.status));
+      const Kkt k = KktOf(limits.rows(), c.G, c.a, u, r.active, r.multipliers, r.active_count);
+      worst_stationarity = std::max(worst_stationarity, k.stationarity);
+      worst_infeasibility = std::max(worst_infeasibility, k.infeasibility);
+      lowest_mu = std::min(lowest_mu, k.min_multiplier);
+    }
+    std::printf(
+        "HorizonLimits p = %d, %d QPs (%d with active rows): stationarity %.2g, infeasibility %.2g, "
+        "complementarity %.2g, lowest mu %.2g; changes cold %d, warm %d (%d warm-started)\n",
+        p, 3 * trials, active_cases, worst_stationarity, worst_infeasibility, worst_complementarity, lowest_mu,
+        cold_changes, warm_changes, warm_started);
+    CHECK(active_cases > trials / 2);  // the cases do exercise the limits
+    CHECK(worst_stationarity < 1e-9);
+    CHECK(worst_infeasibility < 1e-9);
+    CHECK(worst_complementarity < 1e-9);
+    CHECK(lowest_mu >= 0.0);
+    CHECK(warm_started > 0);
+    // From p = 3 on the warm start saves changes; at p = 1 (two rows at most active, nothing to drop
+    // on the way) it cannot, and keeping a row that then leaves costs one more.
+    if (p >= 3) CHECK(warm_changes < cold_changes);
+  }
+}
+
+TEST_CASE("HorizonLimits gives the fixed-size RefineWithConstraints' minimiser", "[horizon][limits][qp]") {
+  constexpr int P = 4;
+  std::mt19937_64 rng(5);
+  HorizonLimits limits(P);
+  double worst = 0;
+  for (int t = 0; t < 300; ++t) {
+    const QpCase c = RandomQp(rng, P);
+    std::array<double, P> speeds{}, steers{};
+    for (int i = 0; i < P; ++i) speeds[i] = c.speeds(i), steers[i] = c.steers(i);
+    const InputConstraints<P, double> fixed_rows =
+        MakeInputConstraints<P, double>(c.limits, speeds, steers, 0.05, c.previous_steer_rad);
+    limits.BeginStep(c.limits, c.speeds, c.steers, 0.05, c.previous_steer_rad);
+    REQUIRE(limits.rows().count == fixed_rows.count);
+    const Eigen::Matrix<double, 2 * P, 2 * P> g = c.G;
+    const Eigen::LLT<Eigen::Matrix<double, 2 * P, 2 * P>> llt(g);
+    Eigen::Matrix<double, 2 * P, 1> u_fixed = -llt.solve(Eigen::Matrix<double, 2 * P, 1>(c.a));
+    Eigen::VectorXd u = u_fixed;
+    const QpResult<2 * P, double> expected = RefineWithConstraints<2 * P, double>(
+        fixed_rows, [&](Eigen::Matrix<double, 2 * P, 1>& v) { v = llt.solve(v).eval(); }, &u_fixed);
+    const HorizonQpResult& r = limits.Refine([&](Eigen::VectorXd& v) { v = c.G.llt().solve(v).eval(); }, &u);
+    REQUIRE(QpSolved(expected.status));
+    REQUIRE(QpSolved(r.status));
+    worst =
+        std::max(worst, (u - Eigen::VectorXd(u_fixed)).lpNorm<Eigen::Infinity>() / (1.0 + u.lpNorm<Eigen::Infinity>()));
+  }
+  INFO("worst relative |dU| " << worst);
+  CHECK(worst < 1e-10);
+}
+
+TEST_CASE("HorizonLimits shifts the last step's active set by one stage", "[horizon][limits][qp]") {
+  const int p = 10;
+  HorizonLimits limits(p);
+  InputLimits<double> box;
+  box.steer_max_rad = 0.1;
+  box.steer_rate_max_radps = 0.5;
+  const Eigen::VectorXd speeds = Eigen::VectorXd::Constant(p, 10.0), steers = Eigen::VectorXd::Zero(p);
+  const Eigen::MatrixXd G = Eigen::MatrixXd::Identity(2 * p, 2 * p);
+  Eigen::VectorXd a = Eigen::VectorXd::Zero(2 * p);
+  for (int i = 0; i < p; ++i) a(2 * i + 1) = -1.0;  // every stage asks for steering 1 rad: the box holds it at 0.1
+  auto solve_g = [&](Eigen::VectorXd& v) { v = G.llt().solve(v).eval(); };
+  limits.BeginStep(box, speeds, steers, 0.05, 0.1);
+  Eigen::VectorXd u = -a;
+  const int cold = limits.Refine(solve_g, &u).iterations;
+  CHECK(u(1) == Approx(0.1));
+  CHECK(u(2 * p - 1) == Approx(0.1));
+  limits.BeginStep(box, speeds, steers, 0.05, 0.1);  // the next step: the same manoeuvre, one stage on
+  u = -a;
+  const HorizonQpResult& warm = limits.Refine(solve_g, &u);
+  CHECK(QpSolved(warm.status));
+  CHECK(warm.warm_rows == p - 1);  // stage 0's row left; stages 1…p−1 came from the last step
+  CHECK(warm.iterations < cold);
+  CHECK(u(2 * p - 1) == Approx(0.1));
+}
+
+ControllerConfig<double> LimitedConfig() {
+  ControllerConfig<double> config;  // Example 1: l = 0.2 m, T = 0.1 s, v_d about 0.25 m/s
+  config.limits.steer_max_rad = 0.6;
+  config.limits.steer_rate_max_radps = 1.0;
+  config.limits.speed_min_mps = 0.05;
+  config.limits.speed_max_mps = 0.45;
+  config.alm.safeguard = AlmSafeguard::kBracket;
+  return config;
+}
+
+TEST_CASE("HorizonController with limits gives Controller<P>'s step, on both paths, held and with preview",
+          "[horizon][limits][controller]") {
+  GeneratedSchedule<Example1CircleTable> schedule;
+  const Reference<double> circle;
+  std::mt19937_64 rng(8);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  for (int variant = 0; variant < 3; ++variant) {
+    const bool first = variant == 1, along = variant == 2;
+    ControllerConfig<double> config = LimitedConfig();
+    config.first_input_uncertainty = first;
+    Controller<4, double> fixed(config, schedule);
+    HorizonController dense(config, schedule, 4, HorizonPath::kDense);
+    HorizonController sparse(config, schedule, 4, HorizonPath::kSparse);
+    REQUIRE(dense.ok());
+    REQUIRE(sparse.ok());
+    double worst = 0, worst_sparse = 0;
+    int limited = 0, projected_mismatch = 0, bifurcations = 0;
+    for (int t = 0; t < 200; ++t) {
+      const ReferenceSample<double> ref = circle.Sample(0.1 * t, config.vehicle.wheelbase_m);
+      const StateVector<double> x(0.4 * unit(rng), 0.4 * unit(rng), 0.8 * unit(rng));
+      const double previous = ref.steer_rad + 0.3 * unit(rng);
+      std::array<ReferenceSample<double>, 4> preview{};
+      for (int i = 0; i < 4; ++i) preview[i] = circle.Sample(0.1 * t + 0.1 * (i + 1), config.vehicle.wheelbase_m);
+      const ReferenceSample<double>* ahead = along ? preview.data() : nullptr;
+      const StepResult<4, double> expected = fixed.Step(ref, x, true, previous, true, ahead);
+      // Each path solves (36) by another factorisation (the fixed kernel an LDLᵀ, the dense path a
+      // Cholesky, the sparse path the KKT system), so their rounding differs by about ε·cond(36)
+      // (1e-9…1e-7 here). Algorithm 1's discrete choices (η, the bracket's acceptance) can turn that
+      // into another iterate on a rare step, with limits active: the steps are compared where both
+      // took the same number of iterations, and the others are counted.
+      const HorizonStepResult r = dense.Step(ref, x, true, previous, ahead);
+      REQUIRE(r.status == expected.status);
+      if (r.solver.iterations == expected.solver.iterations) {
+        worst = std::max(worst, (dense.Sequence() - expected.U).lpNorm<Eigen::Infinity>() /
+                                    (1.0 + expected.U.lpNorm<Eigen::Infinity>()));
+        worst = std::max(worst, (r.u_quantized - expected.u_quantized).lpNorm<Eigen::Infinity>());
+        if (r.limits_active != expected.limits_active || r.projected != expected.projected) ++projected_mismatch;
+      } else {
+        ++bifurcations;
+      }
+      const HorizonStepResult q = sparse.Step(ref, x, true, previous, ahead);
+      REQUIRE(q.status == expected.status);
+      if (q.solver.iterations == r.solver.iterations) {
+        worst_sparse = std::max(worst_sparse, (sparse.Sequence() - dense.Sequence()).lpNorm<Eigen::Infinity>() /
+                                                  (1.0 + dense.Sequence().lpNorm<Eigen::Infinity>()));
+      } else {
+        ++bifurcations;
+      }
+      CHECK(sparse.limits()->rows().MaxViolation(sparse.Sequence()) < 1e-9);
+      if (expected.limits_active != kLimitNone) ++limited;
+    }
+    std::printf(
+        "HorizonController p = 4 with limits%s against Controller<4>: 200 steps, %d with a limit active, "
+        "dense worst |dU| %.3g; sparse against dense worst |dU| %.3g; %d of 400 comparisons on another ALM "
+        "path\n",
+        first   ? " and first-input uncertainty"
+        : along ? " and preview"
+                : "",
+        limited, worst, worst_sparse, bifurcations);
+    CHECK(limited > 50);
+    CHECK(worst < 1e-6);
+    CHECK(projected_mismatch == 0);
+    CHECK(worst_sparse < 1e-5);
+    CHECK(bifurcations <= 20);  // 5 % of the 400 comparisons (10 measured in Release)
+  }
+}
+
+TEST_CASE("HorizonController with limits: the sparse path gives the dense path's plan at long horizons",
+          "[horizon][limits][sparse]") {
+  GeneratedSchedule<Example1CircleTable> schedule;
+  const Reference<double> circle;
+  const ControllerConfig<double> config = LimitedConfig();
+  std::mt19937_64 rng(13);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  for (int p : {12, 24, 40}) {
+    for (bool along : {false, true}) {
+      HorizonController dense(config, schedule, p, HorizonPath::kDense);
+      HorizonController sparse(config, schedule, p, HorizonPath::kSparse);
+      double worst = 0, worst_violation = 0;
+      int limited = 0, bifurcations = 0;
+      double previous = 0.0;
+      std::vector<ReferenceSample<double>> preview(p);
+      for (int t = 0; t < 40; ++t) {
+        const ReferenceSample<double> ref = circle.Sample(0.1 * t, config.vehicle.wheelbase_m);
+        for (int i = 0; i < p; ++i) preview[i] = circle.Sample(0.1 * (t + i + 1), config.vehicle.wheelbase_m);
+        const StateVector<double> x(0.3 * unit(rng), 0.3 * unit(rng), 0.6 * unit(rng));
+        const ReferenceSample<double>* ahead = along ? preview.data() : nullptr;
+        const HorizonStepResult d = dense.Step(ref, x, true, previous, ahead);
+        const HorizonStepResult s = sparse.Step(ref, x, true, previous, ahead);
+        REQUIRE(d.status == s.status);
+        if (d.solver.iterations == s.solver.iterations)
+          worst = std::max(worst, (dense.Sequence() - sparse.Sequence()).lpNorm<Eigen::Infinity>() /
+                                      (1.0 + dense.Sequence().lpNorm<Eigen::Infinity>()));
+        else
+          ++bifurcations;
+        worst_violation = std::max(worst_violation, sparse.limits()->rows().MaxViolation(sparse.Sequence()));
+        if (s.limits_active != kLimitNone) ++limited;
+        // The absolute steering applied: within the steering limit and the rate limit.
+        const double applied = ref.steer_rad + s.u_quantized(1);
+        CHECK(std::abs(applied) <= config.limits.steer_max_rad + 1e-12);
+        CHECK(std::abs(applied - previous) <=
+              config.limits.steer_rate_max_radps * config.vehicle.sample_time_s + 1e-12);
+        previous = applied;
+      }
+      std::printf(
+          "HorizonController p = %d with limits%s: sparse against dense, 40 steps (%d limited), worst |dU| "
+          "%.3g (%d steps on another ALM path), worst row violation %.3g\n",
+          p, along ? " and preview" : "", limited, worst, bifurcations, worst_violation);
+      CHECK(limited > 10);
+      CHECK(worst < 1e-5);
+      CHECK(bifurcations <= 2);
+      CHECK(worst_violation < 1e-9);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace almmpc
