@@ -26,7 +26,7 @@ struct HorizonQpResult {
 
 /// The limits' rows of a horizon p (at most 6p: speed, steering and rate on every stage) and the
 /// QP min ½UᵀGU + aᵀU over them, for 1 ≤ p. Construction allocates everything (rows, the dual
-/// method's 2p × 2p workspace); SetRows and Refine never allocate.
+/// method's 2p × 2p workspace); BeginStep and Refine never allocate.
 ///
 /// Warm start. Refine first tries the active set of its last solve: the one of the same rows
 /// (successive λ of one step's ALM loop) or, after BeginStep, the last step's shifted by one stage
