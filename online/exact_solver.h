@@ -111,14 +111,14 @@ bool BeginLambdaSolve(const Prediction<P, Scalar>& prediction, const StateVector
 template <int P, typename Scalar, typename EvaluateWithU>
 SolverResult<P, Scalar> SearchLambda(const EvaluateWithU& evaluate_with_u, const Prediction<P, Scalar>& prediction,
                                      Scalar lambda_low, Scalar asymptotic, Scalar qw_phi_x,
-                                     const UnitProblem<P, Scalar>& problem,
-                                     const LambdaSearchOptions<Scalar>& options) {
+                                     const UnitProblem<P, Scalar>& problem, const LambdaSearchOptions<Scalar>& options,
+                                     Scalar offset_cap = std::numeric_limits<Scalar>::infinity()) {
   const InputConstraints<P, Scalar>* rows = problem.rows();
   auto evaluate = [&](Scalar offset) { return evaluate_with_u(offset, nullptr); };
   const Scalar limit = (rows == nullptr || rows->AdmitsZero()) ? prediction.gamma_bar * qw_phi_x
                                                                : std::numeric_limits<Scalar>::infinity();
   const LambdaSearchResult<Scalar> search =
-      MinimizeOverLambda(evaluate, lambda_low, asymptotic * options.upper_margin, limit, options);
+      MinimizeOverLambda(evaluate, lambda_low, asymptotic * options.upper_margin, limit, options, offset_cap);
   SolverResult<P, Scalar> result;
   result.iterations = search.evaluations;
   result.lambda = lambda_low + search.offset;
@@ -271,17 +271,20 @@ class ExactLagrangian {
 /// The solvers over λ (exact, structured): `Lagrangian::Begin` checks and scales the problem and
 /// answers its special cases; the Lagrangian built on Φx and the scaled rows gives L(λ), its lower
 /// end lambda_low() and the upper end Asymptotic() of the search; SearchLambda minimises it.
+/// `offset_cap` (optional): the scan stops at its first point at or above it (a caller that knows
+/// dL/dλ ≥ 0 there, MinimizeOverLambda).
 template <typename Lagrangian, int P, typename Scalar>
 SolverResult<P, Scalar> SolveOverLambda(const Prediction<P, Scalar>& prediction, const StateVector<Scalar>& x,
                                         const ExactOptions<Scalar>& options,
-                                        const InputConstraints<P, Scalar>* constraints) {
+                                        const InputConstraints<P, Scalar>* constraints,
+                                        Scalar offset_cap = std::numeric_limits<Scalar>::infinity()) {
   SolverResult<P, Scalar> result;
   UnitProblem<P, Scalar> problem;
   if (!Lagrangian::Begin(prediction, x, options.IsValid(), constraints, &problem, &result)) return result;
   const StackedState<P, Scalar> phi_x = prediction.Phi * problem.unit;
   const Lagrangian lagrangian(prediction, phi_x, problem.rows());
   return SearchLambda(lagrangian, prediction, lagrangian.lambda_low(), lagrangian.Asymptotic(),
-                      prediction.QwNormSquared(phi_x), problem, options.search);
+                      prediction.QwNormSquared(phi_x), problem, options.search, offset_cap);
 }
 
 }  // namespace internal
@@ -301,11 +304,15 @@ SolverResult<P, Scalar> SolveOverLambda(const Prediction<P, Scalar>& prediction,
 /// on λ). U(λ) is the unconstrained one where that meets the rows, else the QP on
 /// Q + λf²I + Fᵀω(λ)F. As λ → ∞, U → the smallest feasible U: the limit is γ̄‖Φx‖²_{Q_w} if U = 0
 /// is feasible, else +∞ (no kLambdaAtInfinity).
+/// `offset_cap`: the scan stops at its first point at or above λ_low + offset_cap (SolveNewton, which
+/// hands over a minimiser it has bracketed below it; the answer is the whole scan's).
 template <int P, typename Scalar>
 SolverResult<P, Scalar> SolveExact(const Prediction<P, Scalar>& prediction, const StateVector<Scalar>& x,
                                    const ExactOptions<Scalar>& options = {},
-                                   const InputConstraints<P, Scalar>* constraints = nullptr) {
-  return internal::SolveOverLambda<internal::ExactLagrangian<P, Scalar>>(prediction, x, options, constraints);
+                                   const InputConstraints<P, Scalar>* constraints = nullptr,
+                                   Scalar offset_cap = std::numeric_limits<Scalar>::infinity()) {
+  return internal::SolveOverLambda<internal::ExactLagrangian<P, Scalar>>(prediction, x, options, constraints,
+                                                                         offset_cap);
 }
 
 }  // namespace almmpc

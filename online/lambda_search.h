@@ -233,9 +233,14 @@ class LambdaCandidates {
 /// `limit_value` = lim_{λ→∞} L(λ); when the limit wins the outcome is kAtInfinity (it is not stopped
 /// at an arbitrary upper bound). `offset_high` is the caller's estimate of where the asymptotic
 /// regime λ f² ≫ ‖system‖ begins, times `upper_margin`.
+/// `offset_cap` (optional, +∞ by default): the caller knows dL/dλ ≥ 0 at λ_low + offset_cap (so, L
+/// being unimodal, at every larger λ). The scan then stops at its first point at or above the cap:
+/// the points it leaves out would give no sign change, no extension upwards and no smaller L, so
+/// the answer is the whole scan's, bit for bit, with fewer evaluations.
 template <typename Scalar, typename Evaluate>
 LambdaSearchResult<Scalar> MinimizeOverLambda(const Evaluate& evaluate, Scalar lambda_low, Scalar offset_high,
-                                              Scalar limit_value, const LambdaSearchOptions<Scalar>& options) {
+                                              Scalar limit_value, const LambdaSearchOptions<Scalar>& options,
+                                              Scalar offset_cap = std::numeric_limits<Scalar>::infinity()) {
   using std::exp;
   using std::log;
   constexpr int kMax = LambdaSearchOptions<Scalar>::kMaxScanPoints;
@@ -244,11 +249,17 @@ LambdaSearchResult<Scalar> MinimizeOverLambda(const Evaluate& evaluate, Scalar l
   LambdaSearchResult<Scalar> result;
   std::array<Scalar, kMax> s_scan{};
   std::array<LambdaPoint<Scalar>, kMax> scan{};
-  const int n = options.scan_points;
+  int n = options.scan_points;
   const Scalar s_low = log(options.lowest_offset_ratio * lambda_scale);
   Scalar s_high = log(offset_high);
   if (!(s_high > s_low + Scalar(1))) s_high = s_low + Scalar(1);
   for (int i = 0; i < n; ++i) s_scan[i] = s_low + (s_high - s_low) * Scalar(i) / Scalar(n - 1);
+  for (int i = 0; i + 1 < n; ++i) {
+    if (exp(s_scan[i]) >= offset_cap) {
+      n = i + 1;
+      break;
+    }
+  }
   internal::LambdaCandidates<Scalar, Evaluate> candidates(evaluate, lambda_low, options, s_scan[0],
                                                           &result.evaluations);
   for (int i = 0; i < n; ++i) scan[i] = candidates.At(s_scan[i]);

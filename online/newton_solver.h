@@ -262,7 +262,12 @@ SolverResult<P, Scalar> SolveNewton(const Prediction<P, Scalar>& prediction, con
     t = next;
   }
   if (!converged || lower_bound || t + final_step < t_precise) {
-    SolverResult<P, Scalar> exact = SolveExact(prediction, x, fallback, constraints);
+    // A minimiser bracketed below the kernel's precise range (dL/dλ ≥ 0 at hi ≤ t_precise; by
+    // unimodality λ* ∈ (λ_low, λ_low + hi]) needs the scan's points up to hi only: those above it
+    // would all see L increasing. The same points as the whole scan, so the same answer.
+    const bool below = std::isfinite(hi) && hi <= t_precise;
+    SolverResult<P, Scalar> exact =
+        SolveExact(prediction, x, fallback, constraints, below ? hi : std::numeric_limits<Scalar>::infinity());
     exact.iterations += evaluations;
     if (warm != nullptr) warm->offset_ratio = std::numeric_limits<Scalar>::quiet_NaN();
     return exact;

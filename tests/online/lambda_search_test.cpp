@@ -1,7 +1,8 @@
 // almmpc tests — MinimizeOverLambda (online/lambda_search.h) on toy convex L(λ) with known
 // minimisers: interior minimum (over seeded random scales), minimum at the lower end λ → λ_low⁺,
 // infimum at the limit λ → ∞, a finite limit that an interior minimum beats, and an infinite
-// limit value, which must never be chosen.
+// limit value, which must never be chosen; a cap above the minimiser (the scan stopped early)
+// gives the whole scan's answer.
 #include "online/lambda_search.h"
 
 #include <catch2/catch.hpp>
@@ -116,6 +117,38 @@ TEST_CASE("lambda search: an infinite limit value is never chosen", "[lambda_sea
   const LambdaSearchResult<double> b = MinimizeOverLambda(bowl, lambda_low, 1e6, kInf, options);
   CHECK(b.outcome == LambdaOutcome::kInterior);
   CHECK(std::abs(b.offset - 2) <= kLambdaTolerance * (lambda_low + 2));
+}
+
+TEST_CASE("lambda search: a cap at or above the minimiser gives the whole scan's answer in fewer evaluations",
+          "[lambda_search]") {
+  // L(λ) = a/t + bλ (t* = √(a/b)) and the caller's knowledge dL/dλ ≥ 0 at t = cap ≥ t*: the scan stops
+  // at its first point at or above the cap (SolveNewton's hand-over below the precise range). The
+  // points it leaves out see L increasing, so offset, value and outcome are the whole scan's, bit
+  // for bit.
+  std::mt19937 rng(47);
+  std::uniform_real_distribution<double> decades(-6, 6), low_decades(-3, 3), above(0, 4);
+  const Options options;
+  int saved = 0, full_total = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const double a = std::pow(10.0, decades(rng)), b = std::pow(10.0, decades(rng));
+    const double lambda_low = std::pow(10.0, low_decades(rng));
+    const double t_star = std::sqrt(a / b);
+    const double cap = t_star * std::pow(10.0, above(rng));
+    auto evaluate = [&](double t) { return Point{a / t + b * (lambda_low + t), -a / (t * t) + b}; };
+    const double offset_high = options.upper_margin * lambda_low;
+    const LambdaSearchResult<double> full = MinimizeOverLambda(evaluate, lambda_low, offset_high, kInf, options);
+    const LambdaSearchResult<double> capped = MinimizeOverLambda(evaluate, lambda_low, offset_high, kInf, options, cap);
+    INFO("trial " << trial << ": t* = " << t_star << ", cap " << cap << ", lambda_low " << lambda_low);
+    CHECK(capped.outcome == full.outcome);
+    CHECK(capped.offset == full.offset);
+    CHECK(capped.value == full.value);
+    CHECK(capped.evaluations <= full.evaluations);
+    saved += full.evaluations - capped.evaluations;
+    full_total += full.evaluations;
+  }
+  CHECK(saved > 0);  // the cap lies below the scan's top on most trials
+  std::printf("lambda search with a cap above the minimiser: 300 trials, %d of %d evaluations saved\n", saved,
+              full_total);
 }
 
 }  // namespace
