@@ -45,28 +45,6 @@ HorizonStepResult HorizonController::Step(const ReferenceSample<double>& ref, co
   return result;
 }
 
-bool HorizonController::PreviewStages(const ReferenceSample<double>* preview, double steer_feedforward,
-                                      internal::StepFrame<double>* frame) {
-  for (int i = 0; i < horizon_; ++i)
-    if (!internal::FiniteOperatingPoint(preview[i].Operating())) return false;
-  const double l = config_.vehicle.wheelbase_m;
-  stage_A_[0] = frame->A;
-  stage_B_[0] = frame->B;
-  stage_speeds_(0) = frame->op.speed_mps;
-  stage_steers_(0) = frame->op.steer_rad + steer_feedforward;
-  for (int i = 1; i < horizon_; ++i) {
-    const ReferenceSample<double>& sample = preview[i - 1];
-    const OperatingPoint<double> op = sample.Operating();
-    stage_A_[i] = ErrorModelA(op, config_.vehicle);
-    stage_B_[i] = ErrorModelB(op, config_.vehicle);
-    stage_speeds_(i) = op.speed_mps;
-    stage_steers_(i) = op.steer_rad + SlipFeedforwardAt(config_.slip, sample, l).steer_rad;
-  }
-  ScheduleEntry<double> end;
-  if (internal::UsableEntry(schedule_->Lookup(preview[horizon_ - 1].Operating(), &end), end)) frame->weights.W = end.W;
-  return true;
-}
-
 void HorizonController::Solve(const ReferenceSample<double>& ref, const StateVector<double>& measured_error,
                               bool measurement_ok, double previous_steer_rad, const ReferenceSample<double>* preview,
                               HorizonStepResult* out) {
@@ -79,7 +57,8 @@ void HorizonController::Solve(const ReferenceSample<double>& ref, const StateVec
   internal::StepFrame<double> frame;
   if (!internal::BeginStep(config_, ok(), *schedule_, ref, error, measurement_ok, &result, &frame)) return;
   if (preview != nullptr) {
-    if (!PreviewStages(preview, ff.steer_rad, &frame)) {
+    if (!internal::FillPreviewStages(config_, *schedule_, horizon_, ref, preview, ff.steer_rad, &frame, stage_A_,
+                                     stage_B_, stage_speeds_, stage_steers_)) {
       result.status = StepStatus::kInvalidReference;
       return;
     }

@@ -102,10 +102,6 @@ class HorizonController {
   // The step without the first-input box: the checks, the model, the solve or its fallback.
   void Solve(const ReferenceSample<double>& ref, const StateVector<double>& measured_error, bool measurement_ok,
              double previous_steer_rad, const ReferenceSample<double>* preview, HorizonStepResult* out);
-  // The stages of the preview (stage 0 the frame's) with their limit centres, and W at its end;
-  // false on a non-finite sample.
-  bool PreviewStages(const ReferenceSample<double>* preview, double steer_feedforward,
-                     internal::StepFrame<double>* frame);
 
   HorizonModel<double> model_{};
   Eigen::VectorXd sequence_;

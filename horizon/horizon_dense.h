@@ -195,17 +195,13 @@ namespace internal {
 /// the largest eigenvalue of the 2×2 F_0ᵀF_0, F_0 by simulation. Never allocates.
 template <typename Scalar>
 Scalar FirstColumnNorm(const PredictionOperator<Scalar>& op) {
-  using std::sqrt;
   InputWeight<Scalar> g0 = InputWeight<Scalar>::Zero();
   InputMatrix<Scalar> z = op.B[0];  // x_1, x_2, … of u_0 = e_0 and e_1, column by column
   for (int i = 1; i <= op.horizon; ++i) {
     g0.noalias() += z.transpose() * z;
     if (i < op.horizon) z = op.A[i * op.stride] * z;
   }
-  const Scalar half_trace = Scalar(0.5) * (g0(0, 0) + g0(1, 1));
-  const Scalar half_gap = Scalar(0.5) * (g0(0, 0) - g0(1, 1));
-  const Scalar largest = half_trace + sqrt(half_gap * half_gap + g0(0, 1) * g0(1, 0));
-  return largest > Scalar(0) ? sqrt(largest) : Scalar(0);
+  return NormFromGram2x2(g0);
 }
 
 }  // namespace internal

@@ -96,11 +96,8 @@ void HorizonLimits::WarmStart(SolveG& solve_g, Vector* u) {
   }
   // The equality problem on the set: U = U_unc + G⁻¹C_Aᵀμ with (C_A G⁻¹C_Aᵀ)μ = b_A − C_A U_unc.
   while (q > 0) {
-    for (int k = 0; k < q; ++k) {
-      for (int l = 0; l <= k; ++l) work_.s(k, l) = rows_.Apply(r.active[k], work_.g_inv_c.col(l));
-      mu_(k) = rows_.rows[r.active[k]].bound - rows_.Apply(r.active[k], *u);
-    }
-    if (!internal::CholeskyInPlace(work_.s, q)) {  // dependent rows: start cold
+    for (int k = 0; k < q; ++k) mu_(k) = rows_.rows[r.active[k]].bound - rows_.Apply(r.active[k], *u);
+    if (!internal::FactorActiveSchur(rows_, r.active, q, work_.g_inv_c, &work_.s)) {  // dependent rows: start cold
       q = 0;
       break;
     }

@@ -35,6 +35,16 @@ struct QpResult {
 
 namespace internal {
 
+/// C_A G⁻¹C_Aᵀ of the q rows `active` (the lower triangle of s's leading q×q block), from the
+/// columns G⁻¹c_{A_k} of `g_inv_c`, factorised in place (CholeskyInPlace). False when it is not
+/// positive definite (dependent rows).
+template <typename Rows, typename Active, typename Columns, typename Matrix>
+bool FactorActiveSchur(const Rows& rows, const Active& active, int q, const Columns& g_inv_c, Matrix* s) {
+  for (int k = 0; k < q; ++k)
+    for (int l = 0; l <= k; ++l) (*s)(k, l) = rows.Apply(active[k], g_inv_c.col(l));
+  return CholeskyInPlace(*s, q);
+}
+
 /// The direction of adding row p, from w = G⁻¹c_p: r = −(C_A G⁻¹C_Aᵀ)⁻¹C_A w (in `s`, formed and
 /// factorised here) and z = w + G⁻¹C_Aᵀ r (z = w on entry). False when C_A G⁻¹C_Aᵀ is not positive
 /// definite.
@@ -43,9 +53,7 @@ bool DualStepDirection(const Rows& rows, const Result& result, const Matrix& g_i
                        Vector* r, Vector* z) {
   const int q = result.active_count;
   if (q == 0) return true;
-  for (int k = 0; k < q; ++k)
-    for (int l = 0; l <= k; ++l) (*s)(k, l) = rows.Apply(result.active[k], g_inv_c.col(l));
-  if (!CholeskyInPlace(*s, q)) return false;
+  if (!FactorActiveSchur(rows, result.active, q, g_inv_c, s)) return false;
   for (int k = 0; k < q; ++k) (*r)(k) = -rows.Apply(result.active[k], w);
   CholeskySolveInPlace(*s, *r, q);
   for (int k = 0; k < q; ++k) z->noalias() += (*r)(k)*g_inv_c.col(k);

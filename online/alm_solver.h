@@ -4,6 +4,7 @@
 
 #include <array>
 
+#include "online/active_set_qp.h"
 #include "online/alm_core.h"
 #include "online/cholesky.h"
 #include "online/solver_result.h"
@@ -228,11 +229,8 @@ class CondensedAlmKernel {
         SolveInPlace(c);
         w.col(k) = c;
       }
-      for (int k = 0; k < q; ++k) {
-        for (int l = 0; l <= k; ++l) s(k, l) = constraints_->Apply(active_[k], w.col(l));
-        r(k) = constraints_->Apply(active_[k], z);
-      }
-      if (!internal::CholeskyInPlace(s, q)) return false;
+      for (int k = 0; k < q; ++k) r(k) = constraints_->Apply(active_[k], z);
+      if (!internal::FactorActiveSchur(*constraints_, active_, q, w, &s)) return false;
       internal::CholeskySolveInPlace(s, r, q);
       for (int k = 0; k < q; ++k) z.noalias() -= r(k) * w.col(k);
     }

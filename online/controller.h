@@ -325,6 +325,40 @@ OperatingPoint<Scalar> CommandPoint(const ReferenceSample<Scalar>& ref, const Sl
   return op;
 }
 
+/// The stages of a prediction along the path (Controller and HorizonController): stage 0 is the
+/// frame's (the step's reference, checked and modelled by BeginStep), stages 1…p−1 the preview's
+/// samples k+1…k+p−1, each with its limit centre (v_d,i and δ_d,i plus the slip feedforward at that
+/// sample, and the part of `steer_feedforward` that is not the reference's own slip feedforward,
+/// the observer's d̂_δ, held), and W at the sample k+p where the schedule has an entry there. α_u
+/// stays the current entry's: it is the one the transmitted input is quantised with, so g of (16)
+/// bounds that input's error. `a`, `b`, `speeds` and `steers` take p entries by operator[]. False
+/// on a non-finite preview sample.
+template <typename Scalar, typename StagesA, typename StagesB, typename Speeds, typename Steers>
+bool FillPreviewStages(const ControllerConfig<Scalar>& config, Schedule<Scalar>& schedule, int p,
+                       const ReferenceSample<Scalar>& ref, const ReferenceSample<Scalar>* preview,
+                       Scalar steer_feedforward, StepFrame<Scalar>* frame, StagesA& a, StagesB& b, Speeds& speeds,
+                       Steers& steers) {
+  for (int i = 0; i < p; ++i)
+    if (!FiniteOperatingPoint(preview[i].Operating())) return false;
+  const Scalar l = config.vehicle.wheelbase_m;
+  const Scalar held = steer_feedforward - SlipFeedforwardAt(config.slip, ref, l).steer_rad;
+  a[0] = frame->A;
+  b[0] = frame->B;
+  speeds[0] = frame->op.speed_mps;
+  steers[0] = frame->op.steer_rad + steer_feedforward;
+  for (int i = 1; i < p; ++i) {
+    const ReferenceSample<Scalar>& sample = preview[i - 1];
+    const OperatingPoint<Scalar> op = sample.Operating();
+    a[i] = ErrorModelA(op, config.vehicle);
+    b[i] = ErrorModelB(op, config.vehicle);
+    speeds[i] = op.speed_mps;
+    steers[i] = op.steer_rad + SlipFeedforwardAt(config.slip, sample, l).steer_rad + held;
+  }
+  ScheduleEntry<Scalar> end;
+  if (UsableEntry(schedule.Lookup(preview[p - 1].Operating(), &end), end)) frame->weights.W = end.W;
+  return true;
+}
+
 }  // namespace internal
 
 /// The online controller of the paper with horizon P (Section 3, Algorithm 1 or an exact solver).
@@ -362,7 +396,7 @@ class Controller {
   ///  - with `preview` (P samples of the reference at k+1, …, k+P; null: none), the prediction runs
   ///    along the path (MakePrediction of StageModels): stage i's A_i, B_i and limit rows at the
   ///    reference's sample k+i, W at the sample k+P (the current entry's W where the schedule has
-  ///    none there); α_u, K and the quantiser stay the current entry's (PreviewStages). A
+  ///    none there); α_u, K and the quantiser stay the current entry's (internal::FillPreviewStages). A
   ///    non-finite preview sample is kInvalidReference.
   StepResult<P, Scalar> Step(const ReferenceSample<Scalar>& ref, const StateVector<Scalar>& measured_error,
                              bool measurement_ok, Scalar previous_steer_rad = std::numeric_limits<Scalar>::quiet_NaN(),
@@ -418,7 +452,8 @@ class Controller {
     speeds.fill(frame.op.speed_mps);
     steers.fill(frame.op.steer_rad + steer_feedforward);
     StageModels<P, Scalar> stages;
-    if (preview != nullptr && !PreviewStages(ref, frame, preview, steer_feedforward, &stages, &speeds, &steers)) {
+    if (preview != nullptr && !internal::FillPreviewStages(config_, *schedule_, P, ref, preview, steer_feedforward,
+                                                           &frame, stages.A, stages.B, speeds, steers)) {
       result.status = StepStatus::kInvalidReference;
       return;
     }
@@ -442,34 +477,6 @@ class Controller {
       }
     }
     if (internal::FallBack(config_, measured_error, &result)) result.U.template head<kInputDim>() = result.u;
-  }
-
-  // The stages of a prediction along the path: stage 0 is the frame's (the step's reference, checked
-  // and modelled by BeginStep), stages 1…P−1 the preview's samples k+1…k+P−1, each with its limit
-  // centre (v_d,i, δ_d,i plus the slip feedforward at that sample and the observer's d̂_δ, which
-  // is held; stage 0's are the caller's), and W at the sample k+P where the schedule has an entry
-  // there. α_u stays the current entry's: it is the one the transmitted input is quantised with, so
-  // g of (16) bounds that input's error. False on a non-finite preview sample.
-  bool PreviewStages(const ReferenceSample<Scalar>& ref, internal::StepFrame<Scalar>& frame,
-                     const ReferenceSample<Scalar>* preview, Scalar steer_feedforward, StageModels<P, Scalar>* stages,
-                     std::array<Scalar, P>* speeds, std::array<Scalar, P>* steers) {
-    for (int i = 0; i < P; ++i)
-      if (!internal::FiniteOperatingPoint(preview[i].Operating())) return false;
-    const Scalar l = config_.vehicle.wheelbase_m;
-    const Scalar held = steer_feedforward - SlipFeedforwardAt(config_.slip, ref, l).steer_rad;
-    stages->A[0] = frame.A;
-    stages->B[0] = frame.B;
-    for (int i = 1; i < P; ++i) {
-      const ReferenceSample<Scalar>& sample = preview[i - 1];
-      const OperatingPoint<Scalar> op = sample.Operating();
-      stages->A[i] = ErrorModelA(op, config_.vehicle);
-      stages->B[i] = ErrorModelB(op, config_.vehicle);
-      (*speeds)[i] = op.speed_mps;
-      (*steers)[i] = op.steer_rad + SlipFeedforwardAt(config_.slip, sample, l).steer_rad + held;
-    }
-    ScheduleEntry<Scalar> end;
-    if (internal::UsableEntry(schedule_->Lookup(preview[P - 1].Operating(), &end), end)) frame.weights.W = end.W;
-    return true;
   }
 
   ControllerConfig<Scalar> config_;

@@ -300,8 +300,6 @@ class PathClock {
   }
 
   Scalar time_s() const { return time_s_; }
-  /// The arc length of the last foot within its lap (NaN before the first measurement).
-  Scalar s_m() const { return s_hint_; }
 
  private:
   Scalar s_hint_{Scalar(NAN)};

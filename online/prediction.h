@@ -176,6 +176,17 @@ bool DecomposeBlock(const StateMatrix<Scalar>& symmetric, Scalar gamma_bar, Stat
 
 namespace internal {
 
+/// ‖F_0‖₂ from the 2×2 Gram matrix F_0ᵀF_0 (symmetric, positive semidefinite): the square root of
+/// its largest eigenvalue, in closed form (0 when that is not positive).
+template <typename Scalar>
+Scalar NormFromGram2x2(const InputWeight<Scalar>& g0) {
+  using std::sqrt;
+  const Scalar half_trace = Scalar(0.5) * (g0(0, 0) + g0(1, 1));
+  const Scalar half_gap = Scalar(0.5) * (g0(0, 0) - g0(1, 1));
+  const Scalar largest = half_trace + sqrt(half_gap * half_gap + g0(0, 1) * g0(1, 0));
+  return largest > Scalar(0) ? sqrt(largest) : Scalar(0);
+}
+
 /// Q_w, Q, their eigen-decompositions, ‖F‖₂, f and λ_low of a prediction whose Φ and F are set
 /// (MakePrediction of the held operating point and of the stages along the path).
 template <int P, typename Scalar>
@@ -214,12 +225,9 @@ void CompletePrediction(const PredictionWeights<Scalar>& weights, Prediction<P, 
   p.g = weights.error_bound / (sqrt(weights.alpha_u) * weights.range);
   p.f = p.g * p.norm_F;
   if (weights.first_input_only) {
-    // ‖F_0‖₂ of the 3(P+1)×2 first block column: the largest eigenvalue of the 2×2 F_0ᵀF_0.
+    // ‖F_0‖₂ of the 3(P+1)×2 first block column.
     const InputWeight<Scalar> g0 = p.F.template leftCols<kInputDim>().transpose() * p.F.template leftCols<kInputDim>();
-    const Scalar half_trace = Scalar(0.5) * (g0(0, 0) + g0(1, 1));
-    const Scalar half_gap = Scalar(0.5) * (g0(0, 0) - g0(1, 1));
-    const Scalar largest0 = half_trace + sqrt(half_gap * half_gap + g0(0, 1) * g0(1, 0));
-    p.f = p.g * (largest0 > Scalar(0) ? sqrt(largest0) : Scalar(0));
+    p.f = p.g * NormFromGram2x2(g0);
   }
   p.valid = std::isfinite(p.f) && std::isfinite(p.lambda_low) && internal::AllFinite(p.F);
 }

@@ -8,6 +8,8 @@
 #include <map>
 #include <optional>
 #include <sstream>
+#include <utility>
+#include <vector>
 
 #include "horizon/horizon_controller.h"
 #include "offline/scenario/input_error.h"
@@ -27,10 +29,11 @@ namespace {
 
 // ‖X‖²_{Q_w} + ‖U‖²_Q of the nominal prediction X = Φx + FU (Y = 0), the trace's cost_J, by
 // simulating x_{i+1} = A x_i + B u_i (any horizon; Q1 on x_0…x_{p−1}, W on x_p).
-// A and B are the step's (those of `ref`); with `preview` the later stages run along the path
-// (A_i, B_i at the reference's sample k+i, as the controller predicts), W the current entry's.
+// A and B are the step's (those of `ref`); with `preview` (the samples k+1…, as the controller
+// got them) the later stages run along the path (A_i, B_i at the reference's sample k+i, as the
+// controller predicts), W the current entry's.
 template <typename Sequence>
-double PredictedCost(const Scenario& s, const ReferenceSample<double>& ref, const StateMatrix<double>& a,
+double PredictedCost(const Scenario& s, const ReferenceSample<double>* preview, const StateMatrix<double>& a,
                      const InputMatrix<double>& b, const StateMatrix<double>& w, StateVector<double> x,
                      const Sequence& u_sequence, int horizon) {
   const StateMatrix<double> q1 = StateVector<double>(s.q1[0], s.q1[1], s.q1[2]).asDiagonal();
@@ -39,14 +42,19 @@ double PredictedCost(const Scenario& s, const ReferenceSample<double>& ref, cons
   for (int i = 0; i < horizon; ++i) {
     const InputVector<double> ui = u_sequence.template segment<kInputDim>(kInputDim * i);
     cost += x.dot(q1 * x) + ui.dot(q2.cwiseProduct(ui));
-    if (s.preview && i > 0) {
-      const OperatingPoint<double> op = s.ControlSample(ref.time_s + i * s.vehicle.sample_time_s).Operating();
+    if (preview != nullptr && i > 0) {
+      const OperatingPoint<double> op = preview[i - 1].Operating();
       x = ErrorModelA(op, s.vehicle) * x + ErrorModelB(op, s.vehicle) * ui;
     } else {
       x = a * x + b * ui;
     }
   }
   return cost + x.dot(w * x);
+}
+
+// The plant's pose against a reference sample: the error state (x, y, wrapped heading).
+std::array<double, 3> ErrorTo(const Plant& plant, const ReferenceSample<double>& sample) {
+  return {plant.x_m() - sample.x_m, plant.y_m() - sample.y_m, WrapAngle(plant.heading_rad() - sample.heading_rad)};
 }
 
 // The rounding slack of a bound b: the QP's (input_active_set_qp.h), and for a float controller
@@ -115,7 +123,7 @@ InputVector<double> Actuate(const Scenario& s, const SimulationOptions& o, const
   return applied;
 }
 
-// The closed loop with any controller: `step(ref, x, ok, previous_steer, measured)` (measured false:
+// The closed loop with any controller: `step(ref, x, ok, previous_steer, measured, preview)` (measured false:
 // x is the `predict` rule's estimate) returns a
 // StepResult-like value (u, u_quantized, mu, status, solver, entry, limits_active, projected)
 // and `sequence()` the U of the last step. `cut_on_dropout`: the MPC's model (4), γ(k) = 0 cuts
@@ -177,6 +185,9 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
   int estimated_steps = 0, plan_steps = 0;
   double observer_heading = 0;  // the slip observer's d̂_φ at the last step (the predictor's, the estimate's)
   TrackPosition position;
+  // With `preview`: the reference at the horizon's samples after the step's own (its time plus i T,
+  // i = 1…p), the controller's prediction along the path and the cost column's.
+  std::vector<ReferenceSample<double>> preview(static_cast<std::size_t>(std::max(1, s.horizon)));
   for (long k = 0; k < steps; ++k) {
     const double t = static_cast<double>(k) * t_sample;
     const int gamma = DropoutUniform(o.seed, static_cast<std::uint64_t>(k)) < channel_probability ? 1 : 0;
@@ -186,10 +197,14 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     if (arc_index) {
       t_index = gamma == 1 ? clock.Measure(track.path()->View(), plant->x_m(), plant->y_m()) : clock.Coast(t_sample);
       const ReferenceSample<double> at = s.Sample(t_index);
-      x = {plant->x_m() - at.x_m, plant->y_m() - at.y_m, WrapAngle(plant->heading_rad() - at.heading_rad)};
+      x = ErrorTo(*plant, at);
     }
     // The reference sample the command acts at: t + d + τ when the controller knows its actuator.
     const ReferenceSample<double> ref = s.ControlSample(t_index + lead_s);
+    if (s.preview)
+      for (std::size_t i = 0; i < preview.size(); ++i)
+        preview[i] = s.ControlSample(ref.time_s + static_cast<double>(i + 1) * t_sample);
+    const ReferenceSample<double>* ahead = s.preview ? preview.data() : nullptr;
     const StateVector<double> xv(x[0], x[1], x[2]);
     const auto t0 = std::chrono::steady_clock::now();
     // The reference now, for the predictor and the `predict` rule (ref itself without a lead).
@@ -209,7 +224,7 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     const StateVector<double> x_step =
         predicting ? PredictedError(*predictor, slip, s.vehicle.wheelbase_m, now, ref, x_known, observer_heading)
                    : x_known;
-    const auto step = controller_step(ref, x_step, known, previous_steer, gamma == 1);
+    const auto step = controller_step(ref, x_step, known, previous_steer, gamma == 1, ahead);
     observer_heading = step.observer_heading_rad;
     const auto t1 = std::chrono::steady_clock::now();
     InputVector<double> held = InputVector<double>::Zero();
@@ -249,7 +264,7 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     const StateMatrix<double> a = ErrorModelA(ref.Operating(), s.vehicle);
     const InputMatrix<double> b = ErrorModelB(ref.Operating(), s.vehicle);
     if (AppliedSolverInput(step.status)) {
-      row.cost = PredictedCost(s, ref, a, b, step.entry.W, x_step, sequence(), s.horizon);
+      row.cost = PredictedCost(s, ahead, a, b, step.entry.W, x_step, sequence(), s.horizon);
       if (rule == DropoutRule::kPlan && gamma == 1) {
         const auto& u_sequence = sequence();
         const Eigen::Index n = std::min<Eigen::Index>(plan.size(), u_sequence.size());
@@ -266,7 +281,7 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
       // The error is measured on the rear axle against the exact reference at the next sample.
       plant->Advance(row.speed_mps, row.steer_rad);
       const ReferenceSample<double> next = s.Sample(t + t_sample);
-      x = {plant->x_m() - next.x_m, plant->y_m() - next.y_m, WrapAngle(plant->heading_rad() - next.heading_rad)};
+      x = ErrorTo(*plant, next);
     }
     // The arc index on an open path: the run ends when the vehicle's foot has reached the end.
     if (arc_index && s.EndTime_s() && t_index >= *s.EndTime_s() - 0.5 * t_sample) break;
@@ -288,7 +303,7 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
   if (arc_index && std::isfinite(plant->x_m()) && std::isfinite(plant->y_m())) {
     // The final error against the reference at the vehicle's foot, as every row's.
     const ReferenceSample<double> at = s.Sample(clock.Measure(track.path()->View(), plant->x_m(), plant->y_m()));
-    x = {plant->x_m() - at.x_m, plant->y_m() - at.y_m, WrapAngle(plant->heading_rad() - at.heading_rad)};
+    x = ErrorTo(*plant, at);
   }
   result.summary = Summarise(result.trace, x, o, t_sample, s.success_probability);
   AddTrackSummary(s, o, result.trace, totals, track, position, &result.summary);
@@ -327,19 +342,17 @@ SimulationResult SimulateFixed(const Scenario& s, Schedule<Scalar>& schedule, co
   Controller<P, Scalar> controller(CastConfig<Scalar>(config), schedule);
   StepResult<P, double> last;
   ActuatorPredictor<double> predictor(s.actuator, s.vehicle);
-  // `preview`: the reference at the P samples after the step's own (its time plus i T).
-  std::array<ReferenceSample<Scalar>, P> preview{};
+  std::array<ReferenceSample<Scalar>, P> preview{};  // SimulateWith's, in Scalar
   SimulationResult r = SimulateWith(
       s, o,
       [&](const ReferenceSample<double>& ref, const StateVector<double>& x, bool ok, double previous_steer_rad,
-          bool measured) {
+          bool measured, const ReferenceSample<double>* ahead) {
         const StateVector<double> stepped = JoinError(x, s.join_distance_m);
-        if (s.preview)
-          for (int i = 0; i < P; ++i)
-            preview[i] = CastSample<Scalar>(s.ControlSample(ref.time_s + (i + 1) * s.vehicle.sample_time_s));
+        if (ahead != nullptr)
+          for (int i = 0; i < P; ++i) preview[i] = CastSample<Scalar>(ahead[i]);
         last = CastStepResult<double>(controller.Step(CastSample<Scalar>(ref), stepped.cast<Scalar>().eval(), ok,
                                                       static_cast<Scalar>(previous_steer_rad), measured,
-                                                      s.preview ? preview.data() : nullptr));
+                                                      ahead != nullptr ? preview.data() : nullptr));
         return last;
       },
       [&]() -> const StackedInput<P, double>& { return last.U; }, true, &predictor, config.slip, s.dropout_rule);
@@ -377,7 +390,8 @@ SimulationResult SimulateBaseline(const Scenario& s, const Scenario& told, Sched
   Eigen::VectorXd sequence = Eigen::VectorXd::Zero(kInputDim * std::max(1, s.horizon));
   SimulationResult r = SimulateWith(
       s, o,
-      [&](const ReferenceSample<double>& ref, const StateVector<double>& x, bool ok, double previous_steer_rad, bool) {
+      [&](const ReferenceSample<double>& ref, const StateVector<double>& x, bool ok, double previous_steer_rad, bool,
+          const ReferenceSample<double>*) {
         const StepResult<2, double> step = controller.Step(ref, x, ok, previous_steer_rad);
         sequence.head<kInputDim>() = step.u;
         return step;
@@ -477,13 +491,16 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
   if (scenario.horizon == 1) return SimulateFixedIn<1>(scenario, schedule, options, config);
   if (scenario.horizon == 2) return SimulateFixedIn<2>(scenario, schedule, options, config);
   // The horizons of `preview` (Controller<P> in double, every solver and the limits): kPreviewHorizons.
-  static_assert(kPreviewHorizons.size() == 3);
-  if (scenario.horizon == kPreviewHorizons[0] && options.scalar == ControllerScalar::kDouble)
-    return SimulateFixed<kPreviewHorizons[0], double>(scenario, schedule, options, config);
-  if (scenario.horizon == kPreviewHorizons[1] && options.scalar == ControllerScalar::kDouble)
-    return SimulateFixed<kPreviewHorizons[1], double>(scenario, schedule, options, config);
-  if (scenario.horizon == kPreviewHorizons[2] && options.scalar == ControllerScalar::kDouble)
-    return SimulateFixed<kPreviewHorizons[2], double>(scenario, schedule, options, config);
+  if (options.scalar == ControllerScalar::kDouble) {
+    std::optional<SimulationResult> fixed;
+    [&]<std::size_t... I>(std::index_sequence<I...>) {
+      ((scenario.horizon == kPreviewHorizons[I] &&
+        (fixed = SimulateFixed<kPreviewHorizons[I], double>(scenario, schedule, options, config), true)) ||
+       ...);
+    }
+    (std::make_index_sequence<kPreviewHorizons.size()>{});
+    if (fixed) return std::move(*fixed);
+  }
   if (options.scalar != ControllerScalar::kDouble)
     throw InputError("--scalar: float runs on horizons 1 and 2 (the fixed-size controller); horizon is " +
                      std::to_string(scenario.horizon));
@@ -491,30 +508,22 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
     throw InputError("horizon: " + std::to_string(scenario.horizon) + " runs only with the alm solver (got " +
                      SolverName(options.solver) + "); the other solvers are compiled for horizons 1, 2, " +
                      PreviewHorizonsText());
-  // What runs on the fixed-size controller only: "WHAT on horizons 1, 2, 5, 10, 20 (...); horizon is p".
-  const auto fixed_size_only = [&](const std::string& what) {
-    return InputError(what + " on horizons 1, 2, " + PreviewHorizonsText() +
-                      " (the fixed-size controller); horizon is " + std::to_string(scenario.horizon));
-  };
-  if (config.observer.enabled)
-    throw fixed_size_only("vehicle.slip_compensation: " + ToString(scenario.slip_compensation) + " runs");
+  if (config.observer.enabled) {  // the observer runs on the fixed-size controller only
+    throw InputError("vehicle.slip_compensation: " + ToString(scenario.slip_compensation) + " runs on horizons 1, 2, " +
+                     PreviewHorizonsText() + " (the fixed-size controller); horizon is " +
+                     std::to_string(scenario.horizon));
+  }
   HorizonController controller(config, schedule, scenario.horizon);
   ActuatorPredictor<double> predictor(scenario.actuator, scenario.vehicle);
   if (!controller.ok()) {
     throw InputError("horizon: " + std::to_string(scenario.horizon) + ": the runtime-horizon controller refuses it (" +
                      HorizonControllerStatusName(controller.status()) + ")");
   }
-  // `preview`: the reference at the p samples after the step's own (its time plus i T).
-  std::vector<ReferenceSample<double>> preview(static_cast<std::size_t>(scenario.horizon));
   return SimulateWith(
       scenario, options,
-      [&](const auto& ref, const auto& x, bool ok, double previous_steer_rad, bool) {
-        if (scenario.preview)
-          for (int i = 0; i < scenario.horizon; ++i)
-            preview[static_cast<std::size_t>(i)] =
-                scenario.ControlSample(ref.time_s + (i + 1) * scenario.vehicle.sample_time_s);
-        return controller.Step(ref, JoinError(x, scenario.join_distance_m), ok, previous_steer_rad,
-                               scenario.preview ? preview.data() : nullptr);
+      [&](const auto& ref, const auto& x, bool ok, double previous_steer_rad, bool,
+          const ReferenceSample<double>* ahead) {
+        return controller.Step(ref, JoinError(x, scenario.join_distance_m), ok, previous_steer_rad, ahead);
       },
       [&]() -> const Eigen::VectorXd& { return controller.Sequence(); }, true, &predictor, config.slip,
       scenario.dropout_rule);

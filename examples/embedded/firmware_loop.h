@@ -84,18 +84,18 @@ class FirmwareLoop {
   // The error the controller steps on: the measured one; on a loss under the `predict` rule, the
   // one of the last measured pose carried through the commands sent since. Returns whether there
   // is one (false: the controller applies its dropout input).
-  bool Estimate(const almmpc::ReferenceSample<Scalar>& ref, Scalar x_m, Scalar y_m, Scalar heading_rad, bool measured,
+  bool Estimate(const almmpc::ReferenceSample<Scalar>& now, Scalar x_m, Scalar y_m, Scalar heading_rad, bool measured,
                 almmpc::StateVector<Scalar>* error) {
     const Scalar slip =
-        almmpc::SlipFeedforwardAt(config_.slip, ref, Route::kWheelbaseM).heading_rad + observer_heading_;
+        almmpc::SlipFeedforwardAt(config_.slip, now, Route::kWheelbaseM).heading_rad + observer_heading_;
     if (measured) {
       *error =
-          almmpc::StateVector<Scalar>(x_m - ref.x_m, y_m - ref.y_m, almmpc::WrapAngle(heading_rad - ref.heading_rad));
-      estimate_.Measure(ref, *error, slip);
+          almmpc::StateVector<Scalar>(x_m - now.x_m, y_m - now.y_m, almmpc::WrapAngle(heading_rad - now.heading_rad));
+      estimate_.Measure(now, *error, slip);
       return true;
     }
     if (Firmware::kDropoutRule != almmpc::DropoutRule::kPredict) return false;
-    return estimate_.Predict(firmware_.predictor, ref, slip, error);
+    return estimate_.Predict(firmware_.predictor, now, slip, error);
   }
 
   Firmware firmware_;
