@@ -27,6 +27,7 @@ struct CodegenCommand {
   std::string scalar = "double";
   std::optional<std::string> config;
   bool path = false;
+  PredictionChoice prediction;
 
   // The subcommand's options, bound to the fields above.
   void Bind(CLI::App* sub) {
@@ -41,6 +42,7 @@ struct CodegenCommand {
     sub->add_flag("--path", path,
                   "with --config: also emit NAMEPath.hpp, the scenario's path as a fixed-size table with sampling "
                   "by time and arc length and the projection that gives the lateral error");
+    AddPredictionOptions(sub, &prediction, "with --config; 1 to " + std::to_string(kMaxGeneratedHorizon));
   }
 };
 
@@ -61,9 +63,13 @@ int RunCodegen(const CodegenCommand& cmd) {
   // Every header is made before any is written: a scenario that the table does not belong to, or
   // without a path, writes nothing.
   if (cmd.path && !cmd.config) throw InputError("--path: needs --config (the scenario whose path it emits)");
+  const PredictionChoice& p = cmd.prediction;
+  if ((p.horizon || p.preview || p.uncertainty) && !cmd.config)
+    throw InputError("--horizon, --preview, --quantizer-uncertainty: need --config (they override its scenario)");
   std::vector<std::pair<std::string, std::string>> files{{cmd.name + ".hpp", header}};
   if (cmd.config) {
-    const Scenario scenario = LoadScenario(*cmd.config);
+    Scenario scenario = LoadScenario(*cmd.config);
+    ApplyPredictionChoice(cmd.prediction, kMaxGeneratedHorizon, &scenario);
     files.emplace_back(cmd.name + "Controller.hpp", GenerateControllerHeader(scenario, table, options, *cmd.config));
     if (cmd.path) files.emplace_back(cmd.name + "Path.hpp", GeneratePathHeader(scenario, options, *cmd.config));
   }

@@ -210,6 +210,35 @@ Scenario LoadScenarioWith(const std::string& config, const SolverChoice& choice)
   return scenario;
 }
 
+void AddPredictionOptions(CLI::App* sub, PredictionChoice* choice, const std::string& horizon_rule) {
+  sub->add_option("--horizon", choice->horizon,
+                  "the mpc's horizon p in steps, the scenario's horizon (default: scenario's; " + horizon_rule + ")");
+  sub->add_option("--preview", choice->preview,
+                  "on | off: the scenario's preview, the prediction along the path (on) or at the held operating "
+                  "point (off, the paper's) (default: scenario's)");
+  sub->add_option("--quantizer-uncertainty", choice->uncertainty,
+                  "sequence | first: the scenario's quantizer.uncertainty, the min-max against every input's "
+                  "quantisation (sequence, the paper's (26)) or the transmitted first input's (default: scenario's)");
+}
+
+void ApplyPredictionChoice(const PredictionChoice& choice, int max_horizon, Scenario* scenario) {
+  if (choice.horizon) {
+    if (*choice.horizon < 1 || *choice.horizon > max_horizon)
+      throw InputError("--horizon: must be in [1, " + std::to_string(max_horizon) + "]");
+    scenario->horizon = *choice.horizon;
+  }
+  if (choice.preview) {
+    if (*choice.preview != "on" && *choice.preview != "off")
+      throw InputError("--preview: \"" + *choice.preview + "\" is not on or off");
+    scenario->preview = *choice.preview == "on";
+  }
+  if (choice.uncertainty) {
+    if (*choice.uncertainty != "sequence" && *choice.uncertainty != "first")
+      throw InputError("--quantizer-uncertainty: \"" + *choice.uncertainty + "\" is not sequence or first");
+    scenario->first_input_uncertainty = *choice.uncertainty == "first";
+  }
+}
+
 SimulationOptions OptionsFor(const Scenario& scenario, const std::optional<std::string>& solver,
                              const std::optional<std::string>& plant, const std::optional<std::uint64_t>& seed,
                              const std::optional<double>& duration) {

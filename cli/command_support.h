@@ -128,6 +128,19 @@ void AddSolverOptions(CLI::App* sub, SolverChoice* choice);
 /// The scenario of --config with --alm-safeguard applied.
 Scenario LoadScenarioWith(const std::string& config, const SolverChoice& choice);
 
+/// The prediction on the command line (simulate, codegen): --horizon, --preview and
+/// --quantizer-uncertainty, each overriding the scenario's `horizon`, `preview` and
+/// `quantizer.uncertainty` when given.
+struct PredictionChoice {
+  std::optional<int> horizon;
+  std::optional<std::string> preview;
+  std::optional<std::string> uncertainty;
+};
+/// `horizon_rule`: what --horizon's help says about the horizons that run (simulate, codegen).
+void AddPredictionOptions(CLI::App* sub, PredictionChoice* choice, const std::string& horizon_rule);
+/// The choice applied to *scenario; --horizon within [1, max_horizon], else an InputError.
+void ApplyPredictionChoice(const PredictionChoice& choice, int max_horizon, Scenario* scenario);
+
 /// The simulation options of the scenario with --solver, --plant, --seed and --duration applied.
 SimulationOptions OptionsFor(const Scenario& scenario, const std::optional<std::string>& solver,
                              const std::optional<std::string>& plant, const std::optional<std::uint64_t>& seed,

@@ -41,9 +41,7 @@ struct SimulateCommand {
   std::optional<std::string> actuator;
   std::optional<std::string> plant_actuator;
   std::optional<std::string> dropout_rule;
-  std::optional<int> horizon;
-  std::optional<std::string> preview;
-  std::optional<std::string> uncertainty;
+  PredictionChoice prediction;
   std::string scalar = "double";
 
   // The subcommand's options, bound to the fields above.
@@ -88,16 +86,7 @@ struct SimulateCommand {
         "--dropout-rule", dropout_rule,
         "zero | predict | plan: the mpc's dropout.rule on a lost measurement (default: scenario's, else zero, "
         "the paper's)");
-    sub->add_option(
-        "--horizon", horizon,
-        "the mpc's horizon p in steps, the scenario's horizon (default: scenario's; preview runs on 1, 2, " +
-            PreviewHorizonsText() + ")");
-    sub->add_option("--preview", preview,
-                    "on | off: the scenario's preview, the prediction along the path (on) or at the held operating "
-                    "point (off, the paper's) (default: scenario's)");
-    sub->add_option("--quantizer-uncertainty", uncertainty,
-                    "sequence | first: the scenario's quantizer.uncertainty, the min-max against every input's "
-                    "quantisation (sequence, the paper's (26)) or the transmitted first input's (default: scenario's)");
+    AddPredictionOptions(sub, &prediction, "preview runs on 1, 2, " + PreviewHorizonsText());
     sub->add_option("--scalar", scalar,
                     "double | float: the mpc's scalar type (float: as the firmware of codegen --scalar float runs it, "
                     "with the table's float lookup)");
@@ -134,21 +123,7 @@ Scenario ScenarioFor(const SimulateCommand& cmd) {
   if (cmd.reference_input) s.reference_input = ParseReferenceInput(*cmd.reference_input);
   if (cmd.reference_index) s.reference_index = ParseReferenceIndex(*cmd.reference_index, "--reference-index");
   if (cmd.dropout_rule) s.dropout_rule = ParseDropoutRule(*cmd.dropout_rule, "--dropout-rule");
-  if (cmd.horizon) {
-    if (*cmd.horizon < 1 || *cmd.horizon > kMaxHorizon)
-      throw InputError("--horizon: must be in [1, " + std::to_string(kMaxHorizon) + "]");
-    s.horizon = *cmd.horizon;
-  }
-  if (cmd.preview) {
-    if (*cmd.preview != "on" && *cmd.preview != "off")
-      throw InputError("--preview: \"" + *cmd.preview + "\" is not on or off");
-    s.preview = *cmd.preview == "on";
-  }
-  if (cmd.uncertainty) {
-    if (*cmd.uncertainty != "sequence" && *cmd.uncertainty != "first")
-      throw InputError("--quantizer-uncertainty: \"" + *cmd.uncertainty + "\" is not sequence or first");
-    s.first_input_uncertainty = *cmd.uncertainty == "first";
-  }
+  ApplyPredictionChoice(cmd.prediction, kMaxHorizon, &s);
   if (cmd.actuator) s.actuator = ParseActuator("--actuator", *cmd.actuator, s.vehicle.sample_time_s);
   if (cmd.plant_actuator) {
     const ActuatorModel<double> m = ParseActuator("--plant-actuator", *cmd.plant_actuator, s.vehicle.sample_time_s);

@@ -190,10 +190,10 @@ std::string GenerateControllerHeader(const Scenario& scenario, const Table& tabl
                                      const std::string& scenario_source) {
   CheckIdentifier(options.name);
   CheckTableMatchesScenario(table, scenario, scenario_source);
-  if (scenario.horizon != 1 && scenario.horizon != 2) {
+  if (scenario.horizon < 1 || scenario.horizon > kMaxGeneratedHorizon) {
     throw InputError(scenario_source + ": horizon: " + std::to_string(scenario.horizon) +
-                     ": codegen --config emits the fixed-size controller, horizons 1 and 2 (the runtime-horizon "
-                     "controller allocates)");
+                     ": codegen --config emits the fixed-size controller, horizons 1 to " +
+                     std::to_string(kMaxGeneratedHorizon) + " (the runtime-horizon controller allocates)");
   }
   const ControllerConfig<double> config = ControllerConfigFromScenario(scenario, scenario.solver);
   if (!config.IsValid()) throw InputError(scenario_source + ": gives an invalid controller configuration");
@@ -207,7 +207,8 @@ std::string GenerateControllerHeader(const Scenario& scenario, const Table& tabl
     << "// The controller's whole configuration as almmpc simulate builds it from the scenario: vehicle,\n"
     << "// weights, gamma, quantiser, solver and its options, limits, slip feedforward and observer; the\n"
     << "// actuator model and the dropout rule. Regenerate: almmpc codegen --table T.json --config C.json --name "
-    << options.name << " --scalar " << scalar << " --out-dir DIR\n"
+    << options.name << " --scalar " << scalar << " --horizon " << scenario.horizon << " --preview "
+    << (scenario.preview ? "on" : "off") << " --out-dir DIR\n"
     << "#pragma once\n\n#include <limits>\n#include <string_view>\n#include <type_traits>\n\n"
     << "#include \"" << options.name << ".hpp\"\n"
     << "#include \"online/actuator.h\"\n#include \"online/controller.h\"\n#include \"online/generated_schedule.h\"\n\n"
@@ -215,6 +216,9 @@ std::string GenerateControllerHeader(const Scenario& scenario, const Table& tabl
     << "  using Scalar = " << scalar << ";\n"
     << "  using Table = " << options.name << ";\n"
     << "  static constexpr int kHorizon = " << scenario.horizon << ";\n"
+    << "  /// The scenario's preview: the loop passes the reference at the kHorizon samples after the\n"
+    << "  /// step's own to Step (the prediction along the path), else the operating point is held.\n"
+    << "  static constexpr bool kPreview = " << (scenario.preview ? "true" : "false") << ";\n"
     << "  static constexpr const char* kScenarioName = \"" << scenario.name << "\";\n"
     << "  /// FNV-1a 64 of the LMI parameters of the scenario: the table must have been solved for them.\n"
     << "  static constexpr const char* kScenarioHash = \"" << table.scenario_hash << "\";\n"

@@ -14,6 +14,10 @@ inline constexpr const char* kGeneratorVersion = "almmpc-codegen 2";
 
 enum class GeneratedScalar { kDouble, kFloat };
 
+/// The longest horizon `codegen --config` emits: the generated controller is the fixed-size
+/// Controller<P>, whose stack and compile time grow as P²; the simulator checks 1, 2, 5, 10, 20.
+inline constexpr int kMaxGeneratedHorizon = 20;
+
 struct CodegenOptions {
   std::string name;  ///< C++ identifier of the generated struct.
   Interpolation interpolation = Interpolation::kLinear;

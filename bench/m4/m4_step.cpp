@@ -1,9 +1,14 @@
-// almmpc on a Cortex-M4F under QEMU (mps2-an386): one Controller<2, float>::Step with a generated
-// float table (m4_table.cpp), timed by SysTick on the processor clock. bench/m4-step runs the image
+// almmpc on a Cortex-M4F under QEMU (mps2-an386): one Controller<P, float>::Step with a generated
+// float table (m4_table.cpp), timed by SysTick on the processor clock. P = ALMMPC_M4_HORIZON
+// (default 2); ALMMPC_M4_PREVIEW = 1 passes the reference's next P samples (the prediction along
+// the path). The stack the steps used is measured by painting it first (line "stack BYTES"). bench/m4-step runs the image
 // with -icount shift=0 (the virtual clock advances 1 ns per instruction executed), so a SysTick
 // interval is an instruction count: ticks x (instructions per tick, calibrated below on a loop of
 // known length). The image prints one line per region: label, ticks, ALM iterations, step status.
+#include <array>
+#include <cstddef>
 #include <cstdint>
+#include <limits>
 
 #include "online/controller.h"
 
@@ -13,9 +18,40 @@ int M4Example();
 int M4ClosedLoopSteps();
 int M4RandomSteps();
 
+#ifndef ALMMPC_M4_HORIZON
+#define ALMMPC_M4_HORIZON 2
+#endif
+#ifndef ALMMPC_M4_PREVIEW
+#define ALMMPC_M4_PREVIEW 0
+#endif
+
+extern "C" char __bss_end__[];  // link.ld: the end of the static data
+extern "C" char __stack_top[];  // and the top of RAM, where the stack starts
+
 namespace {
 
 using Scalar = float;
+constexpr int kHorizon = ALMMPC_M4_HORIZON;
+constexpr bool kPreview = ALMMPC_M4_PREVIEW != 0;
+constexpr std::uint32_t kPaint = 0xA5A5A5A5u;
+
+// Fills the free RAM below the current stack pointer (less a margin) with kPaint.
+__attribute__((noinline)) void PaintStack() {
+  char here;
+  volatile std::uint32_t* low = reinterpret_cast<volatile std::uint32_t*>(
+      (reinterpret_cast<std::uintptr_t>(__bss_end__) + 1023u) & ~std::uintptr_t(3));
+  volatile std::uint32_t* high =
+      reinterpret_cast<volatile std::uint32_t*>((reinterpret_cast<std::uintptr_t>(&here) - 256u) & ~std::uintptr_t(3));
+  for (volatile std::uint32_t* p = low; p < high; ++p) *p = kPaint;
+}
+// The stack's high-water mark: bytes from the top of RAM to the lowest word that is no longer kPaint.
+std::uint32_t StackUsed() {
+  const std::uintptr_t low = (reinterpret_cast<std::uintptr_t>(__bss_end__) + 1023u) & ~std::uintptr_t(3);
+  const volatile std::uint32_t* p = reinterpret_cast<const volatile std::uint32_t*>(low);
+  while (*p == kPaint) ++p;
+  return static_cast<std::uint32_t>(reinterpret_cast<std::uintptr_t>(__stack_top) -
+                                    reinterpret_cast<std::uintptr_t>(p));
+}
 
 volatile std::uint32_t* const kSystCsr = reinterpret_cast<volatile std::uint32_t*>(0xE000E010u);
 volatile std::uint32_t* const kSystRvr = reinterpret_cast<volatile std::uint32_t*>(0xE000E014u);
@@ -91,7 +127,8 @@ __attribute__((noinline)) void KnownLoop(std::uint32_t n) {
 
 int main() {
   almmpc::Schedule<Scalar>& schedule = M4Schedule();
-  static almmpc::Controller<2, Scalar> controller(kConfig, schedule);
+  static almmpc::Controller<kHorizon, Scalar> controller(kConfig, schedule);
+  static std::array<almmpc::ReferenceSample<Scalar>, kHorizon> preview{};
   almmpc::Reference<Scalar> reference;  // Example 1's circle
   almmpc::StateVector<Scalar> x(Scalar(-0.1), Scalar(-0.2), Scalar(0.2));
   if (M4Example() == 2) {  // Example 2's figure-eight and its initial error
@@ -99,6 +136,7 @@ int main() {
     x = almmpc::StateVector<Scalar>(Scalar(0), Scalar(-0.25), Scalar(2.2));
   }
   StartSysTick();
+  PaintStack();
 
   // Calibration: an empty interval, and a loop of known length.
   std::uint32_t t0 = Now();
@@ -135,8 +173,13 @@ int main() {
     const auto ref = reference.Sample(Scalar(0.1) * Scalar(j), kConfig.vehicle.wheelbase_m);
     almmpc::StateVector<Scalar> e = x;
     if (!closed_loop) e = almmpc::StateVector<Scalar>(Uniform(Scalar(0.2)), Uniform(Scalar(0.2)), Uniform(Scalar(0.2)));
+    if constexpr (kPreview)
+      for (int i = 0; i < kHorizon; ++i)
+        preview[static_cast<std::size_t>(i)] =
+            reference.Sample(Scalar(0.1) * Scalar(j + i + 1), kConfig.vehicle.wheelbase_m);
     t0 = Now();
-    const auto step = controller.Step(ref, e, true);
+    const auto step = controller.Step(ref, e, true, std::numeric_limits<Scalar>::quiet_NaN(), true,
+                                      kPreview ? preview.data() : nullptr);
     t1 = Now();
     const int status = static_cast<int>(step.status);
     Report(closed_loop ? "closed_loop" : "random", j, Ticks(t0, t1), 1, step.solver.iterations, status);
@@ -150,6 +193,9 @@ int main() {
     }
     sink = step.u_quantized[0];
   }
+  m4_puts("stack ");
+  PutInt(static_cast<long>(StackUsed()));
+  m4_puts("\n");
   m4_puts(failures == 0 ? "done\n" : "closed loop: a step fell back (status other than 0 or 6)\n");
   return failures == 0 ? 0 : 1;
 }

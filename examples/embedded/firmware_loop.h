@@ -8,8 +8,12 @@
 // that needs nothing else) and fw/CarPath.hpp (the route). Every sample the firmware measures the
 // rear axle's pose, steps, and transmits (v, δ), passing the steering it sent on to the next step.
 // On a lost measurement it acts as the scenario's dropout rule says (`predict`: on the pose
-// carried through the commands sent since the last measurement). No heap, no exceptions.
+// carried through the commands sent since the last measurement). With the scenario's preview the
+// controller gets the route's next kHorizon samples too. No heap, no exceptions.
 #pragma once
+
+#include <array>
+#include <cstddef>
 
 #include "online/actuator.h"
 #include "online/controller.h"
@@ -55,7 +59,15 @@ class FirmwareLoop {
     error = almmpc::PredictedError(firmware_.predictor, config_.slip, Route::kWheelbaseM, now, ref, error,
                                    observer_heading_);
     error = almmpc::JoinError(error, Firmware::kJoinDistanceM);
-    const auto step = firmware_.controller.Step(ref, error, known, previous_steer_, measured);
+    // With the scenario's preview: the reference at the horizon's samples after ref's own.
+    const almmpc::ReferenceSample<Scalar>* ahead = nullptr;
+    if constexpr (Firmware::kPreview) {
+      for (int i = 0; i < Firmware::kHorizon; ++i)
+        preview_[static_cast<std::size_t>(i)] =
+            Sample(ref.time_s + static_cast<Scalar>(i + 1) * Firmware::kSampleTimeS);
+      ahead = preview_.data();
+    }
+    const auto step = firmware_.controller.Step(ref, error, known, previous_steer_, measured, ahead);
     observer_heading_ = step.observer_heading_rad;
     Command<Scalar> command;
     command.speed_mps = ref.speed_mps + step.u_quantized(0);
@@ -104,6 +116,7 @@ class FirmwareLoop {
   Scalar observer_heading_{0};
   Scalar s_hint_{Scalar(NAN)};
   almmpc::DropoutEstimate<Scalar> estimate_;
+  std::array<almmpc::ReferenceSample<Scalar>, Firmware::kHorizon> preview_{};
   almmpc::PathClock<Scalar> clock_;
   almmpc::StepStatus last_status_ = almmpc::StepStatus::kInvalidConfig;
 };

@@ -2,10 +2,12 @@
 // from a scenario alone (table, controller configuration, route; float), run on the simulator's
 // plant with the simulator's dropout sequence: it must do what `simulate --scalar float` does, to
 // float's resolution. configs/car-loop.json steps on the time-indexed reference,
-// configs/car-join.json on the arc index (PathClock) from 5 m off the path.
+// configs/car-join.json on the arc index (PathClock) from 5 m off the path; car-join at p = 5 with
+// preview (codegen --horizon 5 --preview on, in double) as simulate --horizon 5 --preview on does.
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <catch2/catch.hpp>
@@ -13,6 +15,9 @@
 #include "CarJoinFw.hpp"
 #include "CarJoinFwController.hpp"
 #include "CarJoinFwPath.hpp"
+#include "CarJoinP5Fw.hpp"
+#include "CarJoinP5FwController.hpp"
+#include "CarJoinP5FwPath.hpp"
 #include "CarLoopFw.hpp"
 #include "CarLoopFwController.hpp"
 #include "CarLoopFwPath.hpp"
@@ -44,10 +49,11 @@ FirmwareRun RunFirmware(Loop& loop, const Scenario& s, const SimulationOptions& 
   for (long k = 0; k < steps; ++k) {
     const bool measured = DropoutUniform(o.seed, static_cast<std::uint64_t>(k)) < s.success_probability;
     run.dropouts += measured ? 0 : 1;
-    const auto command = loop.Step(k, static_cast<float>(plant.x_m()), static_cast<float>(plant.y_m()),
-                                   static_cast<float>(plant.heading_rad()), measured);
+    using Scalar = typename Loop::Scalar;
+    const auto command = loop.Step(k, static_cast<Scalar>(plant.x_m()), static_cast<Scalar>(plant.y_m()),
+                                   static_cast<Scalar>(plant.heading_rad()), measured);
     run.steer_rad.push_back(command.steer_rad);
-    run.lateral_m.push_back(loop.LateralError(static_cast<float>(plant.x_m()), static_cast<float>(plant.y_m())));
+    run.lateral_m.push_back(loop.LateralError(static_cast<Scalar>(plant.x_m()), static_cast<Scalar>(plant.y_m())));
     plant.Advance(command.speed_mps, command.steer_rad);
   }
   return run;
@@ -57,18 +63,22 @@ struct Agreement {
   double steer_rad = 0, lateral_m = 0, rms_sim_m = 0, rms_fw_m = 0;
 };
 
-// `loop` on `config`'s kinematic plant against simulate --scalar float on the same table.
+// `loop` on `config`'s kinematic plant against simulate on the same table: --scalar float for a
+// float loop; in double, with the loop's horizon and preview (simulate --horizon P --preview on).
 template <typename Loop>
-Agreement CompareWithSimulate(Loop& loop, const std::string& config) {
-  const Scenario s = LoadScenario(std::string(ALMMPC_SOURCE_DIR "/configs/") + config + ".json");
+Agreement CompareWithSimulate(Loop& loop, const std::string& config, int horizon = 0, bool preview = false) {
+  Scenario s = LoadScenario(std::string(ALMMPC_SOURCE_DIR "/configs/") + config + ".json");
+  if (horizon > 0) s.horizon = horizon, s.preview = preview;
   const Table table = LoadTable(std::string(ALMMPC_FIRMWARE_DIR "/") + config + ".json");
   TableSchedule schedule(table);
   BasicTableSchedule<float> float_schedule(table);
   SimulationOptions o = SimulationOptions::FromScenario(s);
   o.plant = PlantKind::kKinematic;
   o.time_steps = false;
-  o.scalar = ControllerScalar::kFloat;
-  o.float_schedule = &float_schedule;
+  if constexpr (std::is_same_v<typename Loop::Scalar, float>) {
+    o.scalar = ControllerScalar::kFloat;
+    o.float_schedule = &float_schedule;
+  }
   const SimulationResult sim = Simulate(s, schedule, o);
   REQUIRE(sim.summary["end"] == "completed");
   const long steps = static_cast<long>(sim.trace.size());
@@ -84,9 +94,9 @@ Agreement CompareWithSimulate(Loop& loop, const std::string& config) {
     a.rms_fw_m += fw.lateral_m[i] * fw.lateral_m[i];
   }
   a.rms_sim_m = std::sqrt(a.rms_sim_m / steps), a.rms_fw_m = std::sqrt(a.rms_fw_m / steps);
-  WARN(config << ": firmware vs simulate --scalar float over " << steps << " steps: largest steering difference "
-              << a.steer_rad << " rad, lateral " << a.lateral_m << " m; lateral RMS " << a.rms_fw_m << " m vs "
-              << a.rms_sim_m << " m");
+  WARN(config << " (p = " << s.horizon << (s.preview ? ", preview" : "") << "): firmware vs simulate over " << steps
+              << " steps: largest steering difference " << a.steer_rad << " rad, lateral " << a.lateral_m
+              << " m; lateral RMS " << a.rms_fw_m << " m vs " << a.rms_sim_m << " m");
   return a;
 }
 
@@ -111,6 +121,20 @@ TEST_CASE("the firmware loop with the arc index joins from 5 m off as simulate -
   CHECK(a.steer_rad < 5e-4);
   CHECK(a.lateral_m < 1e-4);
   CHECK(std::abs(a.rms_fw_m - a.rms_sim_m) < 1e-5);
+}
+
+TEST_CASE("the generated firmware at p = 5 with preview joins as simulate --horizon 5 --preview on does",
+          "[embedding]") {
+  static example::FirmwareLoop<CarJoinP5FwController, CarJoinP5FwPath> loop;
+  STATIC_REQUIRE(CarJoinP5FwController::kHorizon == 5);
+  STATIC_REQUIRE(CarJoinP5FwController::kPreview);
+  STATIC_REQUIRE(std::is_same_v<CarJoinP5FwController::Scalar, double>);
+  const Agreement a = CompareWithSimulate(loop, "car-join", 5, true);
+  // In double the firmware's route samples and the simulator's differ by the route table's own
+  // rounding only (the same samples, the same arithmetic).
+  CHECK(a.steer_rad < 1e-9);
+  CHECK(a.lateral_m < 1e-9);
+  CHECK(std::abs(a.rms_fw_m - a.rms_sim_m) < 1e-10);
 }
 
 }  // namespace almmpc

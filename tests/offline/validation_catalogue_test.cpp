@@ -106,7 +106,7 @@ constexpr const char* kGoodPath = "x_m,y_m\n0,0\n1,0\n2,0.1\n3,0.3\n";
 
 // The number of entries below: 86 of scenarios, tables and options, 21 of path references, 10
 // of the plants' keys, 13 of limits and axes, 1 of the controller option.
-constexpr std::size_t kCatalogueSize = 132;
+constexpr std::size_t kCatalogueSize = 135;
 
 const std::vector<Case>& Catalogue() {
   static const std::vector<Case> cases = {
@@ -338,6 +338,12 @@ const std::vector<Case>& Catalogue() {
        {"--out-dir: ", "absent is not a directory"}},
       {"codegen --interp cubic on a linear table", CODEGEN " --interp cubic", kUnchanged,
        {"codegen: the table is not certified for cubic interpolation"}},
+      {"codegen --horizon beyond the fixed-size controller's", CODEGEN " --config {scenario} --horizon 21", kUnchanged,
+       {"--horizon: must be in [1, 20]"}},
+      {"codegen --preview neither on nor off", CODEGEN " --config {scenario} --preview maybe", kUnchanged,
+       {"--preview: \"maybe\" is not on or off"}},
+      {"codegen --horizon without --config", CODEGEN " --horizon 5", kUnchanged,
+       {"--horizon, --preview, --quantizer-uncertainty: need --config"}},
       // --- damaged tables (certify, codegen, step) -------------------------------------------
       {"table: truncated JSON", CODEGEN,
        [](Inputs& in) {
