@@ -1,10 +1,11 @@
 // almmpc on a Cortex-M4F under QEMU (mps2-an386): one Controller<P, float>::Step with a generated
 // float table (m4_table.cpp), timed by SysTick on the processor clock. P = ALMMPC_M4_HORIZON
 // (default 2); ALMMPC_M4_PREVIEW = 1 passes the reference's next P samples (the prediction along
-// the path). The stack the steps used is measured by painting it first (line "stack BYTES"). bench/m4-step runs the image
-// with -icount shift=0 (the virtual clock advances 1 ns per instruction executed), so a SysTick
-// interval is an instruction count: ticks x (instructions per tick, calibrated below on a loop of
-// known length). The image prints one line per region: label, ticks, ALM iterations, step status.
+// the path). bench/m4-step runs the image with -icount shift=0 (the virtual clock advances 1 ns
+// per instruction executed), so a SysTick interval is an instruction count: ticks x (instructions
+// per tick, calibrated below on a loop of known length). The image prints one line per region:
+// label, ticks, ALM iterations, step status; and the stack the steps used, measured by painting
+// the free RAM first (line "stack BYTES").
 #include <array>
 #include <cstddef>
 #include <cstdint>
