@@ -273,7 +273,6 @@ TEST_CASE("closed loop on Example 1 with the synthetic quantization error stays 
     std::mt19937 rng(77);
     std::bernoulli_distribution measured(example.config.gamma_bar);
     StateVector<double> x(-0.1, -0.2, 0.2);
-    Reference<double> circle;
     for (long k = 0; k < 300; ++k) {
       ExampleOne at(0.1 * double(k));
       test::StubSchedule schedule(at.entry);
