@@ -8,7 +8,6 @@
 #include <map>
 #include <optional>
 #include <sstream>
-#include <utility>
 #include <vector>
 
 #include "horizon/horizon_controller.h"
@@ -491,19 +490,20 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
   if (scenario.horizon == 1) return SimulateFixedIn<1>(scenario, schedule, options, config);
   if (scenario.horizon == 2) return SimulateFixedIn<2>(scenario, schedule, options, config);
   // The horizons of `preview` (Controller<P> in double, every solver and the limits): kPreviewHorizons.
+  // The first of them (p = 5, the one a Cortex-M4F runs at 20 Hz: docs/performance.md) in float too, for the
+  // float firmware's reference.
+  static_assert(kPreviewHorizons.size() == 3, "one line per horizon of kPreviewHorizons");
+  if (scenario.horizon == kPreviewHorizons[0])
+    return SimulateFixedIn<kPreviewHorizons[0]>(scenario, schedule, options, config);
   if (options.scalar == ControllerScalar::kDouble) {
-    std::optional<SimulationResult> fixed;
-    [&]<std::size_t... I>(std::index_sequence<I...>) {
-      ((scenario.horizon == kPreviewHorizons[I] &&
-        (fixed = SimulateFixed<kPreviewHorizons[I], double>(scenario, schedule, options, config), true)) ||
-       ...);
-    }
-    (std::make_index_sequence<kPreviewHorizons.size()>{});
-    if (fixed) return std::move(*fixed);
+    if (scenario.horizon == kPreviewHorizons[1])
+      return SimulateFixed<kPreviewHorizons[1], double>(scenario, schedule, options, config);
+    if (scenario.horizon == kPreviewHorizons[2])
+      return SimulateFixed<kPreviewHorizons[2], double>(scenario, schedule, options, config);
   }
   if (options.scalar != ControllerScalar::kDouble)
-    throw InputError("--scalar: float runs on horizons 1 and 2 (the fixed-size controller); horizon is " +
-                     std::to_string(scenario.horizon));
+    throw InputError("--scalar: float runs on horizons 1, 2 and " + std::to_string(kPreviewHorizons[0]) +
+                     " (the fixed-size controller); horizon is " + std::to_string(scenario.horizon));
   if (options.solver != SolverKind::kAlm)
     throw InputError("horizon: " + std::to_string(scenario.horizon) + " runs only with the alm solver (got " +
                      SolverName(options.solver) + "); the other solvers are compiled for horizons 1, 2, " +

@@ -57,7 +57,7 @@ if(TARGET almmpc)
 endif()
 # The firmware loop of examples/embedded/ on the headers codegen emits from configs/car-loop.json
 # (time index) and configs/car-join.json (arc index; grid and codegen at build time, under a
-# second each), against simulate --scalar float; car-join at p = 5 with preview against simulate in double.
+# second each), against simulate --scalar float; car-join at p = 5 with preview against simulate in double and float.
 if(TARGET almmpc_tables AND TARGET almmpc)
   set(ALMMPC_FW_DIR ${CMAKE_CURRENT_BINARY_DIR}/firmware-headers)
   set(ALMMPC_FW_HEADERS)
@@ -78,17 +78,20 @@ if(TARGET almmpc_tables AND TARGET almmpc)
     list(APPEND ALMMPC_FW_HEADERS ${ALMMPC_FW_DIR}/${fw}.hpp ${ALMMPC_FW_DIR}/${fw}Controller.hpp
          ${ALMMPC_FW_DIR}/${fw}Path.hpp)
   endforeach()
-  # car-join at p = 5 with preview, in double (simulate runs p = 5 in double only), on car-join's table.
-  add_custom_command(
-    OUTPUT ${ALMMPC_FW_DIR}/CarJoinP5Fw.hpp ${ALMMPC_FW_DIR}/CarJoinP5FwController.hpp
-           ${ALMMPC_FW_DIR}/CarJoinP5FwPath.hpp
-    COMMAND $<TARGET_FILE:almmpc> codegen --table ${ALMMPC_FW_DIR}/car-join.json --config
-            ${PROJECT_SOURCE_DIR}/configs/car-join.json --path --name CarJoinP5Fw --scalar double --horizon 5
-            --preview on --out-dir ${ALMMPC_FW_DIR}
-    DEPENDS almmpc ${ALMMPC_FW_DIR}/car-join.json ${PROJECT_SOURCE_DIR}/configs/car-join.json
-    COMMENT "Generating the car-join firmware headers at p = 5 with preview")
-  list(APPEND ALMMPC_FW_HEADERS ${ALMMPC_FW_DIR}/CarJoinP5Fw.hpp ${ALMMPC_FW_DIR}/CarJoinP5FwController.hpp
-       ${ALMMPC_FW_DIR}/CarJoinP5FwPath.hpp)
+  # car-join at p = 5 with preview on car-join's table, in double and in float (simulate runs p = 5 in both).
+  foreach(pair "double;CarJoinP5Fw" "float;CarJoinP5FloatFw")
+    list(GET pair 0 scalar)
+    list(GET pair 1 fw)
+    add_custom_command(
+      OUTPUT ${ALMMPC_FW_DIR}/${fw}.hpp ${ALMMPC_FW_DIR}/${fw}Controller.hpp ${ALMMPC_FW_DIR}/${fw}Path.hpp
+      COMMAND $<TARGET_FILE:almmpc> codegen --table ${ALMMPC_FW_DIR}/car-join.json --config
+              ${PROJECT_SOURCE_DIR}/configs/car-join.json --path --name ${fw} --scalar ${scalar} --horizon 5
+              --preview on --out-dir ${ALMMPC_FW_DIR}
+      DEPENDS almmpc ${ALMMPC_FW_DIR}/car-join.json ${PROJECT_SOURCE_DIR}/configs/car-join.json
+      COMMENT "Generating the car-join firmware headers at p = 5 with preview in ${scalar}")
+    list(APPEND ALMMPC_FW_HEADERS ${ALMMPC_FW_DIR}/${fw}.hpp ${ALMMPC_FW_DIR}/${fw}Controller.hpp
+         ${ALMMPC_FW_DIR}/${fw}Path.hpp)
+  endforeach()
   almmpc_test_executable(almmpc_firmware_loop_test ${CMAKE_CURRENT_SOURCE_DIR}/embedding/firmware_loop_test.cpp
                          ${ALMMPC_FW_HEADERS})
   target_include_directories(almmpc_firmware_loop_test PRIVATE ${ALMMPC_FW_DIR})

@@ -15,6 +15,9 @@
 #include "CarJoinFw.hpp"
 #include "CarJoinFwController.hpp"
 #include "CarJoinFwPath.hpp"
+#include "CarJoinP5FloatFw.hpp"
+#include "CarJoinP5FloatFwController.hpp"
+#include "CarJoinP5FloatFwPath.hpp"
 #include "CarJoinP5Fw.hpp"
 #include "CarJoinP5FwController.hpp"
 #include "CarJoinP5FwPath.hpp"
@@ -63,8 +66,8 @@ struct Agreement {
   double steer_rad = 0, lateral_m = 0, rms_sim_m = 0, rms_fw_m = 0;
 };
 
-// `loop` on `config`'s kinematic plant against simulate on the same table: --scalar float for a
-// float loop; in double, with the loop's horizon and preview (simulate --horizon P --preview on).
+// `loop` on `config`'s kinematic plant against simulate on the same table, with the loop's horizon and
+// preview when given (simulate --horizon P --preview on): --scalar float for a float loop.
 template <typename Loop>
 Agreement CompareWithSimulate(Loop& loop, const std::string& config, int horizon = 0, bool preview = false) {
   Scenario s = LoadScenario(std::string(ALMMPC_SOURCE_DIR "/configs/") + config + ".json");
@@ -100,6 +103,16 @@ Agreement CompareWithSimulate(Loop& loop, const std::string& config, int horizon
   return a;
 }
 
+// car-join at p = 5 with preview on the generated headers `Fw`, `Path`, against simulate in the
+// loop's scalar.
+template <typename Fw, typename Path>
+Agreement JoinAtP5() {
+  static example::FirmwareLoop<Fw, Path> loop;  // static: the table is large
+  STATIC_REQUIRE(Fw::kHorizon == 5);
+  STATIC_REQUIRE(Fw::kPreview);
+  return CompareWithSimulate(loop, "car-join", 5, true);
+}
+
 }  // namespace
 
 TEST_CASE("the firmware loop on the generated headers does what simulate --scalar float does", "[embedding]") {
@@ -125,16 +138,23 @@ TEST_CASE("the firmware loop with the arc index joins from 5 m off as simulate -
 
 TEST_CASE("the generated firmware at p = 5 with preview joins as simulate --horizon 5 --preview on does",
           "[embedding]") {
-  static example::FirmwareLoop<CarJoinP5FwController, CarJoinP5FwPath> loop;
-  STATIC_REQUIRE(CarJoinP5FwController::kHorizon == 5);
-  STATIC_REQUIRE(CarJoinP5FwController::kPreview);
   STATIC_REQUIRE(std::is_same_v<CarJoinP5FwController::Scalar, double>);
-  const Agreement a = CompareWithSimulate(loop, "car-join", 5, true);
+  const Agreement a = JoinAtP5<CarJoinP5FwController, CarJoinP5FwPath>();
   // In double the firmware's route samples and the simulator's differ by the route table's own
   // rounding only (the same samples, the same arithmetic).
   CHECK(a.steer_rad < 1e-9);
   CHECK(a.lateral_m < 1e-9);
   CHECK(std::abs(a.rms_fw_m - a.rms_sim_m) < 1e-10);
+}
+
+TEST_CASE("the float firmware at p = 5 with preview joins as simulate --scalar float --horizon 5 does", "[embedding]") {
+  STATIC_REQUIRE(std::is_same_v<CarJoinP5FloatFwController::Scalar, float>);
+  const Agreement a = JoinAtP5<CarJoinP5FloatFwController, CarJoinP5FloatFwPath>();
+  // The tolerance of the float loops at p = 2 above: the firmware forms its errors and its preview
+  // samples in float from float route samples, the simulator in double, rounded.
+  CHECK(a.steer_rad < 5e-4);
+  CHECK(a.lateral_m < 1e-4);
+  CHECK(std::abs(a.rms_fw_m - a.rms_sim_m) < 1e-5);
 }
 
 }  // namespace almmpc

@@ -106,7 +106,7 @@ constexpr const char* kGoodPath = "x_m,y_m\n0,0\n1,0\n2,0.1\n3,0.3\n";
 
 // The number of entries below: 86 of scenarios, tables and options, 21 of path references, 10
 // of the plants' keys, 13 of limits and axes, 1 of the controller option.
-constexpr std::size_t kCatalogueSize = 135;
+constexpr std::size_t kCatalogueSize = 136;
 
 const std::vector<Case>& Catalogue() {
   static const std::vector<Case> cases = {
@@ -181,6 +181,8 @@ const std::vector<Case>& Catalogue() {
        {"--plant: must be linear, kinematic or dynamic"}},
       {"simulate --controller unknown", SIMULATE " --controller mppi", kUnchanged,
        {"--controller: \"mppi\" is not one of mpc, pure-pursuit, stanley, lqr"}},
+      {"simulate --scalar float beyond p = 5", SIMULATE " --scalar float --horizon 10 --preview on", kUnchanged,
+       {"--scalar: float runs on horizons 1, 2 and 5 (the fixed-size controller); horizon is 10"}},
       // --- scenario: the physical plants' keys -------------------------------------------------
       {"simulation.plant unknown", SIMULATE, SetScenario("/simulation/plant", "bicycle"),
        {"simulation.plant: \"bicycle\" is not one of \"linear\", \"kinematic\", \"dynamic\""}},
