@@ -170,16 +170,16 @@ void BM_CarStep(benchmark::State& state, const std::string& key, SolverKind solv
 }
 
 // The step at a long horizon with the limits on every stage: HorizonController (alm with the
-// bracket; without the slip observer, which runs on Controller<P> only) on car-loop's
+// bracket, or newton: the bracketed secant; without the slip observer, which runs on Controller<P> only) on car-loop's
 // states, as the closed loop met them (`offset` 0) or pushed off the path by up to `offset` m and
 // offset/2 rad (the limits active on most steps).
 std::map<std::string, int> car_qp_changes;  // per benchmark: the QP's active-set changes, summed
-void BM_CarHorizon(benchmark::State& state, const std::string& key, double offset) {
+void BM_CarHorizon(benchmark::State& state, const std::string& key, double offset, SolverKind solver) {
   const int p = static_cast<int>(state.range(0));
   Scenario s = car->scenario;
   s.alm.safeguard = AlmSafeguard::kBracket;
   s.slip_compensation = SlipCompensation::kNone;  // the observer runs on Controller<P> only
-  const ControllerConfig<double> config = ControllerConfigFromScenario(s, SolverKind::kAlm);
+  const ControllerConfig<double> config = ControllerConfigFromScenario(s, solver);
   HorizonController controller(config, *car->schedule, p);
   if (!controller.ok()) {
     state.SkipWithError(("HorizonController refuses car-loop's configuration: " +
@@ -377,8 +377,11 @@ void Register() {
     Add("car_part/prediction", BM_CarPrediction)->Iterations(car_steps);
     for (int p : kLimitedHorizons) {
       const int steps = static_cast<int>(car->errors.size()) * (quick ? 1 : 2);
-      Add("car_horizon/loop/" + std::to_string(p), BM_CarHorizon, 0.0)->Arg(p)->Iterations(steps);
-      Add("car_horizon/off/" + std::to_string(p), BM_CarHorizon, 0.5)->Arg(p)->Iterations(steps);
+      for (SolverKind solver : {SolverKind::kAlm, SolverKind::kNewton}) {
+        const std::string name = std::string("car_horizon/") + SolverName(solver) + "/";
+        Add(name + "loop/" + std::to_string(p), BM_CarHorizon, 0.0, solver)->Arg(p)->Iterations(steps);
+        Add(name + "off/" + std::to_string(p), BM_CarHorizon, 0.5, solver)->Arg(p)->Iterations(steps);
+      }
     }
   }
   Add("step_p2/forced_h", BM_StepForcedH)->Iterations(quick ? 500 : 3000);
@@ -540,30 +543,33 @@ void PrintCarReport() {
                 p.p99_ns * 1e-3, what);
   }
   std::printf(
-      "\nstep against the horizon N with the limits on every stage, car-loop (HorizonController, alm with the "
-      "bracket; dense below N = %d, sparse from it):\n",
+      "\nstep against the horizon N with the limits on every stage, car-loop (HorizonController: alm with the "
+      "bracket, newton by the bracketed secant; dense below N = %d, sparse from it):\n",
       HorizonController::kSparseFrom);
-  std::printf("%-26s %11s %11s %8s %8s %8s %10s   %s\n", "states, N", "median", "p99", "iter med", "iter p99",
+  std::printf("%-34s %11s %11s %8s %8s %8s %10s   %s\n", "solver, states, N", "median", "p99", "iter med", "iter p99",
               "limited", "QP changes", "target (N = 40)");
-  for (const char* states : {"loop", "off"}) {
-    for (int n : kLimitedHorizons) {
-      const std::string key = std::string("car_horizon/") + states + "/" + std::to_string(n);
-      const Percentiles p = r(key);
-      std::vector<int> e = car_evaluations[key];
-      if (e.empty()) continue;
-      std::sort(e.begin(), e.end());
-      const int med = e[e.size() / 2], p99 = e[std::min(e.size() - 1, static_cast<std::size_t>(0.99 * e.size()))];
-      const std::string target = n == 40 ? std::string("median <= 100 us: ") + Verdict(p.median_ns <= 100e3) +
-                                               "; p99 <= 300 us: " + Verdict(p.p99_ns <= 300e3)
-                                         : std::string();
-      std::printf(
-          "%-26s %8.1f us %8.1f us %8d %8d %7.1f%% %10.2f   %s\n",
-          (std::string(states == std::string("loop") ? "closed loop" : "off the path") + ", N = " + std::to_string(n))
-              .c_str(),
-          p.median_ns * 1e-3, p.p99_ns * 1e-3, med, p99, 100.0 * car_limited_steps[key] / static_cast<double>(e.size()),
-          car_qp_changes[key] / static_cast<double>(e.size()), target.c_str());
+  for (SolverKind solver : {SolverKind::kAlm, SolverKind::kNewton})
+    for (const char* states : {"loop", "off"}) {
+      for (int n : kLimitedHorizons) {
+        const std::string key =
+            std::string("car_horizon/") + SolverName(solver) + "/" + states + "/" + std::to_string(n);
+        const Percentiles p = r(key);
+        std::vector<int> e = car_evaluations[key];
+        if (e.empty()) continue;
+        std::sort(e.begin(), e.end());
+        const int med = e[e.size() / 2], p99 = e[std::min(e.size() - 1, static_cast<std::size_t>(0.99 * e.size()))];
+        const std::string target = n == 40 ? std::string("median <= 100 us: ") + Verdict(p.median_ns <= 100e3) +
+                                                 "; p99 <= 300 us: " + Verdict(p.p99_ns <= 300e3)
+                                           : std::string();
+        std::printf("%-34s %8.1f us %8.1f us %8d %8d %7.1f%% %10.2f   %s\n",
+                    (std::string(SolverName(solver)) + ", " +
+                     (states == std::string("loop") ? "closed loop" : "off the path") + ", N = " + std::to_string(n))
+                        .c_str(),
+                    p.median_ns * 1e-3, p.p99_ns * 1e-3, med, p99,
+                    100.0 * car_limited_steps[key] / static_cast<double>(e.size()),
+                    car_qp_changes[key] / static_cast<double>(e.size()), target.c_str());
+      }
     }
-  }
   std::printf(
       "(off the path: each closed-loop state plus up to 0.5 m, 0.5 m and 0.25 rad; QP changes: active-set "
       "changes per step, summed over its ALM iterations)\n");

@@ -14,7 +14,8 @@ HorizonController::HorizonController(const ControllerConfig<double>& config, Sch
       horizon_(horizon),
       path_(path == HorizonPath::kAuto ? (horizon < kSparseFrom ? HorizonPath::kDense : HorizonPath::kSparse) : path),
       // The slip observer runs only on the fixed-size path (Controller<P>): kInvalidConfig here.
-      config_valid_(config.IsValid() && config.solver == SolverKind::kAlm && !config.observer.enabled),
+      config_valid_(config.IsValid() && (config.solver == SolverKind::kAlm || config.solver == SolverKind::kNewton) &&
+                    !config.observer.enabled),
       status_(!HorizonInRange(horizon) ? HorizonControllerStatus::kHorizonOutOfRange
               : config_valid_          ? HorizonControllerStatus::kOk
                                        : HorizonControllerStatus::kInvalidConfig),
@@ -75,10 +76,16 @@ void HorizonController::Solve(const ReferenceSample<double>& ref, const StateVec
   result.solver.f = std::isfinite(model_.f) ? model_.f : 0.0;
   if (model_.valid) {
     HorizonLimits* limits = limits_ && !limits_->Empty() ? limits_.get() : nullptr;
-    const HorizonSolve<double> solve =
-        dense_ ? dense_->Solve(model_, error, config_.alm, limits) : sparse_->Solve(model_, error, config_.alm, limits);
+    HorizonSolve<double> solve;
+    if (config_.solver == SolverKind::kNewton)
+      solve = dense_ ? dense_->SolveSecant(model_, error, config_.newton, limits, &warm_ratio_)
+                     : sparse_->SolveSecant(model_, error, config_.newton, limits, &warm_ratio_);
+    else
+      solve = dense_ ? dense_->Solve(model_, error, config_.alm, limits)
+                     : sparse_->Solve(model_, error, config_.alm, limits);
     const Eigen::VectorXd& u = dense_ ? dense_->U() : sparse_->U();
-    const bool zero = solve.status == SolverStatus::kZeroState;  // U = 0, the kernel's U is stale
+    // U = 0 (the kernel's U is stale, or another λ's)
+    const bool zero = solve.status == SolverStatus::kZeroState || solve.status == SolverStatus::kLambdaAtInfinity;
     const InputVector<double> u0 = zero ? InputVector<double>::Zero() : InputVector<double>(u.head<kInputDim>());
     if (internal::AcceptSolve(config_, solve.status, solve.iterations, solve.clamped, zero || internal::AllFinite(u),
                               u0, solve.lambda, solve.cost, &result)) {

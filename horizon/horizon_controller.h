@@ -50,10 +50,11 @@ using HorizonStepResult = StepOutcome<double>;
 /// status() says whether the controller can step (a horizon out of range allocates nothing and
 /// is kHorizonOutOfRange). Step never throws, never allocates and never returns NaN (statuses
 /// and fallbacks as Controller::Step; a controller that is not ok() steps kInvalidConfig with the
-/// zero correction). Only the `alm` solver runs here (either safeguard; `bracket` is the one that
-/// an active limit cannot trap): a configuration with another solver, or with the slip observer, is
-/// kInvalidConfig (the exact, newton, structured and nominal solvers and the observer are in
-/// Controller<P>). With config.limits every stage carries the limits' rows (HorizonLimits, the QP
+/// zero correction). Two solvers run here: `alm` (Algorithm 1, either safeguard; `bracket` is the
+/// one that an active limit cannot trap) and `newton`, the exact multiplier by the bracketed secant
+/// of horizon/horizon_secant.h (RunSecantLoop: config.newton's bounds, warm-started from the last
+/// step's λ*). A configuration with another solver, or with the slip observer, is kInvalidConfig
+/// (the exact, structured and nominal solvers and the observer are in Controller<P>). With config.limits every stage carries the limits' rows (HorizonLimits, the QP
 /// warm-started from the last solve's active set), as in Controller<P>, and the transmitted input
 /// is kept in the first input's box. first_input_uncertainty takes f = g‖F_0‖₂ as Controller<P>.
 class HorizonController {
@@ -105,6 +106,7 @@ class HorizonController {
 
   HorizonModel<double> model_{};
   Eigen::VectorXd sequence_;
+  double warm_ratio_ = std::numeric_limits<double>::quiet_NaN();  // newton: the last λ*'s offset over λ_low
 };
 
 }  // namespace almmpc

@@ -15,6 +15,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "horizon/horizon_limits.h"
+#include "horizon/horizon_secant.h"
 #include "online/alm_core.h"
 #include "online/cholesky.h"
 #include "online/prediction.h"
@@ -245,6 +246,25 @@ HorizonModel<Scalar> MakeHorizonModel(const StateMatrix<Scalar>& A, const InputM
   return m;
 }
 
+/// The terms of λ²L'(λ) as λ → ∞ with U = 0 inside the limits: λ²L' → input/f² − state, with
+/// state = ‖HΦx‖² and input = ‖FᵀHΦx‖² (H = γ̄Q_w blockwise; as CondensedAlmKernel::AsymptoticTerms).
+/// `z` (3(p+1)) and `v` (2p) are the caller's work vectors.
+template <typename Scalar, typename Z, typename V>
+void HorizonAsymptoticTerms(const HorizonModel<Scalar>& m, const StateVector<Scalar>& x, Z& z, V& v, Scalar* state_term,
+                            Scalar* input_term) {
+  StateVector<Scalar> free = x;
+  Scalar state = 0;
+  for (int b = 0; b <= m.horizon; ++b) {
+    const StateVector<Scalar> hc = m.BlockValues(b).cwiseProduct(m.BlockVectors(b).transpose() * free);
+    state += hc.squaredNorm();
+    z.template segment<kStateDim>(kStateDim * b).noalias() = m.BlockVectors(b) * hc;
+    if (b < m.horizon) free = m.StageA(b) * free;
+  }
+  OperatorOf(m).ApplyTranspose(z, v);
+  *state_term = state;
+  *input_term = v.squaredNorm();
+}
+
 /// What a runtime-horizon ALM solve reports; U stays in the solver (Solver::U()).
 template <typename Scalar>
 struct HorizonSolve {
@@ -272,28 +292,61 @@ Scalar FreeResponseCost(const HorizonModel<Scalar>& m, const StateVector<Scalar>
   return sum / m.gamma_bar;
 }
 
-/// The common frame of the runtime-horizon solvers: validity, x = 0, the loop and the result.
+/// The common frame of the runtime-horizon solvers: validity, x = 0, the search and the result.
 /// With limits (`limits` non-null and not empty) x = 0 is solved unless U = 0 meets every row.
-template <typename Scalar, typename Kernel, typename Prepare>
-HorizonSolve<Scalar> SolveHorizonAlm(Kernel& kernel, const HorizonModel<Scalar>& model, const StateVector<Scalar>& x,
-                                     const AlmOptions<Scalar>& options, const HorizonLimits* limits,
-                                     const Prepare& prepare) {
+/// `run(limit, zero_interior)` is the search on the prepared kernel (RunAlmLoop or RunSecantLoop),
+/// `limit` the value of L as λ → ∞ (γ̄‖Φx‖²_{Q_w} when U = 0 meets the limits, else ∞),
+/// `zero_interior` whether U = 0 is strictly inside every row.
+template <typename Scalar, typename Kernel, typename Prepare, typename Run>
+HorizonSolve<Scalar> SolveHorizonWith(Kernel& kernel, const HorizonModel<Scalar>& model, const StateVector<Scalar>& x,
+                                      bool options_valid, Scalar start_lambda, const HorizonLimits* limits,
+                                      const Prepare& prepare, const Run& run) {
   HorizonSolve<Scalar> result;
-  if (!model.valid || !AllFinite(x) || !options.IsValid()) return result;
-  result.lambda = model.lambda_low * (Scalar(1) + options.lambda_start_offset);
-  if (x.isZero(Scalar(0)) && (limits == nullptr || limits->rows().AdmitsZero())) {
+  if (!model.valid || !AllFinite(x) || !options_valid) return result;
+  result.lambda = start_lambda;
+  const bool zero_feasible = limits == nullptr || limits->rows().AdmitsZero();
+  if (x.isZero(Scalar(0)) && zero_feasible) {
     result.status = SolverStatus::kZeroState;
     return result;
   }
   if (!prepare()) return result;
-  const AlmLoopResult<Scalar> loop = RunAlmLoop(kernel, model.lambda_low, model.f, options);
-  if (loop.iterations > 0) result.u = kernel.U().template head<kInputDim>();
+  const Scalar free_cost = FreeResponseCost(model, x);
+  bool zero_interior = limits == nullptr;  // U = 0 strictly inside every row
+  if (limits != nullptr) {
+    zero_interior = true;
+    for (int i = 0; i < limits->rows().count; ++i) zero_interior = zero_interior && limits->rows().rows[i].bound < 0;
+  }
+  const AlmLoopResult<Scalar> loop =
+      run(zero_feasible ? model.gamma_bar * free_cost : std::numeric_limits<Scalar>::infinity(), zero_interior);
+  const bool zero = loop.status == SolverStatus::kLambdaAtInfinity;  // U = 0, the kernel's U is another λ's
+  if (loop.iterations > 0 && !zero) result.u = kernel.U().template head<kInputDim>();
   result.lambda = loop.lambda;
-  result.cost = loop.cost + (Scalar(1) - model.gamma_bar) * FreeResponseCost(model, x);
+  result.cost = loop.cost + (Scalar(1) - model.gamma_bar) * free_cost;
   result.iterations = loop.iterations;
   result.status = loop.status;
   result.clamped = loop.clamped;
   return result;
+}
+
+/// Algorithm 1 (RunAlmLoop) in the frame of SolveHorizonWith.
+template <typename Scalar, typename Kernel, typename Prepare>
+HorizonSolve<Scalar> SolveHorizonAlm(Kernel& kernel, const HorizonModel<Scalar>& model, const StateVector<Scalar>& x,
+                                     const AlmOptions<Scalar>& options, const HorizonLimits* limits,
+                                     const Prepare& prepare) {
+  return SolveHorizonWith(kernel, model, x, options.IsValid(),
+                          model.lambda_low * (Scalar(1) + options.lambda_start_offset), limits, prepare,
+                          [&](Scalar, bool) { return RunAlmLoop(kernel, model.lambda_low, model.f, options); });
+}
+
+/// The exact multiplier (RunSecantLoop, `newton` on HorizonController) in the frame of SolveHorizonWith.
+template <typename Scalar, typename Kernel, typename Prepare>
+HorizonSolve<Scalar> SolveHorizonSecant(Kernel& kernel, const HorizonModel<Scalar>& model, const StateVector<Scalar>& x,
+                                        const NewtonOptions<Scalar>& options, const HorizonLimits* limits,
+                                        const Prepare& prepare, Scalar* warm_ratio) {
+  return SolveHorizonWith(
+      kernel, model, x, options.IsValid(), model.lambda_low, limits, prepare, [&](Scalar limit, bool zero_interior) {
+        return RunSecantLoop(kernel, model.lambda_low, model.f, limit, zero_interior, options, warm_ratio);
+      });
 }
 
 }  // namespace internal
@@ -340,9 +393,21 @@ class DenseHorizonAlm {
                                      [&] { return model.horizon == horizon_ && Prepare(x); });
   }
 
+  /// The exact multiplier of the same problem (RunSecantLoop: `newton` on HorizonController);
+  /// `warm_ratio` (in/out, may be null) the last λ*'s offset over λ_low.
+  HorizonSolve<Scalar> SolveSecant(const HorizonModel<Scalar>& model, const StateVector<Scalar>& x,
+                                   const NewtonOptions<Scalar>& options, HorizonLimits* limits = nullptr,
+                                   Scalar* warm_ratio = nullptr) {
+    model_ = &model;
+    limits_ = limits != nullptr && !limits->Empty() && limits->horizon() == horizon_ ? limits : nullptr;
+    if (limits != nullptr && !limits->Empty() && (limits_ == nullptr || !std::is_same_v<Scalar, double>)) return {};
+    return internal::SolveHorizonSecant(
+        *this, model, x, options, limits_, [&] { return model.horizon == horizon_ && Prepare(x); }, warm_ratio);
+  }
+
   const Vector& U() const { return u_; }
 
-  // --- the kernel of RunAlmLoop ---
+  // --- the kernel of RunAlmLoop and RunSecantLoop ---
   bool Factor(Scalar offset, Scalar diagonal) {
     const Scalar lambda = model_->lambda_low + offset;
     const Scalar low = model_->lambda_low;
@@ -392,11 +457,16 @@ class DenseHorizonAlm {
     return cost;
   }
   bool Finite() const { return internal::AllFinite(u_); }
+  /// RunSecantLoop's λ → ∞ test (HorizonAsymptoticTerms), after Prepare; uses the work vectors of Prepare.
+  void AsymptoticTerms(Scalar* state_term, Scalar* input_term) {
+    HorizonAsymptoticTerms(*model_, x0_, state_, column_, state_term, input_term);
+  }
 
  private:
   // R, s, h and the group sums M_g, n_g for this model and x.
   bool Prepare(const StateVector<Scalar>& x) {
     const HorizonModel<Scalar>& m = *model_;
+    x0_ = x;
     const PredictionOperator<Scalar> op = OperatorOf(m);
     for (int c = 0; c < nu_; ++c) {  // column c of F, then of R = blockwise Vᵀ F
       column_.setZero();
@@ -440,6 +510,7 @@ class DenseHorizonAlm {
   std::array<Vector, kGroups> n_;
   std::array<Scalar, kGroups> group_h_{};
   Matrix factor_;
+  StateVector<Scalar> x0_ = StateVector<Scalar>::Zero();
 };
 
 }  // namespace almmpc

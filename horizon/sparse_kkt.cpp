@@ -122,6 +122,8 @@ void SparseHorizonAlm::AnalyseAndAllocate() {
   u_ = Vector::Zero(nu_);
   beta_ = Vector::Zero(kStateDim * (horizon_ + 1));
   h_ = Vector::Zero(kStateDim * (horizon_ + 1));
+  asymptotic_z_ = Vector::Zero(kStateDim * (horizon_ + 1));
+  asymptotic_v_ = Vector::Zero(nu_);
 }
 
 bool SparseHorizonAlm::Prepare(const StateVector<double>& x) {
@@ -286,6 +288,17 @@ HorizonSolve<double> SparseHorizonAlm::Solve(const HorizonModel<double>& model, 
   if (limits != nullptr && !limits->Empty() && limits_ == nullptr) return {};
   return internal::SolveHorizonAlm(*this, model, x, options, limits_,
                                    [&] { return model.horizon == horizon_ && Prepare(x); });
+}
+
+HorizonSolve<double> SparseHorizonAlm::SolveSecant(const HorizonModel<double>& model, const StateVector<double>& x,
+                                                   const NewtonOptions<double>& options, HorizonLimits* limits,
+                                                   double* warm_ratio) {
+  model_ = &model;
+  refinement_steps_ = 0;
+  limits_ = limits != nullptr && !limits->Empty() && limits->horizon() == horizon_ ? limits : nullptr;
+  if (limits != nullptr && !limits->Empty() && limits_ == nullptr) return {};
+  return internal::SolveHorizonSecant(
+      *this, model, x, options, limits_, [&] { return model.horizon == horizon_ && Prepare(x); }, warm_ratio);
 }
 
 }  // namespace almmpc

@@ -31,19 +31,28 @@ class SparseHorizonAlm {
   /// the QP over its rows, G⁻¹v by the same factor (the KKT system with right-hand side [v; 0; 0]).
   HorizonSolve<double> Solve(const HorizonModel<double>& model, const StateVector<double>& x,
                              const AlmOptions<double>& options, HorizonLimits* limits = nullptr);
+  /// The exact multiplier of the same problem (RunSecantLoop: `newton` on HorizonController);
+  /// `warm_ratio` (in/out, may be null) the last λ*'s offset over λ_low.
+  HorizonSolve<double> SolveSecant(const HorizonModel<double>& model, const StateVector<double>& x,
+                                   const NewtonOptions<double>& options, HorizonLimits* limits = nullptr,
+                                   double* warm_ratio = nullptr);
   const Vector& U() const { return u_; }
   /// Entries of the factor L (fill), for the benchmark report.
   int FactorNonzeros() const { return lp_.empty() ? 0 : lp_.back(); }
   /// Refinement steps of the last solve (largest over its iterations).
   int RefinementSteps() const { return refinement_steps_; }
 
-  // --- the kernel of RunAlmLoop ---
+  // --- the kernel of RunAlmLoop and RunSecantLoop ---
   bool Factor(double offset, double diagonal);
   bool Solve();  ///< false when the limits' QP fails
   double InputSquaredNorm() const { return u_.squaredNorm(); }
   double InputWeightCost() const;
   double StateCost(double offset, double* worst_case_squared) const;
   bool Finite() const { return internal::AllFinite(u_); }
+  /// RunSecantLoop's λ → ∞ test (HorizonAsymptoticTerms), after Prepare.
+  void AsymptoticTerms(double* state_term, double* input_term) {
+    HorizonAsymptoticTerms(*model_, x0_, asymptotic_z_, asymptotic_v_, state_term, input_term);
+  }
 
  private:
   int UIndex(int step) const { return kInputDim * step; }                     // u_step, step 0…p−1
@@ -78,6 +87,7 @@ class SparseHorizonAlm {
   std::vector<double> qp_rhs_, qp_sol_;  // G⁻¹v for the limits' QP
   HorizonLimits* limits_{nullptr};
   Vector u_, beta_, h_;
+  Vector asymptotic_z_, asymptotic_v_;  // AsymptoticTerms' work: 3(p+1) and 2p
   StateVector<double> x0_ = StateVector<double>::Zero();
   double regularization_{1e-10};
   int refinement_steps_{0};

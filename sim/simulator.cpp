@@ -485,7 +485,7 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
         "vehicle.slip_compensation: feedforward needs a physical plant (the linear plant is the "
         "kinematic error model, which has no slip)");
   // p = 1, 2 (the paper's): Controller<P>, fixed size, every solver. Other horizons:
-  // HorizonController (dense below p = 16, sparse from 16), Algorithm 1 only, with the limits. Each fixed-size
+  // HorizonController (dense below p = 16, sparse from 16), alm and newton, with the limits. Each fixed-size
   // instantiation costs tens of seconds of compile time, so no others are compiled here.
   if (scenario.horizon == 1) return SimulateFixedIn<1>(scenario, schedule, options, config);
   if (scenario.horizon == 2) return SimulateFixedIn<2>(scenario, schedule, options, config);
@@ -504,10 +504,10 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
   if (options.scalar != ControllerScalar::kDouble)
     throw InputError("--scalar: float runs on horizons 1, 2 and " + std::to_string(kPreviewHorizons[0]) +
                      " (the fixed-size controller); horizon is " + std::to_string(scenario.horizon));
-  if (options.solver != SolverKind::kAlm)
-    throw InputError("horizon: " + std::to_string(scenario.horizon) + " runs only with the alm solver (got " +
-                     SolverName(options.solver) + "); the other solvers are compiled for horizons 1, 2, " +
-                     PreviewHorizonsText());
+  if (options.solver != SolverKind::kAlm && options.solver != SolverKind::kNewton)
+    throw InputError("horizon: " + std::to_string(scenario.horizon) +
+                     " runs only with the alm and newton solvers (got " + SolverName(options.solver) +
+                     "); the other solvers are compiled for horizons 1, 2, " + PreviewHorizonsText());
   if (config.observer.enabled) {  // the observer runs on the fixed-size controller only
     throw InputError("vehicle.slip_compensation: " + ToString(scenario.slip_compensation) + " runs on horizons 1, 2, " +
                      PreviewHorizonsText() + " (the fixed-size controller); horizon is " +

@@ -1,4 +1,4 @@
-// almmpc tests — HorizonController::Step allocates nothing, on either path. malloc, calloc,
+// almmpc tests — HorizonController::Step allocates nothing, on either path, with either solver. malloc, calloc,
 // realloc and free of the whole test executable are replaced by counting versions that forward
 // to glibc (Eigen's dynamic storage and operator new both end in malloc). Not built under
 // AddressSanitizer, which owns malloc itself.
@@ -42,7 +42,8 @@ void free(void* p) { __libc_free(p); }
 namespace almmpc {
 namespace {
 
-TEST_CASE("HorizonController::Step does not allocate on the dense or the sparse path", "[horizon][allocation]") {
+TEST_CASE("HorizonController::Step does not allocate on the dense or the sparse path, alm or newton",
+          "[horizon][allocation]") {
   // The counter works: a dynamic Eigen vector allocates through malloc.
   const long before_probe = malloc_calls.load();
   {
@@ -58,8 +59,10 @@ TEST_CASE("HorizonController::Step does not allocate on the dense or the sparse 
   limited.limits.speed_min_mps = 0.1;
   limited.limits.speed_max_mps = 0.4;
   limited.alm.safeguard = AlmSafeguard::kBracket;
+  ControllerConfig<double> newton = limited;  // the exact multiplier (RunSecantLoop)
+  newton.solver = SolverKind::kNewton;
   const Reference<double> circle;
-  for (const ControllerConfig<double>& config : {ControllerConfig<double>{}, limited}) {
+  for (const ControllerConfig<double>& config : {ControllerConfig<double>{}, limited, newton}) {
     for (int p : {3, 8, 16, 64}) {
       HorizonController controller(config, schedule, p);
       double sink = 0;
@@ -74,7 +77,7 @@ TEST_CASE("HorizonController::Step does not allocate on the dense or the sparse 
       }
       const long calls = malloc_calls.load() - before;
       INFO("p = " << p << ", path " << HorizonPathName(controller.path()) << ", limits "
-                  << (config.limits.Any() ? "on" : "off"));
+                  << (config.limits.Any() ? "on" : "off") << ", solver " << SolverName(config.solver));
       CHECK(std::isfinite(sink));
       CHECK(calls == 0);
       if (config.limits.Any()) CHECK(active > 10);  // the QP did run

@@ -261,6 +261,98 @@ TEST_CASE("HorizonController with limits gives Controller<P>'s step, on both pat
   }
 }
 
+// newton on HorizonController (the bracketed secant of horizon/horizon_secant.h) against
+// Controller<4>'s newton (the safeguarded Newton iteration with L'', handing the hard case to the
+// scan): both are the minimiser of the same L(λ), so the min-max value agrees to the secant's
+// tolerance, and so does the plan.
+TEST_CASE("HorizonController newton gives Controller<P> newton's exact multiplier, on both paths",
+          "[horizon][limits][newton]") {
+  GeneratedSchedule<Example1CircleTable> schedule;
+  const Reference<double> circle;
+  std::mt19937_64 rng(21);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  for (int variant = 0; variant < 3; ++variant) {
+    const bool unlimited = variant == 0, along = variant == 2;
+    ControllerConfig<double> config = LimitedConfig();
+    if (unlimited) config.limits = InputLimits<double>{};
+    config.solver = SolverKind::kNewton;
+    Controller<4, double> fixed(config, schedule);
+    HorizonController dense(config, schedule, 4, HorizonPath::kDense);
+    HorizonController sparse(config, schedule, 4, HorizonPath::kSparse);
+    REQUIRE(dense.ok());
+    REQUIRE(sparse.ok());
+    double worst_cost = 0, worst_u = 0, worst_sparse = 0, worst_hard_cost = 0, worst_hard_u = 0;
+    long evaluations = 0, fixed_evaluations = 0;
+    int at_infinity = 0, lower_bound = 0, near_pole_outcomes = 0, limited = 0, status_mismatch = 0;
+    for (int t = 0; t < 200; ++t) {
+      const ReferenceSample<double> ref = circle.Sample(0.1 * t, config.vehicle.wheelbase_m);
+      // States near the path (small λ*) and far from it (the limits active, λ* large).
+      const double size = t % 2 == 0 ? 0.05 : 0.5;
+      const StateVector<double> x(size * unit(rng), size * unit(rng), 2.0 * size * unit(rng));
+      const double previous = ref.steer_rad + 0.3 * unit(rng);
+      std::array<ReferenceSample<double>, 4> preview{};
+      for (int i = 0; i < 4; ++i) preview[i] = circle.Sample(0.1 * t + 0.1 * (i + 1), config.vehicle.wheelbase_m);
+      const ReferenceSample<double>* ahead = along ? preview.data() : nullptr;
+      const StepResult<4, double> expected = fixed.Step(ref, x, true, previous, true, ahead);
+      const HorizonStepResult r = dense.Step(ref, x, true, previous, ahead);
+      const HorizonStepResult q = sparse.Step(ref, x, true, previous, ahead);
+      REQUIRE(r.status == expected.status);
+      REQUIRE(q.status == expected.status);
+      REQUIRE(r.status == StepStatus::kOk);
+      // Near the pole (the trust-region hard case): Controller<4> hands the step to the saddle-point
+      // scan, exact there, when λ* − λ_low is below 1e-6 λ_low or at the lower bound; the secant
+      // stops there with the lowest L its kernel resolves. Compared apart; a minimiser that close
+      // to the pole may be the other's lower bound.
+      const auto near_pole = [](SolverStatus s) { return s == SolverStatus::kLambdaAtLowerBound; };
+      const double low = expected.solver.lambda_lower;
+      const bool hard =
+          near_pole(expected.solver.status) || near_pole(r.solver.status) || expected.solver.lambda - low < 1e-6 * low;
+      const bool both_finite = (expected.solver.status == SolverStatus::kOk || near_pole(expected.solver.status)) &&
+                               (r.solver.status == SolverStatus::kOk || near_pole(r.solver.status));
+      if (r.solver.status != expected.solver.status) {
+        near_pole_outcomes += both_finite;
+        status_mismatch += !both_finite;
+        if (!both_finite)
+          std::printf("  step %d: outcome %s, Controller<4> %s (costs %.17g, %.17g)\n", t,
+                      SolverStatusName(r.solver.status), SolverStatusName(expected.solver.status), r.solver.cost,
+                      expected.solver.cost);
+      }
+      const double dcost = std::abs(r.solver.cost - expected.solver.cost) / (1.0 + std::abs(expected.solver.cost));
+      const double du =
+          (dense.Sequence() - expected.U).lpNorm<Eigen::Infinity>() / (1.0 + expected.U.lpNorm<Eigen::Infinity>());
+      double& cost_gap = hard ? worst_hard_cost : worst_cost;
+      double& u_gap = hard ? worst_hard_u : worst_u;
+      cost_gap = std::max(cost_gap, dcost);
+      u_gap = std::max(u_gap, du);
+      lower_bound += hard;
+      worst_sparse = std::max(worst_sparse, (sparse.Sequence() - dense.Sequence()).lpNorm<Eigen::Infinity>() /
+                                                (1.0 + dense.Sequence().lpNorm<Eigen::Infinity>()));
+      evaluations += r.solver.iterations;
+      fixed_evaluations += expected.solver.iterations;
+      at_infinity += expected.solver.status == SolverStatus::kLambdaAtInfinity;
+      limited += expected.limits_active != kLimitNone;
+    }
+    std::printf(
+        "HorizonController newton p = 4%s against Controller<4> newton: 200 steps (%d limited, %d at infinity, "
+        "%d at or next to the pole, of which %d at the lower bound on one side only, %d other outcomes), worst "
+        "relative |dcost| "
+        "%.3g, worst |dU| %.3g (next to the pole %.3g, %.3g), sparse against dense %.3g; evaluations %.2f a step "
+        "(Controller<4>: %.2f)\n",
+        unlimited ? " without limits"
+        : along   ? " with limits and preview"
+                  : " with limits",
+        limited, at_infinity, lower_bound, near_pole_outcomes, status_mismatch, worst_cost, worst_u, worst_hard_cost,
+        worst_hard_u, worst_sparse, evaluations / 200.0, fixed_evaluations / 200.0);
+    CHECK(worst_cost < 1e-9);
+    CHECK(worst_u < 1e-5);
+    CHECK(worst_hard_cost < 1e-8);
+    CHECK(worst_hard_u < 1e-4);
+    CHECK(worst_sparse < 1e-4);
+    CHECK(status_mismatch == 0);
+    if (!unlimited) CHECK(limited > 20);
+  }
+}
+
 TEST_CASE("HorizonController with limits: the sparse path gives the dense path's plan at long horizons",
           "[horizon][limits][sparse]") {
   GeneratedSchedule<Example1CircleTable> schedule;

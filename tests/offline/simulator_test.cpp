@@ -239,7 +239,7 @@ TEST_CASE(
     CHECK(position_error(r.trace.back()) < 0.5 * position_error(r.trace.front()));
   }
   o.solver = SolverKind::kExact;
-  CHECK_THROWS_WITH(Simulate(s, schedule, o), Catch::Contains("runs only with the alm solver"));
+  CHECK_THROWS_WITH(Simulate(s, schedule, o), Catch::Contains("runs only with the alm and newton solvers"));
   o.solver = SolverKind::kAlm;
   // With the limits on every stage and the prediction along the path (HorizonController's QP):
   // every applied steering meets the limits, and the loop still closes.
