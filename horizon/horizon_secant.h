@@ -66,8 +66,8 @@ SecantPoint<Scalar> EvaluateSecant(Kernel& kernel, Scalar lambda_low, Scalar f2,
 ///    above it the upper end, as in SolveNewton;
 ///  - `warm_ratio` (in/out, may be null): the last λ*'s offset over λ_low, the first point.
 /// Unlike SolveNewton there is no scan to hand the step to near the pole (the hard case): the
-/// kernel's offset form (λ_low − h) + t keeps its precision there, and the answer is the point of
-/// the bracket with the lowest L. The kernel holds U at the result unless the status is
+/// answer there, as everywhere, is the evaluated point with the lowest L (re-evaluated when the
+/// kernel holds another). The kernel holds U at the result unless the status is
 /// kLambdaAtInfinity (U = 0: the caller zeroes it). `iterations` counts the evaluations; past
 /// max_evaluations the best point is returned with kMaxIterations.
 template <typename Scalar, typename Kernel>
@@ -194,7 +194,7 @@ AlmLoopResult<Scalar> RunSecantLoop(Kernel& kernel, Scalar lambda_low, Scalar f,
       return result;
     }
   }
-  result.status = converged ? SolverStatus::kOk
+  result.status = converged     ? SolverStatus::kOk
                   : lower_bound ? SolverStatus::kLambdaAtLowerBound
                                 : SolverStatus::kMaxIterations;
   result.lambda = lambda_low + best.offset;
