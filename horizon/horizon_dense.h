@@ -311,11 +311,7 @@ HorizonSolve<Scalar> SolveHorizonWith(Kernel& kernel, const HorizonModel<Scalar>
   }
   if (!prepare()) return result;
   const Scalar free_cost = FreeResponseCost(model, x);
-  bool zero_interior = limits == nullptr;  // U = 0 strictly inside every row
-  if (limits != nullptr) {
-    zero_interior = true;
-    for (int i = 0; i < limits->rows().count; ++i) zero_interior = zero_interior && limits->rows().rows[i].bound < 0;
-  }
+  const bool zero_interior = limits == nullptr || limits->rows().StrictlyAdmitsZero();
   const AlmLoopResult<Scalar> loop =
       run(zero_feasible ? model.gamma_bar * free_cost : std::numeric_limits<Scalar>::infinity(), zero_interior);
   const bool zero = loop.status == SolverStatus::kLambdaAtInfinity;  // U = 0, the kernel's U is another λ's
@@ -386,9 +382,7 @@ class DenseHorizonAlm {
   /// the QP over its rows. double only, as HorizonLimits.
   HorizonSolve<Scalar> Solve(const HorizonModel<Scalar>& model, const StateVector<Scalar>& x,
                              const AlmOptions<Scalar>& options, HorizonLimits* limits = nullptr) {
-    model_ = &model;
-    limits_ = limits != nullptr && !limits->Empty() && limits->horizon() == horizon_ ? limits : nullptr;
-    if (limits != nullptr && !limits->Empty() && (limits_ == nullptr || !std::is_same_v<Scalar, double>)) return {};
+    if (!Bind(model, limits)) return {};
     return internal::SolveHorizonAlm(*this, model, x, options, limits_,
                                      [&] { return model.horizon == horizon_ && Prepare(x); });
   }
@@ -398,9 +392,7 @@ class DenseHorizonAlm {
   HorizonSolve<Scalar> SolveSecant(const HorizonModel<Scalar>& model, const StateVector<Scalar>& x,
                                    const NewtonOptions<Scalar>& options, HorizonLimits* limits = nullptr,
                                    Scalar* warm_ratio = nullptr) {
-    model_ = &model;
-    limits_ = limits != nullptr && !limits->Empty() && limits->horizon() == horizon_ ? limits : nullptr;
-    if (limits != nullptr && !limits->Empty() && (limits_ == nullptr || !std::is_same_v<Scalar, double>)) return {};
+    if (!Bind(model, limits)) return {};
     return internal::SolveHorizonSecant(
         *this, model, x, options, limits_, [&] { return model.horizon == horizon_ && Prepare(x); }, warm_ratio);
   }
@@ -463,6 +455,14 @@ class DenseHorizonAlm {
   }
 
  private:
+  /// Binds the model and the limits of one solve; false when the limits are refused (another
+  /// horizon, or a Scalar other than double).
+  bool Bind(const HorizonModel<Scalar>& model, HorizonLimits* limits) {
+    model_ = &model;
+    limits_ = limits != nullptr && !limits->Empty() && limits->horizon() == horizon_ ? limits : nullptr;
+    return limits == nullptr || limits->Empty() || (limits_ != nullptr && std::is_same_v<Scalar, double>);
+  }
+
   // R, s, h and the group sums M_g, n_g for this model and x.
   bool Prepare(const StateVector<Scalar>& x) {
     const HorizonModel<Scalar>& m = *model_;

@@ -244,6 +244,13 @@ void SparseHorizonAlm::SolveInputs(Vector& v) {
   for (int i = 0; i < nu_; ++i) v(i) = qp_sol_[i];
 }
 
+bool SparseHorizonAlm::Bind(const HorizonModel<double>& model, HorizonLimits* limits) {
+  model_ = &model;
+  refinement_steps_ = 0;
+  limits_ = limits != nullptr && !limits->Empty() && limits->horizon() == horizon_ ? limits : nullptr;
+  return limits == nullptr || limits->Empty() || limits_ != nullptr;
+}
+
 bool SparseHorizonAlm::Solve() {
   SolveRefined(rhs_, sol_);
   for (int i = 0; i < nu_; ++i) u_(i) = sol_[i];
@@ -282,10 +289,7 @@ double SparseHorizonAlm::StateCost(double offset, double* worst_case_squared) co
 
 HorizonSolve<double> SparseHorizonAlm::Solve(const HorizonModel<double>& model, const StateVector<double>& x,
                                              const AlmOptions<double>& options, HorizonLimits* limits) {
-  model_ = &model;
-  refinement_steps_ = 0;
-  limits_ = limits != nullptr && !limits->Empty() && limits->horizon() == horizon_ ? limits : nullptr;
-  if (limits != nullptr && !limits->Empty() && limits_ == nullptr) return {};
+  if (!Bind(model, limits)) return {};
   return internal::SolveHorizonAlm(*this, model, x, options, limits_,
                                    [&] { return model.horizon == horizon_ && Prepare(x); });
 }
@@ -293,10 +297,7 @@ HorizonSolve<double> SparseHorizonAlm::Solve(const HorizonModel<double>& model, 
 HorizonSolve<double> SparseHorizonAlm::SolveSecant(const HorizonModel<double>& model, const StateVector<double>& x,
                                                    const NewtonOptions<double>& options, HorizonLimits* limits,
                                                    double* warm_ratio) {
-  model_ = &model;
-  refinement_steps_ = 0;
-  limits_ = limits != nullptr && !limits->Empty() && limits->horizon() == horizon_ ? limits : nullptr;
-  if (limits != nullptr && !limits->Empty() && limits_ == nullptr) return {};
+  if (!Bind(model, limits)) return {};
   return internal::SolveHorizonSecant(
       *this, model, x, options, limits_, [&] { return model.horizon == horizon_ && Prepare(x); }, warm_ratio);
 }

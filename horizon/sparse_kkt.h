@@ -55,6 +55,8 @@ class SparseHorizonAlm {
   }
 
  private:
+  /// Binds the model and the limits of one solve; false when the limits are for another horizon.
+  bool Bind(const HorizonModel<double>& model, HorizonLimits* limits);
   int UIndex(int step) const { return kInputDim * step; }                     // u_step, step 0…p−1
   int XIndex(int step) const { return nu_ + kStateDim * (step - 1); }         // x_step, step 1…p
   int NuIndex(int step) const { return nu_ + nx_ + kStateDim * (step - 1); }  // ν_step, step 1…p

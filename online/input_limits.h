@@ -99,6 +99,13 @@ struct InputRowSet {
       if (rows[i].bound > Scalar(0)) return false;
     return true;
   }
+  /// True if U = 0 is strictly inside every row (every bound < 0): then the sign of L' as
+  /// λ → ∞ is that of its leading coefficient.
+  bool StrictlyAdmitsZero() const {
+    for (int i = 0; i < count; ++i)
+      if (!(rows[i].bound < Scalar(0))) return false;
+    return true;
+  }
 
   void Add(int index, Scalar coefficient, Scalar bound, LimitFlag flag) {
     Add2(index, coefficient, index, 0, bound, flag);

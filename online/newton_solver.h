@@ -153,11 +153,7 @@ SolverResult<P, Scalar> SolveNewton(const Prediction<P, Scalar>& prediction, con
 
   // The λ → ∞ slope: U = 0 strictly inside the limits (every bound < 0) and a negative leading
   // coefficient mean L' < 0 everywhere.
-  bool zero_interior = rows == nullptr;
-  if (rows != nullptr) {
-    zero_interior = true;
-    for (int i = 0; i < rows->count; ++i) zero_interior = zero_interior && rows->rows[i].bound < Scalar(0);
-  }
+  const bool zero_interior = rows == nullptr || rows->StrictlyAdmitsZero();
   {
     Scalar state_term = 0, input_term = 0;
     kernel.AsymptoticTerms(&state_term, &input_term);
