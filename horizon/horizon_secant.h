@@ -29,10 +29,9 @@ SecantPoint<Scalar> EvaluateSecant(Kernel& kernel, Scalar lambda_low, Scalar f2,
   using std::sqrt;
   SecantPoint<Scalar> p;
   p.offset = offset;
-  Scalar constraint = 0;
-  p.status = EvaluateAlmIterate(kernel, lambda_low, f2, offset, &p.value, &constraint);
+  Scalar constraint = 0, u2 = 0, y2 = 0;
+  p.status = EvaluateAlmIterate(kernel, lambda_low, f2, offset, &p.value, &constraint, &u2, &y2);
   if (!p.usable()) return p;
-  const Scalar u2 = kernel.InputSquaredNorm(), y2 = constraint + f2 * u2;
   p.slope = -constraint;
   if (u2 > Scalar(0) && y2 > Scalar(0)) p.psi = Scalar(1) / sqrt(y2) - Scalar(1) / sqrt(f2 * u2);
   return p;

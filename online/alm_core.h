@@ -77,16 +77,18 @@ namespace internal {
 
 /// One iterate of the ALM loop at λ = λ_low + t: the kernel factorised and solved there, the
 /// Lagrangian L = f²λ‖U‖² + ‖U‖²_Q + (the state cost) into `cost` and c = ‖Y‖² − f²‖U‖² into
-/// `constraint`.
+/// `constraint`; ‖U‖² and ‖Y‖² into `input_squared` and `worst_squared` where not null.
 template <typename Scalar, typename Kernel>
 SolverStatus EvaluateAlmIterate(Kernel& kernel, Scalar lambda_low, Scalar f2, Scalar t, Scalar* cost,
-                                Scalar* constraint) {
+                                Scalar* constraint, Scalar* input_squared = nullptr, Scalar* worst_squared = nullptr) {
   const Scalar lambda = lambda_low + t;
   if (!kernel.Factor(t, lambda * f2)) return SolverStatus::kSingular;
   if (!kernel.Solve()) return SolverStatus::kLimitsFailed;
   const Scalar u2 = kernel.InputSquaredNorm();
   Scalar y2 = 0;
   *cost = f2 * lambda * u2 + kernel.InputWeightCost() + kernel.StateCost(t, &y2);
+  if (input_squared != nullptr) *input_squared = u2;
+  if (worst_squared != nullptr) *worst_squared = y2;
   *constraint = y2 - f2 * u2;
   if (!kernel.Finite() || !std::isfinite(*cost) || !std::isfinite(*constraint)) return SolverStatus::kNonFinite;
   return SolverStatus::kOk;
