@@ -548,7 +548,7 @@ void PrintCarReport() {
       HorizonController::kSparseFrom);
   std::printf("%-34s %11s %11s %8s %8s %8s %10s   %s\n", "solver, states, N", "median", "p99", "iter med", "iter p99",
               "limited", "QP changes", "target (N = 40)");
-  for (SolverKind solver : {SolverKind::kAlm, SolverKind::kNewton})
+  for (SolverKind solver : {SolverKind::kAlm, SolverKind::kNewton}) {
     for (const char* states : {"loop", "off"}) {
       for (int n : kLimitedHorizons) {
         const std::string key =
@@ -570,6 +570,7 @@ void PrintCarReport() {
                     car_qp_changes[key] / static_cast<double>(e.size()), target.c_str());
       }
     }
+  }
   std::printf(
       "(off the path: each closed-loop state plus up to 0.5 m, 0.5 m and 0.25 rad; QP changes: active-set "
       "changes per step, summed over its ALM iterations)\n");
