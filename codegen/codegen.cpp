@@ -233,8 +233,6 @@ std::string GenerateControllerHeader(const Scenario& scenario, const Table& tabl
     << " (docs/tracking.md, \"Dropout rules\").\n"
     << "  static constexpr almmpc::DropoutRule kDropoutRule = static_cast<almmpc::DropoutRule>("
     << static_cast<int>(scenario.dropout_rule) << ");  // " << DropoutRuleName(scenario.dropout_rule) << "\n"
-    << "  /// The scenario's join_distance_m: the position error is capped at it (almmpc::JoinError); 0: none.\n"
-    << "  static constexpr Scalar kJoinDistanceM = " << Number(scenario.join_distance_m, sc) << ";\n\n"
     << "  static almmpc::ControllerConfig<Scalar> Config() {\n"
     << "    almmpc::ControllerConfig<Scalar> c;\n";
   WriteConfigFields(config, sc, &o);

@@ -51,7 +51,7 @@ void HorizonController::Solve(const ReferenceSample<double>& ref, const StateVec
                               HorizonStepResult* out) {
   HorizonStepResult& result = *out;
   sequence_.setZero();
-  StateVector<double> error = measured_error;
+  StateVector<double> error = JoinError(measured_error, config_.join_distance_m);
   const SlipFeedforward<double> ff = internal::ApplySlip(config_, ok(), ref, &error);
   result.steer_feedforward_rad = ff.steer_rad;
   result.heading_offset_rad = ff.heading_rad;

@@ -31,7 +31,7 @@ inline const char* HorizonPathName(HorizonPath path) { return EnumName(path, kHo
 enum class HorizonControllerStatus : std::uint8_t {
   kOk = 0,
   kHorizonOutOfRange = 1,  ///< the horizon is outside [1, kMaxHorizon]: nothing was allocated.
-  kInvalidConfig = 2,      ///< IsValid() fails, or another solver than alm, or the observer.
+  kInvalidConfig = 2,      ///< IsValid() fails, or another solver than alm and newton, or the observer.
 };
 
 inline constexpr std::array<const char*, 3> kHorizonControllerStatusNames{"ok", "horizon-out-of-range",

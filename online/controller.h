@@ -37,6 +37,9 @@ struct ControllerConfig {
   Scalar gamma_bar{Scalar(0.9)};                                 ///< γ̄ = E{γ(k)}.
   Scalar quantizer_error_bound{1};                               ///< Δ_u (units of u).
   Scalar quantizer_range{10};                                    ///< M_u (units of u).
+  /// The step caps the measured position error at this length, direction and heading error kept
+  /// (JoinError, online/model.h; the scenario's `join_distance_m`); 0 (the default): no cap.
+  Scalar join_distance_m{0};
   SolverKind solver{SolverKind::kAlm};
   /// The min-max guards against the quantisation of the transmitted first input only
   /// (PredictionWeights::first_input_only; the scenario's quantizer.uncertainty "first"); false by
@@ -59,8 +62,8 @@ struct ControllerConfig {
     bool ok = isfinite(vehicle.wheelbase_m) && vehicle.wheelbase_m > Scalar(0) && isfinite(vehicle.sample_time_s) &&
               vehicle.sample_time_s > Scalar(0) && GammaBarInRange(gamma_bar) && isfinite(quantizer_error_bound) &&
               quantizer_error_bound >= Scalar(0) && isfinite(quantizer_range) && quantizer_range > Scalar(0) &&
-              alm.IsValid() && exact.IsValid() && newton.IsValid() && limits.IsValid() && slip.IsValid() &&
-              observer.IsValid();
+              join_distance_m >= Scalar(0) && alm.IsValid() && exact.IsValid() && newton.IsValid() &&
+              limits.IsValid() && slip.IsValid() && observer.IsValid();
     for (int i = 0; i < 3; ++i) ok = ok && isfinite(q1_diag(i)) && q1_diag(i) >= Scalar(0);
     for (int i = 0; i < 2; ++i) ok = ok && isfinite(q2_diag(i)) && q2_diag(i) > Scalar(0);
     const bool known_solver = solver == SolverKind::kAlm || solver == SolverKind::kExact ||
@@ -402,7 +405,7 @@ class Controller {
                              bool measurement_ok, Scalar previous_steer_rad = std::numeric_limits<Scalar>::quiet_NaN(),
                              bool measured = true, const ReferenceSample<Scalar>* preview = nullptr) {
     StepResult<P, Scalar> result;
-    StateVector<Scalar> error = measured_error;
+    StateVector<Scalar> error = JoinError(measured_error, config_.join_distance_m);
     SlipFeedforward<Scalar> ff = internal::ApplySlip(config_, config_valid_, ref, &error);
     const bool observing = config_valid_ && config_.observer.enabled;
     const bool innovation = observing && measurement_ok && measured && internal::AllFinite(error);

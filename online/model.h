@@ -109,7 +109,8 @@ Scalar UnwrapNear(Scalar angle_rad, Scalar hint_rad) {
   return hint_rad + WrapAngle(angle_rad - hint_rad);
 }
 
-/// The error the controller steps on far from its reference (scenario key `join_distance_m`,
+/// The error the controller steps on far from its reference (ControllerConfig::join_distance_m, applied
+/// by Controller<P>::Step and HorizonController::Step; scenario key `join_distance_m`,
 /// docs/tracking.md "Joining from off the path"): a position error longer than `join_distance_m`
 /// is scaled to that length, its direction and the heading error kept, so that the controller
 /// approaches as it would from that distance, where its linearisation about the reference still

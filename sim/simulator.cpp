@@ -346,10 +346,9 @@ SimulationResult SimulateFixed(const Scenario& s, Schedule<Scalar>& schedule, co
       s, o,
       [&](const ReferenceSample<double>& ref, const StateVector<double>& x, bool ok, double previous_steer_rad,
           bool measured, const ReferenceSample<double>* ahead) {
-        const StateVector<double> stepped = JoinError(x, s.join_distance_m);
         if (ahead != nullptr)
           for (int i = 0; i < P; ++i) preview[i] = CastSample<Scalar>(ahead[i]);
-        last = CastStepResult<double>(controller.Step(CastSample<Scalar>(ref), stepped.cast<Scalar>().eval(), ok,
+        last = CastStepResult<double>(controller.Step(CastSample<Scalar>(ref), x.cast<Scalar>().eval(), ok,
                                                       static_cast<Scalar>(previous_steer_rad), measured,
                                                       ahead != nullptr ? preview.data() : nullptr));
         return last;
@@ -522,9 +521,7 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
   return SimulateWith(
       scenario, options,
       [&](const auto& ref, const auto& x, bool ok, double previous_steer_rad, bool,
-          const ReferenceSample<double>* ahead) {
-        return controller.Step(ref, JoinError(x, scenario.join_distance_m), ok, previous_steer_rad, ahead);
-      },
+          const ReferenceSample<double>* ahead) { return controller.Step(ref, x, ok, previous_steer_rad, ahead); },
       [&]() -> const Eigen::VectorXd& { return controller.Sequence(); }, true, &predictor, config.slip,
       scenario.dropout_rule);
 }

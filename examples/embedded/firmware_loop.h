@@ -58,7 +58,6 @@ class FirmwareLoop {
     const bool known = Estimate(now, x_m, y_m, heading_rad, measured, &error);
     error = almmpc::PredictedError(firmware_.predictor, config_.slip, Route::kWheelbaseM, now, ref, error,
                                    observer_heading_);
-    error = almmpc::JoinError(error, Firmware::kJoinDistanceM);
     // With the scenario's preview: the reference at the horizon's samples after ref's own.
     const almmpc::ReferenceSample<Scalar>* ahead = nullptr;
     if constexpr (Firmware::kPreview) {

@@ -676,6 +676,7 @@ ControllerConfig<double> ControllerConfigFromScenario(const Scenario& s, SolverK
   c.gamma_bar = s.success_probability;
   c.quantizer_error_bound = s.error_bound;
   c.quantizer_range = s.range;
+  c.join_distance_m = s.join_distance_m;
   c.solver = solver;
   c.alm = s.alm;
   c.limits = s.limits;

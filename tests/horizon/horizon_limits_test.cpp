@@ -194,12 +194,31 @@ ControllerConfig<double> LimitedConfig() {
   return config;
 }
 
+// One random step of Example 1's circle for the HorizonController tests: the reference at t·T, a
+// state of the given size (heading twice it), a previous steering off the reference by up to
+// 0.3 rad and the p = 4 samples ahead.
+struct RandomStep {
+  ReferenceSample<double> ref;
+  StateVector<double> x;
+  double previous = 0;
+  std::array<ReferenceSample<double>, 4> preview{};
+};
+
+RandomStep DrawStep(const Reference<double>& circle, double wheelbase, int t, double size, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  RandomStep s;
+  s.ref = circle.Sample(0.1 * t, wheelbase);
+  s.x = StateVector<double>(size * unit(rng), size * unit(rng), 2.0 * size * unit(rng));
+  s.previous = s.ref.steer_rad + 0.3 * unit(rng);
+  for (int i = 0; i < 4; ++i) s.preview[i] = circle.Sample(0.1 * t + 0.1 * (i + 1), wheelbase);
+  return s;
+}
+
 TEST_CASE("HorizonController with limits gives Controller<P>'s step, on both paths, held and with preview",
           "[horizon][limits][controller]") {
   GeneratedSchedule<Example1CircleTable> schedule;
   const Reference<double> circle;
   std::mt19937_64 rng(8);
-  std::uniform_real_distribution<double> unit(-1.0, 1.0);
   for (int variant = 0; variant < 3; ++variant) {
     const bool first = variant == 1, along = variant == 2;
     ControllerConfig<double> config = LimitedConfig();
@@ -212,12 +231,11 @@ TEST_CASE("HorizonController with limits gives Controller<P>'s step, on both pat
     double worst = 0, worst_sparse = 0;
     int limited = 0, projected_mismatch = 0, bifurcations = 0;
     for (int t = 0; t < 200; ++t) {
-      const ReferenceSample<double> ref = circle.Sample(0.1 * t, config.vehicle.wheelbase_m);
-      const StateVector<double> x(0.4 * unit(rng), 0.4 * unit(rng), 0.8 * unit(rng));
-      const double previous = ref.steer_rad + 0.3 * unit(rng);
-      std::array<ReferenceSample<double>, 4> preview{};
-      for (int i = 0; i < 4; ++i) preview[i] = circle.Sample(0.1 * t + 0.1 * (i + 1), config.vehicle.wheelbase_m);
-      const ReferenceSample<double>* ahead = along ? preview.data() : nullptr;
+      const RandomStep step = DrawStep(circle, config.vehicle.wheelbase_m, t, 0.4, rng);
+      const ReferenceSample<double>& ref = step.ref;
+      const StateVector<double>& x = step.x;
+      const double previous = step.previous;
+      const ReferenceSample<double>* ahead = along ? step.preview.data() : nullptr;
       const StepResult<4, double> expected = fixed.Step(ref, x, true, previous, true, ahead);
       // Each path solves (36) by another factorisation (the fixed kernel an LDLᵀ, the dense path a
       // Cholesky, the sparse path the KKT system), so their rounding differs by about ε·cond(36)
@@ -270,7 +288,6 @@ TEST_CASE("HorizonController newton gives Controller<P> newton's exact multiplie
   GeneratedSchedule<Example1CircleTable> schedule;
   const Reference<double> circle;
   std::mt19937_64 rng(21);
-  std::uniform_real_distribution<double> unit(-1.0, 1.0);
   for (int variant = 0; variant < 3; ++variant) {
     const bool unlimited = variant == 0, along = variant == 2;
     ControllerConfig<double> config = LimitedConfig();
@@ -285,14 +302,12 @@ TEST_CASE("HorizonController newton gives Controller<P> newton's exact multiplie
     long evaluations = 0, fixed_evaluations = 0;
     int at_infinity = 0, lower_bound = 0, near_pole_outcomes = 0, limited = 0, status_mismatch = 0;
     for (int t = 0; t < 200; ++t) {
-      const ReferenceSample<double> ref = circle.Sample(0.1 * t, config.vehicle.wheelbase_m);
       // States near the path (small λ*) and far from it (the limits active, λ* large).
-      const double size = t % 2 == 0 ? 0.05 : 0.5;
-      const StateVector<double> x(size * unit(rng), size * unit(rng), 2.0 * size * unit(rng));
-      const double previous = ref.steer_rad + 0.3 * unit(rng);
-      std::array<ReferenceSample<double>, 4> preview{};
-      for (int i = 0; i < 4; ++i) preview[i] = circle.Sample(0.1 * t + 0.1 * (i + 1), config.vehicle.wheelbase_m);
-      const ReferenceSample<double>* ahead = along ? preview.data() : nullptr;
+      const RandomStep step = DrawStep(circle, config.vehicle.wheelbase_m, t, t % 2 == 0 ? 0.05 : 0.5, rng);
+      const ReferenceSample<double>& ref = step.ref;
+      const StateVector<double>& x = step.x;
+      const double previous = step.previous;
+      const ReferenceSample<double>* ahead = along ? step.preview.data() : nullptr;
       const StepResult<4, double> expected = fixed.Step(ref, x, true, previous, true, ahead);
       const HorizonStepResult r = dense.Step(ref, x, true, previous, ahead);
       const HorizonStepResult q = sparse.Step(ref, x, true, previous, ahead);
@@ -399,6 +414,50 @@ TEST_CASE("HorizonController with limits: the sparse path gives the dense path's
       CHECK(bifurcations <= 2);
       CHECK(worst_violation < 1e-9);
     }
+  }
+}
+
+// ControllerConfig::join_distance_m: both controllers cap the measured error inside Step (a user who
+// embeds Controller<P> gets the cap with the configuration), and the step is the one on the error
+// capped beforehand; a negative or NaN distance is an invalid configuration.
+TEST_CASE("join_distance_m caps the error inside Step, on Controller<P> and HorizonController", "[join][controller]") {
+  GeneratedSchedule<Example1CircleTable> schedule;
+  const Reference<double> circle;
+  std::mt19937_64 rng(5);
+  const double cap = 0.3;
+  ControllerConfig<double> plain = LimitedConfig();
+  ControllerConfig<double> capped = plain;
+  capped.join_distance_m = cap;
+  Controller<4, double> fixed(capped, schedule), fixed_plain(plain, schedule);
+  HorizonController horizon(capped, schedule, 4), horizon_plain(plain, schedule, 4);
+  REQUIRE(horizon.ok());
+  int capped_steps = 0;
+  for (int t = 0; t < 100; ++t) {
+    const RandomStep step = DrawStep(circle, plain.vehicle.wheelbase_m, t, 0.5, rng);
+    const StateVector<double> joined = JoinError(step.x, cap);
+    if (joined.head<2>().norm() < step.x.head<2>().norm()) ++capped_steps;
+    const StepResult<4, double> a = fixed.Step(step.ref, step.x, true, step.previous);
+    const StepResult<4, double> b = fixed_plain.Step(step.ref, joined, true, step.previous);
+    CHECK(a.status == b.status);
+    CHECK(a.U == b.U);
+    CHECK(a.u_quantized == b.u_quantized);
+    const HorizonStepResult c = horizon.Step(step.ref, step.x, true, step.previous);
+    const Eigen::VectorXd sequence = horizon.Sequence();
+    const HorizonStepResult d = horizon_plain.Step(step.ref, joined, true, step.previous);
+    CHECK(c.status == d.status);
+    CHECK(sequence == horizon_plain.Sequence());
+    CHECK(c.u_quantized == d.u_quantized);
+  }
+  CHECK(capped_steps > 50);
+  for (const double bad : {-1.0, std::numeric_limits<double>::quiet_NaN()}) {
+    ControllerConfig<double> invalid = plain;
+    invalid.join_distance_m = bad;
+    CHECK_FALSE(invalid.IsValid());
+    CHECK(HorizonController(invalid, schedule, 4).status() == HorizonControllerStatus::kInvalidConfig);
+    Controller<4, double> refused(invalid, schedule);
+    CHECK(
+        refused.Step(circle.Sample(0.0, plain.vehicle.wheelbase_m), StateVector<double>(1.0, 0.0, 0.0), true).status ==
+        StepStatus::kInvalidConfig);
   }
 }
 
