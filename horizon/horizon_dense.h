@@ -459,7 +459,7 @@ class DenseHorizonAlm {
   /// horizon, or a Scalar other than double).
   bool Bind(const HorizonModel<Scalar>& model, HorizonLimits* limits) {
     model_ = &model;
-    limits_ = limits != nullptr && !limits->Empty() && limits->horizon() == horizon_ ? limits : nullptr;
+    limits_ = HorizonLimits::For(limits, horizon_);
     return limits == nullptr || limits->Empty() || (limits_ != nullptr && std::is_same_v<Scalar, double>);
   }
 

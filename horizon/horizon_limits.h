@@ -43,6 +43,12 @@ class HorizonLimits {
 
   explicit HorizonLimits(int horizon);
 
+  /// The limits a solve on `horizon` stages applies: `limits` when it has rows for that horizon,
+  /// else nullptr (none given, empty, or built for another horizon).
+  static HorizonLimits* For(HorizonLimits* limits, int horizon) {
+    return limits != nullptr && !limits->Empty() && limits->horizon() == horizon ? limits : nullptr;
+  }
+
   int horizon() const { return horizon_; }
   const Rows& rows() const { return rows_; }
   bool Empty() const { return rows_.Empty(); }

@@ -247,7 +247,7 @@ void SparseHorizonAlm::SolveInputs(Vector& v) {
 bool SparseHorizonAlm::Bind(const HorizonModel<double>& model, HorizonLimits* limits) {
   model_ = &model;
   refinement_steps_ = 0;
-  limits_ = limits != nullptr && !limits->Empty() && limits->horizon() == horizon_ ? limits : nullptr;
+  limits_ = HorizonLimits::For(limits, horizon_);
   return limits == nullptr || limits->Empty() || limits_ != nullptr;
 }
 
