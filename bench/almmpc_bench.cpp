@@ -170,7 +170,7 @@ void BM_CarStep(benchmark::State& state, const std::string& key, SolverKind solv
 }
 
 // The step at a long horizon with the limits on every stage: HorizonController (alm with the
-// bracket, or newton: the bracketed secant; without the slip observer, which runs on Controller<P> only) on car-loop's
+// bracket, or newton: the bracketed Newton iteration on psi; without the slip observer, which runs on Controller<P> only) on car-loop's
 // states, as the closed loop met them (`offset` 0) or pushed off the path by up to `offset` m and
 // offset/2 rad (the limits active on most steps).
 std::map<std::string, int> car_qp_changes;  // per benchmark: the QP's active-set changes, summed
@@ -544,7 +544,7 @@ void PrintCarReport() {
   }
   std::printf(
       "\nstep against the horizon N with the limits on every stage, car-loop (HorizonController: alm with the "
-      "bracket, newton by the bracketed secant; dense below N = %d, sparse from it):\n",
+      "bracket, newton by the bracketed Newton iteration on psi; dense below N = %d, sparse from it):\n",
       HorizonController::kSparseFrom);
   std::printf("%-34s %11s %11s %8s %8s %8s %10s   %s\n", "solver, states, N", "median", "p99", "iter med", "iter p99",
               "limited", "QP changes", "target (N = 40)");

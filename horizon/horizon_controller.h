@@ -51,8 +51,8 @@ using HorizonStepResult = StepOutcome<double>;
 /// is kHorizonOutOfRange). Step never throws, never allocates and never returns NaN (statuses
 /// and fallbacks as Controller::Step; a controller that is not ok() steps kInvalidConfig with the
 /// zero correction). Two solvers run here: `alm` (Algorithm 1, either safeguard; `bracket` is the
-/// one that an active limit cannot trap) and `newton`, the exact multiplier by the bracketed secant
-/// of horizon/horizon_secant.h (RunSecantLoop: config.newton's bounds, warm-started from the last
+/// one that an active limit cannot trap) and `newton`, the exact multiplier by the bracketed Newton
+/// iteration on ψ of horizon/horizon_secant.h (RunSecantLoop: config.newton's bounds, warm-started from the last
 /// step's λ*). A configuration with another solver, or with the slip observer, is kInvalidConfig
 /// (the exact, structured and nominal solvers and the observer are in Controller<P>). With config.limits every stage carries the limits' rows (HorizonLimits, the QP
 /// warm-started from the last solve's active set), as in Controller<P>, and the transmitted input

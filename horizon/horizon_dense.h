@@ -370,6 +370,8 @@ class DenseHorizonAlm {
         u_(nu_),
         column_(nu_),
         state_(nc_),
+        g_(nu_),
+        z_(nu_),
         factor_(nu_, nu_) {
     for (auto& m : m_) m.resize(nu_, nu_);
     for (auto& n : n_) n.resize(nu_);
@@ -453,6 +455,39 @@ class DenseHorizonAlm {
   void AsymptoticTerms(Scalar* state_term, Scalar* input_term) {
     HorizonAsymptoticTerms(*model_, x0_, state_, column_, state_term, input_term);
   }
+  /// L''(λ) and d‖U‖²/dλ at the point of the last Factor and Solve (λ = λ_low + offset), with the
+  /// limits' active set held (as CondensedAlmKernel::Derivatives): g = f²U − Σ_j r_j²β_j R_jᵀ,
+  /// z = M⁻¹g projected on the active rows, L'' = 2[Σ_j r_j²β_j²/(λ − h_j) − gᵀz], d‖U‖²/dλ = −2Uᵀz.
+  /// One more solve on the held factor. False when the active rows' small system does not factor.
+  bool Derivatives(Scalar f2, Scalar offset, Scalar* curvature, Scalar* input_norm_rate) {
+    Scalar pole_terms = 0;
+    for (int j = 0; j < nc_; ++j) {
+      const Scalar gap = (model_->lambda_low - h_(j)) + offset;
+      const Scalar ratio = h_(j) / gap;
+      state_(j) = ratio * ratio * beta_(j);
+      pole_terms += state_(j) * beta_(j) / gap;
+    }
+    g_ = f2 * u_;
+    g_.noalias() -= r_.transpose() * state_;
+    z_ = g_;
+    internal::CholeskySolveInPlace(factor_, z_);
+    if constexpr (std::is_same_v<Scalar, double>) {
+      if (limits_ != nullptr && !limits_->ProjectOnActive(&z_)) return false;
+    }
+    *curvature = Scalar(2) * (pole_terms - g_.dot(z_));
+    *input_norm_rate = Scalar(-2) * u_.dot(z_);
+    return std::isfinite(*curvature) && std::isfinite(*input_norm_rate);
+  }
+  /// U moved to first order along dU/dλ = −z (of the last Derivatives) by `step` in λ; false (U
+  /// kept) when that would leave a row of the limits (U(λ) has a kink there). β is not moved.
+  bool StepInputs(Scalar step) {
+    column_ = u_ - step * z_;
+    if constexpr (std::is_same_v<Scalar, double>) {
+      if (limits_ != nullptr && !limits_->Admits(column_, u_)) return false;
+    }
+    u_ = column_;
+    return true;
+  }
 
  private:
   /// Binds the model and the limits of one solve; false when the limits are refused (another
@@ -505,7 +540,7 @@ class DenseHorizonAlm {
   const HorizonModel<Scalar>* model_{nullptr};
   HorizonLimits* limits_{nullptr};
   Matrix r_;
-  Vector s_, h_, beta_, rhs_, u_, column_, state_;
+  Vector s_, h_, beta_, rhs_, u_, column_, state_, g_, z_;
   std::array<Matrix, kGroups> m_;
   std::array<Vector, kGroups> n_;
   std::array<Scalar, kGroups> group_h_{};

@@ -39,4 +39,14 @@ void HorizonLimits::BeginStep(const InputLimits<double>& limits, const Vector& s
   warm_count_ = kept;
 }
 
+bool HorizonLimits::ProjectOnActive(Vector* z) {
+  const int q = result_.active_count;
+  if (q == 0) return true;
+  if (!internal::FactorActiveSchur(rows_, result_.active, q, work_.g_inv_c, &work_.s)) return false;
+  for (int k = 0; k < q; ++k) mu_(k) = rows_.Apply(result_.active[k], *z);
+  internal::CholeskySolveInPlace(work_.s, mu_, q);
+  for (int k = 0; k < q; ++k) z->noalias() -= mu_(k) * work_.g_inv_c.col(k);
+  return true;
+}
+
 }  // namespace almmpc

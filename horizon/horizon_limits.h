@@ -3,6 +3,7 @@
 // construction, warm-started from the active set of its last solve.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <limits>
 #include <vector>
@@ -63,6 +64,16 @@ class HorizonLimits {
   /// G⁻¹v. On return *u is the minimiser over the rows when the status is QpSolved.
   template <typename SolveG>
   const HorizonQpResult& Refine(SolveG&& solve_g, Vector* u);
+
+  /// After a solved Refine, the direction of U(λ) with its active set A held: on entry *z = G⁻¹g,
+  /// on return z − G⁻¹C_Aᵀ(C_A G⁻¹C_Aᵀ)⁻¹C_A z, which satisfies C_A z = 0 (from the columns G⁻¹c of
+  /// the last Refine). Unchanged when no row is active; false when C_A G⁻¹C_Aᵀ does not factor.
+  bool ProjectOnActive(Vector* z);
+  /// Whether `moved` meets every row as well as `from` does, to rounding (64 ε of the terms).
+  bool Admits(const Vector& moved, const Vector& from) const {
+    const double slack = 64.0 * std::numeric_limits<double>::epsilon() * (1.0 + moved.lpNorm<Eigen::Infinity>());
+    return rows_.MaxViolation(moved) <= std::max(0.0, rows_.MaxViolation(from)) + slack;
+  }
 
   /// The LimitFlag bits of the rows U meets with equality.
   std::uint8_t ActiveFlags(const Vector& u) const { return rows_.ActiveFlags(u); }

@@ -1,9 +1,12 @@
 // almmpc — the exact multiplier on the runtime-horizon kernels (`newton` on HorizonController): a
-// bracketed secant iteration on the secular function ψ(λ) = 1/‖Y‖ − 1/(f‖U‖), which needs only
-// what Algorithm 1's kernel gives (U, ‖U‖², ‖Y‖² and L at one λ), not L''.
+// bracketed Newton iteration on the secular function ψ(λ) = 1/‖Y‖ − 1/(f‖U‖), with ψ' from the
+// kernel's L'' (one more solve on the held factor), falling back to the secant of ψ between the
+// bracket's ends; a kernel without Derivatives gets the secant alone.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
+#include <concepts>
 #include <limits>
 
 #include "online/alm_core.h"
@@ -13,7 +16,8 @@ namespace almmpc {
 
 namespace internal {
 
-/// One point of the secant search: L, L' = f²‖U‖² − ‖Y‖² and ψ (NaN where U = 0 or Y = 0).
+/// One point of the search: L, L' = f²‖U‖² − ‖Y‖², ψ (NaN where U = 0 or Y = 0) and ψ' (0 where
+/// the kernel has no Derivatives or they failed).
 template <typename Scalar>
 struct SecantPoint {
   SolverStatus status{SolverStatus::kInvalidProblem};
@@ -21,7 +25,16 @@ struct SecantPoint {
   Scalar value{0};
   Scalar slope{0};
   Scalar psi{std::numeric_limits<Scalar>::quiet_NaN()};
+  Scalar psi_rate{0};
   bool usable() const { return status == SolverStatus::kOk; }
+};
+
+/// A kernel with L'' and d‖U‖²/dλ at its last point, and U moved along dU/dλ (DenseHorizonAlm,
+/// SparseHorizonAlm).
+template <typename Kernel, typename Scalar>
+concept HasDerivatives = requires(Kernel& k, Scalar s, Scalar* p) {
+  { k.Derivatives(s, s, p, p) } -> std::convertible_to<bool>;
+  { k.StepInputs(s) } -> std::convertible_to<bool>;
 };
 
 template <typename Scalar, typename Kernel>
@@ -33,7 +46,18 @@ SecantPoint<Scalar> EvaluateSecant(Kernel& kernel, Scalar lambda_low, Scalar f2,
   p.status = EvaluateAlmIterate(kernel, lambda_low, f2, offset, &p.value, &constraint, &u2, &y2);
   if (!p.usable()) return p;
   p.slope = -constraint;
-  if (u2 > Scalar(0) && y2 > Scalar(0)) p.psi = Scalar(1) / sqrt(y2) - Scalar(1) / sqrt(f2 * u2);
+  if (!(u2 > Scalar(0) && y2 > Scalar(0))) return p;
+  const Scalar fu = sqrt(f2 * u2), y = sqrt(y2);
+  p.psi = Scalar(1) / y - Scalar(1) / fu;
+  if constexpr (HasDerivatives<Kernel, Scalar>) {
+    // As EvaluateNewton (online/newton_solver.h): d‖Y‖²/dλ = f² d‖U‖²/dλ − L''.
+    Scalar curvature = 0, u2_rate = 0;
+    if (kernel.Derivatives(f2, offset, &curvature, &u2_rate)) {
+      const Scalar y2_rate = f2 * u2_rate - curvature;
+      p.psi_rate = -y2_rate / (Scalar(2) * y2 * y) + f2 * u2_rate / (Scalar(2) * fu * fu * fu);
+      if (!std::isfinite(p.psi) || !std::isfinite(p.psi_rate)) p.psi_rate = 0;
+    }
+  }
   return p;
 }
 
@@ -45,12 +69,20 @@ SecantPoint<Scalar> EvaluateSecant(Kernel& kernel, Scalar lambda_low, Scalar f2,
 ///  - L is unimodal on λ > λ_low (docs/controller.md, "The exact multiplier"), so the sign of
 ///    L' = f²‖U‖² − ‖Y‖² at any λ brackets λ*: offsets t = λ − λ_low with L'(lo) < 0 ≤ L'(hi);
 ///  - ψ has the sign of L' and is nearly linear in λ near the pole (‖Y‖ ~ 1/(λ − λ_low)) and as
-///    λ → ∞ (‖Y‖, f‖U‖ ~ 1/λ), so the next offset is the secant (regula falsi) of ψ between the
-///    bracket's ends, its kept end's ψ halved when one end is kept twice (the Illinois rule), or the
-///    geometric midpoint √(lo·hi) when ψ is unknown at an end or the secant falls outside;
-///  - while one end is open, the step goes outwards (or towards the pole) by a factor 16, squared
-///    at every further step up to 2¹⁶, so that λ → ∞ is reached in a few evaluations;
-///  - converged when a secant step moves the offset λ − λ_low by at most relative_tolerance of
+///    λ → ∞ (‖Y‖, f‖U‖ ~ 1/λ), so the next offset is Newton's on ψ, with ψ' from the kernel's L''
+///    (Kernel::Derivatives, the limits' active set held), as SolveNewton's;
+///  - a Newton step that leaves the bracket, has no ψ', or does not halve the step before the last
+///    (rtsafe's rule: ψ has kinks where the active set changes) is replaced by the secant (regula
+///    falsi) of ψ between the bracket's ends, its kept end's ψ halved when one end is kept twice
+///    (the Illinois rule), or the geometric midpoint √(lo·hi) when ψ is unknown at an end or the
+///    secant falls outside;
+///  - while one end is open, that replacement goes outwards (or towards the pole) by a factor 16,
+///    squared at every further step up to 2¹⁶, so that λ → ∞ is reached in a few evaluations;
+///  - a Newton step of at most √relative_tolerance of the offset, inside the bracket, ends the
+///    search applied to first order (U += step·dU/dλ, as SolveNewton's last step), unless that U
+///    would leave a row of the limits: U is then accurate to about step². L is the quadratic
+///    model's minimum, L + step·L'/2 (L' = −L''·step there), accurate to about step³;
+///  - converged when a Newton or secant step moves the offset λ − λ_low by at most relative_tolerance of
 ///    it, or the bracket is that narrow (relative to the offset, not to λ: near the pole U changes
 ///    on the scale of the offset); L' ≥ 0 at the lowest offset is the lower-bound outcome, L' < 0 at the highest the
 ///    limit λ → ∞, whose value `limit` (γ̄‖Φx‖²_{Q_w} when U = 0 meets the limits, else ∞) also
@@ -101,7 +133,9 @@ AlmLoopResult<Scalar> RunSecantLoop(Kernel& kernel, Scalar lambda_low, Scalar f,
   }
 
   Scalar lo = 0, hi = inf, psi_lo = nan, psi_hi = nan, stride = 16;
-  int kept = 0;  // +1: the last two points both moved lo; −1: both moved hi
+  Scalar last_step = inf, step_before_last = inf;  // |Δt| of the last two moves (rtsafe's rule)
+  Scalar final_step = 0;                           // the last Newton step, applied to first order
+  int kept = 0;                                    // +1: the last two points both moved lo; −1: both moved hi
   internal::SecantPoint<Scalar> point, best;
   best.value = inf;
   bool converged = false, lower_bound = false, at_infinity = false;
@@ -137,8 +171,33 @@ AlmLoopResult<Scalar> RunSecantLoop(Kernel& kernel, Scalar lambda_low, Scalar f,
       converged = true;
       break;
     }
-    Scalar next;
-    if (lo > Scalar(0) && std::isfinite(hi)) {
+    Scalar next = nan;
+    bool newton = false;
+    if (point.usable() && point.psi_rate > Scalar(0) && std::isfinite(point.psi)) {
+      const Scalar step = -point.psi / point.psi_rate;
+      next = t + step;
+      const bool lowest =  // an earlier point lower by rounding only (L is flat to second order here)
+          point.value <= best.value + Scalar(64) * std::numeric_limits<Scalar>::epsilon() * abs(best.value);
+      if (abs(step) <= tolerance * t && next >= lo && next <= hi) {
+        // λ* is within the tolerance of this point: it is the answer, with no re-evaluation.
+        if (lowest) best = point;
+        converged = true;
+        break;
+      }
+      if constexpr (internal::HasDerivatives<Kernel, Scalar>) {
+        // A step within √tolerance is applied to first order (U += step·dU/dλ, L += step·L'/2), as
+        // SolveNewton applies its last: U is then accurate to about step², the tolerance.
+        if (abs(step) <= sqrt(tolerance) * t && next > lo && next < hi && next >= t_min && lowest &&
+            kernel.StepInputs(step)) {
+          best = point;
+          final_step = step;
+          converged = true;
+          break;
+        }
+      }
+      newton = next > lo && next < hi && next >= t_min && next <= t_max && abs(step) <= Scalar(0.5) * step_before_last;
+    }
+    if (!newton && lo > Scalar(0) && std::isfinite(hi)) {
       if (hi - lo <= tolerance * hi) {
         converged = true;
         break;
@@ -152,7 +211,7 @@ AlmLoopResult<Scalar> RunSecantLoop(Kernel& kernel, Scalar lambda_low, Scalar f,
         converged = true;
         break;
       }
-    } else {
+    } else if (!newton) {
       next = std::isfinite(hi) ? hi / stride : lo * stride;
       stride = std::min(stride * stride, Scalar(65536));
     }
@@ -170,11 +229,14 @@ AlmLoopResult<Scalar> RunSecantLoop(Kernel& kernel, Scalar lambda_low, Scalar f,
       }
       next = t_max;
     }
+    step_before_last = last_step;
+    last_step = abs(next - t);
     t = next;
   }
   // The limit competes with the finite minimiser (ties within rounding go to the limit).
   const Scalar tie = Scalar(8) * std::numeric_limits<Scalar>::epsilon() * abs(limit);
-  if (at_infinity || (std::isfinite(limit) && best.usable() && limit <= best.value + tie)) {
+  if (at_infinity ||
+      (std::isfinite(limit) && best.usable() && limit <= best.value + Scalar(0.5) * final_step * best.slope + tie)) {
     result.status = SolverStatus::kLambdaAtInfinity;
     result.lambda = lambda_low + std::max(t, best.offset);
     result.cost = limit;
@@ -196,9 +258,9 @@ AlmLoopResult<Scalar> RunSecantLoop(Kernel& kernel, Scalar lambda_low, Scalar f,
   result.status = converged     ? SolverStatus::kOk
                   : lower_bound ? SolverStatus::kLambdaAtLowerBound
                                 : SolverStatus::kMaxIterations;
-  result.lambda = lambda_low + best.offset;
-  result.cost = best.value;
-  if (warm_ratio != nullptr && result.status == SolverStatus::kOk) *warm_ratio = best.offset / scale;
+  result.lambda = lambda_low + best.offset + final_step;
+  result.cost = best.value + Scalar(0.5) * final_step * best.slope;
+  if (warm_ratio != nullptr && result.status == SolverStatus::kOk) *warm_ratio = (best.offset + final_step) / scale;
   return result;
 }
 

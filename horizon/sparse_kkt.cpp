@@ -16,7 +16,8 @@ namespace almmpc {
 
 namespace {
 constexpr int kMaxRefinementSteps = 50;
-}
+constexpr int kDerivativeRefinementSteps = 1;
+}  // namespace
 
 SparseHorizonAlm::SparseHorizonAlm(int horizon)
     : horizon_(horizon), nu_(kInputDim * horizon), nx_(kStateDim * horizon), n_(nu_ + 2 * nx_) {
@@ -124,6 +125,8 @@ void SparseHorizonAlm::AnalyseAndAllocate() {
   h_ = Vector::Zero(kStateDim * (horizon_ + 1));
   asymptotic_z_ = Vector::Zero(kStateDim * (horizon_ + 1));
   asymptotic_v_ = Vector::Zero(nu_);
+  g_ = Vector::Zero(nu_);
+  z_ = Vector::Zero(nu_);
 }
 
 bool SparseHorizonAlm::Prepare(const StateVector<double>& x) {
@@ -198,18 +201,23 @@ bool SparseHorizonAlm::Factor(double offset, double diagonal) {
   return positive == nu_ + nx_ && negative == nx_;
 }
 
-void SparseHorizonAlm::Multiply(const double* in, double* out) const {
+void SparseHorizonAlm::Multiply(const double* in, double* out, double* magnitude) const {
   std::fill(out, out + n_, 0.0);
+  std::fill(magnitude, magnitude + n_, 0.0);
   for (int j = 0; j < n_; ++j) {
     for (int p = ap_[j]; p < ap_[j + 1]; ++p) {
       const int i = ai_[p];
       out[i] += ax0_[p] * in[j];
-      if (i != j) out[j] += ax0_[p] * in[i];
+      magnitude[i] += std::abs(ax0_[p] * in[j]);
+      if (i != j) {
+        out[j] += ax0_[p] * in[i];
+        magnitude[j] += std::abs(ax0_[p] * in[i]);
+      }
     }
   }
 }
 
-void SparseHorizonAlm::SolveRefined(const std::vector<double>& rhs, std::vector<double>& sol) {
+void SparseHorizonAlm::SolveRefined(const std::vector<double>& rhs, std::vector<double>& sol, int max_steps) {
   auto solve_in_place = [&](const std::vector<double>& b, std::vector<double>& x) {
     ldl_perm(n_, work_.data(), const_cast<double*>(b.data()), perm_.data());  // LDL reads B only
     ldl_lsolve(n_, work_.data(), lp_.data(), li_.data(), lx_.data());
@@ -219,18 +227,25 @@ void SparseHorizonAlm::SolveRefined(const std::vector<double>& rhs, std::vector<
   };
   solve_in_place(rhs, sol);
   // Refinement against K₀ for as long as the residual shrinks: the KKT matrix can be far worse
-  // conditioned than (36) (ω(λ₁) ~ 1e6 γ̄Q_w, powers of A), so a small backward error alone does
-  // not give U to 1e-9; refining to stagnation does (tests/horizon: ≤ 1e-11 against long double).
+  // conditioned than (36) (ω(λ₁) ~ 1e6 γ̄Q_w, powers of A), so a small normwise backward error
+  // alone does not give U to 1e-9; refining to stagnation does (tests/horizon: ≤ 1e-11 against
+  // long double). It also stops when the componentwise backward error max_i |r_i|/(|K₀||x| + |b|)_i
+  // is at the rounding of the product (2ε, as LAPACK's refinement): a further correction in double
+  // is then rounding, and the residual that would show it stagnating is not computed.
   int steps = 0;
   double previous = std::numeric_limits<double>::infinity();
-  for (; steps < kMaxRefinementSteps; ++steps) {
-    Multiply(sol.data(), res_.data());
-    double res_norm = 0;
+  const double eps = std::numeric_limits<double>::epsilon();
+  for (; steps < max_steps; ++steps) {
+    Multiply(sol.data(), res_.data(), corr_.data());
+    double res_norm = 0, backward = 0;
     for (int i = 0; i < n_; ++i) {
       res_[i] = rhs[i] - res_[i];
-      res_norm = std::max(res_norm, std::abs(res_[i]));
+      const double r = std::abs(res_[i]), scale = corr_[i] + std::abs(rhs[i]);
+      res_norm = std::max(res_norm, r);
+      if (r > 0.0) backward = std::max(backward, scale > 0.0 ? r / scale : std::numeric_limits<double>::infinity());
     }
     if (!(res_norm > 0.0) || !(res_norm < previous)) break;  // also stops on NaN
+    if (backward <= 2.0 * eps) break;
     previous = res_norm;
     solve_in_place(res_, corr_);
     for (int i = 0; i < n_; ++i) sol[i] += corr_[i];
@@ -238,9 +253,9 @@ void SparseHorizonAlm::SolveRefined(const std::vector<double>& rhs, std::vector<
   refinement_steps_ = std::max(refinement_steps_, steps);
 }
 
-void SparseHorizonAlm::SolveInputs(Vector& v) {
+void SparseHorizonAlm::SolveInputs(Vector& v, int max_steps) {
   for (int i = 0; i < nu_; ++i) qp_rhs_[i] = v(i);
-  SolveRefined(qp_rhs_, qp_sol_);
+  SolveRefined(qp_rhs_, qp_sol_, max_steps);
   for (int i = 0; i < nu_; ++i) v(i) = qp_sol_[i];
 }
 
@@ -252,12 +267,12 @@ bool SparseHorizonAlm::Bind(const HorizonModel<double>& model, HorizonLimits* li
 }
 
 bool SparseHorizonAlm::Solve() {
-  SolveRefined(rhs_, sol_);
+  SolveRefined(rhs_, sol_, kMaxRefinementSteps);
   for (int i = 0; i < nu_; ++i) u_(i) = sol_[i];
   const HorizonModel<double>& m = *model_;
   bool moved = false;  // the limits' QP moved U off the unconstrained minimiser
   if (limits_ != nullptr) {
-    const HorizonQpResult& qp = limits_->Refine([&](Vector& v) { SolveInputs(v); }, &u_);
+    const HorizonQpResult& qp = limits_->Refine([&](Vector& v) { SolveInputs(v, kMaxRefinementSteps); }, &u_);
     if (!QpSolved(qp.status)) return false;
     moved = qp.status == QpStatus::kSolved;
   }
@@ -269,6 +284,39 @@ bool SparseHorizonAlm::Solve() {
       xk = Eigen::Map<const StateVector<double>>(&sol_[XIndex(k)]);
     beta_.segment<kStateDim>(kStateDim * k).noalias() = m.BlockVectors(k).transpose() * xk;
   }
+  return true;
+}
+
+bool SparseHorizonAlm::Derivatives(double f2, double offset, double* curvature, double* input_norm_rate) {
+  const HorizonModel<double>& m = *model_;
+  // Σ_j r_j²β_j R_jᵀ = Fᵀ(blockwise V_b (r² ⊙ β)_b): the blocks into asymptotic_z_, Fᵀ into asymptotic_v_.
+  double pole_terms = 0;
+  for (int b = 0; b <= horizon_; ++b) {
+    StateVector<double> weighted;
+    for (int i = 0; i < kStateDim; ++i) {
+      const int j = kStateDim * b + i;
+      const double gap = (m.lambda_low - h_(j)) + offset;
+      const double ratio = h_(j) / gap;
+      weighted(i) = ratio * ratio * beta_(j);
+      pole_terms += weighted(i) * beta_(j) / gap;
+    }
+    asymptotic_z_.segment<kStateDim>(kStateDim * b).noalias() = m.BlockVectors(b) * weighted;
+  }
+  OperatorOf(m).ApplyTranspose(asymptotic_z_, asymptotic_v_);
+  g_ = f2 * u_ - asymptotic_v_;
+  z_ = g_;
+  // ψ' steers the Newton step only: one correction gives it to far better than the step needs.
+  SolveInputs(z_, kDerivativeRefinementSteps);
+  if (limits_ != nullptr && !limits_->ProjectOnActive(&z_)) return false;
+  *curvature = 2.0 * (pole_terms - g_.dot(z_));
+  *input_norm_rate = -2.0 * u_.dot(z_);
+  return std::isfinite(*curvature) && std::isfinite(*input_norm_rate);
+}
+
+bool SparseHorizonAlm::StepInputs(double step) {
+  asymptotic_v_ = u_ - step * z_;
+  if (limits_ != nullptr && !limits_->Admits(asymptotic_v_, u_)) return false;
+  u_ = asymptotic_v_;
   return true;
 }
 

@@ -53,6 +53,12 @@ class SparseHorizonAlm {
   void AsymptoticTerms(double* state_term, double* input_term) {
     HorizonAsymptoticTerms(*model_, x0_, asymptotic_z_, asymptotic_v_, state_term, input_term);
   }
+  /// L''(λ) and d‖U‖²/dλ at the point of the last Factor and Solve, as DenseHorizonAlm::Derivatives,
+  /// with Fᵀ applied by simulation (PredictionOperator) and M⁻¹ by one more refined KKT solve.
+  bool Derivatives(double f2, double offset, double* curvature, double* input_norm_rate);
+  /// U moved to first order along dU/dλ (of the last Derivatives) by `step` in λ; false (U kept)
+  /// when that would leave a row of the limits (U(λ) has a kink there). The states are not moved.
+  bool StepInputs(double step);
 
  private:
   /// Binds the model and the limits of one solve; false when the limits are for another horizon.
@@ -60,10 +66,12 @@ class SparseHorizonAlm {
   int UIndex(int step) const { return kInputDim * step; }                     // u_step, step 0…p−1
   int XIndex(int step) const { return nu_ + kStateDim * (step - 1); }         // x_step, step 1…p
   int NuIndex(int step) const { return nu_ + nx_ + kStateDim * (step - 1); }  // ν_step, step 1…p
-  void Multiply(const double* in, double* out) const;                         // K₀ in (the unregularised matrix)
-  // sol = K₀⁻¹ rhs: the factor of K_δ, refined against K₀ for as long as the residual shrinks.
-  void SolveRefined(const std::vector<double>& rhs, std::vector<double>& sol);
-  void SolveInputs(Vector& v);  // v ← (36)⁻¹v
+  // out = K₀ in (the unregularised matrix), magnitude = |K₀||in| (the scale of each row's rounding).
+  void Multiply(const double* in, double* out, double* magnitude) const;
+  // sol = K₀⁻¹ rhs: the factor of K_δ, refined against K₀ for as long as the residual shrinks (at
+  // most `max_steps` corrections).
+  void SolveRefined(const std::vector<double>& rhs, std::vector<double>& sol, int max_steps);
+  void SolveInputs(Vector& v, int max_steps);  // v ← (36)⁻¹v
   // The constructor's three parts: the upper triangle of K's pattern (ap_, ai_, and where R and W
   // enter it), the full symmetric pattern (kp_, ki_, k_source_), and AMD with LDL's symbolic
   // factorisation and every buffer of the step.
@@ -89,7 +97,8 @@ class SparseHorizonAlm {
   std::vector<double> qp_rhs_, qp_sol_;  // G⁻¹v for the limits' QP
   HorizonLimits* limits_{nullptr};
   Vector u_, beta_, h_;
-  Vector asymptotic_z_, asymptotic_v_;  // AsymptoticTerms' work: 3(p+1) and 2p
+  Vector asymptotic_z_, asymptotic_v_;  // AsymptoticTerms' and Derivatives' work: 3(p+1) and 2p
+  Vector g_, z_;                        // Derivatives' g and z (2p)
   StateVector<double> x0_ = StateVector<double>::Zero();
   double regularization_{1e-10};
   int refinement_steps_{0};

@@ -1,10 +1,12 @@
 // almmpc tests — the runtime-horizon paths: ‖F‖₂ by Lanczos against an SVD of the formed F, the
 // dense path against the fixed-size SolveAlm, the sparse KKT path against the dense path (the
 // same U to 1e-9), and HorizonController's statuses and path choice.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
 #include <string>
+#include <vector>
 
 #include <Eigen/Dense>
 #include <catch2/catch.hpp>
@@ -150,6 +152,100 @@ TEST_CASE("the sparse KKT path gives the dense path's U to 1e-9", "[horizon][spa
         "L nonzeros %d\n",
         p, worst, trials, clamped, sparse.FactorNonzeros());
     CHECK(worst < 1e-9);
+  }
+}
+
+// L'(λ) = f²‖U‖² − ‖Y‖² and ‖U‖² of a kernel at λ_low + offset, with the QP's active set (sorted).
+struct KernelPoint {
+  double slope{0}, u2{0};
+  std::vector<int> active;
+};
+template <typename Kernel>
+bool KernelAt(Kernel& kernel, const HorizonModel<double>& model, const HorizonLimits* limits, double offset,
+              KernelPoint* point) {
+  const double f2 = model.f * model.f;
+  if (!kernel.Factor(offset, (model.lambda_low + offset) * f2) || !kernel.Solve()) return false;
+  double y2 = 0;
+  kernel.StateCost(offset, &y2);
+  point->u2 = kernel.InputSquaredNorm();
+  point->slope = f2 * point->u2 - y2;
+  point->active.clear();
+  if (limits != nullptr)
+    point->active.assign(limits->last().active.begin(), limits->last().active.begin() + limits->last().active_count);
+  std::sort(point->active.begin(), point->active.end());
+  return true;
+}
+
+// The Newton step of `newton` on HorizonController (horizon/horizon_secant.h) takes ψ' from the
+// kernels' Derivatives: L'' and d‖U‖²/dλ, the limits' active set held. Against central differences
+// of L' and ‖U‖² (step 1e-5 of the offset) where the active set is the same at the three points;
+// with limits, some of the compared points have active rows (the projection is exercised).
+TEST_CASE("the runtime-horizon kernels' L'' and d|U|^2/dlambda match central differences, with and without limits",
+          "[horizon][newton]") {
+  std::mt19937 rng(29);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  for (int p : {3, 8, 20}) {
+    DenseHorizonAlm<double> dense(p);
+    SparseHorizonAlm sparse(p);
+    NormEstimator<double> norm(p);
+    HorizonLimits limits(p);
+    double worst_dense = 0, worst_sparse = 0;
+    int compared = 0, with_active = 0;  // with_active: some rows active, not every input pinned
+    double pinned_rate = 0;             // |d|U|^2/dlambda| t / |U|^2 where every input is pinned
+    for (int trial = 0; trial < 12; ++trial) {
+      const Case c = RandomCase(rng);
+      const HorizonModel<double> model = MakeHorizonModel(c.A, c.B, c.weights, norm, p);
+      REQUIRE(model.valid);
+      const bool limited = trial % 2 == 1;
+      if (limited) {
+        InputLimits<double> l;
+        l.steer_max_rad = 1.0;
+        l.steer_rate_max_radps = 0.2 + 0.2 * (unit(rng) + 1.0);
+        l.speed_min_mps = 0.05;
+        l.speed_max_mps = 0.3 + 0.1 * unit(rng);
+        const Eigen::VectorXd speeds = Eigen::VectorXd::Constant(p, 0.25), steers = Eigen::VectorXd::Constant(p, 0.3);
+        limits.BeginStep(l, speeds, steers, 0.1, 0.3 + 0.02 * unit(rng));
+      }
+      HorizonLimits* rows = limited ? &limits : nullptr;
+      // Binds and prepares both kernels for this model and state.
+      dense.SolveSecant(model, c.x, NewtonOptions<double>{}, rows);
+      sparse.SolveSecant(model, c.x, NewtonOptions<double>{}, rows);
+      const double f2 = model.f * model.f;
+      for (double ratio : {1e-3, 1e-1, 1.0, 10.0}) {
+        const double t = ratio * model.lambda_low, h = 1e-5 * t;
+        auto check = [&](auto& kernel, double* worst) {
+          KernelPoint minus, plus, at;
+          REQUIRE(KernelAt(kernel, model, rows, t - h, &minus));
+          REQUIRE(KernelAt(kernel, model, rows, t + h, &plus));
+          REQUIRE(KernelAt(kernel, model, rows, t, &at));
+          double curvature = 0, u2_rate = 0;
+          REQUIRE(kernel.Derivatives(f2, t, &curvature, &u2_rate));
+          if (minus.active != at.active || plus.active != at.active) return false;  // a kink of ψ
+          const double fd_curvature = (plus.slope - minus.slope) / (2 * h);
+          *worst = std::max(*worst, std::abs(curvature - fd_curvature) / std::max(std::abs(fd_curvature), 1e-300));
+          if (static_cast<int>(at.active.size()) == kInputDim * p) {
+            // Every input pinned by the rows: U does not move, and the differences are rounding.
+            pinned_rate = std::max(pinned_rate, std::abs(u2_rate) * t / at.u2);
+          } else {
+            const double fd_u2 = (plus.u2 - minus.u2) / (2 * h);
+            *worst = std::max(*worst, std::abs(u2_rate - fd_u2) / std::max(std::abs(fd_u2), 1e-300));
+            with_active += !at.active.empty();
+          }
+          return true;
+        };
+        compared += check(dense, &worst_dense);
+        compared += check(sparse, &worst_sparse);
+      }
+    }
+    std::printf(
+        "p = %2d: L'' and d|U|^2/dlambda against central differences at %d points (%d with some rows active): "
+        "worst relative error dense %.3g, sparse %.3g; every input pinned: relative d|U|^2/dlambda %.3g\n",
+        p, compared, with_active, worst_dense, worst_sparse, pinned_rate);
+    CHECK(compared >= 60);
+    CHECK(with_active >= 5);
+    CHECK(pinned_rate < 1e-9);
+    CHECK(worst_dense < 1e-4);
+    CHECK(worst_sparse < 1e-4);
   }
 }
 
