@@ -292,6 +292,30 @@ Scalar FreeResponseCost(const HorizonModel<Scalar>& m, const StateVector<Scalar>
   return sum / m.gamma_bar;
 }
 
+/// r_j²β_j, with r_j = h_j/(λ − h_j) and λ = λ_low + offset: the weight of R_jᵀ in the gradient g
+/// of the kernels' Derivatives. Adds r_j²β_j²/(λ − h_j), the coordinate's part of L'', to *pole_terms.
+template <typename Scalar>
+Scalar PoleWeight(Scalar h, Scalar beta, Scalar lambda_low, Scalar offset, Scalar* pole_terms) {
+  const Scalar gap = (lambda_low - h) + offset;
+  const Scalar ratio = h / gap;
+  const Scalar weight = ratio * ratio * beta;
+  *pole_terms += weight * beta / gap;
+  return weight;
+}
+
+/// The kernels' StepInputs: U moved to first order along dU/dλ = −z by `step` in λ, formed in
+/// `scratch`; false (U kept) when that would leave a row of `limits` (null: none; only a double
+/// kernel has limits).
+template <typename Scalar, typename Vector>
+bool StepAlongInputRate(Scalar step, const Vector& z, const HorizonLimits* limits, Vector* scratch, Vector* u) {
+  *scratch = *u - step * z;
+  if constexpr (std::is_same_v<Scalar, double>) {
+    if (limits != nullptr && !limits->Admits(*scratch, *u)) return false;
+  }
+  *u = *scratch;
+  return true;
+}
+
 /// The common frame of the runtime-horizon solvers: validity, x = 0, the search and the result.
 /// With limits (`limits` non-null and not empty) x = 0 is solved unless U = 0 meets every row.
 /// `run(limit, zero_interior)` is the search on the prepared kernel (RunAlmLoop or RunSecantLoop),
@@ -461,12 +485,8 @@ class DenseHorizonAlm {
   /// One more solve on the held factor. False when the active rows' small system does not factor.
   bool Derivatives(Scalar f2, Scalar offset, Scalar* curvature, Scalar* input_norm_rate) {
     Scalar pole_terms = 0;
-    for (int j = 0; j < nc_; ++j) {
-      const Scalar gap = (model_->lambda_low - h_(j)) + offset;
-      const Scalar ratio = h_(j) / gap;
-      state_(j) = ratio * ratio * beta_(j);
-      pole_terms += state_(j) * beta_(j) / gap;
-    }
+    for (int j = 0; j < nc_; ++j)
+      state_(j) = internal::PoleWeight(h_(j), beta_(j), model_->lambda_low, offset, &pole_terms);
     g_ = f2 * u_;
     g_.noalias() -= r_.transpose() * state_;
     z_ = g_;
@@ -480,14 +500,7 @@ class DenseHorizonAlm {
   }
   /// U moved to first order along dU/dλ = −z (of the last Derivatives) by `step` in λ; false (U
   /// kept) when that would leave a row of the limits (U(λ) has a kink there). β is not moved.
-  bool StepInputs(Scalar step) {
-    column_ = u_ - step * z_;
-    if constexpr (std::is_same_v<Scalar, double>) {
-      if (limits_ != nullptr && !limits_->Admits(column_, u_)) return false;
-    }
-    u_ = column_;
-    return true;
-  }
+  bool StepInputs(Scalar step) { return internal::StepAlongInputRate(step, z_, limits_, &column_, &u_); }
 
  private:
   /// Binds the model and the limits of one solve; false when the limits are refused (another

@@ -40,13 +40,9 @@ void HorizonLimits::BeginStep(const InputLimits<double>& limits, const Vector& s
 }
 
 bool HorizonLimits::ProjectOnActive(Vector* z) {
-  const int q = result_.active_count;
-  if (q == 0) return true;
-  if (!internal::FactorActiveSchur(rows_, result_.active, q, work_.g_inv_c, &work_.s)) return false;
-  for (int k = 0; k < q; ++k) mu_(k) = rows_.Apply(result_.active[k], *z);
-  internal::CholeskySolveInPlace(work_.s, mu_, q);
-  for (int k = 0; k < q; ++k) z->noalias() -= mu_(k) * work_.g_inv_c.col(k);
-  return true;
+  // z − G⁻¹C_Aᵀ(C_A G⁻¹C_Aᵀ)⁻¹C_A z: the dual method's step direction with w = z (it reads w in
+  // full before it writes z, so the alias is safe).
+  return internal::DualStepDirection(rows_, result_, work_.g_inv_c, *z, &work_.s, &mu_, z);
 }
 
 }  // namespace almmpc

@@ -117,6 +117,7 @@ void SparseHorizonAlm::AnalyseAndAllocate() {
   sol_.assign(n_, 0.0);
   res_.assign(n_, 0.0);
   corr_.assign(n_, 0.0);
+  magnitude_.assign(n_, 0.0);
   work_.assign(n_, 0.0);
   qp_rhs_.assign(n_, 0.0);
   qp_sol_.assign(n_, 0.0);
@@ -236,11 +237,11 @@ void SparseHorizonAlm::SolveRefined(const std::vector<double>& rhs, std::vector<
   double previous = std::numeric_limits<double>::infinity();
   const double eps = std::numeric_limits<double>::epsilon();
   for (; steps < max_steps; ++steps) {
-    Multiply(sol.data(), res_.data(), corr_.data());
+    Multiply(sol.data(), res_.data(), magnitude_.data());
     double res_norm = 0, backward = 0;
     for (int i = 0; i < n_; ++i) {
       res_[i] = rhs[i] - res_[i];
-      const double r = std::abs(res_[i]), scale = corr_[i] + std::abs(rhs[i]);
+      const double r = std::abs(res_[i]), scale = magnitude_[i] + std::abs(rhs[i]);
       res_norm = std::max(res_norm, r);
       if (r > 0.0) backward = std::max(backward, scale > 0.0 ? r / scale : std::numeric_limits<double>::infinity());
     }
@@ -295,10 +296,7 @@ bool SparseHorizonAlm::Derivatives(double f2, double offset, double* curvature, 
     StateVector<double> weighted;
     for (int i = 0; i < kStateDim; ++i) {
       const int j = kStateDim * b + i;
-      const double gap = (m.lambda_low - h_(j)) + offset;
-      const double ratio = h_(j) / gap;
-      weighted(i) = ratio * ratio * beta_(j);
-      pole_terms += weighted(i) * beta_(j) / gap;
+      weighted(i) = internal::PoleWeight(h_(j), beta_(j), m.lambda_low, offset, &pole_terms);
     }
     asymptotic_z_.segment<kStateDim>(kStateDim * b).noalias() = m.BlockVectors(b) * weighted;
   }
@@ -314,10 +312,7 @@ bool SparseHorizonAlm::Derivatives(double f2, double offset, double* curvature, 
 }
 
 bool SparseHorizonAlm::StepInputs(double step) {
-  asymptotic_v_ = u_ - step * z_;
-  if (limits_ != nullptr && !limits_->Admits(asymptotic_v_, u_)) return false;
-  u_ = asymptotic_v_;
-  return true;
+  return internal::StepAlongInputRate(step, z_, limits_, &asymptotic_v_, &u_);
 }
 
 double SparseHorizonAlm::InputWeightCost() const {

@@ -94,6 +94,7 @@ class SparseHorizonAlm {
   std::vector<double> lx_, d_, y_;
   // Right-hand side, solution, refinement work.
   std::vector<double> rhs_, sol_, res_, corr_, work_;
+  std::vector<double> magnitude_;        // |K₀||x| of a refinement step (Multiply)
   std::vector<double> qp_rhs_, qp_sol_;  // G⁻¹v for the limits' QP
   HorizonLimits* limits_{nullptr};
   Vector u_, beta_, h_;
