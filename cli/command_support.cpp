@@ -244,11 +244,7 @@ SimulationOptions OptionsFor(const Scenario& scenario, const std::optional<std::
                              const std::optional<double>& duration) {
   SimulationOptions o = SimulationOptions::FromScenario(scenario);
   if (solver) o.solver = ParseSolverKind(*solver);
-  if (plant) {
-    if (*plant != "linear" && *plant != "kinematic" && *plant != "dynamic")
-      throw InputError("--plant: must be linear, kinematic or dynamic");
-    o.plant = ParsePlantKind(*plant);
-  }
+  if (plant) o.plant = ParsePlantKind(*plant, "--plant");
   if (seed) o.seed = *seed;
   if (duration) {
     if (!DurationInRange(*duration)) throw InputError(std::string("--duration: ") + kDurationRule + " s");

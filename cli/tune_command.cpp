@@ -72,11 +72,7 @@ std::vector<std::uint64_t> ParseSeeds(const std::string& text) {
 
 std::vector<PlantKind> ParsePlants(const std::string& text) {
   std::vector<PlantKind> plants;
-  for (const std::string& item : ListItems("--plants", text)) {
-    if (item != "linear" && item != "kinematic" && item != "dynamic")
-      throw InputError("--plants: \"" + item + "\" is not one of linear | kinematic | dynamic");
-    plants.push_back(ParsePlantKind(item));
-  }
+  for (const std::string& item : ListItems("--plants", text)) plants.push_back(ParsePlantKind(item, "--plants"));
   return plants;
 }
 

@@ -150,7 +150,9 @@ std::string ToString(Multiplier multiplier) { return EnumName(multiplier, kMulti
 std::string ToString(LmiObjective objective) { return EnumName(objective, kLmiObjectiveNames); }
 std::string ToString(PlantKind plant) { return EnumName(plant, kPlantKindNames); }
 
-PlantKind ParsePlantKind(const std::string& text) { return ParseNamed<PlantKind>(text, kPlantKindNames, "plant"); }
+PlantKind ParsePlantKind(const std::string& text, const std::string& what) {
+  return ParseNamed<PlantKind>(text, kPlantKindNames, what);
+}
 std::string ToString(SlipCompensation compensation) { return EnumName(compensation, kSlipCompensationNames); }
 SlipCompensation ParseSlipCompensation(const std::string& text) {
   return ParseNamed<SlipCompensation>(text, kSlipCompensationNames, "slip_compensation");

@@ -71,7 +71,7 @@ enum class QuantizerKind { kSynthetic, kUniform };
 
 /// "linear", "kinematic", "dynamic".
 std::string ToString(PlantKind plant);
-PlantKind ParsePlantKind(const std::string& text);  ///< throws InputError
+PlantKind ParsePlantKind(const std::string& text, const std::string& what = "plant");  ///< throws InputError naming `what`
 
 /// The physical data of the dynamic bicycle (scenario keys `vehicle.*`). Defaults: the sedan
 /// of Rajamani, "Vehicle Dynamics and Control" (2nd ed., 2012), ch. 3 (m = 1573 kg,

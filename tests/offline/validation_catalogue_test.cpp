@@ -178,7 +178,7 @@ const std::vector<Case>& Catalogue() {
       {"horizon 2^64 - 1", GRID, SetScenario("/horizon", UINT64_MAX),
        {"horizon: 18446744073709551615 is out of range [1, 4096]"}},
       {"simulate --plant unknown", SIMULATE " --plant bicycle", kUnchanged,
-       {"--plant: must be linear, kinematic or dynamic"}},
+       {"--plant: \"bicycle\" is not one of \"linear\", \"kinematic\", \"dynamic\""}},
       {"simulate --controller unknown", SIMULATE " --controller mppi", kUnchanged,
        {"--controller: \"mppi\" is not one of mpc, pure-pursuit, stanley, lqr"}},
       {"simulate --scalar float beyond p = 5", SIMULATE " --scalar float --horizon 10 --preview on", kUnchanged,
