@@ -36,6 +36,8 @@ REFERENCE_INDEX = os.environ.get('BENCH_REFERENCE_INDEX')
 # --preview; docs/tracking.md "Preview"), in place of the scenario's.
 HORIZON = os.environ.get('BENCH_HORIZON')
 PREVIEW = os.environ.get('BENCH_PREVIEW')
+# BENCH_PREDICTION_STEP=m: with preview, the mpc's prediction step in samples (simulate --prediction-step).
+PREDICTION_STEP = os.environ.get('BENCH_PREDICTION_STEP')
 # BENCH_UNCERTAINTY=sequence|first: the mpc's quantizer.uncertainty (simulate --quantizer-uncertainty).
 UNCERTAINTY = os.environ.get('BENCH_UNCERTAINTY')
 # BENCH_CHANNEL: the channel's success probability of the runs that do not set their own (the
@@ -127,6 +129,8 @@ def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channe
         args += ['--horizon', HORIZON]
     if controller == 'mpc' and PREVIEW:
         args += ['--preview', PREVIEW]
+    if controller == 'mpc' and PREDICTION_STEP:
+        args += ['--prediction-step', PREDICTION_STEP]
     if controller == 'mpc' and UNCERTAINTY:
         args += ['--quantizer-uncertainty', UNCERTAINTY]
     if REFERENCE_INDEX:

@@ -64,8 +64,9 @@ int RunCodegen(const CodegenCommand& cmd) {
   // without a path, writes nothing.
   if (cmd.path && !cmd.config) throw InputError("--path: needs --config (the scenario whose path it emits)");
   const PredictionChoice& p = cmd.prediction;
-  if ((p.horizon || p.preview || p.uncertainty) && !cmd.config)
-    throw InputError("--horizon, --preview, --quantizer-uncertainty: need --config (they override its scenario)");
+  if ((p.horizon || p.preview || p.uncertainty || p.prediction_step) && !cmd.config)
+    throw InputError(
+        "--horizon, --preview, --quantizer-uncertainty, --prediction-step: need --config (they override its scenario)");
   std::vector<std::pair<std::string, std::string>> files{{cmd.name + ".hpp", header}};
   if (cmd.config) {
     Scenario scenario = LoadScenario(*cmd.config);

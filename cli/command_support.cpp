@@ -219,6 +219,9 @@ void AddPredictionOptions(CLI::App* sub, PredictionChoice* choice, const std::st
   sub->add_option("--quantizer-uncertainty", choice->uncertainty,
                   "sequence | first: the scenario's quantizer.uncertainty, the min-max against every input's "
                   "quantisation (sequence, the paper's (26)) or the transmitted first input's (default: scenario's)");
+  sub->add_option("--prediction-step", choice->prediction_step,
+                  "m: with preview, the stages after the first last m samples (the scenario's prediction_step; "
+                  "default: scenario's)");
 }
 
 void ApplyPredictionChoice(const PredictionChoice& choice, int max_horizon, Scenario* scenario) {
@@ -237,6 +240,14 @@ void ApplyPredictionChoice(const PredictionChoice& choice, int max_horizon, Scen
       throw InputError("--quantizer-uncertainty: \"" + *choice.uncertainty + "\" is not sequence or first");
     scenario->first_input_uncertainty = *choice.uncertainty == "first";
   }
+  if (choice.prediction_step) {
+    if (*choice.prediction_step < 1 || *choice.prediction_step > kMaxPredictionStep)
+      throw InputError("--prediction-step: must be in [1, " + std::to_string(kMaxPredictionStep) + "]");
+    scenario->prediction_step = *choice.prediction_step;
+  }
+  if (scenario->prediction_step > 1 && !scenario->preview)
+    throw InputError((choice.prediction_step ? "--prediction-step: " : "prediction_step: ") +
+                     std::to_string(scenario->prediction_step) + " needs preview on");
 }
 
 SimulationOptions OptionsFor(const Scenario& scenario, const std::optional<std::string>& solver,

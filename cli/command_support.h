@@ -128,13 +128,14 @@ void AddSolverOptions(CLI::App* sub, SolverChoice* choice);
 /// The scenario of --config with --alm-safeguard applied.
 Scenario LoadScenarioWith(const std::string& config, const SolverChoice& choice);
 
-/// The prediction on the command line (simulate, codegen): --horizon, --preview and
-/// --quantizer-uncertainty, each overriding the scenario's `horizon`, `preview` and
-/// `quantizer.uncertainty` when given.
+/// The prediction on the command line (simulate, codegen): --horizon, --preview,
+/// --quantizer-uncertainty and --prediction-step, each overriding the scenario's `horizon`,
+/// `preview`, `quantizer.uncertainty` and `prediction_step` when given.
 struct PredictionChoice {
   std::optional<int> horizon;
   std::optional<std::string> preview;
   std::optional<std::string> uncertainty;
+  std::optional<int> prediction_step;
 };
 /// `horizon_rule`: what --horizon's help says about the horizons that run (simulate, codegen).
 void AddPredictionOptions(CLI::App* sub, PredictionChoice* choice, const std::string& horizon_rule);

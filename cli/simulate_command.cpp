@@ -173,6 +173,7 @@ int RunSimulate(const SimulateCommand& cmd) {
   summary["reference_index"] = ToString(scenario.reference_index);
   summary["horizon"] = scenario.horizon;
   summary["preview"] = scenario.preview;
+  if (scenario.preview) summary["prediction_step"] = scenario.prediction_step;
   summary["quantizer_uncertainty"] = scenario.first_input_uncertainty ? "first" : "sequence";
   if (scenario.join_distance_m > 0) summary["join_distance_m"] = scenario.join_distance_m;
   summary["slip_compensation"] =

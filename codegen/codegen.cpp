@@ -195,6 +195,11 @@ std::string GenerateControllerHeader(const Scenario& scenario, const Table& tabl
                      ": codegen --config emits the fixed-size controller, horizons 1 to " +
                      std::to_string(kMaxGeneratedHorizon) + " (the runtime-horizon controller allocates)");
   }
+  if (scenario.prediction_step != 1) {
+    throw InputError(scenario_source + ": prediction_step: " + std::to_string(scenario.prediction_step) +
+                     ": the generated loop passes the reference at every sample, so codegen --config emits "
+                     "prediction_step 1 only");
+  }
   const ControllerConfig<double> config = ControllerConfigFromScenario(scenario, scenario.solver);
   if (!config.IsValid()) throw InputError(scenario_source + ": gives an invalid controller configuration");
   const GeneratedScalar sc = options.scalar;

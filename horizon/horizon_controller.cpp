@@ -68,7 +68,8 @@ void HorizonController::Solve(const ReferenceSample<double>& ref, const StateVec
     stage_steers_.setConstant(frame.op.steer_rad + ff.steer_rad);
   }
   if (limits_)
-    limits_->BeginStep(config_.limits, stage_speeds_, stage_steers_, config_.vehicle.sample_time_s, previous_steer_rad);
+    limits_->BeginStep(config_.limits, stage_speeds_, stage_steers_, config_.vehicle.sample_time_s, previous_steer_rad,
+                       preview != nullptr ? config_.prediction_step : 1);
   model_ = preview != nullptr
                ? MakeHorizonModel(frame.A, frame.B, frame.weights, norm_, horizon_, stage_A_.data(), stage_B_.data())
                : MakeHorizonModel(frame.A, frame.B, frame.weights, norm_, horizon_);

@@ -70,7 +70,8 @@ class HorizonController {
   /// (p samples of the reference at k+1, …, k+p; null: none) runs the prediction along the path
   /// as Controller<P> does: stage i's A_i, B_i and limit rows at the sample k+i, W at k+p (the
   /// current entry's where the schedule has none there), α_u, K and the quantiser the current
-  /// entry's. A non-finite preview sample is kInvalidReference.
+  /// entry's; with config.prediction_step m > 1 the samples k+1, k+1+m, …, k+1+(p−1)m, as
+  /// Controller<P>. A non-finite preview sample is kInvalidReference.
   HorizonStepResult Step(const ReferenceSample<double>& ref, const StateVector<double>& measured_error,
                          bool measurement_ok, double previous_steer_rad = std::numeric_limits<double>::quiet_NaN(),
                          const ReferenceSample<double>* preview = nullptr);

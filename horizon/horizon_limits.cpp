@@ -19,12 +19,13 @@ HorizonLimits::HorizonLimits(int horizon) : horizon_(horizon), nu_(kInputDim * h
 }
 
 void HorizonLimits::BeginStep(const InputLimits<double>& limits, const Vector& speeds_mps, const Vector& steers_rad,
-                              double sample_time_s, double previous_steer_rad) {
+                              double sample_time_s, double previous_steer_rad, int prediction_step) {
   const int old_count = rows_.count, old_stride = rows_per_stage_;
   rows_.count = 0;
   step_changes_ = 0;
   if (speeds_mps.size() == horizon_ && steers_rad.size() == horizon_)
-    AddInputConstraints(limits, horizon_, speeds_mps, steers_rad, sample_time_s, previous_steer_rad, &rows_);
+    AddInputConstraints(limits, horizon_, speeds_mps, steers_rad, sample_time_s, previous_steer_rad, &rows_,
+                        prediction_step);
   // The layout is uniform when every stage has the same rows, in the same order (AddInputConstraints
   // writes them stage by stage): then row j of stage i is row j − stride of stage i − 1.
   rows_per_stage_ = rows_.count % horizon_ == 0 ? rows_.count / horizon_ : 0;

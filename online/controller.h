@@ -28,6 +28,9 @@ constexpr bool GammaBarInRange(Scalar gamma_bar) {
   return gamma_bar > Scalar(0) && gamma_bar < Scalar(1);
 }
 
+/// The longest prediction step, in samples T, that a configuration accepts (ControllerConfig::prediction_step).
+inline constexpr int kMaxPredictionStep = 100;
+
 /// Configuration of the controller; plain data with the paper's Example 1 as defaults.
 template <typename Scalar>
 struct ControllerConfig {
@@ -45,6 +48,12 @@ struct ControllerConfig {
   /// (PredictionWeights::first_input_only; the scenario's quantizer.uncertainty "first"); false by
   /// default, the paper's (26).
   bool first_input_uncertainty{false};
+  /// With preview, the prediction's step after the first stage as a multiple m of T (the
+  /// scenario's `prediction_step`): stage 0 lasts T (its input is the one applied), stages 1…P−1
+  /// last mT, so P stages see T + (P−1)mT ahead, and Step's preview samples are those at
+  /// k+1, k+1+m, …, k+1+(P−1)m (internal::FillPreviewStages). 1 (the default): every stage lasts T.
+  /// The held operating point (no preview) ignores it.
+  int prediction_step{1};
   AlmOptions<Scalar> alm{};
   ExactOptions<Scalar> exact{};    ///< λ search of the exact and structured solvers (and newton's fallback).
   NewtonOptions<Scalar> newton{};  ///< the newton solver's bounds.
@@ -62,8 +71,9 @@ struct ControllerConfig {
     bool ok = isfinite(vehicle.wheelbase_m) && vehicle.wheelbase_m > Scalar(0) && isfinite(vehicle.sample_time_s) &&
               vehicle.sample_time_s > Scalar(0) && GammaBarInRange(gamma_bar) && isfinite(quantizer_error_bound) &&
               quantizer_error_bound >= Scalar(0) && isfinite(quantizer_range) && quantizer_range > Scalar(0) &&
-              join_distance_m >= Scalar(0) && alm.IsValid() && exact.IsValid() && newton.IsValid() &&
-              limits.IsValid() && slip.IsValid() && observer.IsValid();
+              join_distance_m >= Scalar(0) && prediction_step >= 1 && prediction_step <= kMaxPredictionStep &&
+              alm.IsValid() && exact.IsValid() && newton.IsValid() && limits.IsValid() && slip.IsValid() &&
+              observer.IsValid();
     for (int i = 0; i < 3; ++i) ok = ok && isfinite(q1_diag(i)) && q1_diag(i) >= Scalar(0);
     for (int i = 0; i < 2; ++i) ok = ok && isfinite(q2_diag(i)) && q2_diag(i) > Scalar(0);
     const bool known_solver = solver == SolverKind::kAlm || solver == SolverKind::kExact ||
@@ -330,7 +340,8 @@ OperatingPoint<Scalar> CommandPoint(const ReferenceSample<Scalar>& ref, const Sl
 
 /// The stages of a prediction along the path (Controller and HorizonController): stage 0 is the
 /// frame's (the step's reference, checked and modelled by BeginStep), stages 1…p−1 the preview's
-/// samples k+1…k+p−1, each with its limit centre (v_d,i and δ_d,i plus the slip feedforward at that
+/// samples k+1, k+1+m, …, k+1+(p−2)m (m = config.prediction_step), each modelled over mT (A and B of
+/// (4) with the sample time mT), each with its limit centre (v_d,i and δ_d,i plus the slip feedforward at that
 /// sample, and the part of `steer_feedforward` that is not the reference's own slip feedforward,
 /// the observer's d̂_δ, held), and W at the sample k+p where the schedule has an entry there. α_u
 /// stays the current entry's: it is the one the transmitted input is quantised with, so g of (16)
@@ -345,6 +356,8 @@ bool FillPreviewStages(const ControllerConfig<Scalar>& config, Schedule<Scalar>&
     if (!FiniteOperatingPoint(preview[i].Operating())) return false;
   const Scalar l = config.vehicle.wheelbase_m;
   const Scalar held = steer_feedforward - SlipFeedforwardAt(config.slip, ref, l).steer_rad;
+  VehicleParams<Scalar> stage_vehicle = config.vehicle;  // the later stages' duration mT
+  stage_vehicle.sample_time_s *= static_cast<Scalar>(config.prediction_step);
   a[0] = frame->A;
   b[0] = frame->B;
   speeds[0] = frame->op.speed_mps;
@@ -352,8 +365,8 @@ bool FillPreviewStages(const ControllerConfig<Scalar>& config, Schedule<Scalar>&
   for (int i = 1; i < p; ++i) {
     const ReferenceSample<Scalar>& sample = preview[i - 1];
     const OperatingPoint<Scalar> op = sample.Operating();
-    a[i] = ErrorModelA(op, config.vehicle);
-    b[i] = ErrorModelB(op, config.vehicle);
+    a[i] = ErrorModelA(op, stage_vehicle);
+    b[i] = ErrorModelB(op, stage_vehicle);
     speeds[i] = op.speed_mps;
     steers[i] = op.steer_rad + SlipFeedforwardAt(config.slip, sample, l).steer_rad + held;
   }
@@ -398,7 +411,8 @@ class Controller {
   ///    limit holds the estimate and is not compared with the next.
   ///  - with `preview` (P samples of the reference at k+1, …, k+P; null: none), the prediction runs
   ///    along the path (MakePrediction of StageModels): stage i's A_i, B_i and limit rows at the
-  ///    reference's sample k+i, W at the sample k+P (the current entry's W where the schedule has
+  ///    reference's sample k+i, W at the sample k+P (with config.prediction_step m > 1 the samples
+  ///    are k+1, k+1+m, …, k+1+(P−1)m and stages 1…P−1 last mT) (the current entry's W where the schedule has
   ///    none there); α_u, K and the quantiser stay the current entry's (internal::FillPreviewStages). A
   ///    non-finite preview sample is kInvalidReference.
   StepResult<P, Scalar> Step(const ReferenceSample<Scalar>& ref, const StateVector<Scalar>& measured_error,
@@ -469,7 +483,7 @@ class Controller {
       InputConstraints<P, Scalar> rows;
       if (config_.limits.Any())
         rows = MakeInputConstraints<P, Scalar>(config_.limits, speeds, steers, config_.vehicle.sample_time_s,
-                                               previous_steer_rad);
+                                               previous_steer_rad, preview != nullptr ? config_.prediction_step : 1);
       const SolverResult<P, Scalar> solve =
           SolveMinMax(config_.solver, prediction, measured_error, options_, rows.Empty() ? nullptr : &rows, &warm_);
       if (internal::AcceptSolve(config_, solve.status, solve.iterations, solve.clamped, internal::AllFinite(solve.U),

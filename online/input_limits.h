@@ -166,14 +166,20 @@ bool FirstRateInterval(const InputLimits<Scalar>& limits, Scalar sample_time_s, 
 /// applied steering δ_{−1} (NaN: unknown), added to `c` (any InputRowSet with room for 6P rows).
 /// The speed and steering rows of stage i are taken about stage i's input; the rate rows between
 /// stages i−1 and i carry the reference's own change:
-///   U_{2i+1} − U_{2i−1} ≥ −rT − (δ_d,i − δ_d,i−1),  U_{2i−1} − U_{2i+1} ≥ −rT + (δ_d,i − δ_d,i−1).
+///   U_{2i+1} − U_{2i−1} ≥ −rΔ_i − (δ_d,i − δ_d,i−1),  U_{2i−1} − U_{2i+1} ≥ −rΔ_i + (δ_d,i − δ_d,i−1),
+/// Δ_i the time between the two stages' midpoints: T when every stage lasts T; with
+/// `prediction_step` m (stage 0 lasts T, the later ones mT) Δ_1 = (1 + m)T/2 and Δ_i = mT after.
 /// With every stage equal the change is exactly 0: the rows of the held operating point.
 /// Never throws; non-finite data gives no rows for it.
 template <typename Scalar, typename RowSet, typename Speeds, typename Steers>
 void AddInputConstraints(const InputLimits<Scalar>& limits, int stages, const Speeds& speed_mps,
-                         const Steers& steer_rad, Scalar sample_time_s, Scalar previous_steer_rad, RowSet* out) {
+                         const Steers& steer_rad, Scalar sample_time_s, Scalar previous_steer_rad, RowSet* out,
+                         int prediction_step = 1) {
   RowSet& c = *out;
   const Scalar rate_step = limits.steer_rate_max_radps * sample_time_s;
+  // With m = 1 both are rate_step exactly (×2/2 and ×1 are exact).
+  const Scalar m = static_cast<Scalar>(prediction_step);
+  const Scalar first_change = rate_step * (Scalar(1) + m) / Scalar(2), later_change = rate_step * m;
   for (int i = 0; i < stages; ++i) {
     const int v = kInputDim * i, d = kInputDim * i + 1;
     if (std::isfinite(limits.speed_min_mps)) c.Add(v, Scalar(1), limits.speed_min_mps - speed_mps[i], kLimitSpeed);
@@ -193,8 +199,9 @@ void AddInputConstraints(const InputLimits<Scalar>& limits, int stages, const Sp
       }
     } else {
       const Scalar change = steer_rad[i] - steer_rad[i - 1];
-      c.Add2(d, Scalar(1), d - kInputDim, Scalar(-1), -rate_step - change, kLimitSteerRate);
-      c.Add2(d, Scalar(-1), d - kInputDim, Scalar(1), -rate_step + change, kLimitSteerRate);
+      const Scalar allowed = i == 1 ? first_change : later_change;
+      c.Add2(d, Scalar(1), d - kInputDim, Scalar(-1), -allowed - change, kLimitSteerRate);
+      c.Add2(d, Scalar(-1), d - kInputDim, Scalar(1), -allowed + change, kLimitSteerRate);
     }
   }
 }
@@ -204,9 +211,9 @@ template <int P, typename Scalar>
 InputConstraints<P, Scalar> MakeInputConstraints(const InputLimits<Scalar>& limits,
                                                  const std::array<Scalar, P>& speed_mps,
                                                  const std::array<Scalar, P>& steer_rad, Scalar sample_time_s,
-                                                 Scalar previous_steer_rad) {
+                                                 Scalar previous_steer_rad, int prediction_step = 1) {
   InputConstraints<P, Scalar> c;
-  AddInputConstraints(limits, P, speed_mps, steer_rad, sample_time_s, previous_steer_rad, &c);
+  AddInputConstraints(limits, P, speed_mps, steer_rad, sample_time_s, previous_steer_rad, &c, prediction_step);
   return c;
 }
 

@@ -29,21 +29,23 @@ namespace {
 // ‖X‖²_{Q_w} + ‖U‖²_Q of the nominal prediction X = Φx + FU (Y = 0), the trace's cost_J, by
 // simulating x_{i+1} = A x_i + B u_i (any horizon; Q1 on x_0…x_{p−1}, W on x_p).
 // A and B are the step's (those of `ref`); with `preview` (the samples k+1…, as the controller
-// got them) the later stages run along the path (A_i, B_i at the reference's sample k+i, as the
-// controller predicts), W the current entry's.
+// got them) the later stages run along the path (A_i, B_i at the reference's sample k+i over the
+// prediction step mT, as the controller predicts), W the current entry's.
 template <typename Sequence>
 double PredictedCost(const Scenario& s, const ReferenceSample<double>* preview, const StateMatrix<double>& a,
                      const InputMatrix<double>& b, const StateMatrix<double>& w, StateVector<double> x,
                      const Sequence& u_sequence, int horizon) {
   const StateMatrix<double> q1 = StateVector<double>(s.q1[0], s.q1[1], s.q1[2]).asDiagonal();
   const InputVector<double> q2(s.q2[0], s.q2[1]);
+  VehicleParams<double> stage_vehicle = s.vehicle;
+  stage_vehicle.sample_time_s *= static_cast<double>(s.prediction_step);
   double cost = 0;
   for (int i = 0; i < horizon; ++i) {
     const InputVector<double> ui = u_sequence.template segment<kInputDim>(kInputDim * i);
     cost += x.dot(q1 * x) + ui.dot(q2.cwiseProduct(ui));
     if (preview != nullptr && i > 0) {
       const OperatingPoint<double> op = preview[i - 1].Operating();
-      x = ErrorModelA(op, s.vehicle) * x + ErrorModelB(op, s.vehicle) * ui;
+      x = ErrorModelA(op, stage_vehicle) * x + ErrorModelB(op, stage_vehicle) * ui;
     } else {
       x = a * x + b * ui;
     }
@@ -184,8 +186,9 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
   int estimated_steps = 0, plan_steps = 0;
   double observer_heading = 0;  // the slip observer's d̂_φ at the last step (the predictor's, the estimate's)
   TrackPosition position;
-  // With `preview`: the reference at the horizon's samples after the step's own (its time plus i T,
-  // i = 1…p), the controller's prediction along the path and the cost column's.
+  // With `preview`: the reference at the horizon's samples after the step's own (its time plus
+  // (1 + i m)T, i = 0…p−1, m the prediction step), the controller's prediction along the path and
+  // the cost column's.
   std::vector<ReferenceSample<double>> preview(static_cast<std::size_t>(std::max(1, s.horizon)));
   for (long k = 0; k < steps; ++k) {
     const double t = static_cast<double>(k) * t_sample;
@@ -202,7 +205,8 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     const ReferenceSample<double> ref = s.ControlSample(t_index + lead_s);
     if (s.preview)
       for (std::size_t i = 0; i < preview.size(); ++i)
-        preview[i] = s.ControlSample(ref.time_s + static_cast<double>(i + 1) * t_sample);
+        preview[i] =
+            s.ControlSample(ref.time_s + static_cast<double>(1 + static_cast<long>(i) * s.prediction_step) * t_sample);
     const ReferenceSample<double>* ahead = s.preview ? preview.data() : nullptr;
     const StateVector<double> xv(x[0], x[1], x[2]);
     const auto t0 = std::chrono::steady_clock::now();
@@ -227,10 +231,14 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     observer_heading = step.observer_heading_rad;
     const auto t1 = std::chrono::steady_clock::now();
     InputVector<double> held = InputVector<double>::Zero();
+    // The plan's stage in force k − plan_sample samples after it arrived: stage 0 lasts one sample,
+    // the later ones the prediction step.
+    const long plan_stage =
+        plan_sample < 0 || k == plan_sample ? 0 : 1 + (k - plan_sample - 1) / static_cast<long>(s.prediction_step);
     const bool play_plan = rule == DropoutRule::kPlan && gamma == 0 && plan_sample >= 0 &&
-                           k - plan_sample < static_cast<long>(plan.size() / kInputDim);
+                           plan_stage < static_cast<long>(plan.size() / kInputDim);
     if (play_plan) {
-      held = plan.segment<kInputDim>(kInputDim * static_cast<Eigen::Index>(k - plan_sample));
+      held = plan.segment<kInputDim>(kInputDim * static_cast<Eigen::Index>(plan_stage));
       ++plan_steps;
     }
     const InputVector<double> applied = Actuate(s, o, step, k, known ? 1 : 0, cut_on_dropout, ref, previous_steer,

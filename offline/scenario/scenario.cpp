@@ -475,9 +475,11 @@ void ReadSimulation(JsonReader sim, Scenario* s) {
 Scenario ParseScenario(const nlohmann::json& document, const std::string& source) {
   Scenario s;
   JsonReader top(document, source, "");
+  // clang-format off
   top.Expect({"schema", "name", "vehicle", "sample_time_s", "discretization", "reference", "reference_input",
-              "reference_index", "weights", "horizon", "preview", "quantizer", "dropout", "lmi", "alm", "solver",
-              "grid", "limits", "simulation"});
+              "reference_index", "weights", "horizon", "preview", "prediction_step", "quantizer", "dropout", "lmi",
+              "alm", "solver", "grid", "limits", "simulation"});
+  // clang-format on
   const std::string schema = top.String("schema");
   if (schema != kScenarioSchema) top.Fail("schema", "\"" + schema + "\" is not \"" + kScenarioSchema + "\"");
   s.name = top.String("name", "");
@@ -505,6 +507,11 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
   ReadWeights(top.Object("weights"), &s);
   s.horizon = static_cast<int>(top.Integer("horizon", 1, kMaxHorizon));
   if (top.Has("preview")) s.preview = top.Boolean("preview");
+  s.prediction_step = static_cast<int>(top.Integer("prediction_step", 1, kMaxPredictionStep, 1));
+  if (s.prediction_step > 1 && !s.preview)
+    top.Fail("prediction_step",
+             std::to_string(s.prediction_step) +
+                 " needs \"preview\": true (the held operating point predicts with the sample time)");
   ReadQuantizer(top.Object("quantizer"), &s);
   ReadDropout(top.Object("dropout"), &s);
   if (top.Has("lmi")) ReadLmi(top.Object("lmi"), &s);
@@ -683,6 +690,7 @@ ControllerConfig<double> ControllerConfigFromScenario(const Scenario& s, SolverK
   c.alm = s.alm;
   c.limits = s.limits;
   c.first_input_uncertainty = s.first_input_uncertainty;
+  c.prediction_step = s.prediction_step;
   if (UsesFeedforward(s.slip_compensation)) {
     const VehicleDynamics& d = s.dynamics;
     const double l = s.vehicle.wheelbase_m;

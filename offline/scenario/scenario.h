@@ -71,7 +71,8 @@ enum class QuantizerKind { kSynthetic, kUniform };
 
 /// "linear", "kinematic", "dynamic".
 std::string ToString(PlantKind plant);
-PlantKind ParsePlantKind(const std::string& text, const std::string& what = "plant");  ///< throws InputError naming `what`
+PlantKind ParsePlantKind(const std::string& text,
+                         const std::string& what = "plant");  ///< throws InputError naming `what`
 
 /// The physical data of the dynamic bicycle (scenario keys `vehicle.*`). Defaults: the sedan
 /// of Rajamani, "Vehicle Dynamics and Control" (2nd ed., 2012), ch. 3 (m = 1573 kg,
@@ -193,6 +194,9 @@ struct Scenario {
   /// `preview` (default false, the paper's held operating point (17)): the prediction runs along
   /// the path, each stage at the reference's own sample (Controller::Step's preview).
   bool preview = false;
+  /// `prediction_step` (default 1; needs `preview`): the preview's stages after the first last
+  /// this many samples T (ControllerConfig::prediction_step), so the horizon sees T + (p−1)mT ahead.
+  int prediction_step = 1;
   double error_bound = 1.0;  ///< Δ_u.
   double range = 10.0;       ///< M_u.
   /// `quantizer.uncertainty`: "sequence" (false, default, the paper's (26)) or "first" (true): the

@@ -219,10 +219,12 @@ TEST_CASE("HorizonController with limits gives Controller<P>'s step, on both pat
   GeneratedSchedule<Example1CircleTable> schedule;
   const Reference<double> circle;
   std::mt19937_64 rng(8);
-  for (int variant = 0; variant < 3; ++variant) {
-    const bool first = variant == 1, along = variant == 2;
+  for (int variant = 0; variant < 4; ++variant) {
+    // variant 3: preview with a prediction step of 3 samples (the later stages' models and rate rows)
+    const bool first = variant == 1, along = variant >= 2, stepped = variant == 3;
     ControllerConfig<double> config = LimitedConfig();
     config.first_input_uncertainty = first;
+    if (stepped) config.prediction_step = 3;
     Controller<4, double> fixed(config, schedule);
     HorizonController dense(config, schedule, 4, HorizonPath::kDense);
     HorizonController sparse(config, schedule, 4, HorizonPath::kSparse);
@@ -267,9 +269,10 @@ TEST_CASE("HorizonController with limits gives Controller<P>'s step, on both pat
         "HorizonController p = 4 with limits%s against Controller<4>: 200 steps, %d with a limit active, "
         "dense worst |dU| %.3g; sparse against dense worst |dU| %.3g; %d of 400 comparisons on another ALM "
         "path\n",
-        first   ? " and first-input uncertainty"
-        : along ? " and preview"
-                : "",
+        first     ? " and first-input uncertainty"
+        : stepped ? " and preview at a prediction step of 3"
+        : along   ? " and preview"
+                  : "",
         limited, worst, worst_sparse, bifurcations);
     CHECK(limited > 50);
     CHECK(worst < 1e-6);

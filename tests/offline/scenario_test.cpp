@@ -471,4 +471,26 @@ TEST_CASE("the alm block is the controller's AlmOptions, lambda_start_offset inc
   }
 }
 
+TEST_CASE("prediction_step: optional, 1 by default, an integer in [1, 100] that needs preview",
+          "[scenario][validation]") {
+  nlohmann::json doc = Example1Json();
+  const Scenario plain = ParseScenario(doc, "s.json");
+  CHECK(plain.prediction_step == 1);
+  CHECK(ControllerConfigFromScenario(plain, plain.solver).prediction_step == 1);
+  doc["preview"] = true;
+  doc["prediction_step"] = 4;
+  const Scenario stepped = ParseScenario(doc, "s.json");
+  CHECK(stepped.prediction_step == 4);
+  CHECK(ControllerConfigFromScenario(stepped, stepped.solver).prediction_step == 4);
+  for (const nlohmann::json& bad : {nlohmann::json(0), nlohmann::json(101), nlohmann::json(2.5)}) {
+    doc["prediction_step"] = bad;
+    CHECK(ErrorOf(doc).find("s.json: prediction_step: ") == 0);
+  }
+  doc["prediction_step"] = 2;
+  doc["preview"] = false;
+  CHECK(ErrorOf(doc) ==
+        "s.json: prediction_step: 2 needs \"preview\": true (the held operating point predicts with the "
+        "sample time)");
+}
+
 }  // namespace almmpc

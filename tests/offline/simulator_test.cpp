@@ -306,6 +306,37 @@ TEST_CASE("the preview horizons run Controller<P> with every solver and the limi
   CHECK(final_error["alm"] != final_error["alm+preview"]);
 }
 
+TEST_CASE("a prediction step of m samples runs on both controllers, within the limits, and changes the plan",
+          "[sim][horizon][preview]") {
+  Scenario s = LoadScenario(test::Example1());
+  for (double& e : s.simulation.initial_error) e *= 0.25;
+  GeneratedSchedule<Example1CircleTable> schedule;
+  s.preview = true;
+  s.limits.steer_max_rad = 1.2;
+  s.limits.steer_rate_max_radps = 4.0;
+  s.alm.safeguard = AlmSafeguard::kBracket;
+  SimulationOptions o = SimulationOptions::FromScenario(s);
+  o.time_steps = false;
+  o.duration_s = 3.0;
+  o.plant = PlantKind::kKinematic;
+  // p = 5 runs Controller<5>, p = 3 HorizonController.
+  for (int p : {kPreviewHorizons[0], 3}) {
+    s.horizon = p;
+    std::vector<double> first_steer;
+    for (int m : {1, 3}) {
+      s.prediction_step = m;
+      const SimulationResult r = Simulate(s, schedule, o);
+      REQUIRE(r.trace.size() == 30);
+      INFO("p = " << p << ", prediction step " << m);
+      CHECK(r.summary["command_violations"].get<int>() == 0);
+      auto position_error = [](const TraceRow& row) { return std::hypot(row.error[0], row.error[1]); };
+      CHECK(position_error(r.trace.back()) < 0.5 * position_error(r.trace.front()));
+      first_steer.push_back(r.trace[1].u[1]);
+    }
+    CHECK(first_steer[0] != first_steer[1]);  // the longer stages change the plan
+  }
+}
+
 }  // namespace almmpc
 
 namespace almmpc {

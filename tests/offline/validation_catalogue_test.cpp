@@ -104,9 +104,9 @@ constexpr const char* kGoodPath = "x_m,y_m\n0,0\n1,0\n2,0.1\n3,0.3\n";
 #define SIMULATE "simulate --config {scenario} --generated --out-dir {out} --no-plot"
 #define STEP "step --config {scenario} --table {table} --phi 0 --error=-0.1,-0.2,0.2"
 
-// The number of entries below: 86 of scenarios, tables and options, 21 of path references, 10
+// The number of entries below: 90 of scenarios, tables and options, 21 of path references, 10
 // of the plants' keys, 13 of limits and axes, 1 of the controller option.
-constexpr std::size_t kCatalogueSize = 136;
+constexpr std::size_t kCatalogueSize = 140;
 
 const std::vector<Case>& Catalogue() {
   static const std::vector<Case> cases = {
@@ -174,6 +174,11 @@ const std::vector<Case>& Catalogue() {
       {"Delta_u > M_u", GRID, SetScenario("/quantizer/error_bound", 20.0),
        {"quantizer.range: 10.0 violates the rule: must be > quantizer.error_bound"}},
       {"horizon 0", GRID, SetScenario("/horizon", 0), {"horizon: 0 is out of range [1, 4096]"}},
+      {"prediction_step 0", SIMULATE, SetScenario("/prediction_step", 0), {"prediction_step: 0 is out of range [1, 100]"}},
+      {"prediction_step without preview", SIMULATE, SetScenario("/prediction_step", 2),
+       {"prediction_step: 2 needs \"preview\": true"}},
+      {"simulate --prediction-step without preview", SIMULATE " --prediction-step 2", kUnchanged,
+       {"--prediction-step: 2 needs preview on"}},
       {"horizon 1e9", GRID, SetScenario("/horizon", 1000000000), {"horizon: 1000000000 is out of range [1, 4096]"}},
       {"horizon 2^64 - 1", GRID, SetScenario("/horizon", UINT64_MAX),
        {"horizon: 18446744073709551615 is out of range [1, 4096]"}},
@@ -345,7 +350,9 @@ const std::vector<Case>& Catalogue() {
       {"codegen --preview neither on nor off", CODEGEN " --config {scenario} --preview maybe", kUnchanged,
        {"--preview: \"maybe\" is not on or off"}},
       {"codegen --horizon without --config", CODEGEN " --horizon 5", kUnchanged,
-       {"--horizon, --preview, --quantizer-uncertainty: need --config"}},
+       {"--horizon, --preview, --quantizer-uncertainty, --prediction-step: need --config"}},
+      {"codegen --prediction-step beyond 1", CODEGEN " --config {scenario} --preview on --prediction-step 2", kUnchanged,
+       {"prediction_step: 2: the generated loop passes the reference at every sample"}},
       // --- damaged tables (certify, codegen, step) -------------------------------------------
       {"table: truncated JSON", CODEGEN,
        [](Inputs& in) {

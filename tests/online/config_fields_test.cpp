@@ -46,12 +46,12 @@ TEST_CASE("the configuration's field list names every field once", "[config]") {
   CHECK(names.size() == static_cast<std::size_t>(count));
   // Every byte of the configuration is a listed field or alignment padding: a field added to
   // ControllerConfig (or to a struct it holds) without a line in ZipConfigFields grows the size
-  // past the listed bytes. The padding is today's: 3 enums (1 byte each), 4 bools, 5 ints among
+  // past the listed bytes. The padding is today's: 3 enums (1 byte each), 4 bools, 6 ints among
   // 8-byte numbers, and the tail that rounds the size up to the 16-byte alignment of q2_diag
   // (Eigen's fixed-size 2-vector).
   const std::size_t padding = sizeof(ControllerConfig<double>) - bytes;
   INFO("sizeof " << sizeof(ControllerConfig<double>) << ", listed " << bytes);
-  CHECK(padding == 58);
+  CHECK(padding == 54);
   CHECK(sizeof(ControllerConfig<double>) == 368);
 }
 

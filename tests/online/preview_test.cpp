@@ -122,11 +122,16 @@ TEST_CASE("the prediction along the path is invalid when any stage is not finite
   }
 }
 
-TEST_CASE("per-stage limit rows bound each stage's absolute input and its change", "[input-limits][preview]") {
+// With a prediction step m, stage 0 lasts T and the later stages mT: a rate row bounds the change
+// between two stages' inputs by r times the time between their midpoints, (1 + m)T/2 and then mT.
+TEST_CASE("per-stage limit rows bound each stage's absolute input and its change, for any prediction step",
+          "[input-limits][preview]") {
   std::mt19937_64 rng(44);
   std::uniform_real_distribution<double> unit(-1, 1);
   const double sample_time = 0.05;
-  for (int trial = 0; trial < 200; ++trial) {
+  int loosened = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const int m = 1 + trial % 5;
     const test::RandomLimits drawn = test::DrawLimits(rng);
     const InputLimits<double>& limits = drawn.limits;
     std::array<double, kPreviewP> speeds{}, steers{};
@@ -135,11 +140,11 @@ TEST_CASE("per-stage limit rows bound each stage's absolute input and its change
       steers[i] = drawn.steer_rad + 0.05 * unit(rng);
     }
     const InputConstraints<kPreviewP, double> rows =
-        MakeInputConstraints<kPreviewP, double>(limits, speeds, steers, sample_time, drawn.previous_steer_rad);
+        MakeInputConstraints<kPreviewP, double>(limits, speeds, steers, sample_time, drawn.previous_steer_rad, m);
     // A random U meets every row exactly when its absolute inputs meet the limits stage by stage.
     StackedInput<kPreviewP, double> u;
     for (int i = 0; i < u.size(); ++i) u(i) = 0.1 * unit(rng) * (i % 2 == 0 ? 10 : 1);
-    bool within = true;
+    bool within = true, beyond_one_sample = false;
     const double slack = 1e-12;
     double rate_lo = 0, rate_hi = 0;
     const bool first_rate = FirstRateInterval(limits, sample_time, drawn.previous_steer_rad, &rate_lo, &rate_hi);
@@ -151,14 +156,23 @@ TEST_CASE("per-stage limit rows bound each stage's absolute input and its change
       if (i == 0) {
         if (first_rate && (d < rate_lo - slack || d > rate_hi + slack)) within = false;
       } else {
-        const double previous = steers[i - 1] + u(2 * i - 1);
-        if (std::abs(d - previous) > limits.steer_rate_max_radps * sample_time + slack) within = false;
+        const double between = i == 1 ? 0.5 * (1 + m) * sample_time : m * sample_time;
+        const double change = std::abs(d - (steers[i - 1] + u(2 * i - 1)));
+        if (change > limits.steer_rate_max_radps * between + slack) within = false;
+        if (change > limits.steer_rate_max_radps * sample_time + slack) beyond_one_sample = true;
       }
     }
     const double violation = rows.MaxViolation(u);
     if (within) CHECK(violation <= 1e-11);
     if (!within) CHECK(violation > 0);
-    // Every stage equal: exactly the rows of the held operating point.
+    if (within && beyond_one_sample) ++loosened;  // admitted only because the stages are longer
+    if (m > 1) continue;
+    // m = 1: the default's rows bit for bit, and with every stage equal exactly the rows of the
+    // held operating point.
+    const InputConstraints<kPreviewP, double> plain =
+        MakeInputConstraints<kPreviewP, double>(limits, speeds, steers, sample_time, drawn.previous_steer_rad);
+    REQUIRE(plain.count == rows.count);
+    for (int r = 0; r < rows.count; ++r) CHECK(plain.rows[r].bound == rows.rows[r].bound);
     speeds.fill(drawn.speed_mps);
     steers.fill(drawn.steer_rad);
     const InputConstraints<kPreviewP, double> along =
@@ -173,6 +187,51 @@ TEST_CASE("per-stage limit rows bound each stage's absolute input and its change
       CHECK(along.rows[r].coefficient[0] == held.rows[r].coefficient[0]);
       CHECK(along.rows[r].coefficient[1] == held.rows[r].coefficient[1]);
     }
+  }
+  CHECK(loosened > 0);
+}
+
+TEST_CASE("with a prediction step m the later stages are modelled over mT at the preview's samples",
+          "[controller][preview]") {
+  ControllerConfig<double> config;
+  config.prediction_step = 3;
+  config.limits.steer_rate_max_radps = 1.0;
+  REQUIRE(config.IsValid());
+  Reference<double> circle;
+  const double t0 = 1.5, T = config.vehicle.sample_time_s, l = config.vehicle.wheelbase_m;
+  const ReferenceSample<double> ref = circle.Sample(t0, l);
+  std::array<ReferenceSample<double>, kPreviewP> ahead{};
+  for (int i = 0; i < kPreviewP; ++i) {
+    ahead[i] = circle.Sample(t0 + (1 + 3 * i) * T, l);
+    ahead[i].steer_rad += 0.01 * i;
+  }
+  ScheduleEntry<double> entry;
+  entry.W = StateMatrix<double>::Identity();
+  entry.alpha_u = 0.5;
+  test::StubSchedule schedule(entry);
+  internal::StepFrame<double> frame;
+  frame.op = ref.Operating();
+  frame.A = ErrorModelA(frame.op, config.vehicle);
+  frame.B = ErrorModelB(frame.op, config.vehicle);
+  std::array<StateMatrix<double>, kPreviewP> a{};
+  std::array<InputMatrix<double>, kPreviewP> b{};
+  std::array<double, kPreviewP> speeds{}, steers{};
+  REQUIRE(
+      internal::FillPreviewStages(config, schedule, kPreviewP, ref, ahead.data(), 0.0, &frame, a, b, speeds, steers));
+  VehicleParams<double> coarse = config.vehicle;
+  coarse.sample_time_s = 3 * T;
+  CHECK(a[0] == frame.A);
+  CHECK(b[0] == frame.B);
+  for (int i = 1; i < kPreviewP; ++i) {
+    CHECK(a[i] == ErrorModelA(ahead[i - 1].Operating(), coarse));
+    CHECK(b[i] == ErrorModelB(ahead[i - 1].Operating(), coarse));
+    CHECK(steers[i] == ahead[i - 1].steer_rad);
+    CHECK((b[i] - ErrorModelB(ahead[i - 1].Operating(), config.vehicle)).norm() > 0);
+  }
+  // A prediction step outside [1, kMaxPredictionStep] is an invalid configuration.
+  for (int bad : {0, -1, kMaxPredictionStep + 1}) {
+    config.prediction_step = bad;
+    CHECK_FALSE(config.IsValid());
   }
 }
 
