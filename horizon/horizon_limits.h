@@ -55,8 +55,8 @@ class HorizonLimits {
   bool Empty() const { return rows_.Empty(); }
 
   /// A new step: the rows of `limits` about each stage's (v_d,i, δ_d,i) (p entries each),
-  /// AddInputConstraints (with its `prediction_step`). The last solve's active set, shifted by one stage, is the next warm start
-  /// when the new rows have the layout of the old ones (the same count).
+  /// AddInputConstraints with its `prediction_step`. The last solve's active set, shifted by one
+  /// stage, is the next warm start when the new rows have the layout of the old ones (the same count).
   void BeginStep(const InputLimits<double>& limits, const Vector& speeds_mps, const Vector& steers_rad,
                  double sample_time_s, double previous_steer_rad, int prediction_step = 1);
 

@@ -340,10 +340,11 @@ OperatingPoint<Scalar> CommandPoint(const ReferenceSample<Scalar>& ref, const Sl
 
 /// The stages of a prediction along the path (Controller and HorizonController): stage 0 is the
 /// frame's (the step's reference, checked and modelled by BeginStep), stages 1…p−1 the preview's
-/// samples k+1, k+1+m, …, k+1+(p−2)m (m = config.prediction_step), each modelled over mT (A and B of
-/// (4) with the sample time mT), each with its limit centre (v_d,i and δ_d,i plus the slip feedforward at that
-/// sample, and the part of `steer_feedforward` that is not the reference's own slip feedforward,
-/// the observer's d̂_δ, held), and W at the sample k+p where the schedule has an entry there. α_u
+/// samples k+1, k+1+m, …, k+1+(p−2)m (m = config.prediction_step), each modelled over mT (A and B
+/// of (4) with the sample time mT) and each with its limit centre (v_d,i and δ_d,i plus the slip
+/// feedforward at that sample, and the part of `steer_feedforward` that is not the reference's own
+/// slip feedforward, the observer's d̂_δ, held), and W at the last preview sample k+1+(p−1)m where
+/// the schedule has an entry there. α_u
 /// stays the current entry's: it is the one the transmitted input is quantised with, so g of (16)
 /// bounds that input's error. `a`, `b`, `speeds` and `steers` take p entries by operator[]. False
 /// on a non-finite preview sample.
@@ -411,10 +412,10 @@ class Controller {
   ///    limit holds the estimate and is not compared with the next.
   ///  - with `preview` (P samples of the reference at k+1, …, k+P; null: none), the prediction runs
   ///    along the path (MakePrediction of StageModels): stage i's A_i, B_i and limit rows at the
-  ///    reference's sample k+i, W at the sample k+P (with config.prediction_step m > 1 the samples
-  ///    are k+1, k+1+m, …, k+1+(P−1)m and stages 1…P−1 last mT) (the current entry's W where the schedule has
-  ///    none there); α_u, K and the quantiser stay the current entry's (internal::FillPreviewStages). A
-  ///    non-finite preview sample is kInvalidReference.
+  ///    reference's sample k+i, W at the sample k+P (the current entry's W where the schedule has
+  ///    none there); α_u, K and the quantiser stay the current entry's (internal::FillPreviewStages).
+  ///    With config.prediction_step m > 1 the samples are k+1, k+1+m, …, k+1+(P−1)m and stages
+  ///    1…P−1 last mT. A non-finite preview sample is kInvalidReference.
   StepResult<P, Scalar> Step(const ReferenceSample<Scalar>& ref, const StateVector<Scalar>& measured_error,
                              bool measurement_ok, Scalar previous_steer_rad = std::numeric_limits<Scalar>::quiet_NaN(),
                              bool measured = true, const ReferenceSample<Scalar>* preview = nullptr) {
