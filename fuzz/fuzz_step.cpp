@@ -1,8 +1,10 @@
 // libFuzzer target: bytes → a controller configuration, a reference sample, a measured error and
 // a measurement flag (NaN, ±Inf, denormal and huge values included), with the schedule of the
 // generated Example 1 or Example 2 table or a stub schedule that returns entries made of the
-// bytes. Controller<2, double>::Step must return finite numbers and statuses in range; a
-// crash, an exception or a sanitizer report is a finding too.
+// bytes, and (when bytes remain) a step with a preview and a prediction step.
+// Controller<2, double>::Step must return finite numbers and statuses in range; a crash, an
+// exception or a sanitizer report is a finding too.
+#include <array>
 #include <cmath>
 #include <cstdint>
 
@@ -103,6 +105,20 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   for (int k = 0; k < steps; ++k) {
     CheckResult(controller.Step(ref, error, measurement_ok));
     error(0) = bytes.Double(error(0));
+  }
+  // When bytes remain: the prediction along the path, two preview samples and the previous
+  // steering from the bytes, with a prediction step of 0 (invalid) to 7. Read after everything
+  // above, so the inputs that end earlier decode as they did before.
+  if (bytes.Bool(false)) {
+    config.prediction_step = bytes.Byte(1) % 8;
+    almmpc::Controller<2, double> along(config, schedule);
+    std::array<almmpc::ReferenceSample<double>, 2> preview{ref, ref};
+    for (almmpc::ReferenceSample<double>& sample : preview) {
+      sample.heading_rad = bytes.Double(sample.heading_rad);
+      sample.speed_mps = bytes.Double(sample.speed_mps);
+      sample.steer_rad = bytes.Double(sample.steer_rad);
+    }
+    CheckResult(along.Step(ref, error, measurement_ok, bytes.Double(ref.steer_rad), true, preview.data()));
   }
   return 0;
 }
