@@ -50,13 +50,9 @@ SecantPoint<Scalar> EvaluateSecant(Kernel& kernel, Scalar lambda_low, Scalar f2,
   const Scalar fu = sqrt(f2 * u2), y = sqrt(y2);
   p.psi = Scalar(1) / y - Scalar(1) / fu;
   if constexpr (HasDerivatives<Kernel, Scalar>) {
-    // As EvaluateNewton (online/newton_solver.h): d‖Y‖²/dλ = f² d‖U‖²/dλ − L''.
     Scalar curvature = 0, u2_rate = 0;
-    if (kernel.Derivatives(f2, offset, &curvature, &u2_rate)) {
-      const Scalar y2_rate = f2 * u2_rate - curvature;
-      p.psi_rate = -y2_rate / (Scalar(2) * y2 * y) + f2 * u2_rate / (Scalar(2) * fu * fu * fu);
-      if (!std::isfinite(p.psi) || !std::isfinite(p.psi_rate)) p.psi_rate = 0;
-    }
+    if (kernel.Derivatives(f2, offset, &curvature, &u2_rate))
+      p.psi_rate = SecularRate(p.psi, f2, y2, y, fu, curvature, u2_rate);
   }
   return p;
 }

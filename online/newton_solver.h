@@ -54,6 +54,16 @@ struct NewtonPoint {
   Scalar psi_rate{0};  ///< 0 when ψ' is not available (U = 0, Y = 0, or a singular active set)
 };
 
+/// ψ' of the secular function ψ = 1/‖Y‖ − 1/(f‖U‖) at a point with ‖Y‖² = y2, ‖Y‖ = y and
+/// f‖U‖ = fu, from L'' (`curvature`) and d‖U‖²/dλ (`u2_rate`): d‖Y‖²/dλ = f² d‖U‖²/dλ − L''.
+/// 0 (no ψ') when ψ or ψ' is not finite. EvaluateNewton's and the runtime-horizon EvaluateSecant's.
+template <typename Scalar>
+Scalar SecularRate(Scalar psi, Scalar f2, Scalar y2, Scalar y, Scalar fu, Scalar curvature, Scalar u2_rate) {
+  const Scalar y2_rate = f2 * u2_rate - curvature;
+  const Scalar rate = -y2_rate / (Scalar(2) * y2 * y) + f2 * u2_rate / (Scalar(2) * fu * fu * fu);
+  return std::isfinite(psi) && std::isfinite(rate) ? rate : Scalar(0);
+}
+
 /// Evaluates the kernel at λ = λ_low + offset: U(λ) of (36) without σc (the QP of the limits when
 /// given), L(λ) (37), L'(λ), and ψ, ψ' for the Newton step.
 template <int P, typename Scalar>
@@ -73,11 +83,8 @@ NewtonPoint<Scalar> EvaluateNewton(CondensedAlmKernel<P, Scalar>& kernel, Scalar
   Scalar curvature = 0, u2_rate = 0;
   const Scalar fu = sqrt(f2 * u2), y = sqrt(y2);
   if (fu > Scalar(0) && y > Scalar(0) && kernel.Derivatives(f2, offset, &curvature, &u2_rate, input_rate)) {
-    // d‖Y‖²/dλ = f² d‖U‖²/dλ − L''.
-    const Scalar y2_rate = f2 * u2_rate - curvature;
     point.psi = Scalar(1) / y - Scalar(1) / fu;
-    point.psi_rate = -y2_rate / (Scalar(2) * y2 * y) + f2 * u2_rate / (Scalar(2) * fu * fu * fu);
-    if (!std::isfinite(point.psi) || !std::isfinite(point.psi_rate)) point.psi_rate = 0;
+    point.psi_rate = SecularRate(point.psi, f2, y2, y, fu, curvature, u2_rate);
   }
   return point;
 }
