@@ -26,6 +26,9 @@ SLIP_COMPENSATION = {'kinematic': os.environ.get('BENCH_SLIP_KINEMATIC', 'none')
 # plant; they have no model to compensate with.
 ACTUATOR = os.environ.get('BENCH_ACTUATOR')
 PLANT_ACTUATOR = os.environ.get('BENCH_PLANT_ACTUATOR')
+# BENCH_DELAY_RANGE="LOW,HIGH": the range the mpc is told the delay lies in (simulate --delay-range,
+# vehicle.input_delay_range_s); it identifies the delay within it.
+DELAY_RANGE = os.environ.get('BENCH_DELAY_RANGE')
 # The mpc's dropout.rule (docs/tracking.md "Dropout rules"): BENCH_DROPOUT_RULE=zero|predict|plan
 # overrides the scenario's.
 DROPOUT_RULE = os.environ.get('BENCH_DROPOUT_RULE')
@@ -101,14 +104,16 @@ def variant(name, out, tag, success_probability=None, error_bound=None, q1_posit
 
 
 def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channel=None, solver=None,
-             actuator=None, plant_actuator=None, dropout_rule=None, scalar=None, quiet=False):
+             actuator=None, plant_actuator=None, dropout_rule=None, scalar=None, quiet=False, delay_range=None):
     """One closed loop; returns its summary.json (as a dict). actuator and plant_actuator ("DELAY,TAU")
     and dropout_rule (the mpc's), when given, replace BENCH_ACTUATOR, BENCH_PLANT_ACTUATOR and
     BENCH_DROPOUT_RULE; scalar (the mpc's, "double" or "float") is simulate --scalar. quiet: without
-    simulate's line on stderr for a failed run (the caller reports the summary's end)."""
+    simulate's line on stderr for a failed run (the caller reports the summary's end). delay_range
+    ("LOW,HIGH", the mpc's), when given, replaces BENCH_DELAY_RANGE."""
     actuator = ACTUATOR if actuator is None else actuator
     plant_actuator = PLANT_ACTUATOR if plant_actuator is None else plant_actuator
     dropout_rule = DROPOUT_RULE if dropout_rule is None else dropout_rule
+    delay_range = DELAY_RANGE if delay_range is None else delay_range
     args = [ALMMPC, 'simulate', '--config', scenario, '--table', table, '--plant', plant, '--controller', controller,
             '--seed', str(seed), '--out-dir', run_dir, '--no-plot', '--allow-failure']
     for g in gains:
@@ -139,6 +144,8 @@ def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channe
         args += ['--actuator', actuator]
     if plant_actuator:
         args += ['--plant-actuator', plant_actuator]
+    if controller == 'mpc' and delay_range:
+        args += ['--delay-range', delay_range]
     subprocess.check_call(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL if quiet else None)
     with open(os.path.join(run_dir, 'summary.json')) as f:
         return json.load(f)

@@ -40,6 +40,7 @@ struct SimulateCommand {
   std::optional<std::string> reference_index;
   std::optional<std::string> actuator;
   std::optional<std::string> plant_actuator;
+  std::optional<std::string> delay_range;
   std::optional<std::string> dropout_rule;
   PredictionChoice prediction;
   std::string scalar = "double";
@@ -82,6 +83,10 @@ struct SimulateCommand {
     sub->add_option("--plant-actuator", plant_actuator,
                     "DELAY,TAU: the plant's own, simulation.input_delay_s and simulation.steer_time_constant_s (a "
                     "mismatch test)");
+    sub->add_option("--delay-range", delay_range,
+                    "LOW,HIGH: the range in s the car's input delay is known to lie in, vehicle.input_delay_range_s "
+                    "(the mpc identifies the delay within it, starting from the told one); none: no range, the "
+                    "scenario's removed");
     sub->add_option(
         "--dropout-rule", dropout_rule,
         "zero | predict | plan: the mpc's dropout.rule on a lost measurement (default: scenario's, else zero, "
@@ -125,6 +130,22 @@ Scenario ScenarioFor(const SimulateCommand& cmd) {
   if (cmd.dropout_rule) s.dropout_rule = ParseDropoutRule(*cmd.dropout_rule, "--dropout-rule");
   ApplyPredictionChoice(cmd.prediction, kMaxHorizon, &s);
   if (cmd.actuator) s.actuator = ParseActuator("--actuator", *cmd.actuator, s.vehicle.sample_time_s);
+  if (cmd.delay_range) {
+    double low = 0, high = 0;
+    char tail = 0;
+    if (*cmd.delay_range == "none") {
+      s.input_delay_range_s.reset();
+    } else if (std::sscanf(cmd.delay_range->c_str(), "%lf,%lf%c", &low, &high, &tail) != 2 || !(low >= 0) ||
+               !(low < high) || !(high <= kMaxInputDelaySeconds)) {
+      throw InputError("--delay-range: \"" + *cmd.delay_range + "\" is not LOW,HIGH with 0 <= LOW < HIGH <= " +
+                       std::to_string(static_cast<int>(kMaxInputDelaySeconds)) + " s, or none");
+    } else {
+      s.input_delay_range_s = std::array<double, 2>{low, high};
+    }
+  }
+  if (s.input_delay_range_s && !((*s.input_delay_range_s)[0] <= s.actuator.input_delay_s &&
+                                 s.actuator.input_delay_s <= (*s.input_delay_range_s)[1]))
+    throw InputError("--delay-range, --actuator: the delay range must hold the told delay (vehicle.input_delay_s)");
   if (cmd.plant_actuator) {
     const ActuatorModel<double> m = ParseActuator("--plant-actuator", *cmd.plant_actuator, s.vehicle.sample_time_s);
     s.simulation.input_delay_s = m.input_delay_s;
@@ -182,6 +203,8 @@ int RunSimulate(const SimulateCommand& cmd) {
   summary["controller_actuator"] = {
       {"input_delay_s", compensates ? scenario.actuator.input_delay_s : 0.0},
       {"steer_time_constant_s", compensates ? scenario.actuator.steer_time_constant_s : 0.0}};
+  if (compensates && scenario.input_delay_range_s)
+    summary["controller_actuator"]["input_delay_range_s"] = *scenario.input_delay_range_s;
   ReportOnlineLmi(*schedule, &summary);
   WriteFileAtomically((std::filesystem::path(cmd.out_dir) / "trace.csv").string(), TraceCsv(r.trace));
   if (!cmd.no_plot) {

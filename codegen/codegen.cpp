@@ -200,6 +200,12 @@ std::string GenerateControllerHeader(const Scenario& scenario, const Table& tabl
                      ": the generated loop passes the reference at every sample, so codegen --config emits "
                      "prediction_step 1 only");
   }
+  if (scenario.input_delay_range_s) {
+    throw InputError(scenario_source +
+                     ": vehicle.input_delay_range_s: the generated controller predicts with vehicle.input_delay_s "
+                     "alone (the delay identifier runs in the simulator, not yet in the generated loop); remove "
+                     "the key to generate it");
+  }
   const ControllerConfig<double> config = ControllerConfigFromScenario(scenario, scenario.solver);
   if (!config.IsValid()) throw InputError(scenario_source + ": gives an invalid controller configuration");
   const GeneratedScalar sc = options.scalar;

@@ -13,6 +13,7 @@
 #include "horizon/horizon_controller.h"
 #include "offline/scenario/input_error.h"
 #include "online/actuator.h"
+#include "online/actuator_identifier.h"
 #include "online/config_fields.h"
 #include "online/controller.h"
 #include "online/input_limits.h"
@@ -175,9 +176,15 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
   TrackTotals totals;
   double previous_steer = start.steer_rad;  // the steering applied before the first sample
   const bool recording = predictor != nullptr && predictor->valid();
-  const bool predicting = recording && predictor->active();
+  // `vehicle.input_delay_range_s`: the delay identified online within it (online/actuator_identifier.h).
+  const bool identify = recording && s.input_delay_range_s.has_value();
+  const bool predicting = recording && (predictor->active() || identify);
   if (recording) predictor->Reset(start.speed_mps, start.steer_rad);
-  const double lead_s = predicting ? predictor->lead_s() : 0.0;
+  std::optional<ActuatorDelayIdentifier<double>> identifier;
+  if (identify) {
+    identifier.emplace(predictor->model(), (*s.input_delay_range_s)[0], (*s.input_delay_range_s)[1], s.vehicle);
+    identifier->Reset(start.speed_mps, start.steer_rad);
+  }
   // `predict`: the estimated pose, once measured (online/actuator.h).
   DropoutEstimate<double> estimate;
   // `plan`: the last plan that arrived, and the sample it arrived at.
@@ -201,6 +208,9 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
       const ReferenceSample<double> at = s.Sample(t_index);
       x = ErrorTo(*plant, at);
     }
+    // The predictor the controller steps on: the told one, or the identified delay's.
+    const ActuatorPredictor<double>* pred = identify ? &identifier->current() : predictor;
+    const double lead_s = predicting ? pred->lead_s() : 0.0;
     // The reference sample the command acts at: t + d + τ when the controller knows its actuator.
     const ReferenceSample<double> ref = s.ControlSample(t_index + lead_s);
     if (s.preview)
@@ -213,20 +223,29 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     // The reference now, for the predictor and the `predict` rule (ref itself without a lead).
     const bool estimating = rule == DropoutRule::kPredict && recording;
     const ReferenceSample<double> now = predicting || estimating ? s.ControlSample(t_index) : ref;
+    if (identify) {
+      // The identifier scores on the measured pose, the heading less the slip angle (as PredictedError).
+      if (gamma == 1) {
+        const double slip_now = SlipFeedforwardAt(slip, now, s.vehicle.wheelbase_m).heading_rad + observer_heading;
+        identifier->Measure(now.x_m + xv(0), now.y_m + xv(1), now.heading_rad + xv(2) - slip_now);
+      } else {
+        identifier->Lose();
+      }
+      pred = &identifier->current();
+    }
     StateVector<double> x_known = xv;
     bool known = gamma == 1;
     if (estimating) {
       const double slip_now = SlipFeedforwardAt(slip, now, s.vehicle.wheelbase_m).heading_rad + observer_heading;
       if (known) {
         estimate.Measure(now, xv, slip_now);
-      } else if (estimate.Predict(*predictor, now, slip_now, &x_known)) {
+      } else if (estimate.Predict(*pred, now, slip_now, &x_known)) {
         known = true;
         ++estimated_steps;
       }
     }
     const StateVector<double> x_step =
-        predicting ? PredictedError(*predictor, slip, s.vehicle.wheelbase_m, now, ref, x_known, observer_heading)
-                   : x_known;
+        predicting ? PredictedError(*pred, slip, s.vehicle.wheelbase_m, now, ref, x_known, observer_heading) : x_known;
     const auto step = controller_step(ref, x_step, known, previous_steer, gamma == 1, ahead);
     observer_heading = step.observer_heading_rad;
     const auto t1 = std::chrono::steady_clock::now();
@@ -268,6 +287,7 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     totals.Add(row);
     previous_steer = row.steer_rad;
     if (recording) predictor->Commit(row.speed_mps, row.steer_rad - step.steer_feedforward_rad);
+    if (identify) identifier->Commit(row.speed_mps, row.steer_rad - step.steer_feedforward_rad);
     const StateMatrix<double> a = ErrorModelA(ref.Operating(), s.vehicle);
     const InputMatrix<double> b = ErrorModelB(ref.Operating(), s.vehicle);
     if (AppliedSolverInput(step.status)) {
@@ -318,6 +338,10 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     result.summary["dropout_rule"] = DropoutRuleName(rule);
     result.summary["estimated_steps"] = estimated_steps;  // `predict`: steps on the estimate
     result.summary["plan_steps"] = plan_steps;            // `plan`: steps that played the last plan
+  }
+  if (identify) {
+    result.summary["identified_input_delay_s"] = identifier->delay_s();
+    result.summary["identifier_switches"] = identifier->switches();
   }
   return result;
 }
@@ -479,11 +503,17 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
   }
   if (!told.actuator.IsValid(told.vehicle.sample_time_s))
     throw InputError("vehicle.input_delay_s: more than " + std::to_string(kMaxDelaySamples) + " samples");
-  if (told.actuator.Any() && options.plant == PlantKind::kLinear)
+  const bool has_actuator = told.actuator.Any() || told.input_delay_range_s.has_value();
+  if (told.input_delay_range_s && !ActuatorDelayIdentifier<double>(told.actuator, (*told.input_delay_range_s)[0],
+                                                                   (*told.input_delay_range_s)[1], told.vehicle)
+                                       .valid())
+    throw InputError("vehicle.input_delay_range_s: must hold vehicle.input_delay_s and be at most " +
+                     std::to_string(kMaxDelaySamples) + " samples of T");
+  if (has_actuator && options.plant == PlantKind::kLinear)
     throw InputError(
         "vehicle.input_delay_s, vehicle.steer_time_constant_s: the controller's actuator model needs a physical "
         "plant (the linear plant is the error model (4), whose input acts at once)");
-  if (config.observer.enabled && told.actuator.Any())
+  if (config.observer.enabled && has_actuator)
     throw InputError("vehicle.slip_compensation: " + ToString(told.slip_compensation) +
                      " does not run with vehicle.input_delay_s or vehicle.steer_time_constant_s (the observer's "
                      "innovation would need the measured error and the input at the wheels; not built)");

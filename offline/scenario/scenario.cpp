@@ -185,7 +185,7 @@ namespace {
 void ReadVehicle(JsonReader vehicle, Scenario* s) {
   vehicle.Expect({"wheelbase_m", "width_m", "mass_kg", "yaw_inertia_kgm2", "front_axle_m",
                   "cornering_stiffness_front_npr", "cornering_stiffness_rear_npr", "slip_compensation",
-                  "observer_time_constant_s", "input_delay_s", "steer_time_constant_s"});
+                  "observer_time_constant_s", "input_delay_s", "steer_time_constant_s", "input_delay_range_s"});
   s->vehicle.wheelbase_m = vehicle.Number("wheelbase_m", Between(kMinWheelbaseM, kMaxWheelbaseM),
                                           BetweenText(kMinWheelbaseM, kMaxWheelbaseM));
   s->vehicle_width_m =
@@ -214,6 +214,14 @@ void ReadVehicle(JsonReader vehicle, Scenario* s) {
       vehicle.Number("input_delay_s", Between(0, kMaxInputDelayS), BetweenText(0, kMaxInputDelayS), 0.0);
   s->actuator.steer_time_constant_s = vehicle.Number("steer_time_constant_s", Between(0, kMaxSteerTimeConstantS),
                                                      BetweenText(0, kMaxSteerTimeConstantS), 0.0);
+  if (vehicle.Has("input_delay_range_s")) {
+    const auto range =
+        vehicle.Numbers("input_delay_range_s", 2, Between(0, kMaxInputDelayS), BetweenText(0, kMaxInputDelayS));
+    if (!(range[0] < range[1])) vehicle.Fail("input_delay_range_s", "must be [low, high] with low < high");
+    if (!(range[0] <= s->actuator.input_delay_s && s->actuator.input_delay_s <= range[1]))
+      vehicle.Fail("input_delay_range_s", "must hold vehicle.input_delay_s (the delay the controller starts from)");
+    s->input_delay_range_s = std::array<double, 2>{range[0], range[1]};
+  }
   vehicle.RejectUnknownKeys();
 }
 
@@ -494,6 +502,13 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
     std::snprintf(text, sizeof text, "%g s is more than %d samples of sample_time_s (%g s)", s.actuator.input_delay_s,
                   kMaxDelaySamples, s.vehicle.sample_time_s);
     top.Fail("vehicle.input_delay_s", text);
+  }
+  if (s.input_delay_range_s &&
+      !ActuatorModel<double>{(*s.input_delay_range_s)[1], 0.0}.IsValid(s.vehicle.sample_time_s)) {
+    char text[112];
+    std::snprintf(text, sizeof text, "its high end %g s is more than %d samples of sample_time_s (%g s)",
+                  (*s.input_delay_range_s)[1], kMaxDelaySamples, s.vehicle.sample_time_s);
+    top.Fail("vehicle.input_delay_range_s", text);
   }
   ReadReference(top.Object("reference"), source, &s);
   s.reference_input = ParseReferenceInput(

@@ -184,6 +184,10 @@ struct Scenario {
   /// `vehicle.input_delay_s` and `vehicle.steer_time_constant_s`: the actuator the controller
   /// compensates (online/actuator.h) and the physical plants have, unless `simulation.*` overrides.
   ActuatorModel<double> actuator;
+  /// `vehicle.input_delay_range_s` (optional): [low, high], the range the car's input delay is
+  /// known to lie in. Set, the controller identifies the delay online within it
+  /// (online/actuator_identifier.h), starting from `vehicle.input_delay_s`.
+  std::optional<std::array<double, 2>> input_delay_range_s;
   /// The analytic reference (kinds `circle`, `figure-eight`); unused when `path` is set.
   Reference<double> reference;
   /// The path reference (kinds `path`, `double-lane-change`); null for the analytic kinds.

@@ -306,4 +306,16 @@ TEST_CASE("codegen refuses what it must not emit", "[codegen][validation]") {
   CHECK(a.find("#include <vector>") == std::string::npos);
 }
 
+TEST_CASE("codegen --config refuses a delay range, which the generated loop does not identify",
+          "[codegen][validation][identifier]") {
+  Scenario s = LoadScenario(test::Example1());
+  const Table t = Example1Table(24);
+  CodegenOptions o;
+  o.name = "Good";
+  CHECK_NOTHROW(GenerateControllerHeader(s, t, o, "s.json"));
+  s.input_delay_range_s = std::array<double, 2>{0.0, 0.2};
+  CHECK_THROWS_WITH(GenerateControllerHeader(s, t, o, "s.json"),
+                    Catch::Contains("s.json: vehicle.input_delay_range_s"));
+}
+
 }  // namespace almmpc

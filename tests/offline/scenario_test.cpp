@@ -419,6 +419,39 @@ TEST_CASE(
   CHECK_THROWS_WITH(ParseScenario(negative, "s.json"), Catch::Contains("vehicle.steer_time_constant_s"));
 }
 
+TEST_CASE("vehicle.input_delay_range_s: a range that holds the told delay, refused otherwise with the key named",
+          "[scenario][actuator][identifier]") {
+  nlohmann::json doc = Example1Json();
+  CHECK(!ParseScenario(doc, "s.json").input_delay_range_s);
+  doc["vehicle"]["input_delay_s"] = 0.2;
+  doc["vehicle"]["input_delay_range_s"] = {0.1, 0.3};
+  const Scenario s = ParseScenario(doc, "s.json");
+  REQUIRE(s.input_delay_range_s);
+  CHECK((*s.input_delay_range_s)[0] == 0.1);
+  CHECK((*s.input_delay_range_s)[1] == 0.3);
+  const std::pair<nlohmann::json, const char*> bad[] = {
+      {nlohmann::json::array({0.3, 0.1}), "low < high"},
+      {nlohmann::json::array({0.2, 0.2}), "low < high"},
+      {nlohmann::json::array({0.25, 0.4}), "must hold vehicle.input_delay_s"},
+      {nlohmann::json::array({0.0, 0.15}), "must hold vehicle.input_delay_s"},
+      {nlohmann::json::array({-0.1, 0.3}), "vehicle.input_delay_range_s"},
+      {nlohmann::json::array({0.1}), "vehicle.input_delay_range_s"},
+      {nlohmann::json("0.1,0.3"), "vehicle.input_delay_range_s"}};
+  for (const auto& [range, reason] : bad) {
+    INFO(range.dump());
+    nlohmann::json d = doc;
+    d["vehicle"]["input_delay_range_s"] = range;
+    CHECK_THROWS_WITH(ParseScenario(d, "s.json"),
+                      Catch::Contains("vehicle.input_delay_range_s") && Catch::Contains(reason));
+  }
+  // A high end beyond the predictor's buffer (T = 0.005 s: 1.5 s is 300 samples).
+  nlohmann::json fast = doc;
+  fast["sample_time_s"] = 0.005;
+  fast["vehicle"]["input_delay_range_s"] = {0.1, 1.5};
+  CHECK_THROWS_WITH(ParseScenario(fast, "s.json"),
+                    Catch::Contains("vehicle.input_delay_range_s: its high end 1.5 s is more than 254 samples"));
+}
+
 TEST_CASE("vehicle.slip_compensation and observer_time_constant_s: every name parses, the default is none",
           "[scenario][observer]") {
   nlohmann::json doc = Example1Json();
