@@ -223,10 +223,14 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     // The reference now, for the predictor and the `predict` rule (ref itself without a lead).
     const bool estimating = rule == DropoutRule::kPredict && recording;
     const ReferenceSample<double> now = predicting || estimating ? s.ControlSample(t_index) : ref;
+    // The slip angle the predictor's heading leaves out (as PredictedError), for the identifier and
+    // the `predict` rule's estimate.
+    const double slip_now = identify || estimating
+                                ? SlipFeedforwardAt(slip, now, s.vehicle.wheelbase_m).heading_rad + observer_heading
+                                : 0.0;
     if (identify) {
-      // The identifier scores on the measured pose, the heading less the slip angle (as PredictedError).
+      // The identifier scores on the measured pose, the heading less the slip angle.
       if (gamma == 1) {
-        const double slip_now = SlipFeedforwardAt(slip, now, s.vehicle.wheelbase_m).heading_rad + observer_heading;
         identifier->Measure(now.x_m + xv(0), now.y_m + xv(1), now.heading_rad + xv(2) - slip_now);
       } else {
         identifier->Lose();
@@ -236,7 +240,6 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     StateVector<double> x_known = xv;
     bool known = gamma == 1;
     if (estimating) {
-      const double slip_now = SlipFeedforwardAt(slip, now, s.vehicle.wheelbase_m).heading_rad + observer_heading;
       if (known) {
         estimate.Measure(now, xv, slip_now);
       } else if (estimate.Predict(*pred, now, slip_now, &x_known)) {
