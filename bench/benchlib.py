@@ -27,7 +27,8 @@ SLIP_COMPENSATION = {'kinematic': os.environ.get('BENCH_SLIP_KINEMATIC', 'none')
 ACTUATOR = os.environ.get('BENCH_ACTUATOR')
 PLANT_ACTUATOR = os.environ.get('BENCH_PLANT_ACTUATOR')
 # BENCH_DELAY_RANGE="LOW,HIGH": the range the mpc is told the delay lies in (simulate --delay-range,
-# vehicle.input_delay_range_s); it identifies the delay within it.
+# vehicle.input_delay_range_s); it identifies the delay within it (by default within [0.5, 1.5] x the
+# told delay). "none": the told delay alone, not identified.
 DELAY_RANGE = os.environ.get('BENCH_DELAY_RANGE')
 # The mpc's dropout.rule (docs/tracking.md "Dropout rules"): BENCH_DROPOUT_RULE=zero|predict|plan
 # overrides the scenario's.

@@ -85,8 +85,8 @@ struct SimulateCommand {
                     "mismatch test)");
     sub->add_option("--delay-range", delay_range,
                     "LOW,HIGH: the range in s the car's input delay is known to lie in, vehicle.input_delay_range_s "
-                    "(the mpc identifies the delay within it, starting from the told one); none: no range, the "
-                    "scenario's removed");
+                    "(the mpc identifies the delay within it, starting from the told one; default [0.5, 1.5] x the "
+                    "told delay); none: the told delay alone, not identified");
     sub->add_option(
         "--dropout-rule", dropout_rule,
         "zero | predict | plan: the mpc's dropout.rule on a lost measurement (default: scenario's, else zero, "
@@ -134,7 +134,8 @@ Scenario ScenarioFor(const SimulateCommand& cmd) {
     double low = 0, high = 0;
     char tail = 0;
     if (*cmd.delay_range == "none") {
-      s.input_delay_range_s.reset();
+      // The told delay alone: [d, d] (after --actuator).
+      s.input_delay_range_s = std::array<double, 2>{s.actuator.input_delay_s, s.actuator.input_delay_s};
     } else if (std::sscanf(cmd.delay_range->c_str(), "%lf,%lf%c", &low, &high, &tail) != 2 || !(low >= 0) ||
                !(low < high) || !(high <= kMaxInputDelaySeconds)) {
       throw InputError("--delay-range: \"" + *cmd.delay_range + "\" is not LOW,HIGH with 0 <= LOW < HIGH <= " +
@@ -203,8 +204,8 @@ int RunSimulate(const SimulateCommand& cmd) {
   summary["controller_actuator"] = {
       {"input_delay_s", compensates ? scenario.actuator.input_delay_s : 0.0},
       {"steer_time_constant_s", compensates ? scenario.actuator.steer_time_constant_s : 0.0}};
-  if (compensates && scenario.input_delay_range_s)
-    summary["controller_actuator"]["input_delay_range_s"] = *scenario.input_delay_range_s;
+  if (const auto range = IdentifiedDelayRange(scenario); compensates && range)
+    summary["controller_actuator"]["input_delay_range_s"] = *range;
   ReportOnlineLmi(*schedule, &summary);
   WriteFileAtomically((std::filesystem::path(cmd.out_dir) / "trace.csv").string(), TraceCsv(r.trace));
   if (!cmd.no_plot) {

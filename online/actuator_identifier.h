@@ -27,7 +27,9 @@ namespace almmpc {
 /// measurements score: across a lost one the identifier waits for the next pair. The current
 /// candidate changes only when another's score is below `hysteresis` times its own and below it
 /// by more than the noise floor (kNoiseRateRadps), so on a straight or a constant turn, where
-/// every candidate predicts the same, it never moves.
+/// every candidate predicts the same, it never moves; and not before `warmup_s` of scored pairs
+/// since Reset (the start's transient, the dynamic plant's tyres building their slip, reads as
+/// any delay: switching on it cost the known dynamic rows of sweep B 30 % against 19 %, docs/tracking.md).
 template <typename Scalar, int kCandidates = 9>
 class ActuatorDelayIdentifier {
   static_assert(kCandidates >= 1, "ActuatorDelayIdentifier: at least one candidate");
@@ -36,6 +38,8 @@ class ActuatorDelayIdentifier {
   /// The score's memory, s, and the switching threshold (a score below this share of the current's).
   static constexpr double kDefaultMemoryS = 3.0;
   static constexpr double kDefaultHysteresis = 0.8;
+  /// Scored pairs, in s of samples, before the first switch.
+  static constexpr double kDefaultWarmupS = 1.0;
   /// A heading-rate residual below this, rad/s, is noise: scores closer than its sum over the
   /// memory never switch (0.057°/s; a 50 % delay error on a lane change gives tens of times more).
   static constexpr double kNoiseRateRadps = 1e-3;
@@ -47,15 +51,17 @@ class ActuatorDelayIdentifier {
   /// delay, or a candidate is not a valid actuator model at the vehicle's sample time.
   ActuatorDelayIdentifier(const ActuatorModel<Scalar>& told, Scalar low_s, Scalar high_s,
                           const VehicleParams<Scalar>& vehicle, Scalar memory_s = Scalar(kDefaultMemoryS),
-                          Scalar hysteresis = Scalar(kDefaultHysteresis))
+                          Scalar hysteresis = Scalar(kDefaultHysteresis), Scalar warmup_s = Scalar(kDefaultWarmupS))
       : sample_time_s_(vehicle.sample_time_s), hysteresis_(hysteresis) {
     using std::abs;
+    using std::ceil;
     using std::exp;
     using std::isfinite;
     const bool ordered = isfinite(low_s) && isfinite(high_s) && low_s >= Scalar(0) && low_s <= told.input_delay_s &&
                          told.input_delay_s <= high_s;
     const bool tuned = isfinite(memory_s) && memory_s > Scalar(0) && isfinite(hysteresis) && hysteresis > Scalar(0) &&
-                       hysteresis <= Scalar(1);
+                       hysteresis <= Scalar(1) && isfinite(warmup_s) && warmup_s >= Scalar(0) &&
+                       warmup_s <= Scalar(1e4) * memory_s;
     if (!ordered || !tuned || !told.IsValid(vehicle.sample_time_s)) return;
     count_ = high_s > low_s ? kCandidates : 1;
     std::array<Scalar, kCandidates> delays{};
@@ -76,6 +82,8 @@ class ActuatorDelayIdentifier {
       if (!candidates_[static_cast<std::size_t>(i)].valid()) return;
     }
     forget_ = exp(-sample_time_s_ / memory_s);
+    // The pairs before the first switch (1e-6: a whole number of samples stays whole).
+    warmup_pairs_ = static_cast<long>(ceil(warmup_s / sample_time_s_ - Scalar(1e-6)));
     // A steady residual of kNoiseRateRadps, summed over the memory: the integration error of the
     // predictors on a constant turn stays far below it, a real mismatch far above.
     floor_ = Scalar(kNoiseRateRadps * kNoiseRateRadps) / (Scalar(1) - forget_);
@@ -93,6 +101,8 @@ class ActuatorDelayIdentifier {
   Scalar delay_s() const { return current().model().input_delay_s; }
   /// How often the current candidate changed since Reset.
   int switches() const { return switches_; }
+  /// The pairs of consecutive measurements scored since Reset.
+  long scored() const { return scored_; }
   /// The delay of candidate i, 0 <= i < candidates(), and its score (tests, diagnostics).
   Scalar candidate_delay_s(int i) const { return candidates_[static_cast<std::size_t>(i)].model().input_delay_s; }
   Scalar score(int i) const { return scores_[static_cast<std::size_t>(i)]; }
@@ -105,6 +115,7 @@ class ActuatorDelayIdentifier {
     }
     current_ = told_;
     switches_ = 0;
+    scored_ = 0;
     have_last_ = false;
   }
 
@@ -132,7 +143,9 @@ class ActuatorDelayIdentifier {
       }
       const Scalar best_score = scores_[static_cast<std::size_t>(best)],
                    current_score = scores_[static_cast<std::size_t>(current_)];
-      if (best != current_ && best_score < hysteresis_ * current_score && current_score - best_score > floor_) {
+      ++scored_;
+      if (scored_ >= warmup_pairs_ && best != current_ && best_score < hysteresis_ * current_score &&
+          current_score - best_score > floor_) {
         current_ = best;
         ++switches_;
       }
@@ -161,6 +174,8 @@ class ActuatorDelayIdentifier {
   int told_{0};
   int current_{0};
   int switches_{0};
+  long warmup_pairs_{0};
+  long scored_{0};
   bool have_last_{false};
   bool valid_{false};
 };

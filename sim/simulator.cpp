@@ -176,13 +176,15 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
   TrackTotals totals;
   double previous_steer = start.steer_rad;  // the steering applied before the first sample
   const bool recording = predictor != nullptr && predictor->valid();
-  // `vehicle.input_delay_range_s`: the delay identified online within it (online/actuator_identifier.h).
-  const bool identify = recording && s.input_delay_range_s.has_value();
+  // The delay identified online within `vehicle.input_delay_range_s`, or by default within [0.5 d,
+  // 1.5 d] of the told d (IdentifiedDelayRange; online/actuator_identifier.h).
+  const std::optional<std::array<double, 2>> delay_range = IdentifiedDelayRange(s);
+  const bool identify = recording && delay_range.has_value();
   const bool predicting = recording && (predictor->active() || identify);
   if (recording) predictor->Reset(start.speed_mps, start.steer_rad);
   std::optional<ActuatorDelayIdentifier<double>> identifier;
   if (identify) {
-    identifier.emplace(predictor->model(), (*s.input_delay_range_s)[0], (*s.input_delay_range_s)[1], s.vehicle);
+    identifier.emplace(predictor->model(), (*delay_range)[0], (*delay_range)[1], s.vehicle);
     identifier->Reset(start.speed_mps, start.steer_rad);
   }
   // `predict`: the estimated pose, once measured (online/actuator.h).
@@ -506,10 +508,10 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
   }
   if (!told.actuator.IsValid(told.vehicle.sample_time_s))
     throw InputError("vehicle.input_delay_s: more than " + std::to_string(kMaxDelaySamples) + " samples");
-  const bool has_actuator = told.actuator.Any() || told.input_delay_range_s.has_value();
-  if (told.input_delay_range_s && !ActuatorDelayIdentifier<double>(told.actuator, (*told.input_delay_range_s)[0],
-                                                                   (*told.input_delay_range_s)[1], told.vehicle)
-                                       .valid())
+  const std::optional<std::array<double, 2>> delay_range = IdentifiedDelayRange(told);
+  const bool has_actuator = told.actuator.Any() || delay_range.has_value();
+  if (delay_range &&
+      !ActuatorDelayIdentifier<double>(told.actuator, (*delay_range)[0], (*delay_range)[1], told.vehicle).valid())
     throw InputError("vehicle.input_delay_range_s: must hold vehicle.input_delay_s and be at most " +
                      std::to_string(kMaxDelaySamples) + " samples of T");
   if (has_actuator && options.plant == PlantKind::kLinear)

@@ -92,6 +92,22 @@ if(TARGET almmpc_tables AND TARGET almmpc)
     list(APPEND ALMMPC_FW_HEADERS ${ALMMPC_FW_DIR}/${fw}.hpp ${ALMMPC_FW_DIR}/${fw}Controller.hpp
          ${ALMMPC_FW_DIR}/${fw}Path.hpp)
   endforeach()
+  # tests/embedding/car-loop-identify.json: car-loop told d = 0.25 s and the range [0.125, 0.375] s, its
+  # plant at 0.375 s; in double, the identifier's switches as simulate's.
+  add_custom_command(
+    OUTPUT ${ALMMPC_FW_DIR}/car-loop-identify.json ${ALMMPC_FW_DIR}/CarLoopIdFw.hpp
+           ${ALMMPC_FW_DIR}/CarLoopIdFwController.hpp ${ALMMPC_FW_DIR}/CarLoopIdFwPath.hpp
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${ALMMPC_FW_DIR}
+    COMMAND $<TARGET_FILE:almmpc> grid --config ${CMAKE_CURRENT_SOURCE_DIR}/embedding/car-loop-identify.json --out
+            ${ALMMPC_FW_DIR}/car-loop-identify.json > ${ALMMPC_FW_DIR}/car-loop-identify-grid.log
+    COMMAND $<TARGET_FILE:almmpc> codegen --table ${ALMMPC_FW_DIR}/car-loop-identify.json --config
+            ${CMAKE_CURRENT_SOURCE_DIR}/embedding/car-loop-identify.json --path --name CarLoopIdFw --scalar double
+            --out-dir ${ALMMPC_FW_DIR}
+    DEPENDS almmpc ${CMAKE_CURRENT_SOURCE_DIR}/embedding/car-loop-identify.json
+            ${PROJECT_SOURCE_DIR}/configs/paths/car-loop.csv
+    COMMENT "Generating the car-loop-identify firmware headers")
+  list(APPEND ALMMPC_FW_HEADERS ${ALMMPC_FW_DIR}/CarLoopIdFw.hpp ${ALMMPC_FW_DIR}/CarLoopIdFwController.hpp
+       ${ALMMPC_FW_DIR}/CarLoopIdFwPath.hpp)
   almmpc_test_executable(almmpc_firmware_loop_test ${CMAKE_CURRENT_SOURCE_DIR}/embedding/firmware_loop_test.cpp
                          ${ALMMPC_FW_HEADERS})
   target_include_directories(almmpc_firmware_loop_test PRIVATE ${ALMMPC_FW_DIR})

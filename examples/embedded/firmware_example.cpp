@@ -6,8 +6,13 @@
 //                     CarLoopFwPath.hpp from configs/car-loop.json)
 //   ALMMPC_HOSTED     define for a desktop build: the loop drives a forward-Euler kinematic car for
 //                     20 s and prints the lateral error (the firmware would read its localisation
-//                     and write its actuators instead)
+//                     and write its actuators instead). The car has the actuator the firmware is
+//                     told (kInputDelayS in whole samples, then the steering lag kSteerTimeConstantS).
 #include "examples/embedded/firmware_loop.h"
+
+#include <array>
+#include <cmath>
+#include <cstddef>
 
 #ifndef ALMMPC_FIRMWARE
 #define ALMMPC_FIRMWARE CarLoopFw
@@ -26,20 +31,35 @@ using Firmware = ALMMPC_NAME(ALMMPC_FIRMWARE, Controller);
 using Route = ALMMPC_NAME(ALMMPC_FIRMWARE, Path);
 using Scalar = Firmware::Scalar;
 
-/// The car as the firmware sees it: a pose to measure and a command to send.
+/// The car as the firmware sees it: a pose to measure and a command to send, which reaches the
+/// wheels through the firmware's told delay and steering lag.
 struct Car {
+  static constexpr int kDelaySamples = static_cast<int>(Firmware::kInputDelayS / Firmware::kSampleTimeS + Scalar(0.5));
+  static_assert(kDelaySamples <= almmpc::kMaxDelaySamples, "the told delay exceeds the predictor's buffer");
   Scalar x_m, y_m, heading_rad;
+  Scalar steer_rad;                                              // at the wheels (after the lag)
+  std::array<example::Command<Scalar>, kDelaySamples + 1> sent;  // the commands still in the delay
+  long count = 0;
   bool Measure(Scalar* x, Scalar* y, Scalar* heading) const {
     *x = x_m, *y = y_m, *heading = heading_rad;
     return true;  // a localisation that reports a lost fix returns false
   }
-  void Transmit(const example::Command<Scalar>& c, Scalar wheelbase_m, Scalar t) {
+  void Transmit(const example::Command<Scalar>& command, Scalar wheelbase_m, Scalar t) {
     using std::cos;
+    using std::exp;
     using std::sin;
     using std::tan;
+    constexpr std::size_t n = kDelaySamples + 1;
+    sent[static_cast<std::size_t>(count) % n] = command;
+    ++count;
+    // The command of kDelaySamples samples ago (the start's while the delay fills).
+    const example::Command<Scalar>& c =
+        count > kDelaySamples ? sent[static_cast<std::size_t>(count - 1 - kDelaySamples) % n] : sent[0];
+    const Scalar tau = Firmware::kSteerTimeConstantS;
+    steer_rad = tau > Scalar(0) ? c.steer_rad + (steer_rad - c.steer_rad) * exp(-t / tau) : c.steer_rad;
     x_m += t * c.speed_mps * cos(heading_rad);
     y_m += t * c.speed_mps * sin(heading_rad);
-    heading_rad += t * c.speed_mps * tan(c.steer_rad) / wheelbase_m;
+    heading_rad += t * c.speed_mps * tan(steer_rad) / wheelbase_m;
   }
 };
 
@@ -51,8 +71,13 @@ Scalar RunLoop(long steps) {
   const almmpc::PathState<Scalar> start = Route::AtTime(Scalar(0));
   using std::cos;
   using std::sin;
-  Car car{start.x_m - Scalar(0.3) * sin(start.heading_rad), start.y_m + Scalar(0.3) * cos(start.heading_rad),
-          start.heading_rad};
+  Car car{start.x_m - Scalar(0.3) * sin(start.heading_rad),
+          start.y_m + Scalar(0.3) * cos(start.heading_rad),
+          start.heading_rad,
+          start.steer_rad,
+          {},
+          0};
+  car.sent.fill({start.speed_mps, start.steer_rad});
   Scalar worst = 0;
   for (long k = 0; k < steps; ++k) {  // one pass per 20 ms tick (T of the scenario)
     Scalar x, y, heading;

@@ -9,7 +9,9 @@
 // rear axle's pose, steps, and transmits (v, δ), passing the steering it sent on to the next step.
 // On a lost measurement it acts as the scenario's dropout rule says (`predict`: on the pose
 // carried through the commands sent since the last measurement). With the scenario's preview the
-// controller gets the route's next kHorizon samples too. No heap, no exceptions.
+// controller gets the route's next kHorizon samples too. With the scenario's
+// vehicle.input_delay_range_s (Firmware::kIdentifyDelay) it predicts with the delay identified
+// online within that range, as simulate does. No heap, no exceptions.
 #pragma once
 
 #include <array>
@@ -41,6 +43,7 @@ class FirmwareLoop {
     const almmpc::ReferenceSample<Scalar> start = almmpc::ToReferenceSample(Route::AtTime(Scalar(0)));
     previous_steer_ = start.steer_rad;
     firmware_.predictor.Reset(start.speed_mps, start.steer_rad);
+    if constexpr (Firmware::kIdentifyDelay) firmware_.identifier.Reset(start.speed_mps, start.steer_rad);
   }
 
   /// Sample k (t = k T): the pose measured at the rear axle, or measured = false when the
@@ -52,12 +55,11 @@ class FirmwareLoop {
     if (Route::kArcIndex) t = measured ? clock_.Measure(Route::View(), x_m, y_m) : clock_.Coast(Firmware::kSampleTimeS);
     // With an input delay or a steering lag, the controller steps at the sample the command acts
     // at (t + d + τ) on the error predicted to then (docs/tracking.md, "Delay and lag").
-    const Scalar lead = firmware_.predictor.lead_s();
+    const Scalar lead = Predictor().lead_s();
     const almmpc::ReferenceSample<Scalar> now = Sample(t), ref = lead > Scalar(0) ? Sample(t + lead) : now;
     almmpc::StateVector<Scalar> error = almmpc::StateVector<Scalar>::Zero();
     const bool known = Estimate(now, x_m, y_m, heading_rad, measured, &error);
-    error = almmpc::PredictedError(firmware_.predictor, config_.slip, Route::kWheelbaseM, now, ref, error,
-                                   observer_heading_);
+    error = almmpc::PredictedError(Predictor(), config_.slip, Route::kWheelbaseM, now, ref, error, observer_heading_);
     // With the scenario's preview: the reference at the horizon's samples after ref's own.
     const almmpc::ReferenceSample<Scalar>* ahead = nullptr;
     if constexpr (Firmware::kPreview) {
@@ -73,6 +75,8 @@ class FirmwareLoop {
     command.steer_rad = ref.steer_rad + step.steer_feedforward_rad + step.u_quantized(1);
     previous_steer_ = command.steer_rad;  // the rate limit of the next step starts from it
     firmware_.predictor.Commit(command.speed_mps, command.steer_rad - step.steer_feedforward_rad);
+    if constexpr (Firmware::kIdentifyDelay)
+      firmware_.identifier.Commit(command.speed_mps, command.steer_rad - step.steer_feedforward_rad);
     last_status_ = step.status;
     return command;
   }
@@ -85,11 +89,22 @@ class FirmwareLoop {
   }
 
   almmpc::StepStatus last_status() const { return last_status_; }
+  /// The input delay the loop predicts with, s: the told one, or the identified one.
+  Scalar input_delay_s() const { return Predictor().model().input_delay_s; }
 
  private:
   static almmpc::ReferenceSample<Scalar> Sample(Scalar t) {
     return almmpc::PathControlSample(Route::View(), t, Firmware::kSampleTimeS, Route::kWheelbaseM,
                                      Route::kIntervalInput);
+  }
+
+  // The predictor of the commands sent that the loop steps on: the identified delay's, else the told one.
+  const almmpc::ActuatorPredictor<Scalar>& Predictor() const {
+    if constexpr (Firmware::kIdentifyDelay) {
+      return firmware_.identifier.current();
+    } else {
+      return firmware_.predictor;
+    }
   }
 
   // The error the controller steps on: the measured one; on a loss under the `predict` rule, the
@@ -102,11 +117,16 @@ class FirmwareLoop {
     if (measured) {
       *error =
           almmpc::StateVector<Scalar>(x_m - now.x_m, y_m - now.y_m, almmpc::WrapAngle(heading_rad - now.heading_rad));
+      // The identifier scores on the measured pose, the heading less the slip angle.
+      if constexpr (Firmware::kIdentifyDelay)
+        firmware_.identifier.Measure(now.x_m + (*error)(0), now.y_m + (*error)(1),
+                                     now.heading_rad + (*error)(2) - slip);
       estimate_.Measure(now, *error, slip);
       return true;
     }
+    if constexpr (Firmware::kIdentifyDelay) firmware_.identifier.Lose();
     if (Firmware::kDropoutRule != almmpc::DropoutRule::kPredict) return false;
-    return estimate_.Predict(firmware_.predictor, now, slip, error);
+    return estimate_.Predict(Predictor(), now, slip, error);
   }
 
   Firmware firmware_;

@@ -1,5 +1,6 @@
 #include "offline/scenario/scenario.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -217,7 +218,8 @@ void ReadVehicle(JsonReader vehicle, Scenario* s) {
   if (vehicle.Has("input_delay_range_s")) {
     const auto range =
         vehicle.Numbers("input_delay_range_s", 2, Between(0, kMaxInputDelayS), BetweenText(0, kMaxInputDelayS));
-    if (!(range[0] < range[1])) vehicle.Fail("input_delay_range_s", "must be [low, high] with low < high");
+    if (!(range[0] <= range[1]))
+      vehicle.Fail("input_delay_range_s", "must be [low, high] with low <= high ([d, d]: the told delay alone)");
     if (!(range[0] <= s->actuator.input_delay_s && s->actuator.input_delay_s <= range[1]))
       vehicle.Fail("input_delay_range_s", "must hold vehicle.input_delay_s (the delay the controller starts from)");
     s->input_delay_range_s = std::array<double, 2>{range[0], range[1]};
@@ -541,6 +543,21 @@ Scenario ParseScenario(const nlohmann::json& document, const std::string& source
   if (top.Has("simulation")) ReadSimulation(top.Object("simulation"), &s);
   top.RejectUnknownKeys();
   return s;
+}
+
+std::optional<std::array<double, 2>> IdentifiedDelayRange(const Scenario& s) {
+  if (s.input_delay_range_s) {
+    if ((*s.input_delay_range_s)[0] < (*s.input_delay_range_s)[1]) return s.input_delay_range_s;
+    return std::nullopt;
+  }
+  const double d = s.actuator.input_delay_s;
+  if (!(d > 0)) return std::nullopt;
+  double high = kDefaultDelayRangeHigh * d;
+  // Above the predictor's buffer: the most samples it holds, but never below the told delay.
+  if (!ActuatorModel<double>{high, 0.0}.IsValid(s.vehicle.sample_time_s))
+    high = std::max(d, static_cast<double>(kMaxDelaySamples) * s.vehicle.sample_time_s);
+  if (!ActuatorModel<double>{high, 0.0}.IsValid(s.vehicle.sample_time_s)) high = d;
+  return std::array<double, 2>{kDefaultDelayRangeLow * d, high};
 }
 
 Scenario LoadScenario(const std::string& path) {

@@ -185,8 +185,9 @@ struct Scenario {
   /// compensates (online/actuator.h) and the physical plants have, unless `simulation.*` overrides.
   ActuatorModel<double> actuator;
   /// `vehicle.input_delay_range_s` (optional): [low, high], the range the car's input delay is
-  /// known to lie in. Set, the controller identifies the delay online within it
-  /// (online/actuator_identifier.h), starting from `vehicle.input_delay_s`.
+  /// known to lie in; the controller identifies the delay online within it
+  /// (online/actuator_identifier.h), starting from `vehicle.input_delay_s`. [d, d]: the told delay
+  /// alone, not identified. Absent: the default range (IdentifiedDelayRange).
   std::optional<std::array<double, 2>> input_delay_range_s;
   /// The analytic reference (kinds `circle`, `figure-eight`); unused when `path` is set.
   Reference<double> reference;
@@ -255,6 +256,16 @@ struct Scenario {
 
 /// Parses and validates a scenario. `source` names the file in error messages.
 Scenario ParseScenario(const nlohmann::json& document, const std::string& source);
+
+/// The default range of the input delay the controller identifies when the scenario states none:
+/// [0.5 d, 1.5 d] of the told d (a car's delay is known to tens of per cent at best; docs/tracking.md,
+/// "Identifying the delay").
+inline constexpr double kDefaultDelayRangeLow = 0.5, kDefaultDelayRangeHigh = 1.5;
+/// The range the controller identifies the input delay in, or none (it predicts with the told
+/// delay alone): the stated `vehicle.input_delay_range_s` when its low < high; none when it is
+/// [d, d], or when none is stated and d = 0; else the default [0.5 d, 1.5 d], its top capped at
+/// the predictor's kMaxDelaySamples samples (the told delay itself when that cannot be held).
+std::optional<std::array<double, 2>> IdentifiedDelayRange(const Scenario& s);
 /// Reads, parses and validates a scenario file; throws InputError (one line) on any problem.
 Scenario LoadScenario(const std::string& path);
 

@@ -3,7 +3,9 @@
 // plant with the simulator's dropout sequence: it must do what `simulate --scalar float` does, to
 // float's resolution. configs/car-loop.json steps on the time-indexed reference,
 // configs/car-join.json on the arc index (PathClock) from 5 m off the path; car-join at p = 5 with
-// preview (codegen --horizon 5 --preview on, in double) as simulate --horizon 5 --preview on does.
+// preview (codegen --horizon 5 --preview on, in double) as simulate --horizon 5 --preview on does;
+// tests/embedding/car-loop-identify.json (vehicle.input_delay_range_s, in double) identifies the
+// delay as simulate does.
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -24,6 +26,9 @@
 #include "CarLoopFw.hpp"
 #include "CarLoopFwController.hpp"
 #include "CarLoopFwPath.hpp"
+#include "CarLoopIdFw.hpp"
+#include "CarLoopIdFwController.hpp"
+#include "CarLoopIdFwPath.hpp"
 #include "examples/embedded/firmware_loop.h"
 #include "offline/scenario/scenario.h"
 #include "offline/tables/table.h"
@@ -67,10 +72,12 @@ struct Agreement {
 };
 
 // `loop` on `config`'s kinematic plant against simulate on the same table, with the loop's horizon and
-// preview when given (simulate --horizon P --preview on): --scalar float for a float loop.
+// preview when given (simulate --horizon P --preview on): --scalar float for a float loop. `config`
+// names a file of configs/, or with `directory` one of that directory of the source tree.
 template <typename Loop>
-Agreement CompareWithSimulate(Loop& loop, const std::string& config, int horizon = 0, bool preview = false) {
-  Scenario s = LoadScenario(std::string(ALMMPC_SOURCE_DIR "/configs/") + config + ".json");
+Agreement CompareWithSimulate(Loop& loop, const std::string& config, int horizon = 0, bool preview = false,
+                              const std::string& directory = "configs", SimulationResult* simulated = nullptr) {
+  Scenario s = LoadScenario(std::string(ALMMPC_SOURCE_DIR "/") + directory + "/" + config + ".json");
   if (horizon > 0) s.horizon = horizon, s.preview = preview;
   const Table table = LoadTable(std::string(ALMMPC_FIRMWARE_DIR "/") + config + ".json");
   TableSchedule schedule(table);
@@ -84,6 +91,7 @@ Agreement CompareWithSimulate(Loop& loop, const std::string& config, int horizon
   }
   const SimulationResult sim = Simulate(s, schedule, o);
   REQUIRE(sim.summary["end"] == "completed");
+  if (simulated != nullptr) *simulated = sim;
   const long steps = static_cast<long>(sim.trace.size());
   const FirmwareRun fw = RunFirmware(loop, s, o, steps);
   CHECK(fw.dropouts > 0);  // γ̄ = 0.9: the predict rule ran
@@ -155,6 +163,26 @@ TEST_CASE("the float firmware at p = 5 with preview joins as simulate --scalar f
   CHECK(a.steer_rad < 5e-4);
   CHECK(a.lateral_m < 1e-4);
   CHECK(std::abs(a.rms_fw_m - a.rms_sim_m) < 1e-5);
+}
+
+TEST_CASE("the generated firmware identifies the delay within vehicle.input_delay_range_s as simulate does",
+          "[embedding]") {
+  STATIC_REQUIRE(CarLoopIdFwController::kIdentifyDelay);
+  STATIC_REQUIRE(CarLoopIdFwController::kInputDelayLowS == 0.125 && CarLoopIdFwController::kInputDelayHighS == 0.375);
+  STATIC_REQUIRE_FALSE(CarLoopFwController::kIdentifyDelay);
+  static example::FirmwareLoop<CarLoopIdFwController, CarLoopIdFwPath> loop;
+  SimulationResult sim;
+  const Agreement a = CompareWithSimulate(loop, "car-loop-identify", 0, false, "tests/embedding", &sim);
+  // The scenario's plant is at 0.375 s, the controller told 0.25 s: simulate's identifier moves
+  // off the told delay, and the firmware's ends on the same delay.
+  REQUIRE(sim.summary["identifier_switches"].get<int>() > 0);
+  const double identified = sim.summary["identified_input_delay_s"].get<double>();
+  CHECK(identified > 0.25);
+  CHECK(loop.input_delay_s() == identified);
+  // In double: the same samples and the same arithmetic, so the same switches (to rounding).
+  CHECK(a.steer_rad < 1e-9);
+  CHECK(a.lateral_m < 1e-9);
+  CHECK(std::abs(a.rms_fw_m - a.rms_sim_m) < 1e-10);
 }
 
 }  // namespace almmpc

@@ -38,4 +38,18 @@ arm-none-eabi-g++ -std=c++17 -O2 -Wall -Wextra -Werror -fno-exceptions -fno-rtti
   -mfloat-abi=hard -mfpu=fpv4-sp-d16 -ffunction-sections -fdata-sections $eigen -I"$src" -I"$work" \
   "$src/examples/embedded/firmware_example.cpp" --specs=nosys.specs -Wl,--gc-sections -o "$work/firmware_m4.elf"
 arm-none-eabi-size "$work/firmware_m4.elf"
-echo "embedding: 2 passed, 0 failed"
+
+echo "== the firmware loop identifying its delay (tests/embedding/car-loop-identify.json: vehicle.input_delay_range_s; float)"
+"$cli" grid --config "$src/tests/embedding/car-loop-identify.json" --out "$work/car-loop-identify.json" >/dev/null
+"$cli" codegen --table "$work/car-loop-identify.json" --config "$src/tests/embedding/car-loop-identify.json" --path \
+  --name CarLoopIdFw --scalar float --out-dir "$work" 2>/dev/null
+grep -q "kIdentifyDelay = true" "$work/CarLoopIdFwController.hpp"
+g++ $flags -I"$work" -DALMMPC_HOSTED -DALMMPC_FIRMWARE=CarLoopIdFw "$src/examples/embedded/firmware_example.cpp" \
+  -o "$work/firmware_id_host"
+"$work/firmware_id_host"
+arm-none-eabi-g++ -std=c++17 -O2 -Wall -Wextra -Werror -fno-exceptions -fno-rtti -mcpu=cortex-m4 -mthumb \
+  -mfloat-abi=hard -mfpu=fpv4-sp-d16 -ffunction-sections -fdata-sections $eigen -I"$src" -I"$work" \
+  -DALMMPC_FIRMWARE=CarLoopIdFw "$src/examples/embedded/firmware_example.cpp" --specs=nosys.specs \
+  -Wl,--gc-sections -o "$work/firmware_id_m4.elf"
+arm-none-eabi-size "$work/firmware_id_m4.elf"
+echo "embedding: 3 passed, 0 failed"

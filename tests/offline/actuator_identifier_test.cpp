@@ -3,6 +3,7 @@
 // it never moves, and it refuses ranges that do not hold the told delay.
 #include "online/actuator_identifier.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -98,6 +99,43 @@ TEST_CASE("the delay identifier does not move on a straight or on a constant tur
     CHECK(id.switches() == 0);
     CHECK(id.delay_s() == 0.25);
   }
+}
+
+TEST_CASE("the delay identifier does not switch before its warm-up of scored pairs", "[actuator][identifier]") {
+  // Told 0.125 s, plant at 0.375 s: the widest mismatch of the range, which a zero warm-up acts on
+  // within its first pairs. With the default 1 s (20 pairs at T = 0.05 s) nothing switches before.
+  for (const double warmup_s : {0.0, ActuatorDelayIdentifier<double>::kDefaultWarmupS, 2.0}) {
+    INFO("warm-up " << warmup_s << " s");
+    PlantParams params;
+    params.input_delay_s = 0.375;
+    Plant plant(PlantKind::kKinematic, kVehicle, params, 0, 0, 0, 10, 0);
+    ActuatorDelayIdentifier<double> id({0.125, 0.0}, 0.125, 0.375, kVehicle,
+                                       ActuatorDelayIdentifier<double>::kDefaultMemoryS,
+                                       ActuatorDelayIdentifier<double>::kDefaultHysteresis, warmup_s);
+    REQUIRE(id.valid());
+    id.Reset(10, 0);
+    const long warmup_pairs = std::lround(warmup_s / kVehicle.sample_time_s);
+    long first_switch = -1;
+    for (int k = 0; k < 400; ++k) {
+      // Every fifth measurement lost: the warm-up counts scored pairs, not samples.
+      if (k % 5 == 4)
+        id.Lose();
+      else
+        id.Measure(plant.x_m(), plant.y_m(), plant.heading_rad());
+      if (first_switch < 0 && id.switches() > 0) first_switch = id.scored();
+      const double delta = Weave(k);
+      id.Commit(10, delta);
+      plant.Advance(10, delta);
+    }
+    REQUIRE(first_switch > 0);
+    CHECK(first_switch >= std::max(1L, warmup_pairs));
+    CHECK(id.delay_s() == Approx(0.375));
+    if (warmup_s == 0.0) CHECK(first_switch < 20);  // the mismatch shows within the first second
+  }
+  CHECK(!ActuatorDelayIdentifier<double>({0.25, 0.3}, 0.1, 0.4, kVehicle, 3.0, 0.8, -1.0).valid());
+  CHECK(!ActuatorDelayIdentifier<double>({0.25, 0.3}, 0.1, 0.4, kVehicle, 3.0, 0.8,
+                                         std::numeric_limits<double>::infinity())
+             .valid());
 }
 
 TEST_CASE("the delay identifier refuses ranges that do not hold the told delay", "[actuator][identifier]") {

@@ -306,16 +306,33 @@ TEST_CASE("codegen refuses what it must not emit", "[codegen][validation]") {
   CHECK(a.find("#include <vector>") == std::string::npos);
 }
 
-TEST_CASE("codegen --config refuses a delay range, which the generated loop does not identify",
-          "[codegen][validation][identifier]") {
+TEST_CASE("codegen --config emits the delay identifier for a delay, by default over [0.5 d, 1.5 d]",
+          "[codegen][identifier]") {
   Scenario s = LoadScenario(test::Example1());
   const Table t = Example1Table(24);
   CodegenOptions o;
   o.name = "Good";
-  CHECK_NOTHROW(GenerateControllerHeader(s, t, o, "s.json"));
-  s.input_delay_range_s = std::array<double, 2>{0.0, 0.2};
-  CHECK_THROWS_WITH(GenerateControllerHeader(s, t, o, "s.json"),
-                    Catch::Contains("s.json: vehicle.input_delay_range_s"));
+  const std::string plain = GenerateControllerHeader(s, t, o, "s.json");
+  CHECK(plain.find("kIdentifyDelay = false") != std::string::npos);
+  CHECK(plain.find("actuator_identifier.h") == std::string::npos);
+  CHECK(plain.find("ActuatorDelayIdentifier") == std::string::npos);
+  s.actuator.input_delay_s = 0.1;
+  const std::string by_default = GenerateControllerHeader(s, t, o, "s.json");
+  CHECK(by_default.find("kIdentifyDelay = true") != std::string::npos);
+  CHECK(by_default.find("kInputDelayLowS = 0.05") != std::string::npos);
+  CHECK(by_default.find("kInputDelayHighS = 0.15") != std::string::npos);
+  s.input_delay_range_s = std::array<double, 2>{0.1, 0.1};  // the told delay alone
+  const std::string told = GenerateControllerHeader(s, t, o, "s.json");
+  CHECK(told.find("kIdentifyDelay = false") != std::string::npos);
+  CHECK(told.find("ActuatorDelayIdentifier") == std::string::npos);
+  s.input_delay_range_s = std::array<double, 2>{0.05, 0.2};
+  const std::string identifying = GenerateControllerHeader(s, t, o, "s.json");
+  CHECK(identifying.find("kIdentifyDelay = true") != std::string::npos);
+  CHECK(identifying.find("#include \"online/actuator_identifier.h\"") != std::string::npos);
+  CHECK(identifying.find("ActuatorDelayIdentifier<Scalar> identifier{Actuator(), kInputDelayLowS, kInputDelayHighS,") !=
+        std::string::npos);
+  CHECK(identifying.find("kInputDelayLowS = 0.05") != std::string::npos);
+  CHECK(identifying.find("kInputDelayHighS = 0.2") != std::string::npos);
 }
 
 }  // namespace almmpc

@@ -430,8 +430,8 @@ TEST_CASE("vehicle.input_delay_range_s: a range that holds the told delay, refus
   CHECK((*s.input_delay_range_s)[0] == 0.1);
   CHECK((*s.input_delay_range_s)[1] == 0.3);
   const std::pair<nlohmann::json, const char*> bad[] = {
-      {nlohmann::json::array({0.3, 0.1}), "low < high"},
-      {nlohmann::json::array({0.2, 0.2}), "low < high"},
+      {nlohmann::json::array({0.3, 0.1}), "low <= high"},
+      {nlohmann::json::array({0.1, 0.1}), "must hold vehicle.input_delay_s"},
       {nlohmann::json::array({0.25, 0.4}), "must hold vehicle.input_delay_s"},
       {nlohmann::json::array({0.0, 0.15}), "must hold vehicle.input_delay_s"},
       {nlohmann::json::array({-0.1, 0.3}), "vehicle.input_delay_range_s"},
@@ -450,6 +450,46 @@ TEST_CASE("vehicle.input_delay_range_s: a range that holds the told delay, refus
   fast["vehicle"]["input_delay_range_s"] = {0.1, 1.5};
   CHECK_THROWS_WITH(ParseScenario(fast, "s.json"),
                     Catch::Contains("vehicle.input_delay_range_s: its high end 1.5 s is more than 254 samples"));
+}
+
+TEST_CASE("the delay range identified: the stated one, none for [d, d], by default [0.5 d, 1.5 d] when d > 0",
+          "[scenario][actuator][identifier]") {
+  nlohmann::json doc = Example1Json();
+  // The paper's: no delay, no range, nothing identified.
+  CHECK(!IdentifiedDelayRange(ParseScenario(doc, "s.json")));
+  doc["vehicle"]["input_delay_s"] = 0.2;
+  const Scenario by_default = ParseScenario(doc, "s.json");
+  CHECK(!by_default.input_delay_range_s);
+  const auto range = IdentifiedDelayRange(by_default);
+  REQUIRE(range);
+  CHECK((*range)[0] == Approx(0.1));
+  CHECK((*range)[1] == Approx(0.3));
+  // Stated: as stated; [d, d]: the told delay alone.
+  doc["vehicle"]["input_delay_range_s"] = {0.15, 0.4};
+  const auto stated = IdentifiedDelayRange(ParseScenario(doc, "s.json"));
+  REQUIRE(stated);
+  CHECK((*stated)[0] == 0.15);
+  CHECK((*stated)[1] == 0.4);
+  doc["vehicle"]["input_delay_range_s"] = {0.2, 0.2};
+  const Scenario told = ParseScenario(doc, "s.json");
+  REQUIRE(told.input_delay_range_s);
+  CHECK(!IdentifiedDelayRange(told));
+  // A stated range with d = 0 identifies in it; a default top beyond the predictor's buffer is
+  // capped at kMaxDelaySamples samples and still holds the told delay (T = 0.005 s: 1.2 s is 240
+  // samples, 1.8 s would be 360).
+  nlohmann::json zero = Example1Json();
+  zero["vehicle"]["input_delay_range_s"] = {0.0, 0.2};
+  REQUIRE(IdentifiedDelayRange(ParseScenario(zero, "s.json")));
+  nlohmann::json fast = Example1Json();
+  fast["sample_time_s"] = 0.005;
+  fast["vehicle"]["input_delay_s"] = 1.2;
+  const Scenario capped = ParseScenario(fast, "s.json");
+  const auto top = IdentifiedDelayRange(capped);
+  REQUIRE(top);
+  CHECK((*top)[0] == Approx(0.6));
+  CHECK((*top)[1] >= 1.2);
+  CHECK((*top)[1] < 1.8);
+  CHECK(ActuatorModel<double>{(*top)[1], 0.0}.IsValid(capped.vehicle.sample_time_s));
 }
 
 TEST_CASE("vehicle.slip_compensation and observer_time_constant_s: every name parses, the default is none",

@@ -242,30 +242,38 @@ TEST_CASE(
 }
 
 TEST_CASE(
-    "the double lane change with a plant delay 1.5 times the told one: the mpc told the delay's range identifies "
-    "it and completes, the one told the delay alone falls behind",
+    "the double lane change with a plant delay 1.5 times the told one: the mpc identifies it within the default "
+    "or a stated range and completes, the one told the delay alone falls behind",
     "[tracking][actuator][identifier]") {
   // Sweep B's hardest row (docs/tracking.md, "Delay and lag"): told d = 0.25 s, the plant 0.375 s.
-  // The predictor alone oscillates at the steering-rate limit, hits gates and ends behind; told
-  // that the delay lies in [0.125, 0.375] s the controller identifies it (online/actuator_identifier.h).
+  // The predictor alone ([d, d]: the told delay, not identified) oscillates at the steering-rate
+  // limit, hits gates and ends behind; by default ([0.5 d, 1.5 d]) or told that the delay lies in
+  // [0.125, 0.375] s the controller identifies it (online/actuator_identifier.h).
   Scenario s = LoadScenario(test::SourcePath("configs/car-double-lane-change.json"));
   TableSchedule schedule = CertifiedSchedule(s);
   s.actuator = {0.25, 0.0};
   s.simulation.input_delay_s = 0.375;
   s.simulation.steer_time_constant_s = 0.0;
   s.slip_compensation = SlipCompensation::kNone;
+  s.input_delay_range_s = std::array<double, 2>{0.25, 0.25};
   const SimulationResult told = RunOn(s, schedule, PlantKind::kKinematic);
   INFO("told: " << told.summary["lateral_error_m"].dump() << " " << told.summary["end"]);
   CHECK(told.summary["completed"] == false);
   CHECK(!told.summary.contains("identified_input_delay_s"));
-  s.input_delay_range_s = std::array<double, 2>{0.125, 0.375};
-  const SimulationResult identified = RunOn(s, schedule, PlantKind::kKinematic);
-  INFO("identified: " << identified.summary.dump());
-  CHECK(identified.summary["completed"] == true);
-  CHECK(identified.summary["command_violations"] == 0);
-  CHECK(identified.summary["gates_hit"] == 0);
-  CHECK(identified.summary["identified_input_delay_s"].get<double>() > 0.3);
-  CHECK(identified.summary["identifier_switches"].get<int>() >= 1);
+  for (const bool by_default : {true, false}) {
+    INFO((by_default ? "the default range" : "the range [0.125, 0.375] s"));
+    if (by_default)
+      s.input_delay_range_s.reset();
+    else
+      s.input_delay_range_s = std::array<double, 2>{0.125, 0.375};
+    const SimulationResult identified = RunOn(s, schedule, PlantKind::kKinematic);
+    INFO("identified: " << identified.summary.dump());
+    CHECK(identified.summary["completed"] == true);
+    CHECK(identified.summary["command_violations"] == 0);
+    CHECK(identified.summary["gates_hit"] == 0);
+    CHECK(identified.summary["identified_input_delay_s"].get<double>() > 0.3);
+    CHECK(identified.summary["identifier_switches"].get<int>() >= 1);
+  }
   // With the plant as told, the range changes little: the known kinematic rows never switch.
   s.simulation.input_delay_s = 0.25;
   const SimulationResult known = RunOn(s, schedule, PlantKind::kKinematic);
