@@ -30,6 +30,24 @@ PLANT_ACTUATOR = os.environ.get('BENCH_PLANT_ACTUATOR')
 # vehicle.input_delay_range_s); it identifies the delay within it (by default within [0.5, 1.5] x the
 # told delay). "none": the told delay alone, not identified.
 DELAY_RANGE = os.environ.get('BENCH_DELAY_RANGE')
+
+
+def _check_delay_range():
+    """A stated range must hold the delay the mpc is told (BENCH_ACTUATOR's; the configurations have none)."""
+    if not DELAY_RANGE or DELAY_RANGE == 'none':
+        return
+    try:
+        low, high = (float(x) for x in DELAY_RANGE.split(','))
+        told = float(ACTUATOR.split(',')[0]) if ACTUATOR else 0.0
+    except ValueError:
+        sys.exit('bench: BENCH_DELAY_RANGE="%s" is not LOW,HIGH or none%s' % (
+            DELAY_RANGE, '' if not ACTUATOR else ' (or BENCH_ACTUATOR="%s" is not DELAY,TAU)' % ACTUATOR))
+    if not low <= told <= high:
+        sys.exit('bench: BENCH_DELAY_RANGE=%s must hold the delay the mpc is told, %g s (BENCH_ACTUATOR=DELAY,TAU; '
+                 'without it the configurations have none)' % (DELAY_RANGE, told))
+
+
+_check_delay_range()
 # The mpc's dropout.rule (docs/tracking.md "Dropout rules"): BENCH_DROPOUT_RULE=zero|predict|plan
 # overrides the scenario's.
 DROPOUT_RULE = os.environ.get('BENCH_DROPOUT_RULE')
