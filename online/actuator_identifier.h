@@ -40,6 +40,9 @@ class ActuatorDelayIdentifier {
   static constexpr double kDefaultHysteresis = 0.8;
   /// Scored pairs, in s of samples, before the first switch.
   static constexpr double kDefaultWarmupS = 1.0;
+  /// The longest warm-up, in samples: warmup_s / T above it is refused, so the count of pairs
+  /// stays within a 32-bit long.
+  static constexpr double kMaxWarmupSamples = 1e9;
   /// A heading-rate residual below this, rad/s, is noise: scores closer than its sum over the
   /// memory never switch (0.057°/s; a 50 % delay error on a lane change gives tens of times more).
   static constexpr double kNoiseRateRadps = 1e-3;
@@ -48,7 +51,7 @@ class ActuatorDelayIdentifier {
   /// `told`: what the scenario says of the actuator; the identifier starts on it. [low_s, high_s]:
   /// the delay's range (low = high = told delay: one candidate, the told predictor itself).
   /// Invalid (valid() false) when the range is not finite, not ordered, does not hold the told
-  /// delay, or a candidate is not a valid actuator model at the vehicle's sample time.
+  /// delay, the memory, hysteresis or warm-up is out of its range, or a candidate is not a valid actuator model at the vehicle's sample time.
   ActuatorDelayIdentifier(const ActuatorModel<Scalar>& told, Scalar low_s, Scalar high_s,
                           const VehicleParams<Scalar>& vehicle, Scalar memory_s = Scalar(kDefaultMemoryS),
                           Scalar hysteresis = Scalar(kDefaultHysteresis), Scalar warmup_s = Scalar(kDefaultWarmupS))
@@ -61,7 +64,7 @@ class ActuatorDelayIdentifier {
                          told.input_delay_s <= high_s;
     const bool tuned = isfinite(memory_s) && memory_s > Scalar(0) && isfinite(hysteresis) && hysteresis > Scalar(0) &&
                        hysteresis <= Scalar(1) && isfinite(warmup_s) && warmup_s >= Scalar(0) &&
-                       warmup_s <= Scalar(1e4) * memory_s;
+                       warmup_s <= Scalar(kMaxWarmupSamples) * vehicle.sample_time_s;
     if (!ordered || !tuned || !told.IsValid(vehicle.sample_time_s)) return;
     count_ = high_s > low_s ? kCandidates : 1;
     std::array<Scalar, kCandidates> delays{};

@@ -185,6 +185,9 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
   std::optional<ActuatorDelayIdentifier<double>> identifier;
   if (identify) {
     identifier.emplace(predictor->model(), (*delay_range)[0], (*delay_range)[1], s.vehicle);
+    if (!identifier->valid())
+      throw InputError("vehicle.input_delay_range_s: must hold vehicle.input_delay_s and be at most " +
+                       std::to_string(kMaxDelaySamples) + " samples of T");
     identifier->Reset(start.speed_mps, start.steer_rad);
   }
   // `predict`: the estimated pose, once measured (online/actuator.h).
@@ -510,10 +513,6 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
     throw InputError("vehicle.input_delay_s: more than " + std::to_string(kMaxDelaySamples) + " samples");
   const std::optional<std::array<double, 2>> delay_range = IdentifiedDelayRange(told);
   const bool has_actuator = told.actuator.Any() || delay_range.has_value();
-  if (delay_range &&
-      !ActuatorDelayIdentifier<double>(told.actuator, (*delay_range)[0], (*delay_range)[1], told.vehicle).valid())
-    throw InputError("vehicle.input_delay_range_s: must hold vehicle.input_delay_s and be at most " +
-                     std::to_string(kMaxDelaySamples) + " samples of T");
   if (has_actuator && options.plant == PlantKind::kLinear)
     throw InputError(
         "vehicle.input_delay_s, vehicle.steer_time_constant_s: the controller's actuator model needs a physical "

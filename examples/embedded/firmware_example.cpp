@@ -52,9 +52,9 @@ struct Car {
     constexpr std::size_t n = kDelaySamples + 1;
     sent[static_cast<std::size_t>(count) % n] = command;
     ++count;
-    // The command of kDelaySamples samples ago (the start's while the delay fills).
-    const example::Command<Scalar>& c =
-        count > kDelaySamples ? sent[static_cast<std::size_t>(count - 1 - kDelaySamples) % n] : sent[0];
+    // The command of kDelaySamples samples ago is in the slot after this one's; while the delay
+    // fills, that slot still holds the start's command it was filled with.
+    const example::Command<Scalar>& c = sent[static_cast<std::size_t>(count) % n];
     const Scalar tau = Firmware::kSteerTimeConstantS;
     steer_rad = tau > Scalar(0) ? c.steer_rad + (steer_rad - c.steer_rad) * exp(-t / tau) : c.steer_rad;
     x_m += t * c.speed_mps * cos(heading_rad);

@@ -556,7 +556,6 @@ std::optional<std::array<double, 2>> IdentifiedDelayRange(const Scenario& s) {
   // Above the predictor's buffer: the most samples it holds, but never below the told delay.
   if (!ActuatorModel<double>{high, 0.0}.IsValid(s.vehicle.sample_time_s))
     high = std::max(d, static_cast<double>(kMaxDelaySamples) * s.vehicle.sample_time_s);
-  if (!ActuatorModel<double>{high, 0.0}.IsValid(s.vehicle.sample_time_s)) high = d;
   return std::array<double, 2>{kDefaultDelayRangeLow * d, high};
 }
 

@@ -136,6 +136,14 @@ TEST_CASE("the delay identifier does not switch before its warm-up of scored pai
   CHECK(!ActuatorDelayIdentifier<double>({0.25, 0.3}, 0.1, 0.4, kVehicle, 3.0, 0.8,
                                          std::numeric_limits<double>::infinity())
              .valid());
+  // The warm-up is bounded in samples, whatever the memory: a huge memory does not let through a
+  // warm-up whose count of pairs would overflow.
+  const double max_warmup_s = ActuatorDelayIdentifier<double>::kMaxWarmupSamples * kVehicle.sample_time_s;
+  CHECK(!ActuatorDelayIdentifier<double>({0.25, 0.3}, 0.1, 0.4, kVehicle, 1e300, 0.8, 1e299).valid());
+  CHECK(!ActuatorDelayIdentifier<double>({0.25, 0.3}, 0.1, 0.4, kVehicle, 1e300, 0.8, 2 * max_warmup_s).valid());
+  CHECK(ActuatorDelayIdentifier<double>({0.25, 0.3}, 0.1, 0.4, kVehicle, 1e300, 0.8, max_warmup_s).valid());
+  CHECK(ActuatorDelayIdentifier<float>({0.25F, 0.3F}, 0.1F, 0.4F, VehicleParams<float>{2.7F, 0.05F}, 3.0F, 0.8F, 3e38F)
+            .valid() == false);
 }
 
 TEST_CASE("the delay identifier refuses ranges that do not hold the told delay", "[actuator][identifier]") {
