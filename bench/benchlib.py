@@ -122,6 +122,14 @@ def variant(name, out, tag, success_probability=None, error_bound=None, q1_posit
     return scenario, table
 
 
+def grid_error(out, name, tag):
+    """Why `variant` made no table: the last line almmpc grid wrote to stderr (a scenario it refused,
+    LMI (19) infeasible, a table that did not certify), or that it wrote none."""
+    path = os.path.join(out, name, tag, 'grid.err')
+    lines = open(path).read().strip().splitlines() if os.path.exists(path) else []
+    return lines[-1] if lines else 'LMI (19) infeasible or the table did not certify (no message)'
+
+
 def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channel=None, solver=None,
              actuator=None, plant_actuator=None, dropout_rule=None, scalar=None, quiet=False, delay_range=None):
     """One closed loop; returns its summary.json (as a dict). actuator and plant_actuator ("DELAY,TAU")
