@@ -676,6 +676,41 @@ TEST_CASE("reference index arc: car-join joins PythonRobotics' course from 5 m a
                     Catch::Contains("reference_index: arc needs a kinematic or dynamic plant"));
 }
 
+TEST_CASE("car-loop joins from 3 m across the path with its join cap, and leaves the road without it",
+          "[tracking][join]") {
+  // configs/car-loop.json ships join_distance_m = 0.5 m: a position error longer than that is
+  // scaled to it, so the p = 2 MPC approaches the path as from 0.5 m, where its linearisation
+  // holds. Without the cap, from 3 m across the path it steers at its limits, turns too far
+  // towards the path and overshoots it past the 5 m stop, on both plants.
+  Scenario s = LoadScenario(test::SourcePath("configs/car-loop.json"));
+  REQUIRE(s.join_distance_m == 0.5);
+  TableSchedule schedule = CertifiedSchedule(s);
+  const ReferenceSample<double> start = s.Sample(0.0);
+  s.simulation.initial_error = {-3.0 * std::sin(start.heading_rad), 3.0 * std::cos(start.heading_rad),
+                                0.0};  // to the left
+  for (const PlantKind plant : {PlantKind::kKinematic, PlantKind::kDynamic}) {
+    INFO(ToString(plant) << " plant");
+    // As bench/tracking runs the MPC: no slip compensation on the kinematic plant, the slip
+    // feedforward on the dynamic one.
+    s.slip_compensation = plant == PlantKind::kDynamic ? SlipCompensation::kFeedforward : SlipCompensation::kNone;
+    Scenario uncapped = s;
+    uncapped.join_distance_m = 0;
+    const SimulationResult capped = RunOn(s, schedule, plant);
+    CHECK(capped.summary["end"] == "completed");
+    CHECK(capped.summary["command_violations"] == 0);
+    CHECK(std::abs(capped.trace.front().lateral_error_m) > 2.9);  // the start is across the path
+    // Joined: over the last half of the lap the car is within 5 cm of the path.
+    double tail = 0;
+    for (std::size_t k = capped.trace.size() / 2; k < capped.trace.size(); ++k)
+      tail = std::max(tail, std::abs(capped.trace[k].lateral_error_m));
+    CHECK(tail < 0.05);
+    const SimulationResult free = RunOn(uncapped, schedule, plant);
+    std::cout << "car-loop, " << ToString(plant) << ", from 3 m across: join cap 0.5 m " << capped.summary["end"]
+              << " (last half within " << tail << " m), no cap " << free.summary["end"] << "\n";
+    CHECK(free.summary["end"] == "aborted");
+  }
+}
+
 TEST_CASE("the float controller in the loop: the car configs run in float as in double", "[tracking][float]") {
   // simulate --scalar float: Controller<2, float> on the table's float lookup (the generated float
   // header's). On these cars it must not behave differently: same completion, no violation, the
