@@ -3,8 +3,9 @@
 # clang++ into build-fuzz/, replays every past finding (fuzz/regressions/<target>/, each input run
 # once; a regression must pass), then fuzzes each target from its committed seed corpus
 # (fuzz/corpus/<target>/, read only) with a fixed seed and a fixed number of executions, into a
-# work corpus that is emptied first. Two runs on the same commit try the same inputs and keep the
-# same corpus, and print its digest to show it.
+# work corpus that is emptied first. Two runs on the same commit start from the same corpus and
+# seed and make the same number of executions; fuzz_step then keeps the same corpus, fuzz_table and
+# fuzz_scenario not always (docs/reliability.md). Each run prints its corpus's digest.
 # Exits non-zero on a finding, whose input is kept in build-fuzz/findings/.
 # Usage: scripts/fuzz.sh   (env ALMMPC_FUZZ_SEED, default 1; ALMMPC_FUZZ_RUNS_SCALE, a factor on
 # the executions per target, default 1; ALMMPC_JOBS: build jobs). For a longer, randomised,
@@ -24,7 +25,7 @@ for target in "${FUZZ_TARGETS[@]}"; do
 done
 for target in "${FUZZ_TARGETS[@]}"; do
   rm -rf "$FUZZ_BUILD/corpus/$target"
-  # Bit-reproducible (docs/reliability.md): no comparison-guided mutations (-use_cmp=0: the values
+  # Towards reproducible (docs/reliability.md): no comparison-guided mutations (-use_cmp=0: the values
   # that the instrumented comparisons record differ from run to run) and no rereading of the work
   # corpus every second (-reload=0: when it falls decides whether an extra input runs).
   fuzz_run "$target" -seed="$seed" -runs=$((runs[$target] * scale)) -use_cmp=0 -reload=0 -rss_limit_mb=2048 || status=1
