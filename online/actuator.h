@@ -11,7 +11,6 @@
 
 #include "online/enum_names.h"
 #include "online/model.h"
-#include "online/observer.h"
 #include "online/reference.h"
 #include "online/slip.h"
 
@@ -281,56 +280,6 @@ class DropoutEstimate {
  private:
   PredictedPose<Scalar> pose_{};
   bool valid_ = false;
-};
-
-/// The slip observer's innovation when the controller knows its actuator (docs/tracking.md, "Slip
-/// observer"). The error a step is then taken on is the predictor's (PredictedError), not a
-/// measurement, and the command of a sample reaches the wheels only d later and through the lag. So
-/// the innovation is taken on measurements: the error measured now against the pose measured one
-/// sample before, carried through the commands that acted over the sample with the wheel angle's
-/// lag (ActuatorPredictor::PropagateSample, as the `predict` rule's estimate). Its heading is the
-/// kinematic one (less the slip angle `slip_rad`, the feedforward's α_r plus the observer's d̂_φ)
-/// and the commands are the kinematic-equivalent steering, so for a car whose error is the model's
-/// plus the observer's two constant disturbances the residual is G (d − d̂) to first order.
-template <typename Scalar>
-class SlipInnovation {
- public:
-  /// The innovation over the sample ending at the measured error `error` at the reference sample
-  /// `now`, before this sample's Commit: true, and `*out` set, when the previous sample was measured
-  /// (Measure) and not forgotten since. `slip_rad` must be the one the previous Measure was given
-  /// (the estimate the controller used there, as DisturbanceObserver::Correct compares).
-  bool Compare(const ActuatorPredictor<Scalar>& predictor, const ReferenceSample<Scalar>& now,
-               const StateVector<Scalar>& error, Scalar slip_rad, SlipInnovationSample<Scalar>* out) const {
-    if (!has_previous_) return false;
-    DropoutEstimate<Scalar> carried_from = base_;
-    StateVector<Scalar> carried = StateVector<Scalar>::Zero();
-    if (!carried_from.Predict(predictor, now, slip_rad, &carried)) return false;
-    out->op = op_;
-    out->before = before_;
-    out->after = error;
-    out->after(2) -= slip_rad;
-    out->residual = error - carried;
-    return internal::AllFinite(out->residual) && internal::AllFinite(out->after);
-  }
-
-  /// The next innovation starts from this measured error (`slip_rad`: the slip angle with the
-  /// estimate the controller steps on at this sample).
-  void Measure(const ReferenceSample<Scalar>& now, const StateVector<Scalar>& error, Scalar slip_rad) {
-    base_.Measure(now, error, slip_rad);
-    op_ = now.Operating();
-    before_ = error;
-    before_(2) -= slip_rad;
-    has_previous_ = internal::AllFinite(before_) && std::isfinite(op_.speed_mps) && std::isfinite(op_.heading_rad);
-  }
-
-  /// No innovation from the last measurement (a lost sample, a saturated steering manoeuvre).
-  void Forget() { has_previous_ = false; }
-
- private:
-  DropoutEstimate<Scalar> base_;
-  OperatingPoint<Scalar> op_{};
-  StateVector<Scalar> before_ = StateVector<Scalar>::Zero();
-  bool has_previous_{false};
 };
 
 }  // namespace almmpc

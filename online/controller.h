@@ -451,17 +451,6 @@ class Controller {
     return result;
   }
 
-  /// The slip observer's update from an innovation the caller measured (DisturbanceObserver::
-  /// CorrectInnovation), for a controller that steps on a predicted error: with an actuator model
-  /// the caller passes `measured` false to Step (no innovation on the predictor's error) and the
-  /// innovation of SlipInnovation (online/actuator.h) here, before the step. Does nothing without
-  /// config.observer or with an invalid configuration.
-  void CorrectObserver(const SlipInnovationSample<Scalar>& innovation) {
-    if (!config_valid_ || !config_.observer.enabled) return;
-    observer_.CorrectInnovation(config_.observer, config_.vehicle, innovation.op, innovation.before, innovation.after,
-                                innovation.residual);
-  }
-
   /// The slip observer's state (online/observer.h); d̂ = 0 without config.observer.
   const DisturbanceObserver<Scalar>& observer() const { return observer_; }
   /// Starts the observer again from d̂ = 0 (a new run, a relocalised vehicle).

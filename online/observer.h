@@ -67,17 +67,6 @@ struct ObserverSettings {
   }
 };
 
-/// One innovation of the slip observer with an actuator model (DisturbanceObserver::
-/// CorrectInnovation; SlipInnovation of online/actuator.h measures it): the operating point at the earlier sample, the two model errors compared
-/// (the heading less the slip angle the controller takes off) and the residual.
-template <typename Scalar>
-struct SlipInnovationSample {
-  OperatingPoint<Scalar> op{};
-  StateVector<Scalar> before = StateVector<Scalar>::Zero();
-  StateVector<Scalar> after = StateVector<Scalar>::Zero();
-  StateVector<Scalar> residual = StateVector<Scalar>::Zero();
-};
-
 /// The estimate d̂ and what the controller needs to take the next innovation.
 template <typename Scalar>
 class DisturbanceObserver {
@@ -105,31 +94,16 @@ class DisturbanceObserver {
   /// speed below kMinSpeedMps, outside the linear region, or on non-finite numbers.
   void Correct(const ObserverSettings<Scalar>& settings, const VehicleParams<Scalar>& vehicle,
                const StateVector<Scalar>& model_error, Scalar previous_steer_rad) {
+    using std::abs;
+    using std::exp;
     using std::isfinite;
-    if (!has_previous_) return;
+    if (!has_previous_ || !(abs(op_.speed_mps) >= kMinSpeedMps)) return;
+    if (!settings.InLinearRegion(error_) || !settings.InLinearRegion(model_error)) return;
     InputVector<Scalar> u = input_;
     if (isfinite(previous_steer_rad)) u(1) = previous_steer_rad - centre_steer_rad_;
     const StateMatrix<Scalar> a = ErrorModelA(op_, vehicle);
     const InputMatrix<Scalar> b = ErrorModelB(op_, vehicle);
-    CorrectInnovation(settings, vehicle, op_, error_, model_error, model_error - a * error_ - b * u);
-  }
-
-  /// The update from an innovation r = ẑ(k+1) − (the model's prediction of it) computed by the
-  /// caller: with an actuator model the error a step is taken on is the predictor's, not a
-  /// measurement, so the innovation is the measured error against the last measured pose carried
-  /// through the commands that acted (SlipInnovation, online/actuator.h). `op` is the operating
-  /// point at the earlier sample, `before` and `after` the two model errors compared (for the
-  /// linear region). The same gates as Correct, without needing a remembered step.
-  void CorrectInnovation(const ObserverSettings<Scalar>& settings, const VehicleParams<Scalar>& vehicle,
-                         const OperatingPoint<Scalar>& op, const StateVector<Scalar>& before,
-                         const StateVector<Scalar>& after, const StateVector<Scalar>& r) {
-    using std::abs;
-    using std::exp;
-    using std::isfinite;
-    if (!(abs(op.speed_mps) >= kMinSpeedMps)) return;
-    if (!settings.InLinearRegion(before) || !settings.InLinearRegion(after)) return;
-    const StateMatrix<Scalar> a = ErrorModelA(op, vehicle);
-    const InputMatrix<Scalar> b = ErrorModelB(op, vehicle);
+    const StateVector<Scalar> r = model_error - a * error_ - b * u;
     Eigen::Matrix<Scalar, 3, 2> g;
     g.col(0) = b.col(1);
     g.col(1) = -a.col(2);

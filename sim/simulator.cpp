@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <functional>
 #include <limits>
 #include <map>
 #include <optional>
@@ -139,14 +138,11 @@ InputVector<double> Actuate(const Scenario& s, const SimulationOptions& o, const
 // hold their last command whatever it is): `predict` steps the controller on the last measured
 // pose carried through the commands sent since, `plan` has the actuator play the last plan's next
 // inputs.
-// `observe` (with an actuator model and the slip observer): hands the controller an innovation
-// measured here (SlipInnovation; Controller::CorrectObserver) and returns its d̂_φ after it.
 template <typename StepFunction, typename SequenceFunction>
 SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, StepFunction&& controller_step,
                               SequenceFunction&& sequence, bool cut_on_dropout = true,
                               ActuatorPredictor<double>* predictor = nullptr, const SlipModel<double>& slip = {},
-                              DropoutRule rule = DropoutRule::kZero,
-                              const std::function<double(const SlipInnovationSample<double>&)>& observe = {}) {
+                              DropoutRule rule = DropoutRule::kZero) {
   const double t_sample = s.vehicle.sample_time_s;
   // An open path ends in a stop at its end point: the run ends there (with the arc index, when
   // the vehicle's foot gets there, below).
@@ -201,14 +197,6 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
   long plan_sample = -1;
   int estimated_steps = 0, plan_steps = 0;
   double observer_heading = 0;  // the slip observer's d̂_φ at the last step (the predictor's, the estimate's)
-  // With an actuator model the slip observer's innovation is measured here, on two measured samples
-  // in a row (SlipInnovation), and taken only when the commands that acted over the sample were
-  // sent at least `settle` samples after the last step that met a steering limit (the observer's
-  // own gate, Controller::Step, moved to where the command acts: d + τ later).
-  const bool observing_actuator = predicting && static_cast<bool>(observe);
-  SlipInnovation<double> innovation;
-  const long settle = predicting ? 1 + static_cast<long>(std::ceil(predictor->lead_s() / t_sample)) : 0;
-  long free_steps = 0;
   TrackPosition position;
   // With `preview`: the reference at the horizon's samples after the step's own (its time plus
   // (1 + i m)T, i = 0…p−1, m the prediction step), the controller's prediction along the path and
@@ -242,10 +230,9 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     const ReferenceSample<double> now = predicting || estimating ? s.ControlSample(t_index) : ref;
     // The slip angle the predictor's heading leaves out (as PredictedError), for the identifier and
     // the `predict` rule's estimate.
-    const double slip_feedforward_now = identify || estimating || observing_actuator
-                                            ? SlipFeedforwardAt(slip, now, s.vehicle.wheelbase_m).heading_rad
-                                            : 0.0;
-    double slip_now = identify || estimating || observing_actuator ? slip_feedforward_now + observer_heading : 0.0;
+    const double slip_now = identify || estimating
+                                ? SlipFeedforwardAt(slip, now, s.vehicle.wheelbase_m).heading_rad + observer_heading
+                                : 0.0;
     if (identify) {
       // The identifier scores on the measured pose, the heading less the slip angle.
       if (gamma == 1) {
@@ -254,18 +241,6 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
         identifier->Lose();
       }
       pred = &identifier->current();
-    }
-    if (observing_actuator) {
-      if (gamma == 1) {
-        SlipInnovationSample<double> sample;
-        if (free_steps >= settle && innovation.Compare(*pred, now, xv, slip_now, &sample)) {
-          observer_heading = observe(sample);
-          slip_now = slip_feedforward_now + observer_heading;
-        }
-        innovation.Measure(now, xv, slip_now);
-      } else {
-        innovation.Forget();
-      }
     }
     StateVector<double> x_known = xv;
     bool known = gamma == 1;
@@ -279,12 +254,8 @@ SimulationResult SimulateWith(const Scenario& s, const SimulationOptions& o, Ste
     }
     const StateVector<double> x_step =
         predicting ? PredictedError(*pred, slip, s.vehicle.wheelbase_m, now, ref, x_known, observer_heading) : x_known;
-    // With an actuator model the error stepped on is the predictor's: no innovation on it (the
-    // observer's comes from `observe`, above).
-    const auto step = controller_step(ref, x_step, known, previous_steer, gamma == 1 && !predicting, ahead);
+    const auto step = controller_step(ref, x_step, known, previous_steer, gamma == 1, ahead);
     observer_heading = step.observer_heading_rad;
-    const bool steering_free = (step.limits_active & (kLimitSteer | kLimitSteerRate)) == 0;
-    free_steps = gamma == 1 && AppliedSolverInput(step.status) && steering_free ? free_steps + 1 : 0;
     const auto t1 = std::chrono::steady_clock::now();
     InputVector<double> held = InputVector<double>::Zero();
     // The plan's stage in force k − plan_sample samples after it arrived: stage 0 lasts one sample,
@@ -407,30 +378,10 @@ class RoundedSchedule final : public Schedule<float> {
 template <int P, typename Scalar>
 SimulationResult SimulateFixed(const Scenario& s, Schedule<Scalar>& schedule, const SimulationOptions& o,
                                const ControllerConfig<double>& config) {
-  ActuatorPredictor<double> predictor(s.actuator, s.vehicle);
-  // With an actuator model the slip observer's filter is at least as slow as the lead d + τ: its
-  // estimate then moves no faster than a command's effect arrives. A faster one (the car
-  // configurations' 0.1 s) drives the loop into a rate-limited swing on the dynamic plant at
-  // d = 0.25 s, τ = 0.3 s (docs/tracking.md, "Slip observer").
-  ControllerConfig<double> used = config;
-  if (used.observer.enabled && predictor.active())
-    used.observer.time_constant_s =
-        std::max(used.observer.time_constant_s, s.actuator.input_delay_s + s.actuator.steer_time_constant_s);
-  Controller<P, Scalar> controller(CastConfig<Scalar>(used), schedule);
+  Controller<P, Scalar> controller(CastConfig<Scalar>(config), schedule);
   StepResult<P, double> last;
+  ActuatorPredictor<double> predictor(s.actuator, s.vehicle);
   std::array<ReferenceSample<Scalar>, P> preview{};  // SimulateWith's, in Scalar
-  // The slip observer with an actuator model: the innovation SimulateWith measures.
-  const std::function<double(const SlipInnovationSample<double>&)> observe =
-      [&](const SlipInnovationSample<double>& sample) {
-        SlipInnovationSample<Scalar> cast;
-        cast.op = {static_cast<Scalar>(sample.op.heading_rad), static_cast<Scalar>(sample.op.speed_mps),
-                   static_cast<Scalar>(sample.op.steer_rad)};
-        cast.before = sample.before.cast<Scalar>();
-        cast.after = sample.after.cast<Scalar>();
-        cast.residual = sample.residual.cast<Scalar>();
-        controller.CorrectObserver(cast);
-        return static_cast<double>(controller.observer().heading_rad());
-      };
   SimulationResult r = SimulateWith(
       s, o,
       [&](const ReferenceSample<double>& ref, const StateVector<double>& x, bool ok, double previous_steer_rad,
@@ -442,11 +393,10 @@ SimulationResult SimulateFixed(const Scenario& s, Schedule<Scalar>& schedule, co
                                                       ahead != nullptr ? preview.data() : nullptr));
         return last;
       },
-      [&]() -> const StackedInput<P, double>& { return last.U; }, true, &predictor, config.slip, s.dropout_rule,
-      config.observer.enabled ? observe : std::function<double(const SlipInnovationSample<double>&)>());
+      [&]() -> const StackedInput<P, double>& { return last.U; }, true, &predictor, config.slip, s.dropout_rule);
   if (config.observer.enabled) {
     const DisturbanceObserver<Scalar>& d = controller.observer();
-    r.summary["slip_observer"] = {{"time_constant_s", used.observer.time_constant_s},
+    r.summary["slip_observer"] = {{"time_constant_s", config.observer.time_constant_s},
                                   {"steer_rad", static_cast<double>(d.steer_rad())},
                                   {"heading_rad", static_cast<double>(d.heading_rad())},
                                   {"updates", d.updates()}};
@@ -567,6 +517,11 @@ SimulationResult Simulate(const Scenario& scenario, Schedule<double>& schedule, 
     throw InputError(
         "vehicle.input_delay_s, vehicle.steer_time_constant_s: the controller's actuator model needs a physical "
         "plant (the linear plant is the error model (4), whose input acts at once)");
+  if (config.observer.enabled && has_actuator)
+    throw InputError("vehicle.slip_compensation: " + ToString(told.slip_compensation) +
+                     " does not run with vehicle.input_delay_s or vehicle.steer_time_constant_s (measured: with "
+                     "the actuator model it tracks worse than no compensation on the dynamic plant; use "
+                     "feedforward, with the vehicle's tyre data, or none)");
   if (config.slip.enabled && options.plant == PlantKind::kLinear)
     throw InputError(
         "vehicle.slip_compensation: feedforward needs a physical plant (the linear plant is the "

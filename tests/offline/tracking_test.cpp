@@ -330,36 +330,13 @@ TEST_CASE(
     CHECK(mended["lateral_error_m"]["settled_rms"].get<double>() <
           0.5 * wrong["lateral_error_m"]["settled_rms"].get<double>());
   }
-  // With an actuator model (d = 0.25 s, τ = 0.3 s, known to the controller) the innovation is taken
-  // on the measurements (SlipInnovation) and the filter is at least as slow as d + τ. On the dynamic
-  // plant the lap completes and the observer takes out part of the slip's error. Measured (seed 1,
-  // γ̄ 0.9): settled 0.172 m against 0.205 m without; the feedforward, with the tyre data, 0.026 m.
+  // Not built: the observer with an actuator model, or on a runtime horizon.
   Scenario delayed = s;
-  delayed.actuator = {0.25, 0.3};
-  delayed.slip_compensation = SlipCompensation::kNone;
-  const nlohmann::json delayed_none = RunOn(delayed, schedule, PlantKind::kDynamic).summary;
   delayed.slip_compensation = SlipCompensation::kObserver;
-  delayed.observer_time_constant_s = 0.1;
-  const nlohmann::json delayed_observed = RunOn(delayed, schedule, PlantKind::kDynamic).summary;
-  INFO("delayed: none " << delayed_none["lateral_error_m"].dump() << "; observer "
-                        << delayed_observed["lateral_error_m"].dump() << " "
-                        << delayed_observed["slip_observer"].dump());
-  REQUIRE(delayed_none["completed"] == true);
-  REQUIRE(delayed_observed["completed"] == true);
-  CHECK(delayed_observed["command_violations"] == 0);
-  CHECK(delayed_observed["slip_observer"]["time_constant_s"].get<double>() == Approx(0.55));
-  CHECK(delayed_observed["slip_observer"]["updates"].get<int>() > 0);
-  CHECK(delayed_observed["lateral_error_m"]["settled_rms"].get<double>() <
-        delayed_none["lateral_error_m"]["settled_rms"].get<double>());
-  // On the kinematic plant (no slip) it costs little: the innovation there is the predictor's own
-  // error.
-  delayed.slip_compensation = SlipCompensation::kNone;
-  const nlohmann::json kinematic_none = RunOn(delayed, schedule, PlantKind::kKinematic).summary;
-  delayed.slip_compensation = SlipCompensation::kObserver;
-  const nlohmann::json kinematic_observed = RunOn(delayed, schedule, PlantKind::kKinematic).summary;
-  REQUIRE(kinematic_observed["completed"] == true);
-  CHECK(kinematic_observed["lateral_error_m"]["settled_rms"].get<double>() <
-        1.1 * kinematic_none["lateral_error_m"]["settled_rms"].get<double>());
+  delayed.actuator = {0.1, 0.0};
+  SimulationOptions o = SimulationOptions::FromScenario(delayed);
+  o.plant = PlantKind::kKinematic;
+  CHECK_THROWS_WITH(Simulate(delayed, schedule, o), Catch::Contains("vehicle.slip_compensation: observer"));
 }
 
 TEST_CASE("dropout rules: predict steps on every lost measurement, plan plays the last plan, none acts without a loss",

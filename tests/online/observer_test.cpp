@@ -1,18 +1,14 @@
 // The offset-free slip observer (online/observer.h): exact on its own model, offset-free in the
 // controller's closed loop, held through dropouts and estimated steps, bounded, refused when invalid.
-// With an actuator model its innovation is measured on two measured samples through the commands
-// that acted (SlipInnovation). Its effect on the dynamic plant is in tests/offline/tracking_test.cpp.
+// Its effect on the dynamic plant is in tests/offline/tracking_test.cpp.
 #include "online/observer.h"
 
 #include <catch2/catch.hpp>
 
-#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
-#include <vector>
 
-#include "online/actuator.h"
 #include "online/controller.h"
 #include "tests/online/test_support.h"
 
@@ -255,161 +251,6 @@ TEST_CASE("slip observer: invalid settings make the configuration invalid", "[ob
   off.observer.enabled = false;
   off.observer.time_constant_s = -1;  // ignored when disabled
   CHECK(off.IsValid());
-}
-
-}  // namespace almmpc
-
-namespace almmpc {
-namespace {
-
-// A car with an input delay and a steering lag whose error is the kinematic bicycle's plus the
-// observer's two constant disturbances: its wheel angle follows the steering command sent
-// `delay_samples` earlier with the lag τ, its course turns with the wheel angle plus d_δ, and its
-// body points d_φ from the course. Integrated finely (RK4, 20 substeps), independently of the
-// predictor's own integration.
-struct DelayedDisturbedCar {
-  static constexpr double kWheelbase = 2.7, kSpeed = 10, kT = 0.05, kTau = 0.2;
-  static constexpr int kDelaySamples = 2;  // d = 0.1 s
-  double d_steer, d_heading;
-  double x = 0, y = 0.05, course = 0, wheel = 0;
-  std::vector<double> sent = std::vector<double>(kDelaySamples, 0.0);  // the commands in flight
-
-  // One sample T with the steering command `command` sent now.
-  void Advance(double command) {
-    sent.push_back(command);
-    const double acting = sent.front();
-    sent.erase(sent.begin());
-    const int n = 20;
-    const double h = kT / n;
-    auto wheel_at = [&](double w0, double s) { return acting + (w0 - acting) * std::exp(-s / kTau); };
-    auto rate = [&](double w) { return kSpeed * std::tan(w + d_steer) / kWheelbase; };
-    for (int i = 0; i < n; ++i) {
-      const double w0 = wheel, wm = wheel_at(w0, h / 2), w1 = wheel_at(w0, h);
-      const double c0 = course, r1 = rate(w0), r2 = rate(wm), r4 = rate(w1);
-      const double c2 = c0 + h / 2 * r1, c3 = c0 + h / 2 * r2, c4 = c0 + h * r2;
-      x += h / 6 * kSpeed * (std::cos(c0) + 2 * std::cos(c2) + 2 * std::cos(c3) + std::cos(c4));
-      y += h / 6 * kSpeed * (std::sin(c0) + 2 * std::sin(c2) + 2 * std::sin(c3) + std::sin(c4));
-      course += h / 6 * (r1 + 4 * r2 + r4);
-      wheel = w1;
-    }
-  }
-  // The measured error against the straight reference y = 0 at t (heading 0, speed kSpeed).
-  StateVector<double> Error(const ReferenceSample<double>& ref) const {
-    return StateVector<double>(x - ref.x_m, y - ref.y_m, course + d_heading - ref.heading_rad);
-  }
-};
-
-ReferenceSample<double> StraightAt(double t) {
-  ReferenceSample<double> r;
-  r.time_s = t;
-  r.x_m = DelayedDisturbedCar::kSpeed * t;
-  r.speed_mps = DelayedDisturbedCar::kSpeed;
-  return r;
-}
-
-// The innovations over `samples` samples of a sine steering, with the estimate (steer, heading)
-// the controller would use: the predictor is given the kinematic-equivalent command (the command
-// plus d̂_δ) and the heading less d̂_φ. Returns the largest |r − G (d − d̂)| over the largest |G (d − d̂)|.
-double WorstInnovationError(double d_steer, double d_heading, double estimate_steer, double estimate_heading,
-                            int samples, int* compared) {
-  DelayedDisturbedCar car{d_steer, d_heading};
-  VehicleParams<double> vehicle{DelayedDisturbedCar::kWheelbase, DelayedDisturbedCar::kT,
-                                Discretization::kZeroOrderHold};
-  ActuatorModel<double> model{DelayedDisturbedCar::kDelaySamples * DelayedDisturbedCar::kT, DelayedDisturbedCar::kTau};
-  ActuatorPredictor<double> predictor(model, vehicle);
-  REQUIRE(predictor.valid());
-  predictor.Reset(DelayedDisturbedCar::kSpeed, estimate_steer);
-  SlipInnovation<double> innovation;
-  double worst_miss = 0, largest = 0;
-  *compared = 0;
-  for (int k = 0; k < samples; ++k) {
-    const ReferenceSample<double> now = StraightAt(k * DelayedDisturbedCar::kT);
-    const StateVector<double> error = car.Error(now);
-    SlipInnovationSample<double> sample;
-    if (innovation.Compare(predictor, now, error, estimate_heading, &sample)) {
-      ++*compared;
-      const StateMatrix<double> a = ErrorModelA(sample.op, vehicle);
-      const InputMatrix<double> b = ErrorModelB(sample.op, vehicle);
-      Eigen::Matrix<double, 3, 2> g;
-      g.col(0) = b.col(1);
-      g.col(1) = -a.col(2);
-      g(2, 1) += 1;
-      const StateVector<double> expected = g * Eigen::Vector2d(d_steer - estimate_steer, d_heading - estimate_heading);
-      worst_miss = std::max(worst_miss, (sample.residual - expected).norm());
-      largest = std::max(largest, expected.norm());
-    }
-    innovation.Measure(now, error, estimate_heading);
-    const double command = 0.002 * std::sin(0.7 * k * DelayedDisturbedCar::kT);
-    car.Advance(command);
-    predictor.Commit(DelayedDisturbedCar::kSpeed, command + estimate_steer);
-  }
-  return largest > 0 ? worst_miss / largest : worst_miss;
-}
-
-}  // namespace
-
-TEST_CASE(
-    "slip observer with an actuator model: the innovation measured through the delay and the lag is G (d - d^) to "
-    "first order, and zero at d^ = d",
-    "[observer][actuator]") {
-  int compared = 0;
-  // Without an estimate: the residual of each sample is the two disturbances' one-sample effect.
-  // Over 2 s the car's course stays within about 0.02 rad of the reference's, where G is taken.
-  const double relative = WorstInnovationError(0.002, 0.01, 0, 0, 40, &compared);
-  CHECK(compared == 39);
-  CHECK(relative < 0.05);
-  // Half the estimate: half the effect.
-  CHECK(WorstInnovationError(0.002, 0.01, 0.001, 0.005, 40, &compared) < 0.05);
-  // At the true disturbances the predictor carries the car exactly: the residual is the two
-  // integrations' difference only (absolute, m and rad).
-  CHECK(WorstInnovationError(0.002, 0.01, 0.002, 0.01, 40, &compared) < 1e-6);
-}
-
-TEST_CASE("slip observer with an actuator model: no innovation across a lost sample, and the controller's update",
-          "[observer][actuator]") {
-  VehicleParams<double> vehicle{2.7, 0.05, Discretization::kZeroOrderHold};
-  ActuatorPredictor<double> predictor(ActuatorModel<double>{0.1, 0.2}, vehicle);
-  predictor.Reset(10, 0);
-  SlipInnovation<double> innovation;
-  SlipInnovationSample<double> sample;
-  const StateVector<double> error(0, 0.05, 0.01);
-  CHECK_FALSE(innovation.Compare(predictor, StraightAt(0), error, 0, &sample));  // nothing measured yet
-  innovation.Measure(StraightAt(0), error, 0);
-  predictor.Commit(10, 0);
-  CHECK(innovation.Compare(predictor, StraightAt(0.05), error, 0, &sample));
-  innovation.Forget();
-  CHECK_FALSE(innovation.Compare(predictor, StraightAt(0.05), error, 0, &sample));
-  // A non-finite measurement starts nothing.
-  innovation.Measure(StraightAt(0.05), StateVector<double>(std::nan(""), 0, 0), 0);
-  CHECK_FALSE(innovation.Compare(predictor, StraightAt(0.1), error, 0, &sample));
-
-  // The controller's update: the fraction beta of the least-squares step, within the bound; none
-  // without the observer.
-  test::CarTurnProblem turn;
-  turn.config.observer.enabled = true;
-  turn.config.observer.time_constant_s = 0.2;
-  test::StubSchedule schedule(turn.entry);
-  Controller<2, double> controller(turn.config, schedule);
-  REQUIRE(controller.config_valid());
-  SlipInnovationSample<double> r;
-  r.op = turn.ref.Operating();
-  const StateMatrix<double> a = ErrorModelA(r.op, turn.config.vehicle);
-  const InputMatrix<double> b = ErrorModelB(r.op, turn.config.vehicle);
-  r.residual = b.col(1) * 0.01 + (StateVector<double>(0, 0, 1) - a.col(2)) * 0.02;  // G (0.01, 0.02)
-  controller.CorrectObserver(r);
-  const double beta = 1 - std::exp(-turn.config.vehicle.sample_time_s / 0.2);
-  CHECK(controller.observer().steer_rad() == Approx(beta * 0.01).margin(1e-9));
-  CHECK(controller.observer().heading_rad() == Approx(beta * 0.02).margin(1e-9));
-  CHECK(controller.observer().updates() == 1);
-  // Outside the linear region nothing moves.
-  r.after = StateVector<double>(0, 1.0, 0);
-  controller.CorrectObserver(r);
-  CHECK(controller.observer().updates() == 1);
-  turn.config.observer.enabled = false;
-  Controller<2, double> plain(turn.config, schedule);
-  r.after.setZero();
-  plain.CorrectObserver(r);
-  CHECK(plain.observer().updates() == 0);
 }
 
 }  // namespace almmpc
