@@ -174,13 +174,14 @@ void BM_CarStep(benchmark::State& state, const std::string& key, SolverKind solv
 // states, as the closed loop met them (`offset` 0) or pushed off the path by up to `offset` m and
 // offset/2 rad (the limits active on most steps).
 std::map<std::string, int> car_qp_changes;  // per benchmark: the QP's active-set changes, summed
-void BM_CarHorizon(benchmark::State& state, const std::string& key, double offset, SolverKind solver) {
+void BM_CarHorizon(benchmark::State& state, const std::string& key, double offset, SolverKind solver,
+                   HorizonPath path) {
   const int p = static_cast<int>(state.range(0));
   Scenario s = car->scenario;
   s.alm.safeguard = AlmSafeguard::kBracket;
   s.slip_compensation = SlipCompensation::kNone;  // the observer runs on Controller<P> only
   const ControllerConfig<double> config = ControllerConfigFromScenario(s, solver);
-  HorizonController controller(config, *car->schedule, p);
+  HorizonController controller(config, *car->schedule, p, path);
   if (!controller.ok()) {
     state.SkipWithError(("HorizonController refuses car-loop's configuration: " +
                          std::string(HorizonControllerStatusName(controller.status())))
@@ -379,8 +380,14 @@ void Register() {
       const int steps = static_cast<int>(car->errors.size()) * (quick ? 1 : 2);
       for (SolverKind solver : {SolverKind::kAlm, SolverKind::kNewton}) {
         const std::string name = std::string("car_horizon/") + SolverName(solver) + "/";
-        Add(name + "loop/" + std::to_string(p), BM_CarHorizon, 0.0, solver)->Arg(p)->Iterations(steps);
-        Add(name + "off/" + std::to_string(p), BM_CarHorizon, 0.5, solver)->Arg(p)->Iterations(steps);
+        for (const char* states : {"loop", "off"}) {
+          const double offset = states == std::string("off") ? 0.5 : 0.0;
+          const std::string key = name + states + "/" + std::to_string(p);
+          Add(key, BM_CarHorizon, offset, solver, HorizonPath::kAuto)->Arg(p)->Iterations(steps);
+          // The sparse KKT path beside the Riccati path that kAuto takes there, in the same run.
+          if (p >= HorizonController::kRiccatiFrom)
+            Add(key + "/sparse", BM_CarHorizon, offset, solver, HorizonPath::kSparse)->Arg(p)->Iterations(steps);
+        }
       }
     }
   }
@@ -400,6 +407,7 @@ void Register() {
     const int sparse_steps = p >= 64 ? (quick ? 50 : 300) : (quick ? 200 : 2000);
     Add("horizon/dense/" + std::to_string(p), BM_Horizon, HorizonPath::kDense)->Arg(p)->Iterations(dense_steps);
     Add("horizon/sparse/" + std::to_string(p), BM_Horizon, HorizonPath::kSparse)->Arg(p)->Iterations(sparse_steps);
+    Add("horizon/riccati/" + std::to_string(p), BM_Horizon, HorizonPath::kRiccati)->Arg(p)->Iterations(sparse_steps);
   }
 }
 
@@ -544,30 +552,36 @@ void PrintCarReport() {
   }
   std::printf(
       "\nstep against the horizon N with the limits on every stage, car-loop (HorizonController: alm with the "
-      "bracket, newton by the bracketed Newton iteration on psi; dense below N = %d, sparse from it):\n",
-      HorizonController::kSparseFrom);
+      "bracket, newton by the bracketed Newton iteration on psi; dense below N = %d, the Riccati recursion from "
+      "it, and beside it the sparse KKT path):\n",
+      HorizonController::kRiccatiFrom);
   std::printf("%-34s %11s %11s %8s %8s %8s %10s   %s\n", "solver, states, N", "median", "p99", "iter med", "iter p99",
               "limited", "QP changes", "target (N = 40)");
   for (SolverKind solver : {SolverKind::kAlm, SolverKind::kNewton}) {
     for (const char* states : {"loop", "off"}) {
-      for (int n : kLimitedHorizons) {
-        const std::string key =
-            std::string("car_horizon/") + SolverName(solver) + "/" + states + "/" + std::to_string(n);
+      for (int row = 0; row < 2 * static_cast<int>(kLimitedHorizons.size()); ++row) {
+        const int n = kLimitedHorizons[row / 2];
+        const bool sparse = row % 2 == 1;
+        if (sparse && n < HorizonController::kRiccatiFrom) continue;
+        const std::string key = std::string("car_horizon/") + SolverName(solver) + "/" + states + "/" +
+                                std::to_string(n) + (sparse ? "/sparse" : "");
         const Percentiles p = r(key);
         std::vector<int> e = car_evaluations[key];
         if (e.empty()) continue;
         std::sort(e.begin(), e.end());
         const int med = e[e.size() / 2], p99 = e[std::min(e.size() - 1, static_cast<std::size_t>(0.99 * e.size()))];
-        const std::string target = n == 40 ? std::string("median <= 100 us: ") + Verdict(p.median_ns <= 100e3) +
-                                                 "; p99 <= 300 us: " + Verdict(p.p99_ns <= 300e3)
-                                           : std::string();
-        std::printf("%-34s %8.1f us %8.1f us %8d %8d %7.1f%% %10.2f   %s\n",
-                    (std::string(SolverName(solver)) + ", " +
-                     (states == std::string("loop") ? "closed loop" : "off the path") + ", N = " + std::to_string(n))
-                        .c_str(),
-                    p.median_ns * 1e-3, p.p99_ns * 1e-3, med, p99,
-                    100.0 * car_limited_steps[key] / static_cast<double>(e.size()),
-                    car_qp_changes[key] / static_cast<double>(e.size()), target.c_str());
+        const std::string target = n == 40 && !sparse
+                                       ? std::string("median <= 100 us: ") + Verdict(p.median_ns <= 100e3) +
+                                             "; p99 <= 300 us: " + Verdict(p.p99_ns <= 300e3)
+                                       : std::string();
+        std::printf(
+            "%-34s %8.1f us %8.1f us %8d %8d %7.1f%% %10.2f   %s\n",
+            (std::string(SolverName(solver)) + ", " + (states == std::string("loop") ? "closed loop" : "off the path") +
+             ", N = " + std::to_string(n) + (sparse ? ", sparse" : ""))
+                .c_str(),
+            p.median_ns * 1e-3, p.p99_ns * 1e-3, med, p99,
+            100.0 * car_limited_steps[key] / static_cast<double>(e.size()),
+            car_qp_changes[key] / static_cast<double>(e.size()), target.c_str());
       }
     }
   }
@@ -669,12 +683,14 @@ void PrintLmiReport(const LmiFigures& lmi) {
 void PrintHorizonReport() {
   auto r = Measured;
   std::printf("\nper step against the horizon (ALM, Example 1, HorizonController):\n");
-  std::printf("%5s %14s %14s %14s %14s %10s\n", "p", "dense median", "dense p99", "sparse median", "sparse p99",
-              "dense/sparse");
+  std::printf("%5s %14s %14s %14s %14s %14s %14s %10s %10s\n", "p", "dense median", "dense p99", "sparse median",
+              "sparse p99", "riccati median", "riccati p99", "dense/ric", "sparse/ric");
   for (int p : kHorizons) {
     const Percentiles d = r("horizon/dense/" + std::to_string(p)), s = r("horizon/sparse/" + std::to_string(p));
-    std::printf("%5d %11.1f us %11.1f us %11.1f us %11.1f us %10.2f\n", p, d.median_ns * 1e-3, d.p99_ns * 1e-3,
-                s.median_ns * 1e-3, s.p99_ns * 1e-3, d.median_ns / s.median_ns);
+    const Percentiles q = r("horizon/riccati/" + std::to_string(p));
+    std::printf("%5d %11.1f us %11.1f us %11.1f us %11.1f us %11.1f us %11.1f us %10.2f %10.2f\n", p,
+                d.median_ns * 1e-3, d.p99_ns * 1e-3, s.median_ns * 1e-3, s.p99_ns * 1e-3, q.median_ns * 1e-3,
+                q.p99_ns * 1e-3, d.median_ns / q.median_ns, s.median_ns / q.median_ns);
   }
   const double s16 = r("horizon/sparse/16").median_ns, s128 = r("horizon/sparse/128").median_ns;
   const double d64 = r("horizon/dense/64").median_ns, s64 = r("horizon/sparse/64").median_ns;

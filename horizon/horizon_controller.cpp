@@ -12,7 +12,7 @@ HorizonController::HorizonController(const ControllerConfig<double>& config, Sch
     : config_(config),
       schedule_(&schedule),
       horizon_(horizon),
-      path_(path == HorizonPath::kAuto ? (horizon < kSparseFrom ? HorizonPath::kDense : HorizonPath::kSparse) : path),
+      path_(path == HorizonPath::kAuto ? (horizon < kRiccatiFrom ? HorizonPath::kDense : HorizonPath::kRiccati) : path),
       // The slip observer runs only on the fixed-size path (Controller<P>): kInvalidConfig here.
       config_valid_(config.IsValid() && (config.solver == SolverKind::kAlm || config.solver == SolverKind::kNewton) &&
                     !config.observer.enabled),
@@ -25,8 +25,10 @@ HorizonController::HorizonController(const ControllerConfig<double>& config, Sch
   if (!HorizonInRange(horizon)) return;
   if (path_ == HorizonPath::kDense)
     dense_ = std::make_unique<DenseHorizonAlm<double>>(horizon);
-  else
+  else if (path_ == HorizonPath::kSparse)
     sparse_ = std::make_unique<SparseHorizonAlm>(horizon);
+  else
+    riccati_ = std::make_unique<RiccatiHorizonAlm>(horizon);
   if (config.limits.Any()) limits_ = std::make_unique<HorizonLimits>(horizon);
   stage_speeds_ = Eigen::VectorXd::Zero(horizon);
   stage_steers_ = Eigen::VectorXd::Zero(horizon);
@@ -78,13 +80,13 @@ void HorizonController::Solve(const ReferenceSample<double>& ref, const StateVec
   if (model_.valid) {
     HorizonLimits* limits = limits_ && !limits_->Empty() ? limits_.get() : nullptr;
     HorizonSolve<double> solve;
-    if (config_.solver == SolverKind::kNewton)
-      solve = dense_ ? dense_->SolveSecant(model_, error, config_.newton, limits, &warm_ratio_)
-                     : sparse_->SolveSecant(model_, error, config_.newton, limits, &warm_ratio_);
-    else
-      solve = dense_ ? dense_->Solve(model_, error, config_.alm, limits)
-                     : sparse_->Solve(model_, error, config_.alm, limits);
-    const Eigen::VectorXd& u = dense_ ? dense_->U() : sparse_->U();
+    auto run = [&](auto& kernel) {
+      solve = config_.solver == SolverKind::kNewton
+                  ? kernel.SolveSecant(model_, error, config_.newton, limits, &warm_ratio_)
+                  : kernel.Solve(model_, error, config_.alm, limits);
+      return &kernel.U();
+    };
+    const Eigen::VectorXd& u = *(dense_ ? run(*dense_) : sparse_ ? run(*sparse_) : run(*riccati_));
     // U = 0 (the kernel's U is stale, or another λ's)
     const bool zero = solve.status == SolverStatus::kZeroState || solve.status == SolverStatus::kLambdaAtInfinity;
     const InputVector<double> u0 = zero ? InputVector<double>::Zero() : InputVector<double>(u.head<kInputDim>());

@@ -1,6 +1,7 @@
 // almmpc — the online controller with a horizon chosen at run time. Short horizons take the
-// dense condensed path (horizon/horizon_dense.h), long ones the sparse KKT path (sparse_kkt.h);
-// both run the same Algorithm 1 iteration and give the same U to rounding.
+// dense condensed path (horizon/horizon_dense.h), long ones the Riccati recursion (riccati.h);
+// the sparse KKT path (sparse_kkt.h) is the independent check of both. All run the same
+// Algorithm 1 iteration and give the same U to rounding.
 #pragma once
 
 #include <array>
@@ -11,6 +12,7 @@
 
 #include "horizon/horizon_dense.h"
 #include "horizon/horizon_limits.h"
+#include "horizon/riccati.h"
 #include "horizon/sparse_kkt.h"
 #include "online/controller.h"
 
@@ -18,13 +20,14 @@ namespace almmpc {
 
 /// Which linear algebra solves (36).
 enum class HorizonPath : std::uint8_t {
-  kAuto = 0,    ///< dense below HorizonController::kSparseFrom, sparse from it on.
-  kDense = 1,   ///< condensed 2p×2p Cholesky, O(p³) per iteration.
-  kSparse = 2,  ///< KKT system with LDL in an AMD ordering, O(p) per iteration.
+  kAuto = 0,     ///< dense below HorizonController::kRiccatiFrom, Riccati from it on.
+  kDense = 1,    ///< condensed 2p×2p Cholesky, O(p³) per iteration.
+  kSparse = 2,   ///< KKT system with LDL in an AMD ordering, O(p) per iteration.
+  kRiccati = 3,  ///< the Riccati recursion along the stages, O(p) per iteration with 3×3 blocks.
 };
 
-inline constexpr std::array<const char*, 3> kHorizonPathNames{"auto", "dense", "sparse"};
-static_assert(NamesEveryValue(kHorizonPathNames, HorizonPath::kSparse));
+inline constexpr std::array<const char*, 4> kHorizonPathNames{"auto", "dense", "sparse", "riccati"};
+static_assert(NamesEveryValue(kHorizonPathNames, HorizonPath::kRiccati));
 inline const char* HorizonPathName(HorizonPath path) { return EnumName(path, kHorizonPathNames, "unknown"); }
 
 /// Whether a HorizonController was constructed ready to step.
@@ -59,7 +62,7 @@ using HorizonStepResult = StepOutcome<double>;
 /// is kept in the first input's box. first_input_uncertainty takes f = g‖F_0‖₂ as Controller<P>.
 class HorizonController {
  public:
-  static constexpr int kSparseFrom = 16;  ///< kAuto: the horizon from which the sparse path runs.
+  static constexpr int kRiccatiFrom = 8;  ///< kAuto: the horizon from which the Riccati path runs.
   static constexpr int kMaxHorizon = almmpc::kMaxHorizon;
 
   HorizonController(const ControllerConfig<double>& config, Schedule<double>& schedule, int horizon,
@@ -77,7 +80,7 @@ class HorizonController {
                          const ReferenceSample<double>* preview = nullptr);
 
   int horizon() const { return horizon_; }
-  HorizonPath path() const { return path_; }  ///< kDense or kSparse (kAuto resolved).
+  HorizonPath path() const { return path_; }  ///< kDense, kSparse or kRiccati (kAuto resolved).
   bool config_valid() const { return config_valid_; }
   HorizonControllerStatus status() const { return status_; }
   bool ok() const { return status_ == HorizonControllerStatus::kOk; }
@@ -97,6 +100,7 @@ class HorizonController {
   NormEstimator<double> norm_;
   std::unique_ptr<DenseHorizonAlm<double>> dense_;
   std::unique_ptr<SparseHorizonAlm> sparse_;
+  std::unique_ptr<RiccatiHorizonAlm> riccati_;
   std::unique_ptr<HorizonLimits> limits_;
   Eigen::VectorXd stage_speeds_, stage_steers_;  // the limits' centres, p each
   std::vector<StateMatrix<double>> stage_A_;     // the preview's stages, p each

@@ -292,6 +292,17 @@ Scalar FreeResponseCost(const HorizonModel<Scalar>& m, const StateVector<Scalar>
   return sum / m.gamma_bar;
 }
 
+/// Σ_i u_iᵀQ2u_i over the p inputs of U (the kernels' InputWeightCost).
+template <typename Scalar, typename Inputs>
+Scalar StageInputCost(const InputWeight<Scalar>& q2, const Inputs& u, int horizon) {
+  Scalar sum = 0;
+  for (int i = 0; i < horizon; ++i) {
+    const InputVector<Scalar> ui = u.template segment<kInputDim>(kInputDim * i);
+    sum += ui.dot(q2 * ui);
+  }
+  return sum;
+}
+
 /// r_j²β_j, with r_j = h_j/(λ − h_j) and λ = λ_low + offset: the weight of R_jᵀ in the gradient g
 /// of the kernels' Derivatives. Adds r_j²β_j²/(λ − h_j), the coordinate's part of L'', to *pole_terms.
 template <typename Scalar>
@@ -461,14 +472,7 @@ class DenseHorizonAlm {
     return true;
   }
   Scalar InputSquaredNorm() const { return u_.squaredNorm(); }
-  Scalar InputWeightCost() const {
-    Scalar sum = 0;
-    for (int i = 0; i < horizon_; ++i) {
-      const auto ui = u_.template segment<kInputDim>(kInputDim * i);
-      sum += ui.dot(model_->Q2 * ui);
-    }
-    return sum;
-  }
+  Scalar InputWeightCost() const { return internal::StageInputCost(model_->Q2, u_, horizon_); }
   Scalar StateCost(Scalar offset, Scalar* worst_case_squared) const {
     Scalar cost = 0;
     StateCosts(h_, beta_, nc_, model_->lambda_low, offset, &cost, worst_case_squared);

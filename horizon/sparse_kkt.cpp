@@ -5,7 +5,6 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
-#include <string>
 
 extern "C" {
 #include <amd.h>
@@ -16,13 +15,10 @@ namespace almmpc {
 
 namespace {
 constexpr int kMaxRefinementSteps = 50;
-constexpr int kDerivativeRefinementSteps = 1;
 }  // namespace
 
 SparseHorizonAlm::SparseHorizonAlm(int horizon)
-    : horizon_(horizon), nu_(kInputDim * horizon), nx_(kStateDim * horizon), n_(nu_ + 2 * nx_) {
-  if (horizon < 1)
-    throw std::invalid_argument("SparseHorizonAlm: the horizon must be at least 1, got " + std::to_string(horizon));
+    : SimulatedHorizonKernel(horizon, "SparseHorizonAlm"), nx_(kStateDim * horizon), n_(nu_ + 2 * nx_) {
   BuildUpperPattern();
   BuildFullPattern();
   AnalyseAndAllocate();
@@ -121,13 +117,6 @@ void SparseHorizonAlm::AnalyseAndAllocate() {
   work_.assign(n_, 0.0);
   qp_rhs_.assign(n_, 0.0);
   qp_sol_.assign(n_, 0.0);
-  u_ = Vector::Zero(nu_);
-  beta_ = Vector::Zero(kStateDim * (horizon_ + 1));
-  h_ = Vector::Zero(kStateDim * (horizon_ + 1));
-  asymptotic_z_ = Vector::Zero(kStateDim * (horizon_ + 1));
-  asymptotic_v_ = Vector::Zero(nu_);
-  g_ = Vector::Zero(nu_);
-  z_ = Vector::Zero(nu_);
 }
 
 bool SparseHorizonAlm::Prepare(const StateVector<double>& x) {
@@ -148,15 +137,12 @@ bool SparseHorizonAlm::Prepare(const StateVector<double>& x) {
   std::fill(rhs_.begin(), rhs_.end(), 0.0);
   const StateVector<double> ax = m.StageA(0) * x;
   for (int c = 0; c < kStateDim; ++c) rhs_[NuIndex(1) + c] = ax(c);
-  x0_ = x;
-  for (int b = 0; b <= horizon_; ++b) h_.segment<kStateDim>(kStateDim * b) = m.BlockValues(b);
-  beta_.head<kStateDim>() = m.BlockVectors(0).transpose() * x;
+  PrepareBlocks(x);
   return internal::AllFinite(ax);
 }
 
 bool SparseHorizonAlm::Factor(double offset, double diagonal) {
   const HorizonModel<double>& m = *model_;
-  const double lambda = m.lambda_low + offset;
   // H: Q2 + dI blocks and ω_k blocks; K_δ adds ε on the primal diagonal.
   const double r00 = m.Q2(0, 0) + diagonal, r01 = m.Q2(0, 1), r11 = m.Q2(1, 1) + diagonal;
   for (int i = 0; i < horizon_; ++i) {
@@ -168,13 +154,8 @@ bool SparseHorizonAlm::Factor(double offset, double diagonal) {
     ax_[pos[1]] = r01;
     ax_[pos[2]] = r11 + regularization_;
   }
-  auto omega = [&](const StateMatrix<double>& v, const StateVector<double>& h) {
-    StateVector<double> d;
-    for (int i = 0; i < kStateDim; ++i) d(i) = lambda * h(i) / ((m.lambda_low - h(i)) + offset);
-    return StateMatrix<double>(v * d.asDiagonal() * v.transpose());
-  };
-  const StateMatrix<double> omega_q1 = omega(m.q1_vectors, m.q1_values);
-  const StateMatrix<double> omega_w = omega(m.w_vectors, m.w_values);
+  const StateMatrix<double> omega_q1 = BlockWeight(m.q1_vectors, m.q1_values, offset);
+  const StateMatrix<double> omega_w = BlockWeight(m.w_vectors, m.w_values, offset);
   static constexpr int kRow[6] = {0, 0, 1, 0, 1, 2};
   static constexpr int kCol[6] = {0, 1, 1, 2, 2, 2};
   for (int k = 1; k <= horizon_; ++k) {
@@ -260,13 +241,6 @@ void SparseHorizonAlm::SolveInputs(Vector& v, int max_steps) {
   for (int i = 0; i < nu_; ++i) v(i) = qp_sol_[i];
 }
 
-bool SparseHorizonAlm::Bind(const HorizonModel<double>& model, HorizonLimits* limits) {
-  model_ = &model;
-  refinement_steps_ = 0;
-  limits_ = HorizonLimits::For(limits, horizon_);
-  return limits == nullptr || limits->Empty() || limits_ != nullptr;
-}
-
 bool SparseHorizonAlm::Solve() {
   SolveRefined(rhs_, sol_, kMaxRefinementSteps);
   for (int i = 0; i < nu_; ++i) u_(i) = sol_[i];
@@ -286,63 +260,6 @@ bool SparseHorizonAlm::Solve() {
     beta_.segment<kStateDim>(kStateDim * k).noalias() = m.BlockVectors(k).transpose() * xk;
   }
   return true;
-}
-
-bool SparseHorizonAlm::Derivatives(double f2, double offset, double* curvature, double* input_norm_rate) {
-  const HorizonModel<double>& m = *model_;
-  // Σ_j r_j²β_j R_jᵀ = Fᵀ(blockwise V_b (r² ⊙ β)_b): the blocks into asymptotic_z_, Fᵀ into asymptotic_v_.
-  double pole_terms = 0;
-  for (int b = 0; b <= horizon_; ++b) {
-    StateVector<double> weighted;
-    for (int i = 0; i < kStateDim; ++i) {
-      const int j = kStateDim * b + i;
-      weighted(i) = internal::PoleWeight(h_(j), beta_(j), m.lambda_low, offset, &pole_terms);
-    }
-    asymptotic_z_.segment<kStateDim>(kStateDim * b).noalias() = m.BlockVectors(b) * weighted;
-  }
-  OperatorOf(m).ApplyTranspose(asymptotic_z_, asymptotic_v_);
-  g_ = f2 * u_ - asymptotic_v_;
-  z_ = g_;
-  // ψ' steers the Newton step only: one correction gives it to far better than the step needs.
-  SolveInputs(z_, kDerivativeRefinementSteps);
-  if (limits_ != nullptr && !limits_->ProjectOnActive(&z_)) return false;
-  *curvature = 2.0 * (pole_terms - g_.dot(z_));
-  *input_norm_rate = -2.0 * u_.dot(z_);
-  return std::isfinite(*curvature) && std::isfinite(*input_norm_rate);
-}
-
-bool SparseHorizonAlm::StepInputs(double step) {
-  return internal::StepAlongInputRate(step, z_, limits_, &asymptotic_v_, &u_);
-}
-
-double SparseHorizonAlm::InputWeightCost() const {
-  double sum = 0;
-  for (int i = 0; i < horizon_; ++i) {
-    const InputVector<double> ui = u_.segment<kInputDim>(kInputDim * i);
-    sum += ui.dot(model_->Q2 * ui);
-  }
-  return sum;
-}
-
-double SparseHorizonAlm::StateCost(double offset, double* worst_case_squared) const {
-  double cost = 0;
-  StateCosts(h_, beta_, kStateDim * (horizon_ + 1), model_->lambda_low, offset, &cost, worst_case_squared);
-  return cost;
-}
-
-HorizonSolve<double> SparseHorizonAlm::Solve(const HorizonModel<double>& model, const StateVector<double>& x,
-                                             const AlmOptions<double>& options, HorizonLimits* limits) {
-  if (!Bind(model, limits)) return {};
-  return internal::SolveHorizonAlm(*this, model, x, options, limits_,
-                                   [&] { return model.horizon == horizon_ && Prepare(x); });
-}
-
-HorizonSolve<double> SparseHorizonAlm::SolveSecant(const HorizonModel<double>& model, const StateVector<double>& x,
-                                                   const NewtonOptions<double>& options, HorizonLimits* limits,
-                                                   double* warm_ratio) {
-  if (!Bind(model, limits)) return {};
-  return internal::SolveHorizonSecant(
-      *this, model, x, options, limits_, [&] { return model.horizon == horizon_ && Prepare(x); }, warm_ratio);
 }
 
 }  // namespace almmpc

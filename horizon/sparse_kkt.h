@@ -5,7 +5,7 @@
 
 #include <vector>
 
-#include "horizon/horizon_dense.h"
+#include "horizon/horizon_kernel.h"
 
 namespace almmpc {
 
@@ -20,49 +20,20 @@ namespace almmpc {
 /// (Sylvester's law of inertia), which is the test Factor reports, as the dense Cholesky does.
 /// Storage, the AMD ordering and the symbolic factorisation are made at construction; Solve
 /// allocates nothing. double only (SuiteSparse's LDL).
-class SparseHorizonAlm {
+class SparseHorizonAlm : public SimulatedHorizonKernel<SparseHorizonAlm> {
  public:
-  using Vector = Eigen::VectorXd;
   explicit SparseHorizonAlm(int horizon);
+  using SimulatedHorizonKernel::Solve;  // Solve(model, x, options, limits) and SolveSecant: the shared frame
 
-  int horizon() const { return horizon_; }
-  /// Solves (27) with Algorithm 1 for the model (whose horizon must be this solver's) and x; with
-  /// `limits` (null or empty: none; its horizon must be this solver's) every iteration's (36) is
-  /// the QP over its rows, G⁻¹v by the same factor (the KKT system with right-hand side [v; 0; 0]).
-  HorizonSolve<double> Solve(const HorizonModel<double>& model, const StateVector<double>& x,
-                             const AlmOptions<double>& options, HorizonLimits* limits = nullptr);
-  /// The exact multiplier of the same problem (RunSecantLoop: `newton` on HorizonController);
-  /// `warm_ratio` (in/out, may be null) the last λ*'s offset over λ_low.
-  HorizonSolve<double> SolveSecant(const HorizonModel<double>& model, const StateVector<double>& x,
-                                   const NewtonOptions<double>& options, HorizonLimits* limits = nullptr,
-                                   double* warm_ratio = nullptr);
-  const Vector& U() const { return u_; }
   /// Entries of the factor L (fill), for the benchmark report.
   int FactorNonzeros() const { return lp_.empty() ? 0 : lp_.back(); }
-  /// Refinement steps of the last solve (largest over its iterations).
-  int RefinementSteps() const { return refinement_steps_; }
 
-  // --- the kernel of RunAlmLoop and RunSecantLoop ---
+  // --- the kernel of RunAlmLoop and RunSecantLoop (the rest is SimulatedHorizonKernel's) ---
   bool Factor(double offset, double diagonal);
   bool Solve();  ///< false when the limits' QP fails
-  double InputSquaredNorm() const { return u_.squaredNorm(); }
-  double InputWeightCost() const;
-  double StateCost(double offset, double* worst_case_squared) const;
-  bool Finite() const { return internal::AllFinite(u_); }
-  /// RunSecantLoop's λ → ∞ test (HorizonAsymptoticTerms), after Prepare.
-  void AsymptoticTerms(double* state_term, double* input_term) {
-    HorizonAsymptoticTerms(*model_, x0_, asymptotic_z_, asymptotic_v_, state_term, input_term);
-  }
-  /// L''(λ) and d‖U‖²/dλ at the point of the last Factor and Solve, as DenseHorizonAlm::Derivatives,
-  /// with Fᵀ applied by simulation (PredictionOperator) and M⁻¹ by one more refined KKT solve.
-  bool Derivatives(double f2, double offset, double* curvature, double* input_norm_rate);
-  /// U moved to first order along dU/dλ (of the last Derivatives) by `step` in λ; false (U kept)
-  /// when that would leave a row of the limits (U(λ) has a kink there). The states are not moved.
-  bool StepInputs(double step);
 
  private:
-  /// Binds the model and the limits of one solve; false when the limits are for another horizon.
-  bool Bind(const HorizonModel<double>& model, HorizonLimits* limits);
+  friend class SimulatedHorizonKernel<SparseHorizonAlm>;
   int UIndex(int step) const { return kInputDim * step; }                     // u_step, step 0…p−1
   int XIndex(int step) const { return nu_ + kStateDim * (step - 1); }         // x_step, step 1…p
   int NuIndex(int step) const { return nu_ + nx_ + kStateDim * (step - 1); }  // ν_step, step 1…p
@@ -80,8 +51,7 @@ class SparseHorizonAlm {
   void AnalyseAndAllocate();
   bool Prepare(const StateVector<double>& x);
 
-  int horizon_, nu_, nx_, n_;
-  const HorizonModel<double>* model_{nullptr};
+  int nx_, n_;
   // Upper triangle of K in CSC, with the positions of the blocks that change.
   std::vector<int> ap_, ai_;
   std::vector<double> ax_, ax0_;         // K_δ (factored) and K₀ (for the residual)
@@ -96,13 +66,7 @@ class SparseHorizonAlm {
   std::vector<double> rhs_, sol_, res_, corr_, work_;
   std::vector<double> magnitude_;        // |K₀||x| of a refinement step (Multiply)
   std::vector<double> qp_rhs_, qp_sol_;  // G⁻¹v for the limits' QP
-  HorizonLimits* limits_{nullptr};
-  Vector u_, beta_, h_;
-  Vector asymptotic_z_, asymptotic_v_;  // AsymptoticTerms' and Derivatives' work: 3(p+1) and 2p
-  Vector g_, z_;                        // Derivatives' g and z (2p)
-  StateVector<double> x0_ = StateVector<double>::Zero();
   double regularization_{1e-10};
-  int refinement_steps_{0};
 };
 
 }  // namespace almmpc

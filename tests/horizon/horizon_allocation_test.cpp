@@ -5,6 +5,7 @@
 #if !defined(__SANITIZE_ADDRESS__)
 #include <atomic>
 #include <cstddef>
+#include <cstdlib>
 
 #include <catch2/catch.hpp>
 
@@ -63,8 +64,8 @@ TEST_CASE("HorizonController::Step does not allocate on the dense or the sparse 
   newton.solver = SolverKind::kNewton;
   const Reference<double> circle;
   for (const ControllerConfig<double>& config : {ControllerConfig<double>{}, limited, newton}) {
-    for (int p : {3, 8, 16, 64}) {
-      HorizonController controller(config, schedule, p);
+    for (int p : {3, 8, 16, 64, -24}) {  // −24: the sparse KKT path at 24 (kAuto takes Riccati there)
+      HorizonController controller(config, schedule, std::abs(p), p < 0 ? HorizonPath::kSparse : HorizonPath::kAuto);
       double sink = 0;
       int active = 0;
       const long before = malloc_calls.load();

@@ -371,51 +371,60 @@ TEST_CASE("HorizonController newton gives Controller<P> newton's exact multiplie
   }
 }
 
-TEST_CASE("HorizonController with limits: the sparse path gives the dense path's plan at long horizons",
-          "[horizon][limits][sparse]") {
+TEST_CASE("HorizonController with limits: the sparse and the Riccati paths give the dense path's plan at long horizons",
+          "[horizon][limits][sparse][riccati]") {
   GeneratedSchedule<Example1CircleTable> schedule;
   const Reference<double> circle;
-  const ControllerConfig<double> config = LimitedConfig();
   std::mt19937_64 rng(13);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
-  for (int p : {12, 24, 40}) {
-    for (bool along : {false, true}) {
-      HorizonController dense(config, schedule, p, HorizonPath::kDense);
-      HorizonController sparse(config, schedule, p, HorizonPath::kSparse);
-      double worst = 0, worst_violation = 0;
-      int limited = 0, bifurcations = 0;
-      double previous = 0.0;
-      std::vector<ReferenceSample<double>> preview(p);
-      for (int t = 0; t < 40; ++t) {
-        const ReferenceSample<double> ref = circle.Sample(0.1 * t, config.vehicle.wheelbase_m);
-        for (int i = 0; i < p; ++i) preview[i] = circle.Sample(0.1 * (t + i + 1), config.vehicle.wheelbase_m);
-        const StateVector<double> x(0.3 * unit(rng), 0.3 * unit(rng), 0.6 * unit(rng));
-        const ReferenceSample<double>* ahead = along ? preview.data() : nullptr;
-        const HorizonStepResult d = dense.Step(ref, x, true, previous, ahead);
-        const HorizonStepResult s = sparse.Step(ref, x, true, previous, ahead);
-        REQUIRE(d.status == s.status);
-        if (d.solver.iterations == s.solver.iterations)
-          worst = std::max(worst, (dense.Sequence() - sparse.Sequence()).lpNorm<Eigen::Infinity>() /
-                                      (1.0 + dense.Sequence().lpNorm<Eigen::Infinity>()));
-        else
-          ++bifurcations;
-        worst_violation = std::max(worst_violation, sparse.limits()->rows().MaxViolation(sparse.Sequence()));
-        if (s.limits_active != kLimitNone) ++limited;
-        // The absolute steering applied: within the steering limit and the rate limit.
-        const double applied = ref.steer_rad + s.u_quantized(1);
-        CHECK(std::abs(applied) <= config.limits.steer_max_rad + 1e-12);
-        CHECK(std::abs(applied - previous) <=
-              config.limits.steer_rate_max_radps * config.vehicle.sample_time_s + 1e-12);
-        previous = applied;
+  for (int variant = 0; variant < 4; ++variant) {
+    ControllerConfig<double> config = LimitedConfig();
+    const HorizonPath path = variant % 2 == 0 ? HorizonPath::kSparse : HorizonPath::kRiccati;
+    const bool newton = variant >= 2;
+    if (newton) config.solver = SolverKind::kNewton;
+    for (int p : {12, 24, 40}) {
+      for (bool along : {false, true}) {
+        HorizonController dense(config, schedule, p, HorizonPath::kDense);
+        HorizonController sparse(config, schedule, p, path);
+        double worst = 0, worst_violation = 0;
+        int limited = 0, bifurcations = 0;
+        double previous = 0.0;
+        std::vector<ReferenceSample<double>> preview(p);
+        for (int t = 0; t < 40; ++t) {
+          const ReferenceSample<double> ref = circle.Sample(0.1 * t, config.vehicle.wheelbase_m);
+          for (int i = 0; i < p; ++i) preview[i] = circle.Sample(0.1 * (t + i + 1), config.vehicle.wheelbase_m);
+          const StateVector<double> x(0.3 * unit(rng), 0.3 * unit(rng), 0.6 * unit(rng));
+          const ReferenceSample<double>* ahead = along ? preview.data() : nullptr;
+          const HorizonStepResult d = dense.Step(ref, x, true, previous, ahead);
+          const HorizonStepResult s = sparse.Step(ref, x, true, previous, ahead);
+          REQUIRE(d.status == s.status);
+          // Algorithm 1's discrete choices can take another iterate from rounding (compared where both took
+          // the same iterations). newton converges to λ* whatever its path there, and its U is compared on
+          // every step; a different evaluation count is counted, not bounded.
+          const bool same_path = d.solver.iterations == s.solver.iterations;
+          if (same_path || newton)
+            worst = std::max(worst, (dense.Sequence() - sparse.Sequence()).lpNorm<Eigen::Infinity>() /
+                                        (1.0 + dense.Sequence().lpNorm<Eigen::Infinity>()));
+          if (!same_path) ++bifurcations;
+          worst_violation = std::max(worst_violation, sparse.limits()->rows().MaxViolation(sparse.Sequence()));
+          if (s.limits_active != kLimitNone) ++limited;
+          // The absolute steering applied: within the steering limit and the rate limit.
+          const double applied = ref.steer_rad + s.u_quantized(1);
+          CHECK(std::abs(applied) <= config.limits.steer_max_rad + 1e-12);
+          CHECK(std::abs(applied - previous) <=
+                config.limits.steer_rate_max_radps * config.vehicle.sample_time_s + 1e-12);
+          previous = applied;
+        }
+        std::printf(
+            "HorizonController p = %d with limits%s, %s: %s against dense, 40 steps (%d limited), worst |dU| "
+            "%.3g (%d steps on another iteration path), worst row violation %.3g\n",
+            p, along ? " and preview" : "", SolverName(config.solver), HorizonPathName(path), limited, worst,
+            bifurcations, worst_violation);
+        CHECK(limited > 10);
+        CHECK(worst < 1e-5);
+        if (!newton) CHECK(bifurcations <= 2);
+        CHECK(worst_violation < 1e-9);
       }
-      std::printf(
-          "HorizonController p = %d with limits%s: sparse against dense, 40 steps (%d limited), worst |dU| "
-          "%.3g (%d steps on another ALM path), worst row violation %.3g\n",
-          p, along ? " and preview" : "", limited, worst, bifurcations, worst_violation);
-      CHECK(limited > 10);
-      CHECK(worst < 1e-5);
-      CHECK(bifurcations <= 2);
-      CHECK(worst_violation < 1e-9);
     }
   }
 }

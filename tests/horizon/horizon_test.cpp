@@ -1,6 +1,6 @@
 // almmpc tests — the runtime-horizon paths: ‖F‖₂ by Lanczos against an SVD of the formed F, the
-// dense path against the fixed-size SolveAlm, the sparse KKT path against the dense path (the
-// same U to 1e-9), and HorizonController's statuses and path choice.
+// dense path against the fixed-size SolveAlm, the sparse KKT path and the Riccati path against the
+// dense path (the same U to 1e-9), and HorizonController's statuses and path choice.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -155,6 +155,97 @@ TEST_CASE("the sparse KKT path gives the dense path's U to 1e-9", "[horizon][spa
   }
 }
 
+// The Riccati recursion against the dense Cholesky of (36) and the sparse KKT system: Algorithm 1
+// (every iteration from λ_low(1 + 1e-6), next to the pole, where ω(λ) ~ 1e6 γ̄Q_w) and `newton`,
+// on held and stage-varying models (each stage's A, B at another operating point).
+TEST_CASE("the Riccati path gives the dense path's U to 1e-9, for Algorithm 1 and newton, held and along stages",
+          "[horizon][riccati]") {
+  std::mt19937 rng(17);
+  for (int p : {1, 2, 4, 8, 16, 32, 64, 128}) {
+    DenseHorizonAlm<double> dense(p);
+    SparseHorizonAlm sparse(p);
+    RiccatiHorizonAlm riccati(p);
+    NormEstimator<double> norm(p);
+    double worst_alm = 0, worst_newton = 0, worst_sparse = 0;
+    int compared = 0;
+    const int trials = p >= 64 ? 3 : 8;
+    std::vector<StateMatrix<double>> stage_a(p);
+    std::vector<InputMatrix<double>> stage_b(p);
+    for (int trial = 0; trial < trials; ++trial) {
+      const Case c = RandomCase(rng);
+      const bool along = trial % 2 == 1;
+      for (int i = 0; i < p; ++i) {
+        const Case stage = RandomCase(rng);
+        stage_a[i] = i == 0 ? c.A : stage.A;
+        stage_b[i] = i == 0 ? c.B : stage.B;
+      }
+      const HorizonModel<double> model =
+          along ? MakeHorizonModel(c.A, c.B, c.weights, norm, p, stage_a.data(), stage_b.data())
+                : MakeHorizonModel(c.A, c.B, c.weights, norm, p);
+      REQUIRE(model.valid);
+      const HorizonSolve<double> d = dense.Solve(model, c.x, AlmOptions<double>{});
+      const HorizonSolve<double> r = riccati.Solve(model, c.x, AlmOptions<double>{});
+      REQUIRE(IsUsable(d.status));
+      REQUIRE(r.status == d.status);
+      CHECK(r.iterations == d.iterations);
+      CHECK(r.clamped == d.clamped);
+      CHECK(r.cost == Approx(d.cost).epsilon(1e-9));
+      worst_alm = std::max(worst_alm, (riccati.U() - dense.U()).norm() / std::max(1e-12, dense.U().norm()));
+      const HorizonSolve<double> dn = dense.SolveSecant(model, c.x, NewtonOptions<double>{});
+      const HorizonSolve<double> rn = riccati.SolveSecant(model, c.x, NewtonOptions<double>{});
+      const HorizonSolve<double> sn = sparse.SolveSecant(model, c.x, NewtonOptions<double>{});
+      REQUIRE(rn.status == dn.status);
+      REQUIRE(sn.status == dn.status);
+      CHECK(rn.cost == Approx(dn.cost).epsilon(1e-9));
+      if (dn.status == SolverStatus::kOk) {
+        worst_newton = std::max(worst_newton, (riccati.U() - dense.U()).norm() / std::max(1e-12, dense.U().norm()));
+        worst_sparse = std::max(worst_sparse, (riccati.U() - sparse.U()).norm() / std::max(1e-12, sparse.U().norm()));
+        ++compared;
+      }
+    }
+    std::printf(
+        "p = %3d: Riccati vs dense worst relative |dU| %.3g (Algorithm 1, %d states), %.3g (newton, %d at a finite "
+        "lambda); vs sparse (newton) %.3g\n",
+        p, worst_alm, trials, worst_newton, compared, worst_sparse);
+    CHECK(worst_alm < 1e-9);
+    // newton's answer is its last step to first order (U to about 1e-7 of λ*'s step, docs/controller.md §9):
+    // two factorisations can take another number of evaluations.
+    CHECK(worst_newton < 1e-6);
+    CHECK(worst_sparse < 1e-6);
+  }
+}
+
+// A singular or indefinite (36) is reported by Factor, as the dense Cholesky reports it: with the
+// diagonal d = −(smallest eigenvalue of Q2) − 1 the input blocks are indefinite and M is not
+// positive definite when ω is small (λ far above λ_low).
+TEST_CASE("the Riccati path's Factor refuses an indefinite (36) where the dense Cholesky does", "[horizon][riccati]") {
+  std::mt19937 rng(23);
+  int refused = 0, agreed = 0;
+  for (int p : {1, 3, 8, 20}) {
+    DenseHorizonAlm<double> dense(p);
+    RiccatiHorizonAlm riccati(p);
+    NormEstimator<double> norm(p);
+    for (int trial = 0; trial < 10; ++trial) {
+      const Case c = RandomCase(rng);
+      const HorizonModel<double> model = MakeHorizonModel(c.A, c.B, c.weights, norm, p);
+      REQUIRE(model.valid);
+      dense.SolveSecant(model, c.x, NewtonOptions<double>{});  // binds and prepares both kernels
+      riccati.SolveSecant(model, c.x, NewtonOptions<double>{});
+      for (double diagonal : {-0.2, -0.06, -0.04, 0.0, 1.0}) {
+        for (double ratio : {1e-4, 1.0, 1e4}) {
+          const double offset = ratio * model.lambda_low;
+          const bool d = dense.Factor(offset, diagonal), r = riccati.Factor(offset, diagonal);
+          agreed += d == r;
+          refused += !r;
+          CHECK(d == r);
+        }
+      }
+    }
+  }
+  std::printf("Riccati Factor against the dense Cholesky: %d agreements, %d refused\n", agreed, refused);
+  CHECK(refused > 20);
+}
+
 // L'(λ) = f²‖U‖² − ‖Y‖² and ‖U‖² of a kernel at λ_low + offset, with the QP's active set (sorted).
 struct KernelPoint {
   double slope{0}, u2{0};
@@ -187,9 +278,10 @@ TEST_CASE("the runtime-horizon kernels' L'' and d|U|^2/dlambda match central dif
   for (int p : {3, 8, 20}) {
     DenseHorizonAlm<double> dense(p);
     SparseHorizonAlm sparse(p);
+    RiccatiHorizonAlm riccati(p);
     NormEstimator<double> norm(p);
     HorizonLimits limits(p);
-    double worst_dense = 0, worst_sparse = 0;
+    double worst_dense = 0, worst_sparse = 0, worst_riccati = 0;
     int compared = 0, with_active = 0;  // with_active: some rows active, not every input pinned
     double pinned_rate = 0;             // |d|U|^2/dlambda| t / |U|^2 where every input is pinned
     for (int trial = 0; trial < 12; ++trial) {
@@ -210,6 +302,7 @@ TEST_CASE("the runtime-horizon kernels' L'' and d|U|^2/dlambda match central dif
       // Binds and prepares both kernels for this model and state.
       dense.SolveSecant(model, c.x, NewtonOptions<double>{}, rows);
       sparse.SolveSecant(model, c.x, NewtonOptions<double>{}, rows);
+      riccati.SolveSecant(model, c.x, NewtonOptions<double>{}, rows);
       const double f2 = model.f * model.f;
       for (double ratio : {1e-3, 1e-1, 1.0, 10.0}) {
         const double t = ratio * model.lambda_low, h = 1e-5 * t;
@@ -235,17 +328,20 @@ TEST_CASE("the runtime-horizon kernels' L'' and d|U|^2/dlambda match central dif
         };
         compared += check(dense, &worst_dense);
         compared += check(sparse, &worst_sparse);
+        compared += check(riccati, &worst_riccati);
       }
     }
     std::printf(
         "p = %2d: L'' and d|U|^2/dlambda against central differences at %d points (%d with some rows active): "
-        "worst relative error dense %.3g, sparse %.3g; every input pinned: relative d|U|^2/dlambda %.3g\n",
-        p, compared, with_active, worst_dense, worst_sparse, pinned_rate);
-    CHECK(compared >= 60);
+        "worst relative error dense %.3g, sparse %.3g, Riccati %.3g; every input pinned: relative d|U|^2/dlambda "
+        "%.3g\n",
+        p, compared, with_active, worst_dense, worst_sparse, worst_riccati, pinned_rate);
+    CHECK(compared >= 90);
     CHECK(with_active >= 5);
     CHECK(pinned_rate < 1e-9);
     CHECK(worst_dense < 1e-4);
     CHECK(worst_sparse < 1e-4);
+    CHECK(worst_riccati < 1e-4);
   }
 }
 
@@ -253,7 +349,7 @@ TEST_CASE("HorizonController chooses the path by p and keeps the statuses of Con
   GeneratedSchedule<Example1CircleTable> schedule;
   ControllerConfig<double> config;
   REQUIRE(HorizonController(config, schedule, 4).path() == HorizonPath::kDense);
-  REQUIRE(HorizonController(config, schedule, HorizonController::kSparseFrom).path() == HorizonPath::kSparse);
+  REQUIRE(HorizonController(config, schedule, HorizonController::kRiccatiFrom).path() == HorizonPath::kRiccati);
   REQUIRE(HorizonController(config, schedule, 4, HorizonPath::kSparse).path() == HorizonPath::kSparse);
   REQUIRE(HorizonController(config, schedule, 4).ok());
   REQUIRE(HorizonController(config, schedule, HorizonController::kMaxHorizon).status() == HorizonControllerStatus::kOk);
@@ -277,7 +373,7 @@ TEST_CASE("HorizonController chooses the path by p and keeps the statuses of Con
   Controller<2, double> fixed(config, schedule);
   const StepResult<2, double> expected = fixed.Step(ref, x, true);
   REQUIRE(expected.status == StepStatus::kOk);
-  for (HorizonPath path : {HorizonPath::kDense, HorizonPath::kSparse}) {
+  for (HorizonPath path : {HorizonPath::kDense, HorizonPath::kSparse, HorizonPath::kRiccati}) {
     HorizonController controller(config, schedule, 2, path);
     const HorizonStepResult r = controller.Step(ref, x, true);
     REQUIRE(r.status == StepStatus::kOk);
