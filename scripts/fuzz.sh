@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
-# The reproducible fuzz run of the test command: builds the libFuzzer targets of fuzz/ with
+# The seeded fuzz run of the test command: builds the libFuzzer targets of fuzz/ with
 # clang++ into build-fuzz/, replays every past finding (fuzz/regressions/<target>/, each input run
 # once; a regression must pass), then fuzzes each target from its committed seed corpus
 # (fuzz/corpus/<target>/, read only) with a fixed seed and a fixed number of executions, into a
 # work corpus that is emptied first. Two runs on the same commit start from the same corpus and
-# seed and make the same number of executions; fuzz_step then keeps the same corpus, fuzz_table and
-# fuzz_scenario not always (docs/reliability.md). Each run prints its corpus's digest.
+# seed and make the same number of executions; fuzz_step then usually keeps the same corpus (one run
+# in six measured on one build did not), fuzz_table and fuzz_scenario less often
+# (docs/reliability.md). Each run prints its corpus's digest.
 # Exits non-zero on a finding, whose input is kept in build-fuzz/findings/.
 # Usage: scripts/fuzz.sh   (env ALMMPC_FUZZ_SEED, default 1; ALMMPC_FUZZ_RUNS_SCALE, a factor on
 # the executions per target, default 1; ALMMPC_JOBS: build jobs). For a longer, randomised,
