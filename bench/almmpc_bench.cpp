@@ -559,29 +559,29 @@ void PrintCarReport() {
               "limited", "QP changes", "target (N = 40)");
   for (SolverKind solver : {SolverKind::kAlm, SolverKind::kNewton}) {
     for (const char* states : {"loop", "off"}) {
-      for (int row = 0; row < 2 * static_cast<int>(kLimitedHorizons.size()); ++row) {
-        const int n = kLimitedHorizons[row / 2];
-        const bool sparse = row % 2 == 1;
-        if (sparse && n < HorizonController::kRiccatiFrom) continue;
-        const std::string key = std::string("car_horizon/") + SolverName(solver) + "/" + states + "/" +
-                                std::to_string(n) + (sparse ? "/sparse" : "");
-        const Percentiles p = r(key);
-        std::vector<int> e = car_evaluations[key];
-        if (e.empty()) continue;
-        std::sort(e.begin(), e.end());
-        const int med = e[e.size() / 2], p99 = e[std::min(e.size() - 1, static_cast<std::size_t>(0.99 * e.size()))];
-        const std::string target = n == 40 && !sparse
-                                       ? std::string("median <= 100 us: ") + Verdict(p.median_ns <= 100e3) +
-                                             "; p99 <= 300 us: " + Verdict(p.p99_ns <= 300e3)
-                                       : std::string();
-        std::printf(
-            "%-34s %8.1f us %8.1f us %8d %8d %7.1f%% %10.2f   %s\n",
-            (std::string(SolverName(solver)) + ", " + (states == std::string("loop") ? "closed loop" : "off the path") +
-             ", N = " + std::to_string(n) + (sparse ? ", sparse" : ""))
-                .c_str(),
-            p.median_ns * 1e-3, p.p99_ns * 1e-3, med, p99,
-            100.0 * car_limited_steps[key] / static_cast<double>(e.size()),
-            car_qp_changes[key] / static_cast<double>(e.size()), target.c_str());
+      for (const int n : kLimitedHorizons) {
+        for (const bool sparse : {false, true}) {
+          if (sparse && n < HorizonController::kRiccatiFrom) continue;
+          const std::string key = std::string("car_horizon/") + SolverName(solver) + "/" + states + "/" +
+                                  std::to_string(n) + (sparse ? "/sparse" : "");
+          const Percentiles p = r(key);
+          std::vector<int> e = car_evaluations[key];
+          if (e.empty()) continue;
+          std::sort(e.begin(), e.end());
+          const int med = e[e.size() / 2], p99 = e[std::min(e.size() - 1, static_cast<std::size_t>(0.99 * e.size()))];
+          const std::string target = n == 40 && !sparse
+                                         ? std::string("median <= 100 us: ") + Verdict(p.median_ns <= 100e3) +
+                                               "; p99 <= 300 us: " + Verdict(p.p99_ns <= 300e3)
+                                         : std::string();
+          std::printf("%-34s %8.1f us %8.1f us %8d %8d %7.1f%% %10.2f   %s\n",
+                      (std::string(SolverName(solver)) + ", " +
+                       (states == std::string("loop") ? "closed loop" : "off the path") + ", N = " + std::to_string(n) +
+                       (sparse ? ", sparse" : ""))
+                          .c_str(),
+                      p.median_ns * 1e-3, p.p99_ns * 1e-3, med, p99,
+                      100.0 * car_limited_steps[key] / static_cast<double>(e.size()),
+                      car_qp_changes[key] / static_cast<double>(e.size()), target.c_str());
+        }
       }
     }
   }

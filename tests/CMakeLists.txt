@@ -38,7 +38,14 @@ if(TARGET almmpc_tables)
     ALMMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" ALMMPC_CLI="$<TARGET_FILE:almmpc>")
   add_dependencies(almmpc_offline_tests almmpc)
   target_compile_options(almmpc_offline_tests PRIVATE -Wall -Wextra)
-  catch_discover_tests(almmpc_offline_tests TEST_PREFIX "offline/" PROPERTIES FAIL_REGULAR_EXPRESSION "No tests ran")
+  # The [slow] cases (the whole-pipeline runs, the Monte Carlo) carry a COST, so that ctest starts
+  # them first: on a fresh build directory it has no timings of its own and would start them in
+  # the order they are defined, last, where they form the tail of the run (the sanitized run:
+  # 154 s and 125 s started at 224th and 146th of 262).
+  catch_discover_tests(almmpc_offline_tests TEST_PREFIX "offline/" TEST_SPEC "~[slow]"
+                       PROPERTIES FAIL_REGULAR_EXPRESSION "No tests ran")
+  catch_discover_tests(almmpc_offline_tests TEST_PREFIX "offline/" TEST_SPEC "[slow]"
+                       PROPERTIES FAIL_REGULAR_EXPRESSION "No tests ran" COST 100)
 endif()
 
 # --- online: the step path built with -fno-exceptions -fno-rtti (one small translation unit) ---
@@ -53,7 +60,8 @@ if(TARGET almmpc)
   add_test(NAME embedding/native_and_cortex_m4
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/embedding/run.sh $<TARGET_FILE:almmpc> ${PROJECT_SOURCE_DIR}
                    ${CMAKE_CURRENT_BINARY_DIR}/embedding-work)
-  set_tests_properties(embedding/native_and_cortex_m4 PROPERTIES TIMEOUT 900)
+  # COST: the longest test of the suite (213 s of a 265 s ctest run), started first.
+  set_tests_properties(embedding/native_and_cortex_m4 PROPERTIES TIMEOUT 900 COST 200)
 endif()
 # The firmware loop of examples/embedded/ on the headers codegen emits from configs/car-loop.json
 # (time index) and configs/car-join.json (arc index; grid and codegen at build time, under a
@@ -120,7 +128,7 @@ endif()
 add_test(NAME package/install_and_find_package
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
                  ${CMAKE_CURRENT_BINARY_DIR}/consumer-work)
-set_tests_properties(package/install_and_find_package PROPERTIES TIMEOUT 900)
+set_tests_properties(package/install_and_find_package PROPERTIES TIMEOUT 900 COST 30)
 
 # --- layering: each layer includes only the layers below it (docs/design.md §3), and the check can fail ---
 add_test(NAME style/layers COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check-layers.sh ${PROJECT_SOURCE_DIR})
