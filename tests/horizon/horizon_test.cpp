@@ -86,6 +86,11 @@ TEST_CASE("Lanczos gives ||F||_2 of the formed F, and F^T by the adjoint recursi
   CHECK(worst_adjoint < 1e-14);
 }
 
+// |u − reference| / |reference|, with a floor under the reference's norm for U = 0.
+double RelativeDifference(const Eigen::VectorXd& u, const Eigen::VectorXd& reference) {
+  return (u - reference).norm() / std::max(1e-12, reference.norm());
+}
+
 // The fixed-size SolveAlm<P> against DenseHorizonAlm at horizon P.
 template <int P>
 void CompareFixedAndDense(std::mt19937& rng, double* worst_u, int* iteration_mismatches) {
@@ -102,7 +107,7 @@ void CompareFixedAndDense(std::mt19937& rng, double* worst_u, int* iteration_mis
     const HorizonSolve<double> solve = dense.Solve(model, c.x, AlmOptions<double>{});
     REQUIRE(IsUsable(solve.status));
     REQUIRE(IsUsable(fixed.status));
-    *worst_u = std::max(*worst_u, (dense.U() - fixed.U).norm() / std::max(1e-12, fixed.U.norm()));
+    *worst_u = std::max(*worst_u, RelativeDifference(dense.U(), fixed.U));
     if (solve.iterations != fixed.iterations) ++*iteration_mismatches;
     CHECK(solve.cost == Approx(fixed.cost).epsilon(1e-9));
   }
@@ -124,6 +129,24 @@ TEST_CASE("the dense runtime-horizon path equals the fixed-size condensed path",
   CHECK(mismatches == 0);
 }
 
+// Algorithm 1 on `kernel` against the dense path on the same model and state: the same status,
+// iterations, safeguard and cost (to 1e-9); returns the dense solve, and in *relative_du the
+// relative difference of the two U.
+template <typename Kernel>
+HorizonSolve<double> CompareAlmWithDense(DenseHorizonAlm<double>& dense, Kernel& kernel,
+                                         const HorizonModel<double>& model, const StateVector<double>& x,
+                                         double* relative_du) {
+  const HorizonSolve<double> d = dense.Solve(model, x, AlmOptions<double>{});
+  const HorizonSolve<double> k = kernel.Solve(model, x, AlmOptions<double>{});
+  REQUIRE(IsUsable(d.status));
+  REQUIRE(k.status == d.status);
+  CHECK(k.iterations == d.iterations);
+  CHECK(k.clamped == d.clamped);
+  CHECK(k.cost == Approx(d.cost).epsilon(1e-9));
+  *relative_du = RelativeDifference(kernel.U(), dense.U());
+  return d;
+}
+
 TEST_CASE("the sparse KKT path gives the dense path's U to 1e-9", "[horizon][sparse]") {
   std::mt19937 rng(7);
   for (int p : {1, 2, 4, 8, 16, 32, 64, 128}) {
@@ -137,14 +160,9 @@ TEST_CASE("the sparse KKT path gives the dense path's U to 1e-9", "[horizon][spa
       const Case c = RandomCase(rng);
       const HorizonModel<double> model = MakeHorizonModel(c.A, c.B, c.weights, norm, p);
       REQUIRE(model.valid);
-      const HorizonSolve<double> d = dense.Solve(model, c.x, AlmOptions<double>{});
-      const HorizonSolve<double> s = sparse.Solve(model, c.x, AlmOptions<double>{});
-      REQUIRE(IsUsable(d.status));
-      REQUIRE(s.status == d.status);
-      CHECK(s.iterations == d.iterations);
-      CHECK(s.clamped == d.clamped);
-      CHECK(s.cost == Approx(d.cost).epsilon(1e-9));
-      worst = std::max(worst, (sparse.U() - dense.U()).norm() / std::max(1e-12, dense.U().norm()));
+      double du = 0;
+      const HorizonSolve<double> d = CompareAlmWithDense(dense, sparse, model, c.x, &du);
+      worst = std::max(worst, du);
       clamped += d.clamped ? 1 : 0;
     }
     std::printf(
@@ -183,14 +201,9 @@ TEST_CASE("the Riccati path gives the dense path's U to 1e-9, for Algorithm 1 an
           along ? MakeHorizonModel(c.A, c.B, c.weights, norm, p, stage_a.data(), stage_b.data())
                 : MakeHorizonModel(c.A, c.B, c.weights, norm, p);
       REQUIRE(model.valid);
-      const HorizonSolve<double> d = dense.Solve(model, c.x, AlmOptions<double>{});
-      const HorizonSolve<double> r = riccati.Solve(model, c.x, AlmOptions<double>{});
-      REQUIRE(IsUsable(d.status));
-      REQUIRE(r.status == d.status);
-      CHECK(r.iterations == d.iterations);
-      CHECK(r.clamped == d.clamped);
-      CHECK(r.cost == Approx(d.cost).epsilon(1e-9));
-      worst_alm = std::max(worst_alm, (riccati.U() - dense.U()).norm() / std::max(1e-12, dense.U().norm()));
+      double du = 0;
+      CompareAlmWithDense(dense, riccati, model, c.x, &du);
+      worst_alm = std::max(worst_alm, du);
       const HorizonSolve<double> dn = dense.SolveSecant(model, c.x, NewtonOptions<double>{});
       const HorizonSolve<double> rn = riccati.SolveSecant(model, c.x, NewtonOptions<double>{});
       const HorizonSolve<double> sn = sparse.SolveSecant(model, c.x, NewtonOptions<double>{});
@@ -198,8 +211,8 @@ TEST_CASE("the Riccati path gives the dense path's U to 1e-9, for Algorithm 1 an
       REQUIRE(sn.status == dn.status);
       CHECK(rn.cost == Approx(dn.cost).epsilon(1e-9));
       if (dn.status == SolverStatus::kOk) {
-        worst_newton = std::max(worst_newton, (riccati.U() - dense.U()).norm() / std::max(1e-12, dense.U().norm()));
-        worst_sparse = std::max(worst_sparse, (riccati.U() - sparse.U()).norm() / std::max(1e-12, sparse.U().norm()));
+        worst_newton = std::max(worst_newton, RelativeDifference(riccati.U(), dense.U()));
+        worst_sparse = std::max(worst_sparse, RelativeDifference(riccati.U(), sparse.U()));
         ++compared;
       }
     }
