@@ -34,18 +34,6 @@ void CholeskySolve2(const InputWeight<double>& l, Columns& x) {
   }
 }
 
-// out = Fᵀ ω(λ) states: the stage weights (ω_q1 before the last stage, ω_w at it) on the stacked
-// states 1…p of `states` (stage 0 carries no weight), then Fᵀ by the adjoint recursion; for the
-// right-hand side −Fᵀω(λ)Φx and for the products M w.
-void ApplyWeightedTranspose(const PredictionOperator<double>& op, int horizon, const StateMatrix<double>& omega_q1,
-                            const StateMatrix<double>& omega_w, const Eigen::VectorXd& states,
-                            Eigen::VectorXd& weighted, Eigen::VectorXd& out) {
-  weighted.head<kStateDim>().setZero();
-  for (int k = 1; k <= horizon; ++k)
-    weighted.segment<kStateDim>(kStateDim * k).noalias() =
-        (k < horizon ? omega_q1 : omega_w) * states.segment<kStateDim>(kStateDim * k);
-  op.ApplyTranspose(weighted, out);
-}
 }  // namespace
 
 RiccatiHorizonAlm::RiccatiHorizonAlm(int horizon) : SimulatedHorizonKernel(horizon, "RiccatiHorizonAlm") {
@@ -92,9 +80,17 @@ bool RiccatiHorizonAlm::Factor(double offset, double diagonal) {
     }
   }
   // The right-hand side −Fᵀω(λ)Φx.
-  ApplyWeightedTranspose(OperatorOf(m), horizon_, omega_q1_, omega_w_, free_, weighted_, rhs_);
+  ApplyWeightedTranspose(OperatorOf(m), free_, rhs_);
   rhs_ = -rhs_;
   return internal::AllFinite(rhs_);
+}
+
+void RiccatiHorizonAlm::ApplyWeightedTranspose(const PredictionOperator<double>& op, const Vector& states,
+                                               Vector& out) {
+  weighted_.head<kStateDim>().setZero();
+  for (int k = 1; k <= horizon_; ++k)
+    weighted_.segment<kStateDim>(kStateDim * k).noalias() = Omega(k) * states.segment<kStateDim>(kStateDim * k);
+  op.ApplyTranspose(weighted_, out);
 }
 
 void RiccatiHorizonAlm::SolveOnce(const Vector& v, Vector& w) {
@@ -118,7 +114,7 @@ void RiccatiHorizonAlm::SolveOnce(const Vector& v, Vector& w) {
 void RiccatiHorizonAlm::Multiply(const Vector& w, Vector& out) {
   const PredictionOperator<double> op = OperatorOf(*model_);
   op.Apply(w, trajectory_);
-  ApplyWeightedTranspose(op, horizon_, omega_q1_, omega_w_, trajectory_, weighted_, out);
+  ApplyWeightedTranspose(op, trajectory_, out);
   for (int k = 0; k < horizon_; ++k)
     out.segment<kInputDim>(kInputDim * k).noalias() += input_weight_ * w.segment<kInputDim>(kInputDim * k);
 }

@@ -35,6 +35,9 @@ class RiccatiHorizonAlm : public SimulatedHorizonKernel<RiccatiHorizonAlm> {
   using Gain = Eigen::Matrix<double, kInputDim, kStateDim>;
   bool Prepare(const StateVector<double>& x);
   const StateMatrix<double>& Omega(int k) const { return k < horizon_ ? omega_q1_ : omega_w_; }  // k = 1…p
+  // out = Fᵀω(λ) states: Omega(k) on the stacked states 1…p (stage 0 has no weight), then Fᵀ by the
+  // adjoint recursion; for the right-hand side −Fᵀω(λ)Φx and the products M w.
+  void ApplyWeightedTranspose(const PredictionOperator<double>& op, const Vector& states, Vector& out);
   void SolveOnce(const Vector& v, Vector& w);                    // w = M⁻¹v by the recursion
   void Multiply(const Vector& w, Vector& out);                   // out = M w, by simulation
   void SolveRefined(const Vector& v, Vector& w, int max_steps);  // w = M⁻¹v, refined against M

@@ -1,14 +1,9 @@
 #include "sim/simulator.h"
 
 #include <algorithm>
-#include <chrono>
-#include <cmath>
-#include <cstdio>
-#include <limits>
-#include <map>
+#include <array>
 #include <optional>
-#include <sstream>
-#include <vector>
+#include <string>
 
 #include "horizon/horizon_controller.h"
 #include "offline/scenario/input_error.h"
@@ -17,12 +12,8 @@
 #include "online/config_fields.h"
 #include "online/controller.h"
 #include "online/input_limits.h"
-#include "online/prediction.h"
-#include "online/quantizer.h"
 #include "sim/baselines.h"
 #include "sim/closed_loop.h"
-#include "sim/reference_track.h"
-#include "sim/run_summary.h"
 
 namespace almmpc {
 
