@@ -15,6 +15,7 @@
 #include "offline/scenario/json_output.h"
 #include "offline/tables/table_schedule.h"
 #include "sim/plot.h"
+#include "sim/run_summary.h"
 #include "sim/simulator.h"
 
 namespace almmpc::cli {
@@ -219,6 +220,7 @@ int RunSimulate(const SimulateCommand& cmd) {
   }
   WriteFileAtomically((std::filesystem::path(cmd.out_dir) / "summary.json").string(), summary.dump(2) + "\n");
   std::cout << summary.dump(2) << "\n";
+  for (const std::string& w : RunWarnings(summary)) std::cerr << "almmpc: simulate: warning: " << w << "\n";
   if (!summary["failed"].get<bool>()) return kExitOk;
   std::cerr << "almmpc: simulate: the run failed (" << summary["end"].get<std::string>() << "): "
             << (summary["aborted"].is_object()

@@ -80,6 +80,8 @@ void RecordStep(const Step& step, TraceRow* row) {
   row->lambda = step.solver.lambda;
   row->lambda_lower = step.solver.lambda_lower;
   row->lambda_at_infinity = step.solver.status == SolverStatus::kLambdaAtInfinity;
+  for (int i = 0; i < kInputDim; ++i)
+    if (step.u(i) != 0.0 && step.u_quantized(i) == 0.0) row->zeroed |= i == 0 ? kZeroedSpeed : kZeroedSteer;
   row->iterations = step.solver.iterations;
   row->status = StepStatusName(step.status);
   for (int i = 0; i < 9; ++i) row->W[static_cast<std::size_t>(i)] = step.entry.W(i / 3, i % 3);

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 #include <optional>
+#include <sstream>
 
 #include "online/schedule.h"
 #include "sim/gates.h"
@@ -49,13 +50,18 @@ nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<do
   // Algorithm 1's trap (docs/controller.md) shows here, never only in an RMS.
   constexpr double kPinnedLambdaRatio = 1e6;
   double lambda_max = 0;
-  int pinned = 0, at_infinity = 0;
+  int pinned = 0, at_infinity = 0, zeroed_speed = 0, zeroed_steer = 0;
   for (const TraceRow& r : trace) {
     sx += r.error[0] * r.error[0];
     sy += r.error[1] * r.error[1];
     sh += r.error[2] * r.error[2];
     statuses[r.status] += 1;
     dropouts += r.gamma == 0;
+    // The transmitted steps whose correction the quantiser rounded to zero, per component.
+    if (r.gamma == 1) {
+      zeroed_speed += (r.zeroed & kZeroedSpeed) != 0;
+      zeroed_steer += (r.zeroed & kZeroedSteer) != 0;
+    }
     // Iterations of every step that applied a solve (ok, or stopped at H).
     if (r.status == StepStatusName(StepStatus::kOk) || r.status == StepStatusName(StepStatus::kIterationLimit)) {
       iterations.push_back(r.iterations);
@@ -97,6 +103,7 @@ nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<do
   j["lambda_max"] = lambda_max;
   j["pinned_steps"] = pinned;
   j["lambda_at_infinity_steps"] = at_infinity;
+  j["quantizer_zeroed_steps"] = {{"speed", zeroed_speed}, {"steer", zeroed_steer}};
   if (o.controller != ControllerKind::kMpc) j["solver_ignored"] = true;  // baselines solve no QP
   j["plant"] = ToString(o.plant);
   j["plant_actuator"] = {{"input_delay_s", o.plant_params.input_delay_s},
@@ -182,6 +189,23 @@ void AddTrackSummary(const Scenario& s, const SimulationOptions& o, const std::v
     j["gates"] = gates;
     j["gates_hit"] = hit;
   }
+}
+
+std::vector<std::string> RunWarnings(const nlohmann::json& summary) {
+  std::vector<std::string> warnings;
+  if (summary.value("controller", std::string()) != ControllerName(ControllerKind::kMpc)) return warnings;
+  const nlohmann::json statuses = summary.value("statuses", nlohmann::json::object());
+  const int solved = statuses.value(StepStatusName(StepStatus::kOk), 0) +
+                     statuses.value(StepStatusName(StepStatus::kIterationLimit), 0);
+  const int at_infinity = summary.value("lambda_at_infinity_steps", 0);
+  if (solved > 0 && at_infinity > kLambdaAtInfinityWarnShare * solved) {
+    std::ostringstream w;
+    w << "the min-max answered lambda* = infinity, whose input is U* = 0 (no correction), on " << at_infinity << " of "
+      << solved << " solved steps: the quantiser's bound f of (26) outweighs every correction at horizon "
+      << summary.value("horizon", 0) << " (docs/tracking.md, \"The robust plan at long horizons\")";
+    warnings.push_back(w.str());
+  }
+  return warnings;
 }
 
 }  // namespace almmpc

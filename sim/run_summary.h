@@ -45,4 +45,15 @@ void AddTrackSummary(const Scenario& s, const SimulationOptions& o, const std::v
                      const TrackTotals& totals, const ReferenceTrack& track, const TrackPosition& position,
                      nlohmann::json* summary);
 
+/// The share of the mpc's solved steps (status ok or iteration-limit) above which RunWarnings reports
+/// the min-max's λ* = ∞ outcome.
+inline constexpr double kLambdaAtInfinityWarnShare = 0.1;
+
+/// The warnings a summary calls for, one line each (empty for none). Today one: the mpc's solver
+/// answered λ* = ∞, whose exact minimiser of (30) is U* = 0 (no correction), on more than
+/// kLambdaAtInfinityWarnShare of its solved steps. That happens when the quantiser's bound
+/// f = Δ_u‖F‖₂/(√α_u M_u) of (26) outweighs the cost's gradient in every direction, as on the car
+/// configurations at horizons of 5 and more (docs/tracking.md, "The robust plan at long horizons").
+std::vector<std::string> RunWarnings(const nlohmann::json& summary);
+
 }  // namespace almmpc

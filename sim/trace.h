@@ -10,6 +10,10 @@
 
 namespace almmpc {
 
+/// TraceRow::zeroed bits.
+inline constexpr int kZeroedSpeed = 1;
+inline constexpr int kZeroedSteer = 2;
+
 /// One control step of the trace.
 struct TraceRow {
   double t_s = 0;
@@ -26,6 +30,10 @@ struct TraceRow {
   double lambda = 0;
   double lambda_lower = 0;          ///< λ_low = γ̄‖Q_w‖ of the step (not written to the trace)
   bool lambda_at_infinity = false;  ///< the solver's outcome was λ* = ∞ (U* = 0; not written)
+  /// Bits kZeroedSpeed, kZeroedSteer: that component of the correction u was nonzero and the
+  /// quantiser's q_u(u) rounded it to zero (not written). One μ of (15) serves both components, so
+  /// a steering correction below about 8 % of the speed correction is not transmitted.
+  int zeroed = 0;
   int iterations = 0;
   double cost = 0;  ///< J of (18) for the controller's sequence (γ = 1, Û = 0)
   std::string status;

@@ -197,6 +197,88 @@ TEST_CASE(
   }
 }
 
+// The corrections the quantiser rounds to zero, counted by the summary, against a count taken from
+// the trace alone: a transmitted step whose applied input equals the reference's (plus the slip
+// feedforward) although the controller's correction was not zero. No delay, lag or synthetic error
+// here, so the applied input is the reference's plus q_u(u).
+struct ZeroedCount {
+  int speed = 0, steer = 0;
+};
+ZeroedCount ZeroedFromTrace(const std::vector<TraceRow>& trace) {
+  ZeroedCount c;
+  for (const TraceRow& r : trace) {
+    if (r.gamma != 1) continue;
+    c.speed += r.u[0] != 0.0 && r.speed_mps == r.reference_speed_mps;
+    c.steer += r.u[1] != 0.0 && r.steer_rad == r.reference_steer_rad + r.steer_feedforward_rad;
+  }
+  return c;
+}
+
+TEST_CASE(
+    "car-loop's join: the summary counts the steering corrections the one mu of (15) rounds to zero, fewer with "
+    "a finer quantiser",
+    "[tracking][quantizer]") {
+  // car-loop starts 0.49 m along the track and 0.11 m across it: the speed correction of the
+  // along-track catch-up sets μ = ‖u‖/(√α_u M_u), and a steering correction below about 8 % of it
+  // is transmitted as zero (docs/benchmark.md, "What the kinematic loop's misses are made of").
+  Scenario s = LoadScenario(test::SourcePath("configs/car-loop.json"));
+  std::vector<int> steer_zeroed;
+  for (double error_bound : {1.0, 0.1}) {
+    INFO("Δ_u = " << error_bound);
+    s.error_bound = error_bound;
+    TableSchedule schedule = CertifiedSchedule(s);
+    SimulationOptions o = SimulationOptions::FromScenario(s);
+    o.plant = PlantKind::kKinematic;
+    o.time_steps = false;
+    o.duration_s = 4.0;
+    const SimulationResult run = Simulate(s, schedule, o);
+    const ZeroedCount brute = ZeroedFromTrace(run.trace);
+    const nlohmann::json& zeroed = run.summary["quantizer_zeroed_steps"];
+    INFO(zeroed.dump());
+    CHECK(zeroed["speed"].get<int>() == brute.speed);
+    CHECK(zeroed["steer"].get<int>() == brute.steer);
+    steer_zeroed.push_back(brute.steer);
+  }
+  CHECK(steer_zeroed[0] > 0);
+  CHECK(steer_zeroed[1] < steer_zeroed[0]);
+}
+
+TEST_CASE("RunWarnings: the min-max's U* = 0 on more than a tenth of the mpc's solved steps", "[tracking][warnings]") {
+  auto summary = [](const std::string& controller, int ok, int limit, int at_infinity) {
+    nlohmann::json j;
+    j["controller"] = controller;
+    j["statuses"] = {{"ok", ok}, {"iteration-limit", limit}, {"dropout", 50}};
+    j["lambda_at_infinity_steps"] = at_infinity;
+    j["horizon"] = 10;
+    return j;
+  };
+  CHECK(RunWarnings(summary("mpc", 90, 10, 10)).empty());  // a tenth exactly: not above it
+  const std::vector<std::string> w = RunWarnings(summary("mpc", 90, 10, 11));
+  REQUIRE(w.size() == 1);
+  CHECK(w[0].find("11 of 100 solved steps") != std::string::npos);
+  CHECK(w[0].find("horizon 10") != std::string::npos);
+  CHECK(RunWarnings(summary("pure-pursuit", 90, 10, 90)).empty());  // a baseline solves no min-max
+  CHECK(RunWarnings(summary("mpc", 0, 0, 0)).empty());
+
+  // The closed loop: car-loop at horizon 10 with preview answers U* = 0 on most steps, at horizon 2
+  // on none (docs/tracking.md, "The robust plan at long horizons").
+  Scenario s = LoadScenario(test::SourcePath("configs/car-loop.json"));
+  for (int horizon : {2, 10}) {
+    INFO("horizon " << horizon);
+    s.horizon = horizon;
+    s.preview = horizon > 2;
+    TableSchedule schedule = CertifiedSchedule(s);
+    SimulationOptions o = SimulationOptions::FromScenario(s);
+    o.plant = PlantKind::kKinematic;
+    o.time_steps = false;
+    o.duration_s = 10.0;
+    nlohmann::json run = Simulate(s, schedule, o).summary;
+    run["horizon"] = horizon;
+    INFO(run.dump());
+    CHECK(RunWarnings(run).size() == (horizon == 2 ? 0u : 1u));
+  }
+}
+
 TEST_CASE(
     "car-loop with 0.25 s of input delay and a 0.3 s steering lag: the mpc that knows them completes, the one "
     "that does not leaves the road",
