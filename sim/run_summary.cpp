@@ -12,6 +12,13 @@
 namespace almmpc {
 namespace {
 
+// A step that applied its solve (AppliedSolverInput: ok, or stopped at H), by the status name the
+// trace and the summary carry.
+bool AppliedSolve(const std::string& status_name) {
+  StepStatus status{};
+  return EnumFromName(status_name, kStepStatusNames, &status) && AppliedSolverInput(status);
+}
+
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -63,7 +70,7 @@ nlohmann::json Summarise(const std::vector<TraceRow>& trace, const std::array<do
       zeroed_steer += (r.zeroed & kZeroedSteer) != 0;
     }
     // Iterations of every step that applied a solve (ok, or stopped at H).
-    if (r.status == StepStatusName(StepStatus::kOk) || r.status == StepStatusName(StepStatus::kIterationLimit)) {
+    if (AppliedSolve(r.status)) {
       iterations.push_back(r.iterations);
       if (!r.lambda_at_infinity) lambda_max = std::max(lambda_max, r.lambda);  // λ* = ∞ is counted apart
       at_infinity += r.lambda_at_infinity;
@@ -195,8 +202,9 @@ std::vector<std::string> RunWarnings(const nlohmann::json& summary) {
   std::vector<std::string> warnings;
   if (summary.value("controller", std::string()) != ControllerName(ControllerKind::kMpc)) return warnings;
   const nlohmann::json statuses = summary.value("statuses", nlohmann::json::object());
-  const int solved = statuses.value(StepStatusName(StepStatus::kOk), 0) +
-                     statuses.value(StepStatusName(StepStatus::kIterationLimit), 0);
+  int solved = 0;
+  for (const auto& [name, count] : statuses.items())
+    if (AppliedSolve(name)) solved += count.get<int>();
   const int at_infinity = summary.value("lambda_at_infinity_steps", 0);
   if (solved > 0 && at_infinity > kLambdaAtInfinityWarnShare * solved) {
     std::ostringstream w;
