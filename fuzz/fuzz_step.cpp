@@ -73,6 +73,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const int solver = solver_byte % 5;  // 0…3 as before; 4: newton or (odd quotient) not a solver
   config.solver = static_cast<almmpc::SolverKind>(solver < 4 ? solver : 4 + (solver_byte / 5) % 2);
   config.alm.safeguard = static_cast<almmpc::AlmSafeguard>((solver_byte / 10) % 3);  // 2 is not a safeguard
+  // Input units (quantizer.input_units) on an odd (solver_byte / 30): D = diag(1, √(q_v/q_δ)) of the
+  // fuzzed Q2, which can be anything, an invalid configuration included.
+  if ((solver_byte / 30) % 2 == 1) config.input_units(1) = std::sqrt(config.q2_diag(0) / config.q2_diag(1));
   // H below 1000: the loop is bounded by H by design, and a huge H would only measure the
   // fuzzer's patience.
   const std::uint8_t iterations_byte = bytes.Byte(25);

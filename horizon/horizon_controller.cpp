@@ -72,6 +72,7 @@ void HorizonController::Solve(const ReferenceSample<double>& ref, const StateVec
   if (limits_)
     limits_->BeginStep(config_.limits, stage_speeds_, stage_steers_, config_.vehicle.sample_time_s, previous_steer_rad,
                        preview != nullptr ? config_.prediction_step : 1);
+  if (limits_) limits_->ScaleInputs(config_.input_units);  // the kernels solve for U′ = D⁻¹U
   model_ = preview != nullptr
                ? MakeHorizonModel(frame.A, frame.B, frame.weights, norm_, horizon_, stage_A_.data(), stage_B_.data())
                : MakeHorizonModel(frame.A, frame.B, frame.weights, norm_, horizon_);
@@ -89,11 +90,16 @@ void HorizonController::Solve(const ReferenceSample<double>& ref, const StateVec
     const Eigen::VectorXd& u = *(dense_ ? run(*dense_) : sparse_ ? run(*sparse_) : run(*riccati_));
     // U = 0 (the kernel's U is stale, or another λ's)
     const bool zero = solve.status == SolverStatus::kZeroState || solve.status == SolverStatus::kLambdaAtInfinity;
-    const InputVector<double> u0 = zero ? InputVector<double>::Zero() : InputVector<double>(u.head<kInputDim>());
+    // Back from u′ to u = D u′ (ControllerConfig::input_units).
+    const InputVector<double> u0 =
+        zero ? InputVector<double>::Zero() : InputVector<double>(u.head<kInputDim>().cwiseProduct(config_.input_units));
     if (internal::AcceptSolve(config_, solve.status, solve.iterations, solve.clamped, zero || internal::AllFinite(u),
                               u0, solve.lambda, solve.cost, &result)) {
       if (!zero) sequence_ = u;
-      if (limits != nullptr) result.limits_active = limits->ActiveFlags(sequence_);
+      if (limits != nullptr) result.limits_active = limits->ActiveFlags(sequence_);  // rows and U′
+      for (int i = 0; i < horizon_; ++i)
+        sequence_.segment<kInputDim>(kInputDim * i) =
+            sequence_.segment<kInputDim>(kInputDim * i).cwiseProduct(config_.input_units);
       return;
     }
   }

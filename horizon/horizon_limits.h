@@ -60,6 +60,10 @@ class HorizonLimits {
   void BeginStep(const InputLimits<double>& limits, const Vector& speeds_mps, const Vector& steers_rad,
                  double sample_time_s, double previous_steer_rad, int prediction_step = 1);
 
+  /// The step's rows on U′ = D⁻¹U (InputRowSet::ScaleInputs): after BeginStep, for a solve in the
+  /// input units of ControllerConfig::input_units.
+  void ScaleInputs(const InputVector<double>& units) { rows_.ScaleInputs(units); }
+
   /// On entry *u is the unconstrained minimiser of ½UᵀGU + aᵀU; `solve_g(v)` overwrites v (2p) with
   /// G⁻¹v. On return *u is the minimiser over the rows when the status is QpSolved.
   template <typename SolveG>

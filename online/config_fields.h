@@ -27,6 +27,8 @@ void ZipConfigFields(ConfigA& a, ConfigB& b, F&& f) {
   f("gamma_bar", a.gamma_bar, b.gamma_bar);
   f("quantizer_error_bound", a.quantizer_error_bound, b.quantizer_error_bound);
   f("quantizer_range", a.quantizer_range, b.quantizer_range);
+  f("input_units(0)", a.input_units(0), b.input_units(0));
+  f("input_units(1)", a.input_units(1), b.input_units(1));
   f("join_distance_m", a.join_distance_m, b.join_distance_m);
   f("solver", a.solver, b.solver);
   f("alm.max_iterations", a.alm.max_iterations, b.alm.max_iterations);
@@ -68,7 +70,7 @@ void ZipConfigFields(ConfigA& a, ConfigB& b, F&& f) {
 
 /// The number of fields ZipConfigFields visits. The test `config_fields` checks it against the
 /// configuration's size, so that a field added to ControllerConfig without a line above fails.
-inline constexpr int kConfigFieldCount = 48;
+inline constexpr int kConfigFieldCount = 50;
 
 /// The configuration in another scalar type, field by field (each number rounded to `To`).
 template <typename To, typename From>

@@ -40,6 +40,9 @@ struct ControllerConfig {
   Scalar gamma_bar{Scalar(0.9)};                                 ///< γ̄ = E{γ(k)}.
   Scalar quantizer_error_bound{1};                               ///< Δ_u (units of u).
   Scalar quantizer_range{10};                                    ///< M_u (units of u).
+  /// D of u = D u′ (quantizer.input_units): the quantiser (15) acts on u′, and the solvers see
+  /// B D and D Q2 D; the table's K is K′ (in u′). [1, 1], the paper, changes nothing (x · 1 = x).
+  InputVector<Scalar> input_units{Scalar(1), Scalar(1)};
   /// The step caps the measured position error at this length, direction and heading error kept
   /// (JoinError, online/model.h; the scenario's `join_distance_m`); 0 (the default): no cap.
   Scalar join_distance_m{0};
@@ -76,6 +79,8 @@ struct ControllerConfig {
               observer.IsValid();
     for (int i = 0; i < 3; ++i) ok = ok && isfinite(q1_diag(i)) && q1_diag(i) >= Scalar(0);
     for (int i = 0; i < 2; ++i) ok = ok && isfinite(q2_diag(i)) && q2_diag(i) > Scalar(0);
+    for (int i = 0; i < 2; ++i)  // the scenario's range of quantizer.input_units
+      ok = ok && isfinite(input_units(i)) && input_units(i) >= Scalar(1e-6) && input_units(i) <= Scalar(1e6);
     const bool known_solver = solver == SolverKind::kAlm || solver == SolverKind::kExact ||
                               solver == SolverKind::kStructured || solver == SolverKind::kNominal ||
                               solver == SolverKind::kNewton;
@@ -193,6 +198,13 @@ struct StepFrame {
   PredictionWeights<Scalar> weights{};
 };
 
+/// B D: B's columns in the input units u = D u′ (ControllerConfig::input_units).
+template <typename Scalar>
+void ToInputUnits(const InputVector<Scalar>& units, InputMatrix<Scalar>* b) {
+  b->col(0) *= units(0);
+  b->col(1) *= units(1);
+}
+
 /// Every coordinate of the operating point finite: the step's reference, and each preview sample.
 template <typename Scalar>
 bool FiniteOperatingPoint(const OperatingPoint<Scalar>& op) {
@@ -238,9 +250,10 @@ bool BeginStep(const ControllerConfig<Scalar>& config, bool config_valid, Schedu
   }
   frame->A = ErrorModelA(op, config.vehicle);
   frame->B = ErrorModelB(op, config.vehicle);
+  ToInputUnits(config.input_units, &frame->B);
   PredictionWeights<Scalar>& weights = frame->weights;
   weights.Q1 = config.q1_diag.asDiagonal();
-  weights.Q2 = config.q2_diag.asDiagonal();
+  weights.Q2 = config.q2_diag.cwiseProduct(config.input_units).cwiseProduct(config.input_units).asDiagonal();
   weights.W = entry.W;
   weights.gamma_bar = config.gamma_bar;
   weights.error_bound = config.quantizer_error_bound;
@@ -253,9 +266,10 @@ bool BeginStep(const ControllerConfig<Scalar>& config, bool config_valid, Schedu
 /// u_quantized = q_u(u) (15) with the entry's α_u.
 template <typename Scalar, typename Result>
 void QuantizeStep(const ControllerConfig<Scalar>& config, Result* result) {
+  const InputVector<Scalar> u_units = result->u.cwiseQuotient(config.input_units);  // u′ = D⁻¹u
   const VectorQuantization<Scalar, 2> q =
-      QuantizeInput(result->u, result->entry.alpha_u, config.quantizer_error_bound, config.quantizer_range);
-  result->u_quantized = q.quantized;
+      QuantizeInput(u_units, result->entry.alpha_u, config.quantizer_error_bound, config.quantizer_range);
+  result->u_quantized = q.quantized.cwiseProduct(config.input_units);
   result->mu = q.mu;
   result->saturated = q.saturated;
 }
@@ -308,7 +322,7 @@ bool AcceptSolve(const ControllerConfig<Scalar>& config, SolverStatus status, in
 template <typename Scalar, typename Result>
 bool FallBack(const ControllerConfig<Scalar>& config, const StateVector<Scalar>& measured_error, Result* result) {
   result->status = StepStatus::kSolverFallback;
-  const InputVector<Scalar> ku = result->entry.K * measured_error;
+  const InputVector<Scalar> ku = (result->entry.K * measured_error).cwiseProduct(config.input_units);  // D K′ x
   const bool applied = AllFinite(result->entry.K) && AllFinite(ku);
   if (applied) {
     result->u = ku;
@@ -368,6 +382,7 @@ bool FillPreviewStages(const ControllerConfig<Scalar>& config, Schedule<Scalar>&
     const OperatingPoint<Scalar> op = sample.Operating();
     a[i] = ErrorModelA(op, stage_vehicle);
     b[i] = ErrorModelB(op, stage_vehicle);
+    ToInputUnits(config.input_units, &b[i]);
     speeds[i] = op.speed_mps;
     steers[i] = op.steer_rad + SlipFeedforwardAt(config.slip, sample, l).steer_rad + held;
   }
@@ -485,8 +500,14 @@ class Controller {
       if (config_.limits.Any())
         rows = MakeInputConstraints<P, Scalar>(config_.limits, speeds, steers, config_.vehicle.sample_time_s,
                                                previous_steer_rad, preview != nullptr ? config_.prediction_step : 1);
-      const SolverResult<P, Scalar> solve =
+      rows.ScaleInputs(config_.input_units);
+      SolverResult<P, Scalar> solve =
           SolveMinMax(config_.solver, prediction, measured_error, options_, rows.Empty() ? nullptr : &rows, &warm_);
+      // Back from u′ to u = D u′.
+      solve.u = solve.u.cwiseProduct(config_.input_units);
+      for (int i = 0; i < P; ++i)
+        solve.U.template segment<kInputDim>(kInputDim * i) =
+            solve.U.template segment<kInputDim>(kInputDim * i).cwiseProduct(config_.input_units);
       if (internal::AcceptSolve(config_, solve.status, solve.iterations, solve.clamped, internal::AllFinite(solve.U),
                                 solve.u, solve.lambda, solve.cost, &result)) {
         result.U = solve.U;

@@ -107,6 +107,15 @@ struct InputRowSet {
     return true;
   }
 
+  /// The rows on U′ = D⁻¹U for U = D U′ (ControllerConfig::input_units, D = diag(units) on every
+  /// stage): each coefficient on an input component times that component's unit, so c_iᵀU = c′_iᵀU′.
+  /// Units of 1 leave every row bit-identical.
+  template <typename Units>
+  void ScaleInputs(const Units& units) {
+    for (int i = 0; i < count; ++i)
+      for (int j = 0; j < 2; ++j) rows[i].coefficient[j] *= units(rows[i].index[j] % kInputDim);
+  }
+
   void Add(int index, Scalar coefficient, Scalar bound, LimitFlag flag) {
     Add2(index, coefficient, index, 0, bound, flag);
   }

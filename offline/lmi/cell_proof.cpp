@@ -121,7 +121,7 @@ ModelEnclosure EncloseModel(const LmiParameters& params, double v0, double v1, d
   e.b_hi.fill(-std::numeric_limits<double>::infinity());
   for (const auto& op : points) {
     const Eigen::Matrix3d a = ErrorModelA(op, params.vehicle);
-    const Eigen::Matrix<double, 3, 2> b = ErrorModelB(op, params.vehicle);
+    const Eigen::Matrix<double, 3, 2> b = params.ModelB(op);
     for (int k = 0; k < 9; ++k) {
       e.a_lo[static_cast<std::size_t>(k)] = std::min(e.a_lo[static_cast<std::size_t>(k)], a(k / 3, k % 3));
       e.a_hi[static_cast<std::size_t>(k)] = std::max(e.a_hi[static_cast<std::size_t>(k)], a(k / 3, k % 3));
@@ -160,7 +160,7 @@ BoxVariation VaryOverBox(const LmiParameters& params, const CellData& cell, doub
   const double fc = 0.5 * (f0 + f1), gc = 0.5 * (g0 + g1);
   v.xc = cell.At(fc, gc);
   v.ac = ErrorModelA(center, params.vehicle);
-  v.bc = ErrorModelB(center, params.vehicle);
+  v.bc = params.ModelB(center);
   // Enclosures of every decision value over the box: bilinear, so the extremes are at the corners.
   std::array<Interval, kTableValues> xr;
   for (int k = 0; k < kTableValues; ++k)

@@ -41,7 +41,14 @@ LmiVariables UnpackLmiVariables(const Eigen::Ref<const Eigen::VectorXd>& x, Mult
 }
 
 Eigen::MatrixXd LmiMatrix(const LmiParameters& p, const OperatingPoint<double>& op, const LmiVariables& v) {
-  return LmiMatrixFromModel(p, ErrorModelA(op, p.vehicle), ErrorModelB(op, p.vehicle), v);
+  return LmiMatrixFromModel(p, ErrorModelA(op, p.vehicle), p.ModelB(op), v);
+}
+
+Eigen::Matrix<double, 3, 2> LmiParameters::ModelB(const OperatingPoint<double>& op) const {
+  Eigen::Matrix<double, 3, 2> b = ErrorModelB(op, vehicle);
+  if (input_units[0] != 1.0) b.col(0) *= input_units[0];
+  if (input_units[1] != 1.0) b.col(1) *= input_units[1];
+  return b;
 }
 
 Eigen::MatrixXd LmiMatrixFromModel(const LmiParameters& p, const Eigen::Matrix3d& a,
@@ -57,7 +64,8 @@ Eigen::MatrixXd LmiMatrixFromModel(const LmiParameters& p, const Eigen::Matrix3d
   lower.block<3, 3>(o[2], o[1]) = v.m * g * bbt;
   lower.block<3, 3>(o[2], o[2]) = -(p.GammaTilde() * v.Wbar - v.m * bbt);
   lower.block<2, 3>(o[3], o[0]) = v.Sbar;
-  lower.block<2, 2>(o[3], o[3]) = -Eigen::Vector2d(1.0 / p.q2[0], 1.0 / p.q2[1]).asDiagonal().toDenseMatrix();
+  const std::array<double, 2> q2 = p.ScaledQ2();
+  lower.block<2, 2>(o[3], o[3]) = -Eigen::Vector2d(1.0 / q2[0], 1.0 / q2[1]).asDiagonal().toDenseMatrix();
   lower.block<3, 3>(o[4], o[0]) = v.Wbar;
   lower.block<3, 3>(o[4], o[4]) =
       -Eigen::Vector3d(1.0 / p.q1[0], 1.0 / p.q1[1], 1.0 / p.q1[2]).asDiagonal().toDenseMatrix();

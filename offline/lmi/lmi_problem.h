@@ -25,6 +25,15 @@ struct LmiParameters {
   double error_bound = 1;  ///< Δ_u
   double range = 10;       ///< M_u
   Multiplier multiplier = Multiplier::kIdentity;
+  /// D of u = D u′ (quantizer.input_units): the LMI is posed in u′, with B D and D Q2 D.
+  std::array<double, 2> input_units{1.0, 1.0};
+
+  /// B of (4) at `op` in the input units: B D.
+  Eigen::Matrix<double, 3, 2> ModelB(const OperatingPoint<double>& op) const;
+  /// The diagonal of D Q2 D.
+  std::array<double, 2> ScaledQ2() const {
+    return {q2[0] * input_units[0] * input_units[0], q2[1] * input_units[1] * input_units[1]};
+  }
 
   /// γ̃ = 1/(γ̄(1−γ̄)), the factor of W̄ in Π₃ (the paper reuses the symbol γ̄ for it).
   double GammaTilde() const { return 1.0 / (gamma_bar * (1.0 - gamma_bar)); }

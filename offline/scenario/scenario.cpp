@@ -307,13 +307,18 @@ void ReadWeights(JsonReader weights, Scenario* s) {
 
 // quantizer: Δ_u and M_u (0 < Δ_u < M_u).
 void ReadQuantizer(JsonReader quantizer, Scenario* s) {
-  quantizer.Expect({"error_bound", "range", "uncertainty"});
+  quantizer.Expect({"error_bound", "range", "uncertainty", "input_units"});
   s->error_bound =
       quantizer.Number("error_bound", Between(kMinQuantizer, kMaxQuantizer), BetweenText(kMinQuantizer, kMaxQuantizer));
   s->range = quantizer.Number(
       "range", [&](double v) { return v > s->error_bound && v <= kMaxQuantizer; },
       "must be > quantizer.error_bound (0 < Δ_u < M_u) and <= 1e+06");
   s->first_input_uncertainty = quantizer.Enum("uncertainty", {"sequence", "first"}, "sequence") == "first";
+  if (quantizer.Has("input_units")) {
+    const std::vector<double> units =
+        quantizer.Numbers("input_units", 2, Between(1e-6, 1e6), "must be in [1e-06, 1e+06]");
+    s->input_units = {units[0], units[1]};
+  }
   quantizer.RejectUnknownKeys();
 }
 
@@ -690,6 +695,8 @@ nlohmann::json LmiParametersJson(const Scenario& s) {
   j["Q2"] = s.q2;
   j["error_bound"] = s.error_bound;
   j["range"] = s.range;
+  // Only when it is not the paper's, as the discretisation: every existing hash stays what it was.
+  if (s.input_units != std::array<double, 2>{1.0, 1.0}) j["input_units"] = s.input_units;
   j["success_probability"] = s.success_probability;
   j["multiplier"] = ToString(s.lmi.multiplier);
   j["objective"] = ToString(s.lmi.objective);
@@ -716,6 +723,7 @@ ControllerConfig<double> ControllerConfigFromScenario(const Scenario& s, SolverK
   c.gamma_bar = s.success_probability;
   c.quantizer_error_bound = s.error_bound;
   c.quantizer_range = s.range;
+  c.input_units = InputVector<double>(s.input_units[0], s.input_units[1]);
   c.join_distance_m = s.join_distance_m;
   c.solver = solver;
   c.alm = s.alm;

@@ -9,7 +9,8 @@ LmiParameters LmiParametersFromScenario(const Scenario& s) {
                        .gamma_bar = s.success_probability,
                        .error_bound = s.error_bound,
                        .range = s.range,
-                       .multiplier = s.lmi.multiplier};
+                       .multiplier = s.lmi.multiplier,
+                       .input_units = s.input_units};
 }
 
 LmiSolution SolveLmiAt(const Scenario& scenario, const OperatingPoint<double>& op, BarrierSolver& solver,

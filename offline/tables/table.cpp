@@ -280,6 +280,10 @@ void ReadTableScenario(JsonReader sc, const std::string& source, Table* t) {
   for (int i = 0; i < 3; ++i) t->lmi.q1[i] = q1[i];
   for (int i = 0; i < 2; ++i) t->lmi.q2[i] = q2[i];
   t->lmi.error_bound = pr.Number("error_bound", positive, "must be > 0");
+  if (pr.Has("input_units")) {
+    const auto units = pr.Numbers("input_units", 2, positive, "must be > 0");
+    t->lmi.input_units = {units[0], units[1]};
+  }
   t->lmi.range = pr.Number(
       "range", [&](double v) { return v > t->lmi.error_bound; }, "must be > error_bound");
   t->lmi.gamma_bar = pr.Number(

@@ -212,4 +212,51 @@ TEST_CASE("the figure-eight reference: speed, heading and steering against finit
   CHECK(s.grid.steer_rad->max >= max_steer);
 }
 
+TEST_CASE(
+    "input units: LMI (19) posed in u' = D^-1 u certifies (20) in u for the quantiser on u', and only D's "
+    "ratio matters",
+    "[lmi][ipopt][units]") {
+  const Scenario s = LoadScenario(test::SourcePath("configs/car-loop.json"));
+  BarrierSolver solver;
+  const OperatingPoint<double> op{0.4, 10.0, 0.05};
+  LmiParameters p = LmiParametersFromScenario(s);
+  LmiOptions o;
+  o.margin = s.lmi.margin;
+  p.input_units = {1.0, 0.316};
+  const LmiSolution a = SolveLmi(AssembleLmi(p, op), o, solver, nullptr);
+  LmiParameters p3 = p;
+  p3.input_units = {10.0, 3.16};  // the same ratio, ten times the scale
+  const LmiSolution b = SolveLmi(AssembleLmi(p3, op), o, solver, nullptr);
+  REQUIRE(a.status == LmiStatus::kFeasible);
+  REQUIRE(b.status == LmiStatus::kFeasible);
+  CHECK((a.W - b.W).norm() <= 1e-6 * a.W.norm());
+  CHECK(std::abs(a.alpha_u - b.alpha_u) <= 1e-6);
+  CHECK((a.K - 10.0 * b.K).norm() <= 1e-6 * a.K.norm());  // K′ = D⁻¹K
+  // (20) in physical units: K = D K′, and the quantiser on u′ errs by ê with ‖ê‖ ≤ √τ‖K′x‖, so
+  // Ŝ = D E K′ with ‖E‖₂ ≤ √τ; B and Q2 are the physical ones.
+  const Eigen::Matrix2d d = Eigen::Vector2d(p.input_units[0], p.input_units[1]).asDiagonal();
+  const Eigen::Matrix<double, 2, 3> k = d * a.K;
+  const Eigen::Matrix3d am = ErrorModelA(op, p.vehicle);
+  const Eigen::Matrix<double, 3, 2> bm = ErrorModelB(op, p.vehicle);
+  const Eigen::Matrix3d q1 = Eigen::Vector3d(p.q1[0], p.q1[1], p.q1[2]).asDiagonal();
+  const Eigen::Matrix2d q2 = Eigen::Vector2d(p.q2[0], p.q2[1]).asDiagonal();
+  const double g = p.gamma_bar;
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> u(-1, 1);
+  double worst = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    Eigen::Matrix2d e;
+    e << u(rng), u(rng), u(rng), u(rng);
+    e *= std::sqrt(a.tau) * (trial == 0 ? 0.0 : (trial % 2 ? 1.0 : std::abs(u(rng)))) /
+         e.jacobiSvd().singularValues()(0);
+    const Eigen::Matrix<double, 2, 3> kq = k + d * e * a.K;
+    const Eigen::Matrix3d closed = am + g * bm * kq;
+    const Eigen::Matrix3d lhs = a.W - q1 - k.transpose() * q2 * k - closed.transpose() * a.W * closed -
+                                g * (1 - g) * (bm * kq).transpose() * a.W * (bm * kq);
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(0.5 * (lhs + lhs.transpose()));
+    worst = std::min(worst, es.eigenvalues().minCoeff());
+  }
+  CHECK(worst >= -1e-9);
+}
+
 }  // namespace almmpc

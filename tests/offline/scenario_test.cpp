@@ -48,6 +48,7 @@ TEST_CASE("the example scenarios carry the paper's Section 4 parameters", "[scen
   CHECK_FALSE(e1.first_input_uncertainty);  // the paper's (26)
   CHECK(e1.error_bound == 1);
   CHECK(e1.range == 10);
+  CHECK(e1.input_units == std::array<double, 2>{1, 1});  // the paper's units
   CHECK(e1.success_probability == 0.9);
   CHECK(e1.alm.max_iterations == 100);
   CHECK(e1.alm.eta == 0.01);
@@ -83,6 +84,10 @@ TEST_CASE("invalid scenarios are refused naming the key", "[scenario][validation
       {"/horizon", 2.5, "expected an integer"},
       {"/preview", "yes", "preview"},
       {"/quantizer/uncertainty", "all", "quantizer.uncertainty: \"all\" is not one of \"sequence\", \"first\""},
+      {"/quantizer/input_units", nlohmann::json::array({1.0}), "quantizer.input_units"},
+      {"/quantizer/input_units", nlohmann::json::array({1.0, 0.0}), "quantizer.input_units[1]"},
+      {"/quantizer/input_units", nlohmann::json::array({-1.0, 1.0}), "must be in [1e-06, 1e+06]"},
+      {"/quantizer/input_units", "weights", "quantizer.input_units"},
       {"/reference/speed_mps", 0.0, "reference.speed_mps"},
       {"/reference/kind", "spiral", "reference.kind"},
       {"/grid/phi_points", 1, "grid.phi_points"},

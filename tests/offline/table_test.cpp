@@ -177,6 +177,13 @@ TEST_CASE("a table is refused for a scenario with other LMI parameters", "[table
   other = LoadScenario(test::Example1());
   other.success_probability = 0.8;
   CHECK_THROWS_AS(CheckTableMatchesScenario(t, other, "t.json"), InputError);
+  // Input units other than the paper's are an LMI parameter (B D, D Q2 D): the table of D = I is
+  // refused, and naming them [1, 1] keeps the paper's hash.
+  other = LoadScenario(test::Example1());
+  other.input_units = {1.0, 0.5};
+  CHECK_THROWS_AS(CheckTableMatchesScenario(t, other, "t.json"), InputError);
+  other.input_units = {1.0, 1.0};
+  CHECK_NOTHROW(CheckTableMatchesScenario(t, other, "t.json"));
 }
 
 namespace {

@@ -3,6 +3,7 @@
 // independent computations; tables derived from the reference cover it.
 #include <sys/wait.h>
 
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -221,11 +222,19 @@ TEST_CASE(
   // car-loop starts 0.49 m along the track and 0.11 m across it: the speed correction of the
   // along-track catch-up sets μ = ‖u‖/(√α_u M_u), and a steering correction below about 8 % of it
   // is transmitted as zero (docs/benchmark.md, "What the kinematic loop's misses are made of").
+  // In units of the weights, D = diag(1, √(q_v/q_δ)) (quantizer.input_units), μ is measured in
+  // u′ = D⁻¹u, where the steering correction weighs as much as the speed's: fewer are zeroed.
   Scenario s = LoadScenario(test::SourcePath("configs/car-loop.json"));
   std::vector<int> steer_zeroed;
-  for (double error_bound : {1.0, 0.1}) {
-    INFO("Δ_u = " << error_bound);
-    s.error_bound = error_bound;
+  struct Channel {
+    double error_bound;
+    std::array<double, 2> units;
+  };
+  const double weights_unit = std::sqrt(s.q2[0] / s.q2[1]);
+  for (const Channel c : {Channel{1.0, {1.0, 1.0}}, Channel{0.1, {1.0, 1.0}}, Channel{1.0, {1.0, weights_unit}}}) {
+    INFO("Δ_u = " << c.error_bound << ", D = diag(" << c.units[0] << ", " << c.units[1] << ")");
+    s.error_bound = c.error_bound;
+    s.input_units = c.units;
     TableSchedule schedule = CertifiedSchedule(s);
     SimulationOptions o = SimulationOptions::FromScenario(s);
     o.plant = PlantKind::kKinematic;
@@ -237,10 +246,12 @@ TEST_CASE(
     INFO(zeroed.dump());
     CHECK(zeroed["speed"].get<int>() == brute.speed);
     CHECK(zeroed["steer"].get<int>() == brute.steer);
+    CHECK(run.summary["command_violations"] == 0);
     steer_zeroed.push_back(brute.steer);
   }
   CHECK(steer_zeroed[0] > 0);
   CHECK(steer_zeroed[1] < steer_zeroed[0]);
+  CHECK(steer_zeroed[2] < steer_zeroed[0]);
 }
 
 TEST_CASE("RunWarnings: the min-max's U* = 0 on more than a tenth of the mpc's solved steps", "[tracking][warnings]") {
@@ -261,8 +272,9 @@ TEST_CASE("RunWarnings: the min-max's U* = 0 on more than a tenth of the mpc's s
   CHECK(RunWarnings(summary("mpc", 0, 0, 0)).empty());
 
   // The closed loop: car-loop at horizon 10 with preview answers U* = 0 on most steps, at horizon 2
-  // on none (docs/tracking.md, "The robust plan at long horizons").
+  // on none (docs/tracking.md, "The robust plan at long horizons"), in the paper's input units.
   Scenario s = LoadScenario(test::SourcePath("configs/car-loop.json"));
+  s.input_units = {1.0, 1.0};
   for (int horizon : {2, 10}) {
     INFO("horizon " << horizon);
     s.horizon = horizon;
@@ -331,7 +343,11 @@ TEST_CASE(
   // The predictor alone ([d, d]: the told delay, not identified) oscillates at the steering-rate
   // limit, hits gates and ends behind; by default ([0.5 d, 1.5 d]) or told that the delay lies in
   // [0.125, 0.375] s the controller identifies it (online/actuator_identifier.h).
+  // In the paper's input units: in the shipped ones (quantizer.input_units) the told delay alone
+  // also completes this row, with 0.38 m settled RMS (bench/tracking --sweeps, sweep B), and loses
+  // it at τ = 0.1 s.
   Scenario s = LoadScenario(test::SourcePath("configs/car-double-lane-change.json"));
+  s.input_units = {1.0, 1.0};
   TableSchedule schedule = CertifiedSchedule(s);
   s.actuator = {0.25, 0.0};
   s.simulation.input_delay_s = 0.375;

@@ -52,7 +52,7 @@ TEST_CASE("the configuration's field list names every field once", "[config]") {
   const std::size_t padding = sizeof(ControllerConfig<double>) - bytes;
   INFO("sizeof " << sizeof(ControllerConfig<double>) << ", listed " << bytes);
   CHECK(padding == 54);
-  CHECK(sizeof(ControllerConfig<double>) == 368);
+  CHECK(sizeof(ControllerConfig<double>) == 384);
 }
 
 TEST_CASE("CastConfig rounds every number to float and keeps the rest", "[config]") {
