@@ -69,10 +69,11 @@ void HorizonController::Solve(const ReferenceSample<double>& ref, const StateVec
     stage_speeds_.setConstant(frame.op.speed_mps);
     stage_steers_.setConstant(frame.op.steer_rad + ff.steer_rad);
   }
-  if (limits_)
+  if (limits_) {
     limits_->BeginStep(config_.limits, stage_speeds_, stage_steers_, config_.vehicle.sample_time_s, previous_steer_rad,
                        preview != nullptr ? config_.prediction_step : 1);
-  if (limits_) limits_->ScaleInputs(config_.input_units);  // the kernels solve for U′ = D⁻¹U
+    limits_->ScaleInputs(config_.input_units);  // the kernels solve for U′ = D⁻¹U
+  }
   model_ = preview != nullptr
                ? MakeHorizonModel(frame.A, frame.B, frame.weights, norm_, horizon_, stage_A_.data(), stage_B_.data())
                : MakeHorizonModel(frame.A, frame.B, frame.weights, norm_, horizon_);
@@ -97,9 +98,7 @@ void HorizonController::Solve(const ReferenceSample<double>& ref, const StateVec
                               u0, solve.lambda, solve.cost, &result)) {
       if (!zero) sequence_ = u;
       if (limits != nullptr) result.limits_active = limits->ActiveFlags(sequence_);  // rows and U′
-      for (int i = 0; i < horizon_; ++i)
-        sequence_.segment<kInputDim>(kInputDim * i) =
-            sequence_.segment<kInputDim>(kInputDim * i).cwiseProduct(config_.input_units);
+      internal::FromInputUnits(config_.input_units, &sequence_);
       return;
     }
   }

@@ -198,11 +198,12 @@ struct StepFrame {
   PredictionWeights<Scalar> weights{};
 };
 
-/// B D: B's columns in the input units u = D u′ (ControllerConfig::input_units).
-template <typename Scalar>
-void ToInputUnits(const InputVector<Scalar>& units, InputMatrix<Scalar>* b) {
-  b->col(0) *= units(0);
-  b->col(1) *= units(1);
+/// U = D U′ on every stage of a stacked input (ControllerConfig::input_units): the solvers' U′
+/// back in physical units.
+template <typename Scalar, typename Stacked>
+void FromInputUnits(const InputVector<Scalar>& units, Stacked* u) {
+  for (Eigen::Index i = 0; i + kInputDim <= u->size(); i += kInputDim)
+    u->template segment<kInputDim>(i).array() *= units.array();
 }
 
 /// Every coordinate of the operating point finite: the step's reference, and each preview sample.
@@ -249,8 +250,7 @@ bool BeginStep(const ControllerConfig<Scalar>& config, bool config_valid, Schedu
     return false;
   }
   frame->A = ErrorModelA(op, config.vehicle);
-  frame->B = ErrorModelB(op, config.vehicle);
-  ToInputUnits(config.input_units, &frame->B);
+  frame->B = ErrorModelB(op, config.vehicle) * config.input_units.asDiagonal();  // B D
   PredictionWeights<Scalar>& weights = frame->weights;
   weights.Q1 = config.q1_diag.asDiagonal();
   weights.Q2 = config.q2_diag.cwiseProduct(config.input_units).cwiseProduct(config.input_units).asDiagonal();
@@ -381,8 +381,7 @@ bool FillPreviewStages(const ControllerConfig<Scalar>& config, Schedule<Scalar>&
     const ReferenceSample<Scalar>& sample = preview[i - 1];
     const OperatingPoint<Scalar> op = sample.Operating();
     a[i] = ErrorModelA(op, stage_vehicle);
-    b[i] = ErrorModelB(op, stage_vehicle);
-    ToInputUnits(config.input_units, &b[i]);
+    b[i] = ErrorModelB(op, stage_vehicle) * config.input_units.asDiagonal();  // B D
     speeds[i] = op.speed_mps;
     steers[i] = op.steer_rad + SlipFeedforwardAt(config.slip, sample, l).steer_rad + held;
   }
@@ -505,9 +504,7 @@ class Controller {
           SolveMinMax(config_.solver, prediction, measured_error, options_, rows.Empty() ? nullptr : &rows, &warm_);
       // Back from u′ to u = D u′.
       solve.u = solve.u.cwiseProduct(config_.input_units);
-      for (int i = 0; i < P; ++i)
-        solve.U.template segment<kInputDim>(kInputDim * i) =
-            solve.U.template segment<kInputDim>(kInputDim * i).cwiseProduct(config_.input_units);
+      internal::FromInputUnits(config_.input_units, &solve.U);
       if (internal::AcceptSolve(config_, solve.status, solve.iterations, solve.clamped, internal::AllFinite(solve.U),
                                 solve.u, solve.lambda, solve.cost, &result)) {
         result.U = solve.U;

@@ -45,10 +45,7 @@ Eigen::MatrixXd LmiMatrix(const LmiParameters& p, const OperatingPoint<double>& 
 }
 
 Eigen::Matrix<double, 3, 2> LmiParameters::ModelB(const OperatingPoint<double>& op) const {
-  Eigen::Matrix<double, 3, 2> b = ErrorModelB(op, vehicle);
-  if (input_units[0] != 1.0) b.col(0) *= input_units[0];
-  if (input_units[1] != 1.0) b.col(1) *= input_units[1];
-  return b;
+  return ErrorModelB(op, vehicle) * Eigen::Vector2d(input_units[0], input_units[1]).asDiagonal();
 }
 
 Eigen::MatrixXd LmiMatrixFromModel(const LmiParameters& p, const Eigen::Matrix3d& a,

@@ -203,11 +203,11 @@ struct Scenario {
   /// this many samples T (ControllerConfig::prediction_step), so the horizon sees T + (p−1)mT ahead.
   int prediction_step = 1;
   double error_bound = 1.0;  ///< Δ_u.
+  double range = 10.0;       ///< M_u.
   /// quantizer.input_units [s_v, s_δ] (default [1, 1], the paper): u = D u′ with D = diag(s_v, s_δ).
   /// The quantiser (15) acts on u′, LMI (19) is posed in u′ (B D, D Q2 D), and the controllers solve
   /// for U′ (ControllerConfig::input_units); [1, 1] is bit-identical to the paper.
   std::array<double, 2> input_units{1.0, 1.0};
-  double range = 10.0;  ///< M_u.
   /// `quantizer.uncertainty`: "sequence" (false, default, the paper's (26)) or "first" (true): the
   /// min-max guards against the first input's quantisation only (PredictionWeights::first_input_only).
   bool first_input_uncertainty = false;

@@ -14,6 +14,7 @@
 #include <Eigen/Dense>
 #include <catch2/catch.hpp>
 
+#include "../online/test_support.h"
 #include "horizon/horizon_controller.h"
 #include "online/controller.h"
 #include "online/quantizer.h"
@@ -22,25 +23,12 @@
 namespace almmpc {
 namespace {
 
-// One fixed entry: an SPD W and α_u (the solvers read only these; K is the fallback's).
-class FixedSchedule : public Schedule<double> {
- public:
-  explicit FixedSchedule(const ScheduleEntry<double>& entry) : entry_(entry) {}
-  ScheduleStatus Lookup(const OperatingPoint<double>&, ScheduleEntry<double>* entry) override {
-    *entry = entry_;
-    return ScheduleStatus::kOk;
-  }
-
- private:
-  ScheduleEntry<double> entry_;
-};
-
 // A car-scale circle (l = 2.7 m, T = 0.05 s, r = 25 m at 10 m/s) with the car configs' weights and
 // limits tight enough to be met from the error below.
 struct CarCircle {
   ControllerConfig<double> config;
   Reference<double> circle;
-  ScheduleEntry<double> entry;
+  ScheduleEntry<double> entry;  // an SPD W and α_u (the solvers read only these)
 
   CarCircle() {
     config.vehicle = {2.7, 0.05};
@@ -80,7 +68,7 @@ TEST_CASE("input units: the nominal solver's input does not depend on D, limits 
   CarCircle car;
   car.config.solver = SolverKind::kNominal;
   REQUIRE(car.config.IsValid());
-  FixedSchedule schedule(car.entry);
+  test::StubSchedule schedule(car.entry);
   const ReferenceSample<double> ref = car.At(3.0);
   const std::array<ReferenceSample<double>, 5> ahead = car.Ahead(3.0);
   const double previous_steer = ref.steer_rad + 0.01;
@@ -124,7 +112,7 @@ TEST_CASE("input units: HorizonController maps U' back to U as Controller<P> doe
   car.config.solver = SolverKind::kNewton;
   car.config.input_units = InputVector<double>(1.0, 0.316);
   REQUIRE(car.config.IsValid());
-  FixedSchedule schedule(car.entry);
+  test::StubSchedule schedule(car.entry);
   const ReferenceSample<double> ref = car.At(2.0);
   const std::array<ReferenceSample<double>, 5> ahead = car.Ahead(2.0);
   const StateVector<double> x(0.3, -1.2, 0.1);
