@@ -20,6 +20,9 @@ CONTROLLERS = ('mpc', 'pure-pursuit', 'stanley', 'lqr')
 # the car configurations ship).
 SLIP_COMPENSATION = {'kinematic': os.environ.get('BENCH_SLIP_KINEMATIC', 'none'),
                      'dynamic': os.environ.get('BENCH_SLIP', 'feedforward')}
+# BENCH_OBSERVER_MODEL=constant|lateral-acceleration: the slip observer's disturbance model
+# (simulate --observer-model, vehicle.observer_model) where the mpc runs the observer.
+OBSERVER_MODEL = os.environ.get('BENCH_OBSERVER_MODEL')
 # The car's actuator (docs/tracking.md "Delay and lag"): BENCH_ACTUATOR="DELAY,TAU" gives every run's
 # plant an input delay and a steering lag, which the mpc knows (simulate --actuator); with
 # BENCH_PLANT_ACTUATOR="DELAY,TAU" the plant has those instead (a mismatch). The peers get the same
@@ -153,6 +156,8 @@ def simulate(scenario, table, run_dir, controller, plant, seed, gains=(), channe
         args += ['--solver', solver]
     if controller == 'mpc' and plant in SLIP_COMPENSATION:
         args += ['--slip-compensation', SLIP_COMPENSATION[plant]]
+    if controller == 'mpc' and OBSERVER_MODEL:
+        args += ['--observer-model', OBSERVER_MODEL]
     if controller == 'mpc' and dropout_rule:
         args += ['--dropout-rule', dropout_rule]
     if controller == 'mpc' and scalar:

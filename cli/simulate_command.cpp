@@ -37,6 +37,7 @@ struct SimulateCommand {
   std::vector<std::string> gains;
   std::optional<std::string> slip_compensation;
   std::optional<double> observer_time_constant_s;
+  std::optional<std::string> observer_model;
   std::optional<std::string> reference_input;
   std::optional<std::string> reference_index;
   std::optional<std::string> actuator;
@@ -72,6 +73,9 @@ struct SimulateCommand {
                     "(default: scenario's)");
     sub->add_option("--observer-time-constant", observer_time_constant_s,
                     "the slip observer's time constant in s, vehicle.observer_time_constant_s (default: scenario's)");
+    sub->add_option("--observer-model", observer_model,
+                    "constant | lateral-acceleration: the slip observer's disturbance model, vehicle.observer_model "
+                    "(default: scenario's)");
     sub->add_option("--reference-input", reference_input,
                     "sample | interval: the scenario's reference_input (default: scenario's)");
     sub->add_option("--reference-index", reference_index,
@@ -125,6 +129,12 @@ Scenario ScenarioFor(const SimulateCommand& cmd) {
       throw InputError("--observer-time-constant: must be > 0 and <= " +
                        std::to_string(static_cast<int>(ObserverSettings<double>::kMaxTimeConstantS)) + " s");
     s.observer_time_constant_s = tau;
+  }
+  if (cmd.observer_model) {
+    if (*cmd.observer_model != "constant" && *cmd.observer_model != "lateral-acceleration")
+      throw InputError("--observer-model: must be constant or lateral-acceleration (got \"" + *cmd.observer_model +
+                       "\")");
+    s.observer_lateral_accel = *cmd.observer_model == "lateral-acceleration";
   }
   if (cmd.reference_input) s.reference_input = ParseReferenceInput(*cmd.reference_input);
   if (cmd.reference_index) s.reference_index = ParseReferenceIndex(*cmd.reference_index, "--reference-index");

@@ -76,6 +76,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // Input units (quantizer.input_units) on an odd (solver_byte / 30): D = diag(1, √(q_v/q_δ)) of the
   // fuzzed Q2, which can be anything, an invalid configuration included.
   if ((solver_byte / 30) % 2 == 1) config.input_units(1) = std::sqrt(config.q2_diag(0) / config.q2_diag(1));
+  // The slip observer on an odd (solver_byte / 60), its lateral-acceleration model on an odd
+  // (solver_byte / 120); the reference's curvature then follows its steering (below).
+  const bool observing = (solver_byte / 60) % 2 == 1;
+  config.observer.enabled = observing;
+  config.observer.lateral_accel = (solver_byte / 120) % 2 == 1;
   // H below 1000: the loop is bounded by H by design, and a huge H would only measure the
   // fuzzer's patience.
   const std::uint8_t iterations_byte = bytes.Byte(25);
@@ -91,6 +96,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   ref.heading_rad = bytes.Double(0.3);
   ref.speed_mps = bytes.Double(0.4);
   ref.steer_rad = bytes.Double(0.24497866312686414);
+  if (observing) ref.curvature_per_m = std::tan(ref.steer_rad) / config.vehicle.wheelbase_m;
   almmpc::StateVector<double> error;
   error << bytes.Double(-0.1), bytes.Double(-0.2), bytes.Double(0.2);
   const bool measurement_ok = bytes.Bool(true);

@@ -64,13 +64,14 @@ void ZipConfigFields(ConfigA& a, ConfigB& b, F&& f) {
   f("observer.max_offset_rad", a.observer.max_offset_rad, b.observer.max_offset_rad);
   f("observer.max_error_m", a.observer.max_error_m, b.observer.max_error_m);
   f("observer.max_heading_error_rad", a.observer.max_heading_error_rad, b.observer.max_heading_error_rad);
+  f("observer.lateral_accel", a.observer.lateral_accel, b.observer.lateral_accel);
   f("first_input_uncertainty", a.first_input_uncertainty, b.first_input_uncertainty);
   f("prediction_step", a.prediction_step, b.prediction_step);
 }
 
 /// The number of fields ZipConfigFields visits. The test `config_fields` checks it against the
 /// configuration's size, so that a field added to ControllerConfig without a line above fails.
-inline constexpr int kConfigFieldCount = 50;
+inline constexpr int kConfigFieldCount = 51;
 
 /// The configuration in another scalar type, field by field (each number rounded to `To`).
 template <typename To, typename From>

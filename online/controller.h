@@ -438,6 +438,7 @@ class Controller {
     SlipFeedforward<Scalar> ff = internal::ApplySlip(config_, config_valid_, ref, &error);
     const bool observing = config_valid_ && config_.observer.enabled;
     const bool innovation = observing && measurement_ok && measured && internal::AllFinite(error);
+    if (observing) observer_.At(config_.observer, ref.speed_mps * ref.speed_mps * ref.curvature_per_m);
     if (innovation) {
       StateVector<Scalar> model_error = error;  // ẑ(k+1) with the estimate the last step used
       model_error(2) -= observer_.heading_rad();

@@ -26,6 +26,15 @@
 // it is outside the linear region (ObserverSettings::max_error_m, max_heading_error_rad), and
 // |d̂| ≤ max_offset_rad per component.
 //
+// The lateral-acceleration model (ObserverSettings::lateral_accel, `vehicle.observer_model`
+// lateral-acceleration): the steady-state slip of linear tyres is proportional to the lateral
+// acceleration (the understeer gradient's steering, the rear slip angle's heading), so the model is
+// d = θ a_y with θ = (θ_δ, θ_φ) constant and a_y = v_d² κ_d the reference's. The same innovation
+// gives the step of d over the step's a_y; θ̂ moves by β a/(a² + a₀²) times it (a₀ = kAccelSoftening:
+// on a straight there is no slip to learn from, and θ̂ is held), and the controller steps on
+// d̂ = θ̂ a_y at each step's own a_y: a turn the other way has its slip at once, where the constant
+// model needs τ_o to unlearn the last one. On a circle the two are the same estimator.
+//
 // Dropouts: a lost measurement (or a step on an estimated pose, not a measured one, or a step whose
 // plan meets a steering limit: Controller::Step) gives no innovation; d̂ is held (the time update of a constant disturbance), and the next innovation needs
 // two measured steps in a row.
@@ -42,6 +51,10 @@ struct ObserverSettings {
   /// The longest time constant τ_o accepted, s.
   static constexpr Scalar kMaxTimeConstantS = Scalar(60);
   bool enabled{false};
+  /// The disturbance's model (`vehicle.observer_model`): false, a constant d (`constant`, the
+  /// offset-free form); true, d = θ a_y with θ constant and a_y = v_d² κ_d the reference's lateral
+  /// acceleration (`lateral-acceleration`, the understeer-gradient form of the steady-state slip).
+  bool lateral_accel{false};
   Scalar time_constant_s{Scalar(0.2)};  ///< τ_o: the disturbance filter's time constant, s.
   /// Bound on |d̂_δ| and |d̂_φ|, rad: the slip angles of a car on linear tyres stay below ~0.1 rad
   /// (a_y = 8 m/s² on Rajamani's sedan gives α_r ≈ 0.03 rad).
@@ -77,10 +90,22 @@ class DisturbanceObserver {
   /// they are ~1e-2, so μ = 1e-8 regularises only a G that has lost its rank.
   static constexpr Scalar kRegularisation = Scalar(1e-8);
 
+  /// Below this |a_y| (m/s²) the lateral-acceleration model's gain fades: θ is moved by
+  /// β a/(a² + a₀²) times the step of d, so a straight (a_y = 0, no slip to learn from) leaves θ held.
+  static constexpr Scalar kAccelSoftening = Scalar(0.5);
+
+  /// The reference's lateral acceleration a_y = v_d² κ_d at the step (m/s²): the lateral-acceleration
+  /// model's d̂ = θ̂ a_y is taken at it. Non-finite: 0.
+  void At(const ObserverSettings<Scalar>& settings, Scalar lateral_accel_mps2) {
+    using std::isfinite;
+    model_ = settings.lateral_accel;
+    bound_ = settings.max_offset_rad;
+    accel_ = isfinite(lateral_accel_mps2) ? lateral_accel_mps2 : Scalar(0);
+  }
   /// d̂_δ: the steering the car needs beyond the model's (rad).
-  Scalar steer_rad() const { return steer_; }
+  Scalar steer_rad() const { return model_ ? Clamp(steer_ * accel_, bound_) : steer_; }
   /// d̂_φ: the measured heading error at the model's equilibrium (rad).
-  Scalar heading_rad() const { return heading_; }
+  Scalar heading_rad() const { return model_ ? Clamp(heading_ * accel_, bound_) : heading_; }
   int updates() const { return updates_; }
 
   /// Starts again from d̂ = 0.
@@ -117,8 +142,14 @@ class DisturbanceObserver {
     const Scalar step_steer = (h(1, 1) * rhs(0) - h(0, 1) * rhs(1)) / det;
     const Scalar step_heading = (h(0, 0) * rhs(1) - h(1, 0) * rhs(0)) / det;
     const Scalar beta = Scalar(1) - exp(-vehicle.sample_time_s / settings.time_constant_s);
-    const Scalar steer = Clamp(steer_ + beta * step_steer, settings.max_offset_rad);
-    const Scalar heading = Clamp(heading_ + beta * step_heading, settings.max_offset_rad);
+    // The lateral-acceleration model: d = θ a over the step (a the remembered step's a_y), so θ moves
+    // by the step of d over a, softened near a = 0; θ is bounded by max_offset_rad per m/s², and
+    // d̂ = θ̂ a_y by max_offset_rad.
+    const Scalar gain = settings.lateral_accel
+                            ? previous_accel_ / (previous_accel_ * previous_accel_ + kAccelSoftening * kAccelSoftening)
+                            : Scalar(1);
+    const Scalar steer = Clamp(steer_ + beta * gain * step_steer, settings.max_offset_rad);
+    const Scalar heading = Clamp(heading_ + beta * gain * step_heading, settings.max_offset_rad);
     if (!isfinite(steer) || !isfinite(heading)) return;
     steer_ = steer;
     heading_ = heading;
@@ -139,13 +170,19 @@ class DisturbanceObserver {
     input_ = input;
     op_ = op;
     centre_steer_rad_ = centre_steer_rad;
+    previous_accel_ = accel_;
   }
 
  private:
   static Scalar Clamp(Scalar v, Scalar bound) { return v < -bound ? -bound : (v > bound ? bound : v); }
 
+  // The estimate: d̂ (constant model) or θ̂ (lateral-acceleration model, rad per m/s²).
   Scalar steer_{0};
   Scalar heading_{0};
+  bool model_{false};
+  Scalar accel_{0};           // a_y at the current step
+  Scalar previous_accel_{0};  // a_y at the remembered step
+  Scalar bound_{Scalar(0.1)};
   int updates_{0};
   bool has_previous_{false};
   StateVector<Scalar> error_ = StateVector<Scalar>::Zero();

@@ -186,7 +186,8 @@ namespace {
 void ReadVehicle(JsonReader vehicle, Scenario* s) {
   vehicle.Expect({"wheelbase_m", "width_m", "mass_kg", "yaw_inertia_kgm2", "front_axle_m",
                   "cornering_stiffness_front_npr", "cornering_stiffness_rear_npr", "slip_compensation",
-                  "observer_time_constant_s", "input_delay_s", "steer_time_constant_s", "input_delay_range_s"});
+                  "observer_time_constant_s", "observer_model", "input_delay_s", "steer_time_constant_s",
+                  "input_delay_range_s"});
   s->vehicle.wheelbase_m = vehicle.Number("wheelbase_m", Between(kMinWheelbaseM, kMaxWheelbaseM),
                                           BetweenText(kMinWheelbaseM, kMaxWheelbaseM));
   s->vehicle_width_m =
@@ -211,6 +212,8 @@ void ReadVehicle(JsonReader vehicle, Scenario* s) {
   constexpr double kMaxObserverS = ObserverSettings<double>::kMaxTimeConstantS;
   s->observer_time_constant_s = vehicle.Number("observer_time_constant_s", PositiveUpTo(kMaxObserverS),
                                                PositiveUpToText(kMaxObserverS), s->observer_time_constant_s);
+  s->observer_lateral_accel =
+      vehicle.Enum("observer_model", {"constant", "lateral-acceleration"}, "constant") == "lateral-acceleration";
   s->actuator.input_delay_s =
       vehicle.Number("input_delay_s", Between(0, kMaxInputDelayS), BetweenText(0, kMaxInputDelayS), 0.0);
   s->actuator.steer_time_constant_s = vehicle.Number("steer_time_constant_s", Between(0, kMaxSteerTimeConstantS),
@@ -738,6 +741,7 @@ ControllerConfig<double> ControllerConfigFromScenario(const Scenario& s, SolverK
   }
   c.observer.enabled = UsesObserver(s.slip_compensation);
   c.observer.time_constant_s = s.observer_time_constant_s;
+  c.observer.lateral_accel = s.observer_lateral_accel;
   return c;
 }
 

@@ -176,6 +176,9 @@ struct Scenario {
   std::optional<double> vehicle_width_m;
   /// `vehicle.observer_time_constant_s`: τ_o of the slip observer (online/observer.h).
   double observer_time_constant_s = ObserverSettings<double>{}.time_constant_s;
+  /// `vehicle.observer_model`: `constant` (false, the default: d constant) or `lateral-acceleration`
+  /// (true: d = θ a_y, θ estimated; online/observer.h).
+  bool observer_lateral_accel = false;
   ReferenceInput reference_input = ReferenceInput::kSample;  ///< `reference_input`
   ReferenceIndex reference_index = ReferenceIndex::kTime;    ///< `reference_index`
   /// `join_distance_m` (optional): the MPC steps on its position error capped at this length

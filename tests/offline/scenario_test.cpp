@@ -112,6 +112,8 @@ TEST_CASE("invalid scenarios are refused naming the key", "[scenario][validation
       {"/vehicle/observer_time_constant_s", 0.0,
        "vehicle.observer_time_constant_s: 0.0 violates the rule: must be > 0 and <= 60"},
       {"/vehicle/observer_time_constant_s", 61.0, "vehicle.observer_time_constant_s"},
+      {"/vehicle/observer_model", "gradient",
+       "vehicle.observer_model: \"gradient\" is not one of \"constant\", \"lateral-acceleration\""},
   };
   for (const Case& c : cases) {
     nlohmann::json doc = Example1Json();
@@ -503,6 +505,18 @@ TEST_CASE("vehicle.slip_compensation and observer_time_constant_s: every name pa
   const Scenario plain = ParseScenario(doc, "s.json");
   CHECK(plain.slip_compensation == SlipCompensation::kNone);
   CHECK(plain.observer_time_constant_s == ObserverSettings<double>{}.time_constant_s);
+  CHECK_FALSE(plain.observer_lateral_accel);  // vehicle.observer_model: constant by default
+  CHECK_FALSE(ControllerConfigFromScenario(plain, SolverKind::kNewton).observer.lateral_accel);
+  {
+    nlohmann::json model = doc;
+    model["vehicle"]["slip_compensation"] = "observer";
+    model["vehicle"]["observer_model"] = "lateral-acceleration";
+    const Scenario s = ParseScenario(model, "s.json");
+    CHECK(s.observer_lateral_accel);
+    CHECK(ControllerConfigFromScenario(s, SolverKind::kNewton).observer.lateral_accel);
+    model["vehicle"]["observer_model"] = "constant";
+    CHECK_FALSE(ParseScenario(model, "s.json").observer_lateral_accel);
+  }
   const std::pair<const char*, SlipCompensation> names[] = {
       {"none", SlipCompensation::kNone},
       {"feedforward", SlipCompensation::kFeedforward},

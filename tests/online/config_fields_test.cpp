@@ -51,7 +51,7 @@ TEST_CASE("the configuration's field list names every field once", "[config]") {
   // (Eigen's fixed-size 2-vector).
   const std::size_t padding = sizeof(ControllerConfig<double>) - bytes;
   INFO("sizeof " << sizeof(ControllerConfig<double>) << ", listed " << bytes);
-  CHECK(padding == 54);
+  CHECK(padding == 53);
   CHECK(sizeof(ControllerConfig<double>) == 384);
 }
 

@@ -117,6 +117,83 @@ TEST_CASE("slip observer: the controller tracks the disturbed model without offs
   }
 }
 
+TEST_CASE("slip observer, lateral-acceleration model: it learns theta at one a_y and predicts d at another",
+          "[observer]") {
+  // d = θ a_y: the steady-state slip of linear tyres grows with the lateral acceleration. The
+  // synthetic model keeps the turn's A and B and draws the disturbance from θ and the a_y given.
+  DisturbedTurn turn;
+  turn.config.observer.lateral_accel = true;
+  turn.config.observer.max_error_m = 1e6;
+  turn.config.observer.max_heading_error_rad = 1e6;
+  const double beta = Beta(turn), soft = DisturbanceObserver<double>::kAccelSoftening;
+  const double theta_steer = 0.004, theta_heading = 0.003;  // rad per m/s²
+  DisturbanceObserver<double> observer, constant;
+  ObserverSettings<double> constant_settings = turn.config.observer;
+  constant_settings.lateral_accel = false;
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> draw(-0.05, 0.05);
+  StateVector<double> z(0.1, -0.2, 0.03);
+  const double accel = 2.0;  // m/s²
+  for (int k = 0; k < 400; ++k) {
+    for (DisturbanceObserver<double>* o : {&observer, &constant}) {
+      const ObserverSettings<double>& settings = o == &observer ? turn.config.observer : constant_settings;
+      o->At(settings, accel);
+    }
+    const StateVector<double> x = z + StateVector<double>(0, 0, theta_heading * accel);
+    const double steer_before = observer.steer_rad(), heading_before = observer.heading_rad();
+    for (DisturbanceObserver<double>* o : {&observer, &constant}) {
+      const ObserverSettings<double>& settings = o == &observer ? turn.config.observer : constant_settings;
+      StateVector<double> z_hat = x;
+      z_hat(2) -= o->heading_rad();
+      if (k > 0) o->Correct(settings, turn.config.vehicle, z_hat, std::numeric_limits<double>::quiet_NaN());
+    }
+    if (k > 0) {
+      // On its own model each update closes β a²/(a² + a₀²) of d̂'s error.
+      const double closes = beta * accel * accel / (accel * accel + soft * soft);
+      CHECK(theta_steer * accel - observer.steer_rad() ==
+            Approx((1 - closes) * (theta_steer * accel - steer_before)).margin(1e-8));
+      CHECK(theta_heading * accel - observer.heading_rad() ==
+            Approx((1 - closes) * (theta_heading * accel - heading_before)).margin(1e-8));
+    }
+    const InputVector<double> u(draw(rng), draw(rng));
+    for (DisturbanceObserver<double>* o : {&observer, &constant}) {
+      StateVector<double> z_hat = x;
+      z_hat(2) -= o->heading_rad();
+      // The vehicle applies u about δ_d − (the lateral model's d̂_δ); about each observer's own
+      // centre δ_d − d̂_δ that is u plus the difference of the two estimates.
+      const InputVector<double> about(u(0), u(1) + o->steer_rad() - observer.steer_rad());
+      o->Remember(z_hat, about, turn.ref.Operating(), turn.ref.steer_rad - o->steer_rad());
+    }
+    z = turn.a * z +
+        turn.b * (u - InputVector<double>(0, observer.steer_rad()) + InputVector<double>(0, theta_steer * accel));
+  }
+  // Both have learnt d at a_y = 2 m/s².
+  CHECK(observer.steer_rad() == Approx(theta_steer * accel).margin(1e-7));
+  CHECK(constant.steer_rad() == Approx(theta_steer * accel).margin(1e-7));
+  // At a turn the other way only the lateral-acceleration model has the slip right at once.
+  observer.At(turn.config.observer, -1.0);
+  constant.At(constant_settings, -1.0);
+  CHECK(observer.steer_rad() == Approx(-theta_steer).margin(1e-7));
+  CHECK(observer.heading_rad() == Approx(-theta_heading).margin(1e-7));
+  CHECK(constant.steer_rad() == Approx(theta_steer * accel).margin(1e-7));
+  // On a straight (a_y = 0) d̂ is 0, and an innovation there leaves θ̂ as it was.
+  observer.At(turn.config.observer, 0.0);
+  CHECK(observer.steer_rad() == 0.0);
+  CHECK(observer.heading_rad() == 0.0);
+  observer.Remember(StateVector<double>(0.01, 0.02, 0.0), InputVector<double>(0.01, 0.01), turn.ref.Operating(),
+                    turn.ref.steer_rad);
+  observer.Correct(turn.config.observer, turn.config.vehicle, StateVector<double>(0.5, -0.5, 0.05),
+                   std::numeric_limits<double>::quiet_NaN());
+  observer.At(turn.config.observer, 1.0);
+  CHECK(observer.steer_rad() == Approx(theta_steer).margin(1e-7));
+  CHECK(observer.heading_rad() == Approx(theta_heading).margin(1e-7));
+  // d̂ = θ̂ a_y is bounded by max_offset_rad however large a_y is.
+  observer.At(turn.config.observer, 1e6);
+  CHECK(observer.steer_rad() == turn.config.observer.max_offset_rad);
+  observer.At(turn.config.observer, std::numeric_limits<double>::quiet_NaN());
+  CHECK(observer.steer_rad() == 0.0);
+}
+
 TEST_CASE("slip observer: dropouts and estimated steps hold the estimate and break the innovation",
           "[observer][controller]") {
   DisturbedTurn turn;
