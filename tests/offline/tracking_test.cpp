@@ -476,12 +476,18 @@ TEST_CASE("dropout rules: predict steps on every lost measurement, plan plays th
       CHECK(run.summary["command_violations"] == 0);
       int lost_first = 0;  // losses before the first measurement: no estimate or plan yet
       while (run.trace[static_cast<std::size_t>(lost_first)].gamma == 0) ++lost_first;
-      // Losses right after a solved step: the plan of p = 2 has its second input for them only.
+      // Losses within p − 1 steps of a solved step, every step between them lost: the plan of
+      // horizon p has inputs 2…p for them only.
       int after_plan = 0;
-      for (std::size_t k = 1; k < run.trace.size(); ++k) {
-        const std::string previous = run.trace[k - 1].status;
-        after_plan += run.trace[k].gamma == 0 && run.trace[k - 1].gamma == 1 &&
-                      (previous == "ok" || previous == "iteration-limit");
+      int since = -1;  // losses since the last solved step; -1: no plan to play
+      for (std::size_t k = 0; k < run.trace.size(); ++k) {
+        const std::string status = run.trace[k].status;
+        if (run.trace[k].gamma == 1) {
+          since = (status == "ok" || status == "iteration-limit") ? 0 : -1;
+        } else if (since >= 0) {
+          ++since;
+          after_plan += since <= s.horizon - 1;
+        }
       }
       const int estimated = run.summary["estimated_steps"].get<int>();
       const int played = run.summary["plan_steps"].get<int>();
@@ -813,8 +819,22 @@ TEST_CASE("the float controller in the loop: the car configs run in float as in 
   // simulate --scalar float: Controller<2, float> on the table's float lookup (the generated float
   // header's). On these cars it must not behave differently: same completion, no violation, the
   // same error to float's resolution, no more fallbacks and no longer solves.
-  for (const char* name : {"car-loop", "car-double-lane-change"}) {
-    const Scenario s = LoadScenario(test::SourcePath(std::string("configs/") + name + ".json"));
+  // car-loop twice: at p = 2 without preview (Controller<2, float>, the bounds below as they were),
+  // and as it ships, p = 5 with preview and Q1's position 10. There float's Newton search needs
+  // more evaluations near the pole and one step's steering differs by up to 9.2e-4 rad (measured:
+  // 56 evaluations at most against 25 in double); the run is the same to float's resolution.
+  struct Case {
+    const char* name;
+    int horizon;  // 0: the scenario's
+  };
+  for (const Case c : {Case{"car-loop", 2}, Case{"car-loop", 0}, Case{"car-double-lane-change", 0}}) {
+    const char* name = c.name;
+    Scenario s = LoadScenario(test::SourcePath(std::string("configs/") + name + ".json"));
+    if (c.horizon != 0) {
+      s.horizon = c.horizon;
+      s.preview = false;
+    }
+    const bool long_horizon = s.horizon > 2;
     TableSchedule schedule = CertifiedSchedule(s);
     BasicTableSchedule<float> float_schedule(schedule.table(), schedule.interpolation());
     for (PlantKind plant : {PlantKind::kKinematic, PlantKind::kDynamic}) {
@@ -825,14 +845,15 @@ TEST_CASE("the float controller in the loop: the car configs run in float as in 
       o.scalar = ControllerScalar::kFloat;
       o.float_schedule = &float_schedule;
       const SimulationResult narrow = Simulate(s, schedule, o);
-      INFO(name << " on plant " << static_cast<int>(plant));
+      INFO(name << " at p = " << s.horizon << " on plant " << static_cast<int>(plant));
       CHECK(narrow.summary["controller_scalar"] == "float");
       CHECK(wide.summary["controller_scalar"] == "double");
       CHECK(narrow.summary["end"] == wide.summary["end"]);
       CHECK(narrow.summary["command_violations"] == 0);
       CHECK(narrow.summary["actuator_clamps"] == wide.summary["actuator_clamps"]);
       CHECK(narrow.summary["fallbacks"] == wide.summary["fallbacks"]);
-      CHECK(narrow.summary["iterations"]["max"].get<double>() <= wide.summary["iterations"]["max"].get<double>() + 2);
+      const double wide_max = wide.summary["iterations"]["max"].get<double>();
+      CHECK(narrow.summary["iterations"]["max"].get<double>() <= (long_horizon ? 3 * wide_max : wide_max + 2));
       const double a = wide.summary["lateral_error_m"]["settled_rms"],
                    b = narrow.summary["lateral_error_m"]["settled_rms"];
       CHECK(std::abs(a - b) <= 1e-3 * a + 1e-6);
@@ -840,7 +861,7 @@ TEST_CASE("the float controller in the loop: the car configs run in float as in 
       double largest = 0;
       for (std::size_t k = 0; k < std::min(wide.trace.size(), narrow.trace.size()); ++k)
         largest = std::max(largest, std::abs(wide.trace[k].steer_rad - narrow.trace[k].steer_rad));
-      CHECK(largest < 1e-4);
+      CHECK(largest < (long_horizon ? 2e-3 : 1e-4));
     }
   }
 }
