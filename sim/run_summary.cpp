@@ -141,13 +141,23 @@ void AddTrackSummary(const Scenario& s, const SimulationOptions& o, const std::v
   for (std::size_t k = first_in; k < trace.size(); ++k)
     settled_sq += trace[k].lateral_error_m * trace[k].lateral_error_m;
   const bool settled = first_in < trace.size();
+  // Steady: the samples after the first kSteadyFromFraction of the run, to the end.
+  const auto first_steady = static_cast<std::size_t>(kSteadyFromFraction * static_cast<double>(trace.size()));
+  double steady_sq = 0;
+  for (std::size_t k = first_steady; k < trace.size(); ++k)
+    steady_sq += trace[k].lateral_error_m * trace[k].lateral_error_m;
+  const bool steady = first_steady < trace.size();
   j["lateral_error_m"] = {
       {"rms", std::sqrt(totals.lateral_sq / n)},
       {"max", totals.lateral_max},
       {"settled_rms",
        settled ? nlohmann::json(std::sqrt(settled_sq / static_cast<double>(trace.size() - first_in))) : nullptr},
       {"settled_from_s", settled ? nlohmann::json(trace[first_in].t_s) : nullptr},
-      {"settled_band_m", kSettledBandM}};
+      {"settled_band_m", kSettledBandM},
+      {"steady_rms",
+       steady ? nlohmann::json(std::sqrt(steady_sq / static_cast<double>(trace.size() - first_steady))) : nullptr},
+      {"steady_from_s", steady ? nlohmann::json(trace[first_steady].t_s) : nullptr},
+      {"steady_from_fraction", kSteadyFromFraction}};
   j["heading_error_rad"] = {{"rms", std::sqrt(totals.heading_sq / n)}, {"max", totals.heading_max}};
   j["steer_rad"] = {{"max_abs", totals.steer_max}};
   j["steer_rate_radps"] = {{"max_abs", totals.steer_rate_max}};

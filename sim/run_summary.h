@@ -19,6 +19,11 @@ namespace almmpc {
 /// whose lateral error is within this band (m) to the end of the run.
 inline constexpr double kSettledBandM = 0.1;
 
+/// The steady lateral error (summary lateral_error_m.steady_rms) is taken over the samples after
+/// this fraction of the run's samples, to the end: issue 21's second reading of "after the initial
+/// transient", which, unlike the band, leaves out the tail of the join as well.
+inline constexpr double kSteadyFromFraction = 0.1;
+
 /// What the run measures against the track and the limits, besides the time-indexed error.
 struct TrackTotals {
   double lateral_sq = 0, lateral_max = 0, heading_sq = 0, heading_max = 0;

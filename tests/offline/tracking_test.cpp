@@ -730,6 +730,20 @@ TEST_CASE("the summary's settled lateral error starts at the first sample within
   CHECK(lateral["rms"].get<double>() == Approx(std::sqrt(all / static_cast<double>(r.trace.size()))).epsilon(1e-12));
   CHECK(lateral["settled_rms"].get<double>() < 0.5 * lateral["rms"].get<double>());
   CHECK(lateral["settled_band_m"].get<double>() == kSettledBandM);
+  // The steady error: the samples after the first kSteadyFromFraction of the run. The circle's
+  // settled figure is the tail of its join, which the steady one leaves out as well.
+  const auto from = static_cast<std::size_t>(kSteadyFromFraction * static_cast<double>(r.trace.size()));
+  REQUIRE(from > first);
+  double steady_sq = 0;
+  for (std::size_t k = from; k < r.trace.size(); ++k)
+    steady_sq += r.trace[k].lateral_error_m * r.trace[k].lateral_error_m;
+  std::cout << "car-circle, kinematic: steady lateral RMS " << lateral["steady_rms"]
+            << " m from t = " << lateral["steady_from_s"] << " s\n";
+  CHECK(lateral["steady_from_s"].get<double>() == r.trace[from].t_s);
+  CHECK(lateral["steady_rms"].get<double>() ==
+        Approx(std::sqrt(steady_sq / static_cast<double>(r.trace.size() - from))).epsilon(1e-12));
+  CHECK(lateral["steady_rms"].get<double>() < 0.5 * lateral["settled_rms"].get<double>());
+  CHECK(lateral["steady_from_fraction"].get<double>() == kSteadyFromFraction);
 }
 
 TEST_CASE("reference index arc: car-join joins PythonRobotics' course from 5 m and 20 degrees",
