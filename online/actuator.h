@@ -125,17 +125,29 @@ class ActuatorPredictor {
   /// The pose at t + d + τ (lead_s) from the pose (x, y, φ) measured at t, and the wheel angle then.
   /// Over [t, t + d] the car receives, in order: c(k−q−1) for r T (r, q: the fraction and the whole
   /// samples of d/T), then c(k−q), …, c(k−1) for T each. Over [t + d, t + d + τ] it is taken to
-  /// hold c(k−1): the lag is treated as the delay τ it has on average (the mean of its impulse
-  /// response e^{−s/τ}/τ), so the command of this sample is the one that acts from t + d + τ. The
-  /// exact lag alone (predicting to t + d) leaves the controller acting τ too early, which costs
-  /// most of the margin against a longer real delay or lag (docs/tracking.md, "Delay and lag").
+  /// hold LeadHoldSteer() with the last speed: the lag is treated as the delay τ it has on average
+  /// (the mean of its impulse response e^{−s/τ}/τ), so the command of this sample is the one that
+  /// acts from t + d + τ. The exact lag alone (predicting to t + d) leaves the controller acting τ
+  /// too early, which costs most of the margin against a longer real delay or lag
+  /// (docs/tracking.md, "Delay and lag").
   PredictedPose<Scalar> Predict(Scalar x_m, Scalar y_m, Scalar heading_rad) const {
     PredictedPose<Scalar> p{x_m, y_m, heading_rad, wheel_rad_};
     if (!active()) return p;
     if (fraction_ > Scalar(0)) Hold(Sent(whole_ + 1), fraction_ * sample_time_s_, &p);
     for (int j = whole_; j >= 1; --j) Hold(Sent(j), sample_time_s_, &p);
-    Hold(Sent(1), model_.steer_time_constant_s, &p);
+    Hold(Command{Sent(1).speed_mps, LeadHoldSteer()}, model_.steer_time_constant_s, &p);
     return p;
+  }
+
+  /// The steering Predict holds over [t + d, t + d + τ] (with the last speed): with a lag, the mean
+  /// of the last two steering commands (c(k−1) + c(k−2)) / 2; without one, c(k−1) (the hold then
+  /// lasts no time). Holding c(k−1) alone closed a loop at the Nyquist frequency: a large c(k−1)
+  /// predicts a large turn over τ, so c(k) comes out small, and so on; at τ = 0.3 s the steering
+  /// flipped at the rate limit on about 9 of 10 samples. The mean has a zero there
+  /// (docs/tracking.md, "Delay and lag", "The lead's hold").
+  Scalar LeadHoldSteer() const {
+    if (!(decay_ > Scalar(0))) return Sent(1).steer_rad;
+    return (Sent(1).steer_rad + Sent(2).steer_rad) / Scalar(2);
   }
 
   /// The pose at t from the pose (x, y, φ) at t − T, through the commands that acted over

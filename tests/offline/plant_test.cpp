@@ -345,8 +345,9 @@ TEST_CASE("input delay shifts the response by the delay, rounded to whole sub-st
 }
 
 // The actuator predictor (online/actuator.h) against the plant it models: after any command
-// history, its pose at t + d + τ is the kinematic plant's when the car goes on receiving the last
-// command over [t + d, t + d + τ], and its wheel angle now is the plant's.
+// history, its pose at t + d + τ is the kinematic plant's when the car goes on receiving the lead's
+// hold over [t + d, t + d + τ] (the last speed; with a lag the mean of the last two steering
+// commands, else the last), and its wheel angle now is the plant's.
 TEST_CASE("the actuator predictor's pose at t + d + tau is the kinematic plant's", "[plant][actuator]") {
   const VehicleParams<double> vehicle{2.7, 0.05};
   struct Case {
@@ -366,7 +367,7 @@ TEST_CASE("the actuator predictor's pose at t + d + tau is the kinematic plant's
     const int ahead = static_cast<int>(std::lround(predictor.lead_s() / vehicle.sample_time_s));
     Plant plant(PlantKind::kKinematic, vehicle, params, 3, -2, 0.4, 11, 0.02);
     predictor.Reset(11, 0.02);
-    double last_speed = 11, last_steer = 0.02;
+    double last_speed = 11, last_steer = 0.02, before_steer = 0.02;
     Pose before = PoseOf(plant);
     for (int k = 0; k < 40; ++k) {
       CHECK(predictor.wheel_rad() == Approx(plant.steer_rad()).margin(1e-12));
@@ -380,16 +381,19 @@ TEST_CASE("the actuator predictor's pose at t + d + tau is the kinematic plant's
       }
       before = PoseOf(plant);
       if (k % 7 == 3) {
-        // Predict from the measured pose, then drive the plant on with the last command held.
+        // Predict from the measured pose, then drive the plant on with the lead's hold.
+        const double hold = c.tau_s > 0 ? (last_steer + before_steer) / 2 : last_steer;
+        CHECK(predictor.LeadHoldSteer() == hold);
         const PredictedPose<double> p = predictor.Predict(plant.x_m(), plant.y_m(), plant.heading_rad());
         Plant future = plant;
-        for (int j = 0; j < ahead; ++j) future.Advance(last_speed, last_steer);
+        for (int j = 0; j < ahead; ++j) future.Advance(last_speed, hold);
         CHECK(p.x_m == Approx(future.x_m()).margin(1e-6));
         CHECK(p.y_m == Approx(future.y_m()).margin(1e-6));
         CHECK(p.heading_rad == Approx(future.heading_rad()).margin(1e-7));
         CHECK(p.steer_rad == Approx(future.steer_rad()).margin(1e-12));
       }
       last_speed = 11 + 2 * std::sin(0.7 * k);
+      before_steer = last_steer;
       last_steer = 0.15 * std::sin(0.45 * k) + 0.05 * std::cos(1.3 * k);
       predictor.Commit(last_speed, last_steer);
       plant.Advance(last_speed, last_steer);

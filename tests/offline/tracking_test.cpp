@@ -325,6 +325,18 @@ TEST_CASE(
       // Measured 0.023-0.026 m known, 0.02-0.08 m at half, 0.14-0.63 m at one and a half.
       const double bound = c.plant_delay_s > c.known_delay_s ? 1.0 : 0.1;
       CHECK(run.summary["lateral_error_m"]["rms"].get<double>() < bound);
+      // No chatter: after the first tenth of the run, the applied steering's rate changes sign
+      // (above 0.1 rad/s) on few samples. Holding c(k-1) over the lead flipped it on 0.94 of them
+      // at the rate limit (a loop at the Nyquist frequency); the mean of the last two measured 0.18.
+      if (c.plant_delay_s == c.known_delay_s) {
+        const auto& trace = run.trace;
+        std::size_t flips = 0, counted = 0;
+        for (std::size_t k = trace.size() / 10 + 1; k < trace.size(); ++k, ++counted)
+          flips += trace[k].steer_rate_radps * trace[k - 1].steer_rate_radps < 0 &&
+                   std::abs(trace[k].steer_rate_radps) > 0.1;
+        REQUIRE(counted > 0);
+        CHECK(static_cast<double>(flips) / static_cast<double>(counted) < 0.4);
+      }
     }
   }
   // The linear plant is the error model, whose input acts at once: the model is refused there.
