@@ -5,6 +5,7 @@
 #include <map>
 #include <optional>
 #include <sstream>
+#include <utility>
 
 #include "online/schedule.h"
 #include "sim/gates.h"
@@ -137,27 +138,26 @@ void AddTrackSummary(const Scenario& s, const SimulationOptions& o, const std::v
       break;
     }
   }
-  double settled_sq = 0;
-  for (std::size_t k = first_in; k < trace.size(); ++k)
-    settled_sq += trace[k].lateral_error_m * trace[k].lateral_error_m;
-  const bool settled = first_in < trace.size();
+  // The lateral RMS from sample `from` to the end, and that sample's time; both null when `from`
+  // is past the last sample.
+  const auto tail_rms = [&trace](std::size_t from) -> std::pair<nlohmann::json, nlohmann::json> {
+    if (from >= trace.size()) return {nullptr, nullptr};
+    double sq = 0;
+    for (std::size_t k = from; k < trace.size(); ++k) sq += trace[k].lateral_error_m * trace[k].lateral_error_m;
+    return {std::sqrt(sq / static_cast<double>(trace.size() - from)), trace[from].t_s};
+  };
+  const auto [settled_rms, settled_from_s] = tail_rms(first_in);
   // Steady: the samples after the first kSteadyFromFraction of the run, to the end.
-  const auto first_steady = static_cast<std::size_t>(kSteadyFromFraction * static_cast<double>(trace.size()));
-  double steady_sq = 0;
-  for (std::size_t k = first_steady; k < trace.size(); ++k)
-    steady_sq += trace[k].lateral_error_m * trace[k].lateral_error_m;
-  const bool steady = first_steady < trace.size();
-  j["lateral_error_m"] = {
-      {"rms", std::sqrt(totals.lateral_sq / n)},
-      {"max", totals.lateral_max},
-      {"settled_rms",
-       settled ? nlohmann::json(std::sqrt(settled_sq / static_cast<double>(trace.size() - first_in))) : nullptr},
-      {"settled_from_s", settled ? nlohmann::json(trace[first_in].t_s) : nullptr},
-      {"settled_band_m", kSettledBandM},
-      {"steady_rms",
-       steady ? nlohmann::json(std::sqrt(steady_sq / static_cast<double>(trace.size() - first_steady))) : nullptr},
-      {"steady_from_s", steady ? nlohmann::json(trace[first_steady].t_s) : nullptr},
-      {"steady_from_fraction", kSteadyFromFraction}};
+  const auto [steady_rms, steady_from_s] =
+      tail_rms(static_cast<std::size_t>(kSteadyFromFraction * static_cast<double>(trace.size())));
+  j["lateral_error_m"] = {{"rms", std::sqrt(totals.lateral_sq / n)},
+                          {"max", totals.lateral_max},
+                          {"settled_rms", settled_rms},
+                          {"settled_from_s", settled_from_s},
+                          {"settled_band_m", kSettledBandM},
+                          {"steady_rms", steady_rms},
+                          {"steady_from_s", steady_from_s},
+                          {"steady_from_fraction", kSteadyFromFraction}};
   j["heading_error_rad"] = {{"rms", std::sqrt(totals.heading_sq / n)}, {"max", totals.heading_max}};
   j["steer_rad"] = {{"max_abs", totals.steer_max}};
   j["steer_rate_radps"] = {{"max_abs", totals.steer_rate_max}};
